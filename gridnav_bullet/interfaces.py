@@ -1,0 +1,287 @@
+"""The contracts between components: messages (frozen dataclasses), protocols and typed failures.
+
+This module depends on numpy and the package's geometry and grid types only. Algorithm code depends on
+it, the runner depends on it, neither on the other. Units: SI (m, s, rad). Frames: ``map`` unless stated.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal, Protocol, runtime_checkable
+
+import numpy as np
+
+from .geometry import Pose2
+from .grid import OccupancyGrid
+
+# ----------------------------------------------------------------------------------------------------------
+# Messages
+# ----------------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class Scan:
+    """One lidar revolution.
+
+    stamp: simulated time (s) of the scan. angles: (B,) float64 beam bearings in the laser frame (rad),
+    increasing. ranges: (B,) float64 metres; ``inf`` = no return within range_max. The beam count B varies
+    from scan to scan. sensor_pose: the laser frame in base_link.
+    """
+
+    stamp: float
+    angles: np.ndarray
+    ranges: np.ndarray
+    range_min: float
+    range_max: float
+    sensor_pose: Pose2 = Pose2(0.0, 0.0, 0.0)
+
+    @property
+    def valid(self) -> np.ndarray:
+        """(B,) bool: beams with a return."""
+        return np.isfinite(self.ranges) & (self.ranges >= self.range_min)
+
+    def points_in_base(self) -> np.ndarray:
+        """(K, 2) end points of the valid beams in base_link (m)."""
+        v = self.valid
+        a = self.angles[v] + self.sensor_pose.theta
+        r = self.ranges[v]
+        return np.stack(
+            [self.sensor_pose.x + r * np.cos(a), self.sensor_pose.y + r * np.sin(a)],
+            axis=-1,
+        )
+
+    def points_in_map(self, pose: Pose2) -> np.ndarray:
+        """(K, 2) end points of the valid beams in the map frame, seen from base pose ``pose``."""
+        p = self.points_in_base()
+        c, s = np.cos(pose.theta), np.sin(pose.theta)
+        return np.stack([pose.x + c * p[:, 0] - s * p[:, 1], pose.y + s * p[:, 0] + c * p[:, 1]], axis=-1)
+
+
+@dataclass(frozen=True)
+class Odometry:
+    """Wheel odometry: the pose integrated from the encoders in the ``odom`` frame (which starts at the
+    start pose), and the measured body velocities (m/s, rad/s)."""
+
+    stamp: float
+    pose: Pose2
+    v: float
+    omega: float
+
+
+@dataclass(frozen=True, eq=False)
+class Estimate:
+    """A localizer's belief: pose in ``map`` with a 3x3 covariance over (x, y, theta) (m^2, rad^2).
+
+    lost: the localizer believes it has lost the robot (the controller must not drive on it)."""
+
+    stamp: float
+    pose: Pose2
+    covariance: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
+    lost: bool = False
+
+    @property
+    def position_std(self) -> float:
+        """sqrt of the larger eigenvalue of the position covariance (m)."""
+        return float(np.sqrt(max(np.linalg.eigvalsh(self.covariance[:2, :2]).max(), 0.0)))
+
+    @property
+    def heading_std(self) -> float:
+        return float(np.sqrt(max(self.covariance[2, 2], 0.0)))
+
+
+@dataclass(frozen=True)
+class Command:
+    """A velocity command for the base: v forward (m/s), omega counter-clockwise (rad/s)."""
+
+    v: float
+    omega: float
+
+    @staticmethod
+    def stop() -> Command:
+        return Command(0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class PathNode:
+    """One node of a planned path. x, y (m), heading (rad): the heading the robot has when it arrives.
+    precision: P_n in (0, 1]; the tunnel radius at this node is precision * R. speed: P_n * S_max (m/s)."""
+
+    x: float
+    y: float
+    heading: float
+    precision: float = 1.0
+    speed: float = 0.5
+
+
+@dataclass(frozen=True)
+class Path:
+    """A planned path from the start (nodes[0]) to the goal region (nodes[-1]).
+
+    length: sum of segment lengths (m, eq. 5). precision: the search's P (the path was searched with
+    clearance P * R). clearance_radius: P * R (m). expansions, plan_time (s of CPU, informative only).
+    """
+
+    nodes: tuple[PathNode, ...]
+    length: float
+    planner: str = ""
+    precision: float = 1.0
+    clearance_radius: float = 0.0
+    expansions: int = 0
+    plan_time: float = 0.0
+    info: dict[str, Any] = field(default_factory=dict, compare=False)
+
+    def xy(self) -> np.ndarray:
+        """(N, 2) node positions."""
+        return np.array([[n.x, n.y] for n in self.nodes], dtype=float).reshape(-1, 2)
+
+
+EventLevel = Literal["debug", "info", "warning", "error"]
+
+
+@dataclass(frozen=True)
+class Event:
+    """Something that happened, for /events: kind is a short machine name ("replan", "obstacle_stop",
+    "left_tunnel", "node_reached", "localizer_lost", "outcome", ...)."""
+
+    stamp: float
+    kind: str
+    message: str
+    level: EventLevel = "info"
+    data: dict[str, Any] = field(default_factory=dict)
+
+
+ControlStatus = Literal["active", "done", "replan", "stuck"]
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """What a controller returns each control step.
+
+    command: what to send to the base (held by the controller between decisions).
+    status: "active" (going on), "done" (last node reached by the estimate), "replan" (an obstacle was seen:
+    the runner updates the map and asks the planner again), "stuck" (a retry bound was hit; reason says which).
+    issued: True when this step issued a NEW command (the paper's method issues few).
+    tunnel: (K, 3) safe circles [x, y, radius] of the active segment, or None when unchanged.
+    """
+
+    command: Command
+    status: ControlStatus = "active"
+    reason: str = ""
+    issued: bool = False
+    events: tuple[Event, ...] = ()
+    tunnel: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class RobotGeometry:
+    """What components need to know about the robot body. half_extent: (half length, half width) of the
+    base rectangle (m). circumradius: the radius swept when twisting in place (m)."""
+
+    half_extent: tuple[float, float] = (0.25, 0.25)
+    max_speed: float = 0.5
+    max_omega: float = 1.5
+
+    @property
+    def circumradius(self) -> float:
+        return float(np.hypot(*self.half_extent))
+
+    @property
+    def inradius(self) -> float:
+        return float(min(self.half_extent))
+
+
+@dataclass(frozen=True)
+class ComponentContext:
+    """Handed to every component factory: its own RNG, the robot's geometry and the loop's rates."""
+
+    rng: np.random.Generator
+    robot: RobotGeometry = RobotGeometry()
+    control_rate: float = 20.0
+    lidar_rate: float = 10.0
+    scene_name: str = ""
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Typed failures (the runner maps them to outcomes in one place)
+# ----------------------------------------------------------------------------------------------------------
+
+
+class PlanningError(Exception):
+    """Base of the planner's typed failures. ``expansions`` says how much work was done."""
+
+    outcome = "no_path"
+
+    def __init__(self, message: str, *, expansions: int = 0) -> None:
+        super().__init__(message)
+        self.expansions = expansions
+
+
+class StartBlocked(PlanningError):
+    """The start pose lies in (or too close to) an obstacle of the planning map."""
+
+
+class GoalBlocked(PlanningError):
+    """The goal lies in (or too close to) an obstacle of the planning map."""
+
+
+class NoPathFound(PlanningError):
+    """The search space was exhausted, or the expansion budget ran out."""
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Protocols
+# ----------------------------------------------------------------------------------------------------------
+
+
+@runtime_checkable
+class Localizer(Protocol):
+    """Estimates the robot's pose from wheel odometry and scans against the robot's map.
+
+    Call order per control step: predict(odom) every step; correct(scan) when a scan arrived; estimate().
+    """
+
+    def reset(self, initial: Pose2, grid: OccupancyGrid, stamp: float = 0.0) -> None: ...
+
+    def predict(self, odom: Odometry) -> None: ...
+
+    def correct(self, scan: Scan) -> None: ...
+
+    def estimate(self) -> Estimate: ...
+
+
+@runtime_checkable
+class TruthAware(Protocol):
+    """Optional: a localizer that is given the true pose (the ``truth`` and ``noisy`` baselines)."""
+
+    def observe_truth(self, pose: Pose2, stamp: float) -> None: ...
+
+
+@runtime_checkable
+class ParticleSource(Protocol):
+    """Optional: a localizer that can show its particles. Returns (N, 3) poses and (N,) weights."""
+
+    def particles(self) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+@runtime_checkable
+class Planner(Protocol):
+    """Plans a path on the robot's map. Raises StartBlocked, GoalBlocked or NoPathFound."""
+
+    def plan(self, grid: OccupancyGrid, start: Pose2, goal: Pose2) -> Path: ...
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """Drives along a path. ``follow`` starts a new path; ``step`` is called at the control rate with
+    the latest estimate and the latest scan (None when no new scan arrived since the last step)."""
+
+    def follow(self, path: Path, grid: OccupancyGrid) -> None: ...
+
+    def step(self, estimate: Estimate, scan: Scan | None, t: float) -> ControlOutput: ...
+
+
+@runtime_checkable
+class MapRefiner(Protocol):
+    """Turns a probability map into the map the planner uses: a grid with p in {0, 1}."""
+
+    def refine(self, grid: OccupancyGrid) -> OccupancyGrid: ...

@@ -1,0 +1,221 @@
+"""Components chosen by name: kind ("localizer", "planner", "controller", "refiner") + type name -> factory.
+
+A factory is ``factory(params: Mapping, ctx: ComponentContext) -> component``. Built-in components are
+listed below as "module:attribute" strings and imported on first use, so importing the registry is cheap.
+Third-party packages add components with :func:`register` or through the entry-point group
+``gridnav_bullet.<kind>`` (an entry point named after the type, pointing at the factory).
+
+Parameters are parsed into a frozen dataclass with :func:`parse_params`: an unknown key, a wrong type or a
+NaN is a :class:`~gridnav_bullet.errors.BadInput` naming the field.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import importlib
+import math
+import types
+import typing
+from collections.abc import Callable, Mapping
+from importlib.metadata import entry_points
+from typing import Any, TypeVar
+
+from .errors import BadInput
+
+KINDS = ("localizer", "planner", "controller", "refiner")
+
+_BUILTIN: dict[str, dict[str, str]] = {
+    "localizer": {
+        "truth": "gridnav_bullet.localization.baselines:make_truth",
+        "odometry": "gridnav_bullet.localization.baselines:make_odometry",
+        "noisy": "gridnav_bullet.localization.baselines:make_noisy",
+        "particle_filter": "gridnav_bullet.localization.particle_filter:make_particle_filter",
+    },
+    "planner": {
+        "grid_astar": "gridnav_bullet.planning.grid_astar:make_grid_astar",
+        "lattice": "gridnav_bullet.planning.lattice:make_lattice",
+    },
+    "controller": {
+        "pure_pursuit": "gridnav_bullet.control.pure_pursuit:make_pure_pursuit",
+        "tunnel": "gridnav_bullet.control.tunnel:make_tunnel",
+    },
+    "refiner": {
+        "threshold": "gridnav_bullet.refine.threshold:make_threshold",
+        "hopfield": "gridnav_bullet.refine.hopfield:make_hopfield",
+        "morphology": "gridnav_bullet.refine.morphology:make_morphology",
+    },
+}
+
+_REGISTERED: dict[str, dict[str, Callable[..., Any]]] = {k: {} for k in KINDS}
+
+
+def register(kind: str, name: str, factory: Callable[..., Any]) -> None:
+    """Register a component factory under ``kind``/``name`` (overrides a built-in of the same name)."""
+    if kind not in KINDS:
+        raise ValueError(f"unknown component kind {kind!r}; kinds: {', '.join(KINDS)}")
+    _REGISTERED[kind][name] = factory
+
+
+def _entry_points(kind: str) -> dict[str, Any]:
+    try:
+        return {ep.name: ep for ep in entry_points(group=f"gridnav_bullet.{kind}")}
+    except Exception:  # a broken third-party distribution must not break the built-ins
+        return {}
+
+
+def _importable(spec: str) -> bool:
+    module = spec.split(":", 1)[0]
+    try:
+        return importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):
+        return False
+
+
+def names(kind: str) -> list[str]:
+    """The type names available for a kind, sorted."""
+    builtin = {n for n, spec in _BUILTIN[kind].items() if _importable(spec)}
+    return sorted(builtin | set(_REGISTERED[kind]) | set(_entry_points(kind)))
+
+
+def factory(kind: str, name: str, *, source: str | None = None, field: str | None = None) -> Callable[..., Any]:
+    """The factory for ``kind``/``name``; a BadInput naming the choices when there is none."""
+    if kind not in KINDS:
+        raise ValueError(f"unknown component kind {kind!r}")
+    if name in _REGISTERED[kind]:
+        return _REGISTERED[kind][name]
+    eps = _entry_points(kind)
+    if name in eps:
+        return eps[name].load()
+    spec = _BUILTIN[kind].get(name)
+    if spec is None or not _importable(spec):
+        available = names(kind)
+        close = difflib.get_close_matches(str(name), available, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise BadInput(
+            source, field or f"{kind}.type", f"unknown {kind} {name!r}{hint}; available: {', '.join(available)}"
+        )
+    module, attr = spec.split(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+def create(kind: str, spec: Mapping[str, Any], ctx: Any, *, source: str | None = None) -> Any:
+    """Build a component from a scene entry ``{type: name, ...params}``."""
+    if not isinstance(spec, Mapping) or "type" not in spec:
+        raise BadInput(source, kind, "must be a mapping with a 'type' key")
+    params = {k: v for k, v in spec.items() if k != "type"}
+    make = factory(kind, spec["type"], source=source)
+    try:
+        return make(params, ctx)
+    except BadInput as exc:
+        raise exc.located(source, prefix=kind) from None
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Parameter parsing
+# ----------------------------------------------------------------------------------------------------------
+
+P = TypeVar("P")
+
+
+def _check_value(value: Any, tp: Any, where: str) -> Any:
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+    if tp is Any:
+        return value
+    if origin in (typing.Union, types.UnionType):
+        errors = []
+        for alt in args:
+            try:
+                return _check_value(value, alt, where)
+            except BadInput as exc:
+                errors.append(exc.message)
+        raise BadInput(None, where, f"got {value!r}, expected one of: " + " | ".join(_type_name(a) for a in args))
+    if tp is type(None):
+        if value is None:
+            return None
+        raise BadInput(None, where, f"expected null, got {value!r}")
+    if origin is typing.Literal:
+        if value in args:
+            return value
+        raise BadInput(None, where, f"got {value!r}; allowed: {', '.join(map(repr, args))}")
+    if tp is bool:
+        if isinstance(value, bool):
+            return value
+        raise BadInput(None, where, f"expected true or false, got {value!r}")
+    if tp is int:
+        if isinstance(value, int) and not isinstance(value, bool):
+            return value
+        if isinstance(value, float) and value.is_integer():
+            return int(value)
+        raise BadInput(None, where, f"expected an integer, got {value!r}")
+    if tp is float:
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            v = float(value)
+            if not math.isfinite(v):
+                raise BadInput(None, where, f"must be finite, got {value!r}")
+            return v
+        raise BadInput(None, where, f"expected a number, got {value!r}")
+    if tp is str:
+        if isinstance(value, str):
+            return value
+        raise BadInput(None, where, f"expected a string, got {value!r}")
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise BadInput(None, where, f"expected a list, got {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_check_value(v, args[0], f"{where}[{i}]") for i, v in enumerate(value))
+        if len(value) != len(args):
+            raise BadInput(None, where, f"expected a list of {len(args)} values, got {len(value)}")
+        return tuple(_check_value(v, a, f"{where}[{i}]") for i, (v, a) in enumerate(zip(value, args, strict=True)))
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, Mapping):
+            raise BadInput(None, where, f"expected a mapping, got {value!r}")
+        return parse_params(tp, value, prefix=where)
+    if origin is dict or tp is dict:
+        if not isinstance(value, Mapping):
+            raise BadInput(None, where, f"expected a mapping, got {value!r}")
+        return dict(value)
+    return value
+
+
+def _type_name(tp: Any) -> str:
+    return getattr(tp, "__name__", str(tp))
+
+
+def parse_params(cls: type[P], mapping: Mapping[str, Any] | None, *, prefix: str = "") -> P:
+    """Build the frozen dataclass ``cls`` from a mapping, checking names and types.
+
+    Unknown keys name the known ones; values are checked against the annotations (int, float, bool, str,
+    Literal, tuple[...], nested dataclasses, Optional). A dataclass may validate ranges in __post_init__
+    by raising ValueError("field: message"), which becomes a BadInput for that field.
+    """
+    mapping = mapping or {}
+    if not isinstance(mapping, Mapping):
+        raise BadInput(None, prefix or None, f"expected a mapping, got {mapping!r}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}  # type: ignore[arg-type]
+    kwargs: dict[str, Any] = {}
+    for key, value in mapping.items():
+        where = f"{prefix}.{key}" if prefix else str(key)
+        if key not in fields:
+            close = difflib.get_close_matches(str(key), list(fields), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise BadInput(None, where, f"unknown parameter{hint}; known: {', '.join(fields)}")
+        kwargs[key] = _check_value(value, hints[key], where)
+    try:
+        return cls(**kwargs)
+    except ValueError as exc:
+        text = str(exc)
+        name, _, msg = text.partition(": ")
+        if name in fields and msg:
+            raise BadInput(None, f"{prefix}.{name}" if prefix else name, msg) from None
+        raise BadInput(None, prefix or None, text) from None
+    except TypeError as exc:
+        raise BadInput(None, prefix or None, str(exc)) from None
+
+
+def require(cond: bool, name: str, message: str) -> None:
+    """For __post_init__ range checks: ``require(self.n > 0, "n", "must be positive")``."""
+    if not cond:
+        raise ValueError(f"{name}: {message}")
