@@ -1,0 +1,1 @@
+"""Sub-commands of ``gridnav``: one module each, with ``register(subparsers)`` and ``run(args) -> int``."""
