@@ -188,7 +188,7 @@ def resample(grid: OccupancyGrid, resolution: float) -> OccupancyGrid:
         out = np.zeros((h, w), np.float32)
         np.maximum.at(out, (rows[:, None], cols[None, :]), grid.prob)
     else:
-        rows = np.minimum((( np.arange(h) + 0.5) * resolution / grid.resolution).astype(int), grid.height - 1)
+        rows = np.minimum(((np.arange(h) + 0.5) * resolution / grid.resolution).astype(int), grid.height - 1)
         cols = np.minimum(((np.arange(w) + 0.5) * resolution / grid.resolution).astype(int), grid.width - 1)
         out = grid.prob[rows[:, None], cols[None, :]]
     return OccupancyGrid(out, resolution, grid.origin)
@@ -212,7 +212,9 @@ def _read_image(path: Path, yaml_path: Path) -> np.ndarray:
     except FileNotFoundError:
         raise BadInput(str(yaml_path), "image", f"image file {path} does not exist") from None
     except (UnidentifiedImageError, OSError, ValueError) as exc:
-        raise BadInput(str(yaml_path), "image", f"{path} is not a readable image ({exc.__class__.__name__})") from None
+        raise BadInput(
+            str(yaml_path), "image", f"{path} is not a readable image ({exc.__class__.__name__})"
+        ) from None
 
 
 def _number(doc: dict, key: str, src: str, *, positive: bool = False, unit: bool = False) -> float:
@@ -290,7 +292,9 @@ def load_ros_map(yaml_path: str | Path) -> OccupancyGrid:
     if raw.ndim == 3:
         raw, alpha = raw[..., 0], raw[..., 1]
     if raw.shape[0] > 20000 or raw.shape[1] > 20000:
-        raise BadInput(src, "image", f"image of {raw.shape[1]} x {raw.shape[0]} px is too large (limit 20000)")
+        raise BadInput(
+            src, "image", f"image of {raw.shape[1]} x {raw.shape[0]} px is too large (limit 20000)"
+        )
     v = raw[::-1, :]  # row 0 becomes the bottom
     if alpha is not None:
         alpha = alpha[::-1, :]

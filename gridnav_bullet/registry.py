@@ -78,7 +78,9 @@ def names(kind: str) -> list[str]:
     return sorted(builtin | set(_REGISTERED[kind]) | set(_entry_points(kind)))
 
 
-def factory(kind: str, name: str, *, source: str | None = None, field: str | None = None) -> Callable[..., Any]:
+def factory(
+    kind: str, name: str, *, source: str | None = None, field: str | None = None
+) -> Callable[..., Any]:
     """The factory for ``kind``/``name``; a BadInput naming the choices when there is none."""
     if kind not in KINDS:
         raise ValueError(f"unknown component kind {kind!r}")
@@ -93,7 +95,9 @@ def factory(kind: str, name: str, *, source: str | None = None, field: str | Non
         close = difflib.get_close_matches(str(name), available, n=1)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
         raise BadInput(
-            source, field or f"{kind}.type", f"unknown {kind} {name!r}{hint}; available: {', '.join(available)}"
+            source,
+            field or f"{kind}.type",
+            f"unknown {kind} {name!r}{hint}; available: {', '.join(available)}",
         )
     module, attr = spec.split(":")
     return getattr(importlib.import_module(module), attr)
@@ -130,7 +134,9 @@ def _check_value(value: Any, tp: Any, where: str) -> Any:
                 return _check_value(value, alt, where)
             except BadInput as exc:
                 errors.append(exc.message)
-        raise BadInput(None, where, f"got {value!r}, expected one of: " + " | ".join(_type_name(a) for a in args))
+        raise BadInput(
+            None, where, f"got {value!r}, expected one of: " + " | ".join(_type_name(a) for a in args)
+        )
     if tp is type(None):
         if value is None:
             return None
@@ -167,7 +173,9 @@ def _check_value(value: Any, tp: Any, where: str) -> Any:
             return tuple(_check_value(v, args[0], f"{where}[{i}]") for i, v in enumerate(value))
         if len(value) != len(args):
             raise BadInput(None, where, f"expected a list of {len(args)} values, got {len(value)}")
-        return tuple(_check_value(v, a, f"{where}[{i}]") for i, (v, a) in enumerate(zip(value, args, strict=True)))
+        return tuple(
+            _check_value(v, a, f"{where}[{i}]") for i, (v, a) in enumerate(zip(value, args, strict=True))
+        )
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, Mapping):
             raise BadInput(None, where, f"expected a mapping, got {value!r}")
