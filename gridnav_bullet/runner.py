@@ -1,0 +1,640 @@
+"""The run loop: the only code that steps physics and owns the (simulated) clock.
+
+Per control step (default 20 Hz): read wheel odometry -> localizer.predict; every lidar period (10 Hz) a scan
+-> localizer.correct; estimate -> controller.step -> command -> robot; physics steps (240 Hz) with a contact
+check after each; the true clearance of the body once per control step; scheduled events; everything logged.
+A controller's "replan" marks the scan's new points in the robot's map (through the ESTIMATED pose), refines
+the updated map and plans again from the estimate. Outcomes are decided in one place, :func:`_outcome_of`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+import time
+import traceback
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import __version__, paths
+from .errors import BadInput
+from .events import EventScheduler, FaultState, keep_clear_circle
+from .geometry import Pose2, wrap_angle
+from .grid import OccupancyGrid
+from .interfaces import (
+    Command,
+    Event,
+    GoalBlocked,
+    Localizer,
+    Odometry,
+    ParticleSource,
+    PlanningError,
+    StartBlocked,
+    TruthAware,
+)
+from .interfaces import Path as PlanPath
+from .registry import KINDS, parse_params
+from .scene import EventSpec, Scene, component_rng, resolve_path
+
+OUTCOMES = ("reached", "collision", "timeout", "no_path", "stuck", "missed", "aborted")
+
+#: a scan point within this distance (m) of an obstacle already in the map re-observes it; only points
+#: farther away are added to the map on a replan (see docs/architecture.md, "Map updates")
+REOBSERVED_DISTANCE = 0.1
+#: hard bound on replans per run, whatever the controller's own bounds
+MAX_REPLANS = 60
+
+
+@dataclass(frozen=True)
+class RunMetrics:
+    """Figures of one run. Times in s, lengths in m. contacts: physics steps with a contact between the
+    robot and anything but the floor. loc_error_*: position error of the estimate against the truth."""
+
+    sim_time: float = 0.0
+    wall_time: float = 0.0
+    real_time_factor: float = 0.0
+    path_length: float = 0.0
+    planned_length: float = 0.0
+    min_clearance: float = math.inf
+    contacts: int = 0
+    loc_error_mean: float = 0.0
+    loc_error_rms: float = 0.0
+    loc_error_max: float = 0.0
+    heading_error_max: float = 0.0
+    commands_issued: int = 0
+    replans: int = 0
+    stops: int = 0
+    plan_time: float = 0.0
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """What :func:`run` returns: the outcome (one of OUTCOMES) with its reason, the metrics and the log."""
+
+    scene: str
+    seed: int
+    stack: str
+    outcome: str
+    reason: str
+    metrics: RunMetrics
+    log_path: Path | None
+    components: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def reached(self) -> bool:
+        return self.outcome == "reached"
+
+    def line(self) -> str:
+        m = self.metrics
+        clear = f"{m.min_clearance:.2f} m" if math.isfinite(m.min_clearance) else "n/a"
+        parts = [
+            f"{self.outcome}" + (f" ({self.reason})" if self.reason and not self.reached else ""),
+            f"scene {self.scene}",
+            f"seed {self.seed}",
+            f"time {m.sim_time:.1f} s",
+            f"path {m.path_length:.2f} m",
+            f"min clearance {clear}",
+            f"contacts {m.contacts}",
+            f"loc error mean {m.loc_error_mean:.3f} m max {m.loc_error_max:.3f} m",
+            f"replans {m.replans}",
+            f"{m.real_time_factor:.0f}x real time",
+        ]
+        if self.log_path is not None:
+            parts.append(f"log {self.log_path}")
+        return " | ".join(parts)
+
+
+class RunAborted(Exception):
+    """Raised out of :func:`run` after the log was finished with outcome ``aborted``."""
+
+
+def default_log_path(scene: Scene, seed: int, out_dir: Path | None = None) -> Path:
+    stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S-%f")
+    base = Path(out_dir) if out_dir is not None else paths.REPO_DIR / "logs"
+    return base / scene.name / f"seed{seed}-{scene.body.stack}-{stamp}.mcap"
+
+
+def run(
+    scene: Scene,
+    *,
+    seed: int | None = None,
+    log_path: Path | str | None = None,
+    out_dir: Path | str | None = None,
+    record: bool = True,
+    gui: bool = False,
+    components: Mapping[str, Any] | None = None,
+    overwrite: bool = False,
+) -> RunResult:
+    """Run a scene to its end and return the result.
+
+    seed: overrides the scene's seed (every random stream derives from it). log_path / out_dir: where the
+    MCAP log goes (default logs/<scene>/seed<N>-<stack>-<utc>.mcap). components: objects of your own that
+    satisfy the protocols, by kind ("planner": MyPlanner(), ...), used instead of the scene's entries.
+    """
+    runner = _Runner(
+        scene, seed=scene.seed if seed is None else int(seed), gui=gui, components=components or {}
+    )
+    path: Path | None = None
+    if record:
+        path = (
+            Path(log_path)
+            if log_path is not None
+            else default_log_path(scene, runner.seed, out_dir and Path(out_dir))
+        )
+    return runner.execute(path, overwrite=overwrite)
+
+
+class _Runner:
+    def __init__(self, scene: Scene, *, seed: int, gui: bool, components: Mapping[str, Any]) -> None:
+        for kind in components:
+            if kind not in KINDS:
+                raise BadInput("<code>", f"components.{kind}", f"unknown kind; kinds: {', '.join(KINDS)}")
+        self.scene = scene
+        self.seed = seed
+        self.gui = gui
+        self.user_components = dict(components)
+        body = scene.body
+        self.rates = body.rates
+        self.steps_per_control = int(round(self.rates.physics / self.rates.control))
+        self.controls_per_scan = int(round(self.rates.control / self.rates.lidar))
+        self.dt_control = 1.0 / self.rates.control
+        self.events: list[Event] = []
+        self.rec: Any = None
+
+    # --- set-up -------------------------------------------------------------------------------------------
+    def _build_sim(self) -> None:
+        from .sim.lidar import Lidar, LidarParams
+        from .sim.robot import DriveParams, Robot
+        from .sim.world import World, WorldParams
+
+        scene, body = self.scene, self.scene.body
+        drive = parse_params(DriveParams, body.robot.drive, prefix="robot.drive")
+        lidar_p = parse_params(LidarParams, body.robot.lidar, prefix="robot.lidar")
+        self.lidar_params = lidar_p
+        world_params = WorldParams(
+            timestep=1.0 / self.rates.physics, wall_height=body.world.wall_height, gui=self.gui
+        )
+        self.world = World(
+            scene.world_rects(known_only=False),
+            scene.truth_source_grid(),
+            world_params,
+            grid_threshold=body.world.map_occupied,
+        )
+        urdf = resolve_path(body.robot.urdf, scene.base_dir)
+        self.robot = Robot(self.world, urdf, scene.start, drive, component_rng(self.seed, "robot"))
+        self.lidar = Lidar(self.world, self.robot, lidar_p, component_rng(self.seed, "lidar"))
+        self.geometry = self.robot.geometry
+
+    def _build_components(self) -> dict[str, Any]:
+        comps: dict[str, Any] = {}
+        for kind in KINDS:
+            if kind in self.user_components:
+                comps[kind] = self.user_components[kind]
+            else:
+                comps[kind] = self.scene.build(kind, robot=self.geometry, seed=self.seed)
+        return comps
+
+    def _metadata(self, comps: Mapping[str, Any]) -> dict[str, str]:
+        import mcap
+        import pybullet  # noqa: F401
+
+        body = self.scene.body
+        return {
+            "scene": self.scene.name,
+            "scene_file": self.scene.source,
+            "seed": str(self.seed),
+            "stack": body.stack,
+            "localizer": self._type_name("localizer", comps),
+            "planner": self._type_name("planner", comps),
+            "controller": self._type_name("controller", comps),
+            "refiner": self._type_name("refiner", comps),
+            "parameters": json.dumps({k: self.scene.component(k) for k in KINDS}, sort_keys=True),
+            "rates": json.dumps(asdict(self.rates)),
+            "goal": json.dumps(list(body.goal)),
+            "goal_tolerance": str(body.goal_tolerance),
+            "start": json.dumps(list(body.start)),
+            "robot_half_extent": json.dumps(list(self.geometry.half_extent)),
+            "gridnav_bullet": __version__,
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+            "mcap": getattr(mcap, "__version__", "unknown"),
+            "pybullet": _pybullet_version(),
+            "started_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+        }
+
+    def _type_name(self, kind: str, comps: Mapping[str, Any]) -> str:
+        if kind in self.user_components:
+            return f"{type(comps[kind]).__module__}.{type(comps[kind]).__qualname__}"
+        return str(self.scene.component(kind).get("type", "?"))
+
+    # --- the loop -----------------------------------------------------------------------------------------
+    def execute(self, log_path: Path | None, *, overwrite: bool) -> RunResult:
+        wall0 = time.perf_counter()
+        self._build_sim()
+        try:
+            comps = self._build_components()
+            self.comps = comps
+            if log_path is not None:
+                from .recording.writer import RunRecorder
+
+                log_path.parent.mkdir(parents=True, exist_ok=True)
+                try:
+                    self.rec = RunRecorder(
+                        log_path,
+                        metadata=self._metadata(comps),
+                        scene_text=self.scene.to_yaml(),
+                        overwrite=overwrite,
+                    )
+                except FileExistsError:
+                    raise BadInput(str(log_path), None, "log file exists (use --overwrite)") from None
+            self.log_path = log_path
+            try:
+                outcome, reason = self._loop(comps)
+            except KeyboardInterrupt:
+                self._abort("interrupted (Ctrl-C)", traceback.format_exc())
+                raise
+            except Exception as exc:
+                self._abort(f"{type(exc).__name__}: {exc}", traceback.format_exc())
+                raise
+            metrics = self._metrics(wall0)
+            result = RunResult(
+                self.scene.name,
+                self.seed,
+                self.scene.body.stack,
+                outcome,
+                reason,
+                metrics,
+                log_path,
+                {k: self._type_name(k, comps) for k in KINDS},
+            )
+            if self.rec is not None:
+                self.rec.event(
+                    Event(
+                        self.t,
+                        "outcome",
+                        f"{outcome}: {reason}" if reason else outcome,
+                        "info" if outcome == "reached" else "error",
+                        {"outcome": outcome, "reason": reason},
+                    )
+                )
+                self.rec.finish({"outcome": outcome, "reason": reason, "metrics": _jsonable(asdict(metrics))})
+            return result
+        finally:
+            self.world.close()
+
+    def _abort(self, reason: str, tb: str) -> None:
+        if self.rec is None:
+            return
+        t = getattr(self, "t", 0.0)
+        self.rec.event(Event(t, "aborted", reason, "error", {"traceback": tb}))
+        try:
+            metrics = _jsonable(asdict(self._metrics(None)))
+        except Exception:  # the metrics themselves may be what broke
+            metrics = {}
+        self.rec.finish({"outcome": "aborted", "reason": reason, "metrics": metrics})
+
+    def _emit(self, ev: Event) -> None:
+        self.events.append(ev)
+        if self.rec is not None:
+            self.rec.event(ev)
+
+    def _loop(self, comps: Mapping[str, Any]) -> tuple[str, str]:
+        scene, body = self.scene, self.scene.body
+        localizer: Localizer = comps["localizer"]
+        planner, controller, refiner = comps["planner"], comps["controller"], comps["refiner"]
+        rec = self.rec
+        goal = scene.goal
+        self.t = 0.0
+        self.true_xy: list[tuple[float, float]] = []
+        self.errors: list[float] = []
+        self.heading_errors: list[float] = []
+        self.min_clearance = math.inf
+        self.contact_steps = 0
+        self.issued = 0
+        self.replans = 0
+        self.stops = 0
+        self.plan_time = 0.0
+        self.planned_length = 0.0
+        self.faults = FaultState()
+
+        prior = scene.prior_map(component_rng(self.seed, "prior"))
+        self.map_prob = prior
+        refined = refiner.refine(prior)
+        self.refined = refined
+        truth0 = self.robot.true_pose()
+        localizer.reset(truth0, refined, 0.0)
+        if isinstance(localizer, TruthAware):
+            localizer.observe_truth(truth0, 0.0)
+        if rec is not None:
+            rec.grid("/map/truth", 0.0, scene.truth_map())
+            rec.grid("/map/prior", 0.0, prior)
+            rec.grid("/map/refined", 0.0, refined)
+
+        scheduler = EventScheduler(
+            body.events,
+            self.geometry.circumradius,
+            spawn=self._spawn,
+            start_fault=self._start_fault,
+            end_fault=self._end_fault,
+        )
+        est = localizer.estimate()
+        status = self._plan(planner, controller, refined, est.pose, goal, first=True)
+        if status is not None:
+            return status
+
+        n_steps = int(math.ceil(body.time_limit * self.rates.control))
+        last_cmd: Command | None = None
+        scan = None
+        for k in range(n_steps + 1):
+            t = k * self.dt_control
+            self.t = t
+            truth = self.robot.true_pose()
+            for ev in scheduler.poll(t, truth):
+                self._emit(ev)
+            odom = self._odometry(t)
+            localizer.predict(odom)
+            if isinstance(localizer, TruthAware):
+                localizer.observe_truth(truth, t)
+            scan = self.lidar.scan(t) if k % self.controls_per_scan == 0 else None
+            if scan is not None:
+                localizer.correct(scan)
+            est = localizer.estimate()
+            self._record_state(t, truth, est, odom, scan, localizer)
+
+            out = controller.step(est, scan, t)
+            for ev in out.events:
+                self._emit(ev)
+            if out.tunnel is not None and rec is not None:
+                rec.tunnel(t, out.tunnel)
+            cmd = out.command
+            if out.status == "done":
+                self._apply(Command.stop(), t, issued=last_cmd != Command.stop())
+                d = truth.distance_to(goal)
+                if d <= body.goal_tolerance:
+                    return "reached", ""
+                return "missed", (
+                    f"the controller finished at the estimated goal but the true pose is {d:.2f} m "
+                    f"away (tolerance {body.goal_tolerance:g} m)"
+                )
+            if out.status == "stuck":
+                self._apply(Command.stop(), t, issued=True)
+                return "stuck", out.reason or "controller gave up"
+            if out.status == "replan":
+                self.stops += 1
+                self._apply(Command.stop(), t, issued=last_cmd != Command.stop())
+                last_cmd = Command.stop()
+                self._settle()
+                result = self._replan(planner, controller, refiner, localizer, goal, out.reason)
+                if result is not None:
+                    return result
+                continue
+            self._apply(cmd, t, issued=out.issued)
+            last_cmd = cmd
+            if self._physics():
+                truth = self.robot.true_pose()
+                return "collision", f"contact with an obstacle at ({truth.x:.2f}, {truth.y:.2f})"
+        return (
+            "timeout",
+            f"time limit {body.time_limit:g} s reached {self.robot.true_pose().distance_to(goal):.2f} m from the goal",
+        )
+
+    # --- pieces of the loop ---------------------------------------------------------------------------
+    def _odometry(self, t: float) -> Odometry:
+        odom = self.robot.read_odometry(t)
+        if self.faults.odometry_bias != 0.0:
+            # a heading-rate bias integrated into the reported odometry pose
+            self._odom_bias_angle = (
+                getattr(self, "_odom_bias_angle", 0.0) + self.faults.odometry_bias * self.dt_control
+            )
+        a = getattr(self, "_odom_bias_angle", 0.0)
+        if a != 0.0:
+            odom = Odometry(
+                odom.stamp,
+                Pose2(odom.pose.x, odom.pose.y, float(wrap_angle(odom.pose.theta + a))),
+                odom.v,
+                odom.omega + self.faults.odometry_bias,
+            )
+        return odom
+
+    def _apply(self, cmd: Command, t: float, *, issued: bool) -> None:
+        self.robot.apply(cmd, self.dt_control)
+        if issued:
+            self.issued += 1
+        if self.rec is not None:
+            self.rec.cmd_vel(t, cmd, issued)
+
+    def _physics(self) -> bool:
+        """Step physics for one control period; True on a contact (and stop_on_collision)."""
+        hit = False
+        for _ in range(self.steps_per_control):
+            if self.faults.push_force is not None:
+                self.robot.push(self.faults.push_force)
+            self.world.step()
+            if self.robot.contacts() > 0:
+                self.contact_steps += 1
+                hit = True
+        clearance = self.robot.min_clearance()
+        self.min_clearance = min(self.min_clearance, clearance)
+        if self.rec is not None:
+            v, _ = self.robot.true_velocity()
+            self.rec.metrics(self.t + self.dt_control, clearance, int(hit), abs(v))
+        return hit and self.scene.body.stop_on_collision
+
+    def _settle(self) -> None:
+        """After a stop command, step physics until the base has (nearly) stopped, at most 1 s."""
+        for _ in range(int(self.rates.control)):
+            v, w = self.robot.true_velocity()
+            if abs(v) < 0.02 and abs(w) < 0.05:
+                break
+            self.robot.apply(Command.stop(), self.dt_control)
+            if self._physics():
+                break
+
+    def _record_state(
+        self, t: float, truth: Pose2, est: Any, odom: Odometry, scan: Any, localizer: Any
+    ) -> None:
+        self.true_xy.append((truth.x, truth.y))
+        err = truth.distance_to(est.pose)
+        self.errors.append(err)
+        self.heading_errors.append(abs(float(wrap_angle(truth.theta - est.pose.theta))))
+        rec = self.rec
+        if rec is None:
+            return
+        rec.transforms(t, est.pose, truth, self.lidar_params_pose())
+        rec.pose_true(t, truth)
+        rec.pose_estimate(t, est)
+        rec.odom(t, odom)
+        if hasattr(rec, "localization_error"):
+            rec.localization_error(t, err, self.heading_errors[-1])
+        if scan is not None:
+            rec.scan(t, scan)
+            if isinstance(localizer, ParticleSource):
+                poses, weights = localizer.particles()
+                rec.particles(t, poses, weights)
+        if est.lost and not getattr(self, "_lost_reported", False):
+            self._emit(Event(t, "localizer_lost", "the localizer reports it has lost the robot", "warning"))
+            self._lost_reported = True
+        elif not est.lost and getattr(self, "_lost_reported", False):
+            self._emit(Event(t, "localizer_recovered", "the localizer has found the robot again", "info"))
+            self._lost_reported = False
+
+    def lidar_params_pose(self) -> Pose2:
+        return Pose2(*self.lidar_params.frame_offset)
+
+    def _plan(
+        self, planner: Any, controller: Any, grid: OccupancyGrid, start: Pose2, goal: Pose2, *, first: bool
+    ) -> tuple[str, str] | None:
+        t0 = time.perf_counter()
+        try:
+            path: PlanPath = planner.plan(grid, start, goal)
+        except PlanningError as exc:
+            self.plan_time += time.perf_counter() - t0
+            what = (
+                "start"
+                if isinstance(exc, StartBlocked)
+                else "goal"
+                if isinstance(exc, GoalBlocked)
+                else "search"
+            )
+            self._emit(
+                Event(
+                    self.t,
+                    "no_path",
+                    f"planning failed ({what}): {exc}",
+                    "error",
+                    {"error": type(exc).__name__, "expansions": exc.expansions},
+                )
+            )
+            return exc.outcome, f"{type(exc).__name__}: {exc}"
+        self.plan_time += time.perf_counter() - t0
+        self.planned_length += path.length if first else 0.0
+        self._emit(
+            Event(
+                self.t,
+                "plan" if first else "replan",
+                f"{'planned' if first else 'replanned'} {len(path.nodes)} nodes, {path.length:.2f} m",
+                "info",
+                {
+                    "nodes": len(path.nodes),
+                    "length": path.length,
+                    "expansions": path.expansions,
+                    "precision": path.precision,
+                },
+            )
+        )
+        if self.rec is not None:
+            self.rec.plan(self.t, path)
+        controller.follow(path, grid)
+        return None
+
+    def _replan(
+        self, planner: Any, controller: Any, refiner: Any, localizer: Any, goal: Pose2, reason: str
+    ) -> tuple[str, str] | None:
+        self.replans += 1
+        if self.replans > MAX_REPLANS:
+            return "stuck", f"more than {MAX_REPLANS} replans"
+        est = localizer.estimate()
+        scan = self.lidar.scan(self.t)
+        pts = scan.points_in_map(est.pose)
+        if len(pts):
+            clear = self.map_prob.clearance_at(pts)
+            pts = pts[clear > REOBSERVED_DISTANCE]
+        self.map_prob = self.map_prob.mark_points(pts, 1.0)
+        self.refined = refiner.refine(self.map_prob)
+        self._emit(
+            Event(
+                self.t,
+                "map_updated",
+                f"{len(pts)} new lidar points added to the map ({reason})",
+                "info",
+                {"points": int(len(pts))},
+            )
+        )
+        if self.rec is not None:
+            self.rec.grid("/map/updated", self.t, self.refined)
+        return self._plan(planner, controller, self.refined, est.pose, goal, first=False)
+
+    # --- faults and events ----------------------------------------------------------------------------
+    def _spawn(self, spec: EventSpec, t: float) -> int:
+        keep = [keep_clear_circle(self.robot.true_pose(), self.geometry.circumradius)]
+        if spec.type == "moving_obstacle":
+            return self.world.spawn_moving_box(spec.rect, spec.velocity)
+        return self.world.spawn_box(spec.rect, keep_clear=keep)
+
+    def _start_fault(self, spec: EventSpec, t: float) -> None:
+        kind = spec.type
+        if kind == "lidar_blackout":
+            self.lidar.set_fault(blackout=True)
+        elif kind == "beam_dropout":
+            self.lidar.set_fault(dropout=spec.value)
+        elif kind == "spurious_returns":
+            self.lidar.set_fault(spurious=spec.value)
+        elif kind == "wheel_slip":
+            self.robot.set_wheel_friction(spec.value)
+        elif kind == "odometry_bias":
+            self.faults.odometry_bias = spec.value
+        elif kind == "kidnap":
+            assert spec.pose is not None
+            self.robot.teleport(Pose2(*spec.pose))
+        elif kind == "push":
+            self.faults.push_force = (spec.value, 0.0) if spec.velocity is None else tuple(spec.velocity)  # type: ignore[assignment]
+
+    def _end_fault(self, spec: EventSpec, t: float) -> None:
+        kind = spec.type
+        if kind == "lidar_blackout":
+            self.lidar.set_fault(blackout=False)
+        elif kind == "beam_dropout":
+            self.lidar.set_fault(dropout=self.lidar_params.dropout)
+        elif kind == "spurious_returns":
+            self.lidar.set_fault(spurious=0.0)
+        elif kind == "wheel_slip":
+            self.robot.set_wheel_friction(1.0)
+        elif kind == "odometry_bias":
+            self.faults.odometry_bias = 0.0
+        elif kind == "push":
+            self.faults.push_force = None
+
+    # --- metrics --------------------------------------------------------------------------------------
+    def _metrics(self, wall0: float | None) -> RunMetrics:
+        xy = np.asarray(getattr(self, "true_xy", []), dtype=float).reshape(-1, 2)
+        length = float(np.sum(np.linalg.norm(np.diff(xy, axis=0), axis=1))) if len(xy) > 1 else 0.0
+        err = np.asarray(getattr(self, "errors", []), dtype=float)
+        herr = np.asarray(getattr(self, "heading_errors", []), dtype=float)
+        sim_time = getattr(self, "t", 0.0)
+        wall = time.perf_counter() - wall0 if wall0 is not None else 0.0
+        return RunMetrics(
+            sim_time=sim_time,
+            wall_time=wall,
+            real_time_factor=sim_time / wall if wall > 0 else 0.0,
+            path_length=length,
+            planned_length=getattr(self, "planned_length", 0.0),
+            min_clearance=getattr(self, "min_clearance", math.inf),
+            contacts=getattr(self, "contact_steps", 0),
+            loc_error_mean=float(err.mean()) if err.size else 0.0,
+            loc_error_rms=float(np.sqrt(np.mean(err**2))) if err.size else 0.0,
+            loc_error_max=float(err.max()) if err.size else 0.0,
+            heading_error_max=float(herr.max()) if herr.size else 0.0,
+            commands_issued=getattr(self, "issued", 0),
+            replans=getattr(self, "replans", 0),
+            stops=getattr(self, "stops", 0),
+            plan_time=getattr(self, "plan_time", 0.0),
+        )
+
+
+def _jsonable(d: dict[str, Any]) -> dict[str, Any]:
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+
+
+def _pybullet_version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("pybullet")
+    except Exception:
+        return "unknown"
