@@ -1,0 +1,287 @@
+"""The differential-drive robot: URDF body, wheel velocity control, wheel odometry and ground truth.
+
+Frames: ``map`` (pybullet world), ``base_link`` = the URDF base link's origin (on the floor, centre of the
+footprint, x forward), ``odom`` = the frame wheel odometry integrates in; it coincides with ``map`` at the
+start, so odometry starts at the start pose. Units: m, s, rad.
+
+The URDF is the single source of geometry: wheel radius, track and the footprint are read through pybullet
+by joint name. Only :meth:`World.step` advances physics; this class sets motor targets and reads state.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pybullet
+
+from ..errors import BadInput
+from ..geometry import Pose2, wrap_angle
+from ..interfaces import Command, Odometry, RobotGeometry
+from ..registry import require
+from .world import World
+
+#: The URDF shipped with the package's repository.
+DEFAULT_URDF = Path(__file__).resolve().parents[2] / "urdf" / "diffbot.urdf"
+# implicit cylinders roll smoothly (the default turns URDF cylinders into convex meshes)
+URDF_FLAGS = pybullet.URDF_USE_INERTIA_FROM_FILE | pybullet.URDF_USE_IMPLICIT_CYLINDER
+WHEEL_TORQUE = 20.0  # N m, motor limit of each wheel's velocity controller
+# Effective track / URDF track, measured for urdf/diffbot.urdf on square drives at 0.5 to 2 rad/s
+# (docs/simulation.md): 0.9999 to 1.0000. The implicit-cylinder wheels touch the floor at one point, so
+# there is no measurable tyre scrub and the nominal track is the calibrated one.
+CALIBRATED_TRACK_SCALE = 1.0
+
+
+@dataclass(frozen=True)
+class DriveParams:
+    """Drive limits and the wheel-odometry error model.
+
+    max_speed (m/s), max_omega (rad/s): command limits. max_accel (m/s^2), max_alpha (rad/s^2): how fast the
+    wheel targets follow a new command. encoder_noise: std of a multiplicative error on each wheel's angle
+    increment. slip: std of an extra multiplicative slip on each increment (odometry only). track_scale:
+    effective track / URDF track used by the odometry (scrub calibration). left_joint, right_joint: URDF
+    joint names of the wheels.
+    """
+
+    max_speed: float = 0.6
+    max_omega: float = 2.0
+    max_accel: float = 1.0
+    max_alpha: float = 3.0
+    encoder_noise: float = 0.0
+    slip: float = 0.0
+    track_scale: float = CALIBRATED_TRACK_SCALE
+    left_joint: str = "left_wheel_joint"
+    right_joint: str = "right_wheel_joint"
+
+    def __post_init__(self) -> None:
+        for name in ("max_speed", "max_omega", "max_accel", "max_alpha"):
+            value = getattr(self, name)
+            require(value > 0.0, name, f"must be positive, got {value}")
+        require(
+            0.0 <= self.encoder_noise < 0.5,
+            "encoder_noise",
+            f"must be within [0, 0.5), got {self.encoder_noise}",
+        )
+        require(0.0 <= self.slip < 0.5, "slip", f"must be within [0, 0.5), got {self.slip}")
+        require(
+            0.5 <= self.track_scale <= 2.0, "track_scale", f"must be within [0.5, 2], got {self.track_scale}"
+        )
+        require(self.left_joint != self.right_joint, "right_joint", "must differ from left_joint")
+
+
+@dataclass(frozen=True)
+class _Ramp:
+    """The accel-limited body velocity the wheel targets follow (m/s, rad/s)."""
+
+    v: float = 0.0
+    omega: float = 0.0
+
+
+def _toward(current: float, target: float, max_change: float) -> float:
+    return current + min(max(target - current, -max_change), max_change)
+
+
+class Robot:
+    """A two-wheeled base loaded from a URDF into a :class:`World`.
+
+    start: the base_link pose in map at which the robot is placed (on the floor). rng: draws the encoder
+    noise and slip of the odometry.
+    """
+
+    def __init__(
+        self,
+        world: World,
+        urdf_path: Path,
+        start: Pose2,
+        params: DriveParams,
+        rng: np.random.Generator,
+    ) -> None:
+        self.world = world
+        self.params = params
+        self._rng = rng
+        self._c = world.client
+        self.body_id = self._load(Path(urdf_path), start)
+        self._left = self._joint_index(params.left_joint, "left_joint")
+        self._right = self._joint_index(params.right_joint, "right_joint")
+        self.wheel_radius = self._wheel_radius(self._left)
+        self.track = self._track()
+        self.geometry = self._geometry()
+        world.register_robot(self.body_id)
+        self._ramp = _Ramp()
+        self._set_wheel_targets(0.0, 0.0)
+        self._odom_pose = start
+        self._odom_angles = self._wheel_angles()
+        self._odom_stamp: float | None = None
+
+    # --- loading and geometry -------------------------------------------------------------------------------
+    def _load(self, urdf_path: Path, start: Pose2) -> int:
+        if not urdf_path.is_file():
+            raise BadInput(str(urdf_path), None, "robot URDF file does not exist")
+        orn = self._c.getQuaternionFromEuler([0.0, 0.0, start.theta])
+        # loadURDF places the base link's URDF origin (not its centre of mass) at basePosition
+        body = self._c.loadURDF(str(urdf_path), [start.x, start.y, 0.0], orn, flags=URDF_FLAGS)
+        self._inertial = self._c.getDynamicsInfo(body, -1)[3:5]  # COM frame in the base link frame
+        return body
+
+    def _joint_index(self, name: str, field: str) -> int:
+        for j in range(self._c.getNumJoints(self.body_id)):
+            if self._c.getJointInfo(self.body_id, j)[1].decode() == name:
+                return j
+        raise BadInput(None, field, f"the URDF has no joint named {name!r}")
+
+    def _wheel_radius(self, joint: int) -> float:
+        """Radius of the wheel link's collision cylinder (m)."""
+        shapes = self._c.getCollisionShapeData(self.body_id, joint)
+        cylinders = [s for s in shapes if s[2] == pybullet.GEOM_CYLINDER]
+        if not cylinders:
+            raise BadInput(None, "left_joint", "the wheel link has no collision cylinder")
+        return float(cylinders[0][3][1])  # dimensions: (length, radius, 0)
+
+    def _track(self) -> float:
+        """Distance between the two wheel joints (m), from their positions in the base frame."""
+        left = np.array(self._c.getJointInfo(self.body_id, self._left)[14])
+        right = np.array(self._c.getJointInfo(self.body_id, self._right)[14])
+        return float(np.linalg.norm(left - right))
+
+    def _geometry(self) -> RobotGeometry:
+        shapes = self._c.getCollisionShapeData(self.body_id, -1)
+        boxes = [s for s in shapes if s[2] == pybullet.GEOM_BOX]
+        if not boxes:
+            raise BadInput(None, "urdf", "the base link has no collision box")
+        size = boxes[0][3]  # full extents (m)
+        return RobotGeometry(
+            half_extent=(float(size[0]) / 2.0, float(size[1]) / 2.0),
+            max_speed=self.params.max_speed,
+            max_omega=self.params.max_omega,
+        )
+
+    # --- driving ----------------------------------------------------------------------------------------------
+    def apply(self, cmd: Command, dt: float) -> None:
+        """Clamp the command to the limits, move the ramped velocity toward it by at most max_accel * dt and
+        max_alpha * dt, and set the wheels' VELOCITY_CONTROL targets. dt: seconds since the previous call."""
+        p = self.params
+        v = min(max(float(cmd.v), -p.max_speed), p.max_speed)
+        w = min(max(float(cmd.omega), -p.max_omega), p.max_omega)
+        if not (math.isfinite(v) and math.isfinite(w)):
+            v, w = 0.0, 0.0
+        self._ramp = _Ramp(
+            _toward(self._ramp.v, v, p.max_accel * dt), _toward(self._ramp.omega, w, p.max_alpha * dt)
+        )
+        self._set_wheel_targets(self._ramp.v, self._ramp.omega)
+
+    def wheel_speeds(self, v: float, omega: float) -> tuple[float, float]:
+        """Inverse kinematics: body velocity (m/s, rad/s) -> left, right wheel angular speeds (rad/s)."""
+        half = self.track / 2.0
+        return (v - omega * half) / self.wheel_radius, (v + omega * half) / self.wheel_radius
+
+    def _set_wheel_targets(self, v: float, omega: float) -> None:
+        left, right = self.wheel_speeds(v, omega)
+        self._c.setJointMotorControlArray(
+            self.body_id,
+            [self._left, self._right],
+            pybullet.VELOCITY_CONTROL,
+            targetVelocities=[left, right],
+            forces=[WHEEL_TORQUE, WHEEL_TORQUE],
+        )
+
+    # --- ground truth -----------------------------------------------------------------------------------------
+    def _origin_frame(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """World position and orientation of the base link's URDF origin (pybullet reports the COM frame)."""
+        com_pos, com_orn = self._c.getBasePositionAndOrientation(self.body_id)
+        inv_pos, inv_orn = self._c.invertTransform(*self._inertial)
+        return self._c.multiplyTransforms(com_pos, com_orn, inv_pos, inv_orn)
+
+    def true_pose(self) -> Pose2:
+        """The base_link origin in map (x, y in m; theta = yaw in rad)."""
+        pos, orn = self._origin_frame()
+        yaw = self._c.getEulerFromQuaternion(orn)[2]
+        return Pose2(float(pos[0]), float(pos[1]), float(yaw))
+
+    def true_velocity(self) -> tuple[float, float]:
+        """(v, omega): the base_link origin's forward speed (m/s) and yaw rate (rad/s)."""
+        com_pos, _ = self._c.getBasePositionAndOrientation(self.body_id)
+        lin, ang = (np.array(a) for a in self._c.getBaseVelocity(self.body_id))
+        pos, _ = self._origin_frame()
+        v_origin = lin + np.cross(ang, np.array(pos) - np.array(com_pos))
+        theta = self.true_pose().theta
+        return float(v_origin[0] * math.cos(theta) + v_origin[1] * math.sin(theta)), float(ang[2])
+
+    # --- odometry ---------------------------------------------------------------------------------------------
+    def _wheel_angles(self) -> np.ndarray:
+        """(2,) left, right wheel joint angles (rad)."""
+        states = self._c.getJointStates(self.body_id, [self._left, self._right])
+        return np.array([states[0][0], states[1][0]], dtype=float)
+
+    def _wheel_travel(self, d_angles: np.ndarray) -> np.ndarray:
+        """(2,) distance each wheel's contact point travelled (m), with the encoder and slip errors."""
+        p = self.params
+        error = p.encoder_noise * self._rng.standard_normal(2) + p.slip * self._rng.standard_normal(2)
+        return self.wheel_radius * d_angles * (1.0 + error)
+
+    def read_odometry(self, stamp: float) -> Odometry:
+        """Integrate the wheel angle increments since the previous call (exact arc per call) into the odom
+        pose. v, omega: the increment divided by the time since the previous call (0 on the first call)."""
+        angles = self._wheel_angles()
+        d_left, d_right = self._wheel_travel(angles - self._odom_angles)
+        self._odom_angles = angles
+        ds = 0.5 * (d_left + d_right)
+        dtheta = (d_right - d_left) / (self.track * self.params.track_scale)
+        self._odom_pose = self._integrate_arc(self._odom_pose, ds, dtheta)
+        elapsed = 0.0 if self._odom_stamp is None else stamp - self._odom_stamp
+        self._odom_stamp = stamp
+        v, omega = (ds / elapsed, dtheta / elapsed) if elapsed > 0.0 else (0.0, 0.0)
+        return Odometry(stamp=stamp, pose=self._odom_pose, v=float(v), omega=float(omega))
+
+    @staticmethod
+    def _integrate_arc(pose: Pose2, ds: float, dtheta: float) -> Pose2:
+        """Move along a circular arc of length ds (m) that turns by dtheta (rad)."""
+        if abs(dtheta) < 1e-9:
+            chord = ds
+        else:
+            chord = 2.0 * ds / dtheta * math.sin(dtheta / 2.0)
+        heading = pose.theta + dtheta / 2.0
+        return Pose2(
+            pose.x + chord * math.cos(heading),
+            pose.y + chord * math.sin(heading),
+            float(wrap_angle(pose.theta + dtheta)),
+        )
+
+    # --- contacts and clearance -------------------------------------------------------------------------------
+    def contacts(self) -> int:
+        """Number of contact points (from the last physics step) between the robot and anything but the floor."""
+        points = self._c.getContactPoints(bodyA=self.body_id)
+        return sum(1 for pt in points if pt[2] != self.world.floor_id)
+
+    def min_clearance(self, max_distance: float = 2.0) -> float:
+        """True minimum distance (m) between any robot link and any wall or obstacle; max_distance when
+        nothing is closer; negative when penetrating."""
+        best = max_distance
+        for body in self.world.obstacle_ids:
+            for pt in self._c.getClosestPoints(self.body_id, body, distance=max_distance):
+                best = min(best, pt[8])
+        return float(best)
+
+    # --- faults -----------------------------------------------------------------------------------------------
+    def teleport(self, pose: Pose2) -> None:
+        """Move the body to ``pose`` (base_link in map, on the floor) and stop it. The wheel encoders do not
+        see the move, so odometry (and any localizer) is not told: a kidnap."""
+        orn = self._c.getQuaternionFromEuler([0.0, 0.0, pose.theta])
+        com_pos, com_orn = self._c.multiplyTransforms([pose.x, pose.y, 0.0], orn, *self._inertial)
+        self._c.resetBasePositionAndOrientation(self.body_id, com_pos, com_orn)
+        self._c.resetBaseVelocity(self.body_id, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+
+    def push(self, force_xy: tuple[float, float]) -> None:
+        """Apply a horizontal force (N, map frame) at the centre of mass during the next physics step only."""
+        com_pos, _ = self._c.getBasePositionAndOrientation(self.body_id)
+        self._c.applyExternalForce(
+            self.body_id, -1, [float(force_xy[0]), float(force_xy[1]), 0.0], com_pos, pybullet.WORLD_FRAME
+        )
+
+    def set_wheel_friction(self, mu: float) -> None:
+        """Set both wheels' lateral friction (pybullet multiplies it with the floor's)."""
+        if not (math.isfinite(mu) and mu >= 0.0):
+            raise BadInput(None, "friction", f"must be >= 0, got {mu}")
+        for joint in (self._left, self._right):
+            self._c.changeDynamics(self.body_id, joint, lateralFriction=float(mu))
