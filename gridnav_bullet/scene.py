@@ -471,6 +471,9 @@ def build_scene(
     items = overrides.items() if isinstance(overrides, Mapping) else [parse_override(o) for o in overrides]
     set_keys = []
     for key, value in items:
+        kind, _, rest = key.partition(".")
+        if kind in KINDS and rest == "type" and isinstance(doc.get(kind), dict) and doc[kind].get("type") != value:
+            doc[kind] = {}  # another component type: the old type's parameters mean nothing to it
         _apply_override(doc, key, value)
         set_keys.append(key)
     try:
@@ -554,6 +557,9 @@ def _resolve_map_path(spec: str | None, base_dir: Path, source: str) -> Path | N
 
 def _check_geometry(scene: Scene) -> None:
     src = scene.source
+    mp = scene.map_path()
+    if mp is not None and not mp.is_file():
+        raise BadInput(src, "world.map", f"map file {mp} does not exist")
     try:
         truth = scene.truth_map()
     except BadInput as exc:

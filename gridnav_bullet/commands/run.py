@@ -1,0 +1,103 @@
+"""``gridnav run [SCENE] [--seed N] [--gui] [--out DIR] [--set key=value ...]``: run one scene."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from .. import paths
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "run",
+        help="run a scene in pybullet and write its MCAP log",
+        description=(
+            "Run one scene: the robot drives from the scene's start to its goal with the scene's stack "
+            "(refiner, planner, controller, localizer), and every message goes to an MCAP log. Prints one "
+            "line with the outcome and the key metrics. Exit 0 when the goal was reached, 1 when not, 2 on "
+            "bad input."
+        ),
+        epilog="examples:\n  gridnav run\n  gridnav run scene2 --set stack=paper --seed 3\n"
+        "  gridnav run scenes/scene1.yaml --set planner.type=grid_astar --set localizer.type=noisy "
+        "--set localizer.level=0.1",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "scene",
+        nargs="?",
+        default=str(paths.DEFAULT_SCENE),
+        help="scene YAML, or a name from scenes/ (default: scene1)",
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="run seed (default: the scene's); every random stream derives from it",
+    )
+    p.add_argument("--gui", action="store_true", help="open pybullet's window (needs a display)")
+    p.add_argument(
+        "--out", type=Path, default=None, help="folder for the log (default: logs/), or a .mcap file path"
+    )
+    p.add_argument("--overwrite", action="store_true", help="replace an existing log file given with --out")
+    p.add_argument("--no-log", action="store_true", help="do not write a log")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scene entry by its dotted path, value parsed as YAML (repeatable), "
+        "e.g. --set planner.type=lattice --set localizer.noise.bias=0.1",
+    )
+    p.add_argument("--json", action="store_true", help="print the result as JSON instead of one line")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..errors import BadInput
+    from ..runner import run as run_scene
+    from ..scene import load_scene
+
+    scene = load_scene(args.scene, args.overrides)
+    if args.seed is not None and args.seed < 0:
+        raise BadInput("--seed", None, "must be >= 0")
+    if args.gui and not (os.environ.get("DISPLAY") or sys.platform in ("darwin", "win32")):
+        raise BadInput(
+            "--gui", None, "no display found (DISPLAY is unset); run without --gui, or under xvfb-run"
+        )
+    log_path = out_dir = None
+    if args.out is not None:
+        if args.out.suffix == ".mcap":
+            log_path = args.out
+        else:
+            out_dir = args.out
+    result = run_scene(
+        scene,
+        seed=args.seed,
+        log_path=log_path,
+        out_dir=out_dir,
+        record=not args.no_log,
+        gui=args.gui,
+        overwrite=args.overwrite,
+    )
+    if args.json:
+        import json
+        from dataclasses import asdict
+
+        doc = {
+            "scene": result.scene,
+            "seed": result.seed,
+            "stack": result.stack,
+            "outcome": result.outcome,
+            "reason": result.reason,
+            "metrics": asdict(result.metrics),
+            "log": str(result.log_path) if result.log_path else None,
+            "components": result.components,
+        }
+        print(json.dumps(doc, indent=2, default=str))
+    else:
+        print(result.line())
+    return 0 if result.reached else 1
