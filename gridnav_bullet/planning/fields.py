@@ -1,0 +1,247 @@
+"""Helpers shared by the planners: clearance lookups, segment sampling, endpoint relaxation, the
+obstacle-aware goal-distance lower bound and the exact obstacle distance used by node inflation.
+
+Frames and units: every point is (x, y) in the ``map`` frame, metres. "Clearance" is the value of
+:meth:`OccupancyGrid.distance_field` at the cell containing a point: the distance (m) from that cell's centre to
+the nearest occupied cell centre (the map border counts as occupied). A point whose lookup is ``c`` has true
+clearance (to the nearest point of any occupied cell square) of at least ``c - resolution * sqrt(2)``; a segment
+sampled every ``s`` metres whose samples all look up ``>= c`` keeps at least ``c - resolution * sqrt(2) - s / 2``
+everywhere (:func:`guaranteed_clearance`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from ..grid import OccupancyGrid
+
+#: Segment sample spacing as a fraction of the grid resolution.
+SAMPLE_SPACING_CELLS = 0.5
+
+
+def sample_spacing(grid: OccupancyGrid) -> float:
+    """The spacing (m) at which planners sample segments on ``grid``."""
+    return SAMPLE_SPACING_CELLS * grid.resolution
+
+
+def guaranteed_clearance(grid: OccupancyGrid, required: float) -> float:
+    """The true clearance (m, to occupied cell squares) that a lookup requirement ``required`` guarantees
+    along a segment sampled at :func:`sample_spacing`."""
+    return required - grid.resolution * math.sqrt(2.0) - 0.5 * sample_spacing(grid)
+
+
+@dataclass(frozen=True, eq=False)
+class ClearanceLookup:
+    """Fast nearest-cell lookup of a grid's distance field. Points off the map look up 0."""
+
+    field: np.ndarray  # (H, W) float64, metres
+    resolution: float
+    origin: tuple[float, float]
+
+    @staticmethod
+    def of(grid: OccupancyGrid) -> ClearanceLookup:
+        return ClearanceLookup(grid.distance_field(), grid.resolution, grid.origin)
+
+    def __call__(self, xy: np.ndarray) -> np.ndarray:
+        """xy: (..., 2) world points (m) -> (...,) clearance (m)."""
+        h, w = self.field.shape
+        col = np.floor((xy[..., 0] - self.origin[0]) / self.resolution).astype(np.int64)
+        row = np.floor((xy[..., 1] - self.origin[1]) / self.resolution).astype(np.int64)
+        inside = (row >= 0) & (row < h) & (col >= 0) & (col < w)
+        vals = self.field[np.clip(row, 0, h - 1), np.clip(col, 0, w - 1)]
+        return np.where(inside, vals, 0.0)
+
+
+def segment_fractions(length: float, spacing: float) -> np.ndarray:
+    """(S,) fractions in [0, 1] (both ends included) that sample a segment of ``length`` m every <= spacing m."""
+    n = max(2, int(math.ceil(length / spacing)) + 1)
+    return np.linspace(0.0, 1.0, n)
+
+
+def segment_points(starts: np.ndarray, ends: np.ndarray, fractions: np.ndarray) -> np.ndarray:
+    """Sample K segments at the same fractions.
+
+    starts, ends: (K, 2) or (2,) (broadcast), fractions: (S,). Returns (K, S, 2) points (m).
+    """
+    starts = np.atleast_2d(starts)
+    ends = np.atleast_2d(ends)
+    return starts[:, None, :] + fractions[None, :, None] * (ends - starts)[:, None, :]
+
+
+def relaxed_requirement(
+    points: np.ndarray, required: float, relaxed: float, anchors: np.ndarray, radius: float
+) -> np.ndarray:
+    """Per-point clearance requirement (m): ``relaxed`` within ``radius`` of any anchor (start and goal),
+    ``required`` elsewhere. points: (..., 2); anchors: (A, 2). Returns (...,)."""
+    d2 = np.min(np.sum((points[..., None, :] - anchors) ** 2, axis=-1), axis=-1)
+    return np.where(d2 <= radius * radius, relaxed, required)
+
+
+def segments_clear(
+    lookup: ClearanceLookup,
+    starts: np.ndarray,
+    ends: np.ndarray,
+    spacing: float,
+    required: float,
+    *,
+    relaxed: float | None = None,
+    anchors: np.ndarray | None = None,
+    relax_radius: float = 0.0,
+) -> np.ndarray:
+    """(K,) bool: every sample of segment k (both ends included) looks up at least the requirement."""
+    starts = np.atleast_2d(starts)
+    ends = np.atleast_2d(ends)
+    longest = float(np.max(np.linalg.norm(ends - starts, axis=-1), initial=0.0))
+    pts = segment_points(starts, ends, segment_fractions(longest, spacing))
+    vals = lookup(pts)
+    ok = vals >= required
+    if relaxed is not None and anchors is not None and not ok.all():
+        bad = ~ok
+        need = relaxed_requirement(pts[bad], required, relaxed, anchors, relax_radius)
+        ok[bad] = vals[bad] >= need
+    return np.all(ok, axis=-1)
+
+
+def disk_offsets(radius_cells: float) -> np.ndarray:
+    """(M, 2) integer (drow, dcol) offsets of the cells whose centres lie within ``radius_cells``."""
+    r = int(math.ceil(radius_cells))
+    dr, dc = np.mgrid[-r : r + 1, -r : r + 1]
+    keep = dr * dr + dc * dc <= radius_cells * radius_cells
+    return np.stack([dr[keep], dc[keep]], axis=-1)
+
+
+def passable_mask(
+    field: np.ndarray,
+    required: float,
+    *,
+    relaxed: float,
+    anchors_rc: np.ndarray,
+    radius_cells: float,
+) -> np.ndarray:
+    """(H, W) bool: cells whose clearance is >= ``required``, or >= ``relaxed`` within ``radius_cells``
+    of an anchor cell (anchors_rc: (A, 2) row, col)."""
+    mask = field >= required
+    h, w = field.shape
+    offs = disk_offsets(radius_cells)
+    cells = (np.asarray(anchors_rc, dtype=np.int64)[:, None, :] + offs[None]).reshape(-1, 2)
+    cells = cells[(cells[:, 0] >= 0) & (cells[:, 0] < h) & (cells[:, 1] >= 0) & (cells[:, 1] < w)]
+    near = np.zeros_like(mask)
+    near[cells[:, 0], cells[:, 1]] = True
+    return mask | (near & (field >= relaxed))
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Obstacle-aware lower bound of the distance to the goal
+# ----------------------------------------------------------------------------------------------------------
+
+#: 16-connected moves (drow, dcol): the 8 neighbours and the 8 knight moves.
+_MOVES16 = np.array(
+    [
+        (dr, dc)
+        for dr in range(-2, 3)
+        for dc in range(-2, 3)
+        if (dr, dc) != (0, 0) and math.gcd(abs(dr), abs(dc)) == 1
+    ]
+)
+#: Largest ratio of a 16-connected grid distance to the straight-line distance, 1 / cos(atan(1/2) / 2).
+_OVERESTIMATE16 = 1.0 / math.cos(0.5 * math.atan(0.5))
+
+
+def grid_graph(free: np.ndarray, moves: np.ndarray, cell: float) -> csr_matrix:
+    """Sparse (H*W, H*W) graph of moves between free cells; edge weight = move length (m)."""
+    h, w = free.shape
+    idx = np.arange(h * w).reshape(h, w)
+    rows, cols, weights = [], [], []
+    for dr, dc in moves:
+        a = (slice(max(0, -dr), h - max(0, dr)), slice(max(0, -dc), w - max(0, dc)))
+        b = (slice(max(0, dr), h - max(0, -dr)), slice(max(0, dc), w - max(0, -dc)))
+        ok = free[a] & free[b]
+        rows.append(idx[a][ok])
+        cols.append(idx[b][ok])
+        weights.append(np.full(int(ok.sum()), cell * math.hypot(dr, dc)))
+    return csr_matrix(
+        (np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w)
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class GoalDistance:
+    """A lower bound (m) of the length of any path from a point to the goal that keeps a clearance lookup
+    of at least ``clearance`` (the distance field's units).
+
+    Built on a coarse grid (``factor`` fine cells per coarse cell) whose free cells are those holding at least
+    one fine cell with clearance >= clearance - resolution (a superset of where any sampled segment can pass).
+    A 16-connected Dijkstra from the goal's coarse cell gives D; D / 1.0275 - one coarse cell diagonal is a
+    lower bound of the Euclidean-path length through the free region, and the straight line is another:
+    the bound is the larger of the two. Points whose coarse cell the goal cannot reach get +inf.
+    """
+
+    dist: np.ndarray  # (h, w) coarse Dijkstra distances (m), inf where unreachable
+    cell: float  # coarse cell edge (m)
+    origin: tuple[float, float]
+    goal: tuple[float, float]
+
+    @staticmethod
+    def build(
+        grid: OccupancyGrid, goal_xy: tuple[float, float], clearance: float, cell: float
+    ) -> GoalDistance:
+        factor = max(1, int(round(cell / grid.resolution)))
+        field = grid.distance_field()
+        h, w = field.shape
+        hc, wc = -(-h // factor), -(-w // factor)
+        fine = np.zeros((hc * factor, wc * factor), bool)
+        fine[:h, :w] = field >= clearance - grid.resolution
+        free = fine.reshape(hc, factor, wc, factor).any(axis=(1, 3))
+        coarse = factor * grid.resolution
+        gr = int((goal_xy[1] - grid.origin[1]) // coarse)
+        gc = int((goal_xy[0] - grid.origin[0]) // coarse)
+        gr, gc = min(max(gr, 0), hc - 1), min(max(gc, 0), wc - 1)
+        free[gr, gc] = True
+        d = dijkstra(grid_graph(free, _MOVES16, coarse), indices=gr * wc + gc)
+        return GoalDistance(d.reshape(hc, wc), coarse, grid.origin, (float(goal_xy[0]), float(goal_xy[1])))
+
+    def __call__(self, xy: np.ndarray) -> np.ndarray:
+        """xy: (..., 2) world points -> (...,) lower bound (m) of the path length to the goal."""
+        h, w = self.dist.shape
+        col = np.clip(np.floor((xy[..., 0] - self.origin[0]) / self.cell).astype(np.int64), 0, w - 1)
+        row = np.clip(np.floor((xy[..., 1] - self.origin[1]) / self.cell).astype(np.int64), 0, h - 1)
+        coarse = self.dist[row, col] / _OVERESTIMATE16 - self.cell * math.sqrt(2.0)
+        straight = np.hypot(xy[..., 0] - self.goal[0], xy[..., 1] - self.goal[1])
+        return np.maximum(coarse, straight)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Exact distance to occupied cell squares (node inflation)
+# ----------------------------------------------------------------------------------------------------------
+
+
+def obstacle_distance(grid: OccupancyGrid, xy: np.ndarray, max_radius: float) -> np.ndarray:
+    """(N,) exact distance (m) from each point to the nearest point of an occupied cell square (cells beyond
+    the map border count as occupied), capped at ``max_radius``. xy: (N, 2) world points.
+
+    Vectorized over a (2k+1)^2 window of cells around each point, k = ceil(max_radius / resolution) + 1.
+    """
+    xy = np.atleast_2d(np.asarray(xy, dtype=float))
+    res = grid.resolution
+    k = int(math.ceil(max_radius / res)) + 1
+    occ = np.pad(grid.occupied(), k + 1, constant_values=True)
+    rc = grid.world_to_cell(xy)  # (N, 2) row, col (may be off the map: clipped into the padding)
+    rc = np.clip(rc, -k - 1, np.array(grid.shape) + k) + (k + 1)
+    d = np.arange(-k, k + 1)
+    rows = rc[:, 0, None, None] + d[None, :, None]  # (N, 2k+1, 1)
+    cols = rc[:, 1, None, None] + d[None, None, :]  # (N, 1, 2k+1)
+    rows = np.clip(rows, 0, occ.shape[0] - 1)
+    cols = np.clip(cols, 0, occ.shape[1] - 1)
+    hit = occ[rows, cols]  # (N, 2k+1, 2k+1)
+    # cell centres in world coordinates (padding offset removed)
+    cx = grid.origin[0] + (cols - (k + 1) + 0.5) * res
+    cy = grid.origin[1] + (rows - (k + 1) + 0.5) * res
+    dx = np.maximum(np.abs(xy[:, 0, None, None] - cx) - 0.5 * res, 0.0)
+    dy = np.maximum(np.abs(xy[:, 1, None, None] - cy) - 0.5 * res, 0.0)
+    dist = np.where(hit, np.hypot(dx, dy), np.inf)
+    return np.minimum(dist.reshape(len(xy), -1).min(axis=1), max_radius)

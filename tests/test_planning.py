@@ -1,0 +1,297 @@
+"""Invariants every registered planner must keep, on rooms-with-doorways maps, the shared ROS maps and random
+rectangle maps: the path starts at the start, ends in the goal region, and the real 0.5 m square body passes
+every segment and twists at every node without touching an occupied cell."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import shared_map_yamls
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy import ndimage
+
+from gridnav_bullet import registry
+from gridnav_bullet.errors import BadInput
+from gridnav_bullet.geometry import Pose2
+from gridnav_bullet.grid import OccupancyGrid, load_ros_map, rasterize_rects
+from gridnav_bullet.interfaces import (
+    ComponentContext,
+    GoalBlocked,
+    NoPathFound,
+    Path,
+    Planner,
+    RobotGeometry,
+    StartBlocked,
+)
+from gridnav_bullet.planning.fields import guaranteed_clearance, sample_spacing
+
+PLANNERS = ["grid_astar"]  # lattice joins in the next commit
+ROBOT = RobotGeometry()
+
+
+def make_planner(name: str, **params: object) -> Planner:
+    ctx = ComponentContext(rng=np.random.default_rng(0), robot=ROBOT)
+    return registry.create("planner", {"type": name, **params}, ctx)
+
+
+def rooms_map(door: float = 1.0, size: float = 10.0, res: float = 0.05) -> OccupancyGrid:
+    """A size x size m square cut into four rooms by two 0.1 m walls, each wall with one doorway of ``door`` m
+    in each half (so every room connects to its two neighbours)."""
+    s, t = size, 0.1
+    m = s / 2
+    rects = [(0, 0, s, t), (0, s - t, s, s), (0, 0, t, s), (s - t, 0, s, s)]
+    for lo, hi in ((0.0, m), (m, s)):
+        c = 0.5 * (lo + hi)
+        rects += [(m - t / 2, lo, m + t / 2, c - door / 2), (m - t / 2, c + door / 2, m + t / 2, hi)]
+        rects += [(lo, m - t / 2, c - door / 2, m + t / 2), (c + door / 2, m - t / 2, hi, m + t / 2)]
+    return rasterize_rects(rects, res, (0.0, 0.0, s, s))
+
+
+def occupied_at(grid: OccupancyGrid, xy: np.ndarray) -> np.ndarray:
+    """(N,) bool: the point lies in an occupied cell or off the map."""
+    rc = grid.world_to_cell(xy)
+    inside = grid.in_bounds(rc)
+    r = np.clip(rc[:, 0], 0, grid.height - 1)
+    c = np.clip(rc[:, 1], 0, grid.width - 1)
+    return ~inside | grid.occupied()[r, c]
+
+
+def body_collisions(grid: OccupancyGrid, path: Path, inflate: float) -> list[str]:
+    """Independent oracle: sample the robot's rectangle (inflated by ``inflate``) every quarter cell along
+    every segment, heading along the segment, and its circumscribed disk (twisting in place) at every node."""
+    step = grid.resolution / 4
+    hx, hy = ROBOT.half_extent[0] + inflate, ROBOT.half_extent[1] + inflate
+    u, v = np.meshgrid(np.arange(-hx, hx + 1e-9, step), np.arange(-hy, hy + 1e-9, step))
+    body = np.stack([u.ravel(), v.ravel()], axis=-1)
+    rad = ROBOT.circumradius + inflate
+    disk = body * (rad / max(hx, hy))
+    disk = np.concatenate(
+        [
+            disk[np.hypot(disk[:, 0], disk[:, 1]) <= rad],
+            rad
+            * np.stack(
+                [np.cos(np.linspace(0, 2 * np.pi, 200)), np.sin(np.linspace(0, 2 * np.pi, 200))], axis=-1
+            ),
+        ]
+    )
+    problems = []
+    xy = path.xy()
+    for k, (x, y) in enumerate(xy):
+        if occupied_at(grid, disk + (x, y)).any():
+            problems.append(f"node {k} at ({x:.2f}, {y:.2f}): twisting body hits an obstacle")
+    for k in range(len(xy) - 1):
+        a, b = xy[k], xy[k + 1]
+        d = b - a
+        length = float(np.hypot(*d))
+        th = math.atan2(d[1], d[0])
+        c, s = math.cos(th), math.sin(th)
+        rot = body @ np.array([[c, s], [-s, c]])
+        for t in np.linspace(0, 1, max(2, int(length / step) + 1)):
+            if occupied_at(grid, rot + a + t * d).any():
+                problems.append(f"segment {k}: body hits an obstacle at t={t:.2f}")
+                break
+    return problems
+
+
+def body_inflation(grid: OccupancyGrid, margin: float = 0.1) -> float:
+    """How much of the localization margin the planners guarantee on this grid (m), >= 0."""
+    return max(0.0, guaranteed_clearance(grid, ROBOT.circumradius + margin) - ROBOT.circumradius)
+
+
+def assert_valid(grid: OccupancyGrid, path: Path, start: Pose2, goal: Pose2) -> None:
+    assert path.nodes[0].x == pytest.approx(start.x) and path.nodes[0].y == pytest.approx(start.y)
+    end = path.nodes[-1]
+    goal_radius = path.info.get("goal_radius", 0.0)
+    assert math.hypot(end.x - goal.x, end.y - goal.y) <= goal_radius + 1e-9
+    xy = path.xy()
+    assert path.length == pytest.approx(float(np.sum(np.linalg.norm(np.diff(xy, axis=0), axis=1))))
+    assert path.length >= math.hypot(goal.x - start.x, goal.y - start.y) - goal_radius - 1e-9
+    assert len(path.nodes) >= 2
+    for n in path.nodes:
+        assert 0.0 < n.precision <= 1.0 and n.speed > 0.0
+    assert body_collisions(grid, path, body_inflation(grid)) == []
+
+
+# ----------------------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", PLANNERS)
+@pytest.mark.parametrize("door", [0.9, 1.2])
+def test_rooms_path_is_valid(name: str, door: float) -> None:
+    grid = rooms_map(door)
+    start, goal = Pose2(1.5, 1.5, 0.3), Pose2(8.5, 8.3)
+    planner = make_planner(name)
+    if name == "grid_astar" and door < 2 * (ROBOT.circumradius + 0.1):
+        # the grid baseline keeps circumradius + margin everywhere, which a 0.9 m doorway cannot give
+        with pytest.raises(NoPathFound):
+            planner.plan(grid, start, goal)
+        return
+    path = planner.plan(grid, start, goal)
+    assert_valid(grid, path, start, goal)
+    assert path.planner == name
+
+
+@pytest.mark.parametrize("name", PLANNERS)
+def test_straight_line_in_open_space(name: str) -> None:
+    grid = rasterize_rects([], 0.05, (0.0, 0.0, 6.0, 4.0))
+    start, goal = Pose2(1.0, 1.0), Pose2(5.0, 3.0)
+    path = make_planner(name).plan(grid, start, goal)
+    assert_valid(grid, path, start, goal)
+    assert path.length == pytest.approx(math.hypot(4.0, 2.0), rel=0.02)
+
+
+@pytest.mark.parametrize("name", PLANNERS)
+def test_start_and_goal_blocked(name: str) -> None:
+    grid = rooms_map(1.2)
+    planner = make_planner(name)
+    with pytest.raises(StartBlocked):
+        planner.plan(grid, Pose2(5.0, 1.5), Pose2(8.5, 8.5))  # inside the wall
+    with pytest.raises(StartBlocked):
+        planner.plan(grid, Pose2(0.3, 1.5), Pose2(8.5, 8.5))  # 0.2 m from the outer wall
+    with pytest.raises(StartBlocked):
+        planner.plan(grid, Pose2(-1.0, 1.5), Pose2(8.5, 8.5))  # off the map
+    with pytest.raises(GoalBlocked):
+        planner.plan(grid, Pose2(1.5, 1.5), Pose2(8.5, 5.0))
+    with pytest.raises(GoalBlocked):
+        planner.plan(grid, Pose2(1.5, 1.5), Pose2(20.0, 5.0))
+
+
+@pytest.mark.parametrize("name", PLANNERS)
+def test_start_tolerance_lets_the_robot_leave_a_wall(name: str) -> None:
+    grid = rooms_map(1.2)
+    start = Pose2(0.1 + 0.42, 1.5)  # lookup ~0.42 m < 0.454 m required, within the 0.1 m tolerance
+    path = make_planner(name).plan(grid, start, Pose2(3.5, 3.5))
+    assert path.nodes[0].x == pytest.approx(start.x)
+    # the strict check holds away from the start (the oracle skips only the start node and first segment)
+    rest = Path(path.nodes[1:], length=0.0)
+    if len(rest.nodes) > 1:
+        assert body_collisions(grid, rest, body_inflation(grid)) == []
+    with pytest.raises(StartBlocked):
+        make_planner(name, start_tolerance=0.0).plan(grid, start, Pose2(3.5, 3.5))
+
+
+@pytest.mark.parametrize("name", PLANNERS)
+def test_unreachable_goal_fails_quickly(name: str) -> None:
+    # a closed room: the goal is free but walled off
+    rects = [
+        (0, 0, 10, 0.1),
+        (0, 9.9, 10, 10),
+        (0, 0, 0.1, 10),
+        (9.9, 0, 10, 10),
+        (6, 6, 10, 6.1),
+        (6, 6, 6.1, 10),
+    ]
+    grid = rasterize_rects(rects, 0.05, (0.0, 0.0, 10.0, 10.0))
+    with pytest.raises(NoPathFound) as info:
+        make_planner(name).plan(grid, Pose2(2.0, 2.0), Pose2(8.0, 8.0))
+    assert info.value.expansions <= grid.height * grid.width
+
+
+def test_grid_astar_budget_is_enforced() -> None:
+    grid = rooms_map(1.2)
+    with pytest.raises(NoPathFound, match="budget"):
+        make_planner("grid_astar", budget_factor=0.001).plan(grid, Pose2(1.5, 1.5), Pose2(8.5, 8.5))
+
+
+@pytest.mark.parametrize("name", PLANNERS)
+def test_bad_parameters_name_the_field(name: str) -> None:
+    with pytest.raises(BadInput, match="margin"):
+        make_planner(name, margin=-0.1)
+    with pytest.raises(BadInput, match="unknown parameter"):
+        make_planner(name, marign=0.1)
+
+
+def test_grid_astar_nodes_carry_heading_precision_and_speed() -> None:
+    grid = rooms_map(1.2)
+    start = Pose2(1.5, 1.5, 2.0)
+    path = make_planner("grid_astar").plan(grid, start, Pose2(8.5, 8.5))
+    xy = path.xy()
+    d = np.diff(xy, axis=0)
+    assert path.nodes[0].heading == pytest.approx(2.0)
+    np.testing.assert_allclose([n.heading for n in path.nodes[1:]], np.arctan2(d[:, 1], d[:, 0]))
+    assert all(n.precision == 1.0 and n.speed == ROBOT.max_speed for n in path.nodes)
+    assert path.clearance_radius == pytest.approx(ROBOT.circumradius + 0.1)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Shared ROS maps
+
+
+def connected(grid: OccupancyGrid, clearance: float, a: Pose2, b: Pose2) -> bool:
+    """Oracle: a and b lie in the same 8-connected component of the cells with clearance >= ``clearance``."""
+    labels, _ = ndimage.label(grid.distance_field() >= clearance, structure=np.ones((3, 3)))
+    (ra, ca), (rb, cb) = grid.world_to_cell(np.array([[a.x, a.y], [b.x, b.y]]))
+    return bool(labels[ra, ca] and labels[ra, ca] == labels[rb, cb])
+
+
+def _free_pair(grid: OccupancyGrid, clearance: float, rng: np.random.Generator) -> tuple[Pose2, Pose2]:
+    field = grid.distance_field()
+    rows, cols = np.nonzero(field >= clearance + 0.15)
+    # the two cells of the largest free region farthest apart along x + y, roughly
+    pick = rng.choice(len(rows), size=200)
+    xy = grid.cell_to_world(np.stack([rows[pick], cols[pick]], axis=-1))
+    a, b = xy[np.argmin(xy.sum(axis=1))], xy[np.argmax(xy.sum(axis=1))]
+    return Pose2(*a), Pose2(*b)
+
+
+@pytest.mark.parametrize("name", PLANNERS)
+@pytest.mark.parametrize("yaml_path", shared_map_yamls(), ids=lambda p: p.parent.name)
+def test_shared_maps(name: str, yaml_path, shared_dir) -> None:
+    grid = load_ros_map(yaml_path).binary()
+    start, goal = _free_pair(grid, ROBOT.circumradius + 0.1, np.random.default_rng(1))
+    try:
+        path = make_planner(name).plan(grid, start, goal)
+    except NoPathFound:
+        # only acceptable when the two points lie in different 8-connected pieces of {clearance >= r + margin}
+        assert not connected(grid, ROBOT.circumradius + 0.1, start, goal)
+        return
+    assert_valid(grid, path, start, goal)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Random rectangle maps
+
+
+@st.composite
+def random_scene(draw: st.DrawFn) -> tuple[OccupancyGrid, Pose2, Pose2]:
+    n = draw(st.integers(0, 12))
+    rects = []
+    for _ in range(n):
+        x, y = draw(st.floats(0, 8)), draw(st.floats(0, 8))
+        w, h = draw(st.floats(0.1, 2.5)), draw(st.floats(0.1, 2.5))
+        rects.append((x, y, x + w, y + h))
+    grid = rasterize_rects(rects, 0.1, (0.0, 0.0, 8.0, 8.0))
+    field = grid.distance_field()
+    rows, cols = np.nonzero(field >= ROBOT.circumradius + 0.1)
+    if len(rows) < 2:
+        return grid, Pose2(4, 4), Pose2(4, 4)
+    i = draw(st.integers(0, len(rows) - 1))
+    j = draw(st.integers(0, len(rows) - 1))
+    a, b = grid.cell_to_world(np.array([[rows[i], cols[i]], [rows[j], cols[j]]]))
+    return grid, Pose2(*a, draw(st.floats(-3, 3))), Pose2(*b)
+
+
+@pytest.mark.parametrize("name", PLANNERS)
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(scene=random_scene())
+def test_random_maps_keep_the_invariants(name: str, scene) -> None:
+    grid, start, goal = scene
+    planner = make_planner(name)
+    try:
+        path = planner.plan(grid, start, goal)
+    except (StartBlocked, GoalBlocked):
+        assert min(grid.clearance_at(np.array([[start.x, start.y], [goal.x, goal.y]]))) < (
+            ROBOT.circumradius + 0.1
+        )
+        return
+    except NoPathFound as exc:
+        assert exc.expansions <= 100 * grid.height * grid.width
+        return
+    assert_valid(grid, path, start, goal)
+
+
+def test_sample_spacing_is_half_a_cell() -> None:
+    assert sample_spacing(rooms_map()) == pytest.approx(0.025)
