@@ -1,0 +1,454 @@
+"""The paper's controller (section 4, Table 2): twist in place toward the next node, then drive straight,
+inside a safe tunnel of circles, with commands HELD between decisions.
+
+A new command is issued only when a segment begins, when the estimate leaves the tunnel (stop, twist
+toward the node, go on), when a twist ends (or its rate level or direction changes, see below), when the
+node is reached, on an obstacle stop, and while the localizer is lost. Noisy estimates inside the tunnel
+are compared against the tunnel and the node, never turned into a command.
+
+States and transitions (docs/control.md has the full table):
+
+=========  =============================================  ======================================
+state      leaves when                                     to
+=========  =============================================  ======================================
+start      first step after follow()                       twist (segment_start) or forward
+twist      abs(heading error) < E                          forward
+twist      twist longer than twist_timeout                 twist (counted retry) or stuck
+forward    D(estimate, node) <= reach_fraction * P R       next segment (node_reached) or done
+forward    estimate outside every circle                   twist, tunnel re-anchored (left_tunnel)
+forward    more than N_s scan points closer than P R       halted, status "replan" (obstacle_stop)
+any        estimate.lost                                   lost (stop), back to start when found
+=========  =============================================  ======================================
+
+Frames: estimates and circles in ``map``; scan points in ``base_link``. Units: m, s, rad, m/s, rad/s.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from ..grid import OccupancyGrid
+from ..interfaces import (
+    Command,
+    ComponentContext,
+    ControlOutput,
+    ControlStatus,
+    Estimate,
+    Path,
+    PathNode,
+    Scan,
+)
+from ..registry import parse_params, require
+from .common import (
+    EventBuffer,
+    RetryCounter,
+    count_points_ahead,
+    count_points_within,
+    heading_error,
+    inside_tunnel,
+    tunnel_circles,
+)
+
+State = Literal["idle", "start", "twist", "forward", "lost", "halted"]
+
+
+@dataclass(frozen=True)
+class TunnelParams:
+    """Parameters of the tunnel controller (Table 3 defaults where the paper gives one).
+
+    radius: R, the tunnel radius at P = 1 (m); a node's circles have radius P_n * R.
+    reach_fraction: the node is reached at D <= reach_fraction * P_n * R (the paper: 0.5).
+    corridor_fraction: the circles guarantee a corridor of half-width corridor_fraction * P_n * R along the
+      whole segment; long segments get more checkpoints than the paper's three (see common.checkpoint_count).
+    heading_tolerance: E_theta (rad); the twist stops below E = clip(max(E_theta, heading_std_factor *
+      heading_std), E_theta, heading_tolerance_max).
+    twist_rate, twist_rate_slow (rad/s): the two held twist rates; the slow one is used once the error is
+      below slow_twist_angle (rad) and after a reversal. Both are capped by the robot's max_omega.
+    obstacle_points: N_s; more scan points than this closer than P_n * R -> stop and replan.
+    obstacle_checks: N_c; the check looks at the N_c newest scans (one check per scan; the paper's loop
+      re-reads the sensor N_c times per iteration).
+    forward_stop_distance (m), forward_stop_margin (m): an additional check (0 = off) of the box ahead,
+      forward_stop_distance long and the robot's half width + margin to each side, with the same N_s.
+    max_tunnel_exits: per segment; one more -> "stuck". max_twist_retries: twists longer than
+      twist_timeout (s) per segment; one more -> "stuck". max_replans: obstacle stops over the controller's
+      life (across follow() calls); one more -> "stuck". max_lost_time: how long (s) to wait for a lost
+      localizer. forward_timeout_factor: a forward motion lasting more than this times its nominal duration
+      (segment length / speed) plus twist_timeout -> "stuck".
+    """
+
+    radius: float = 0.5
+    reach_fraction: float = 0.5
+    corridor_fraction: float = 0.5
+    heading_tolerance: float = 0.1
+    heading_std_factor: float = 2.0
+    heading_tolerance_max: float = 0.35
+    twist_rate: float = 1.0
+    twist_rate_slow: float = 0.3
+    slow_twist_angle: float = 0.4
+    obstacle_points: int = 4
+    obstacle_checks: int = 1
+    forward_stop_distance: float = 0.0
+    forward_stop_margin: float = 0.05
+    max_tunnel_exits: int = 5
+    twist_timeout: float = 10.0
+    max_twist_retries: int = 2
+    max_replans: int = 20
+    max_lost_time: float = 5.0
+    forward_timeout_factor: float = 3.0
+
+    def __post_init__(self) -> None:
+        require(self.radius > 0.0, "radius", "must be positive (m)")
+        require(0.0 < self.reach_fraction < 1.0, "reach_fraction", "must be in (0, 1)")
+        require(0.0 <= self.corridor_fraction < 1.0, "corridor_fraction", "must be in [0, 1)")
+        require(0.0 < self.heading_tolerance < math.pi / 2, "heading_tolerance", "must be in (0, pi/2) (rad)")
+        require(self.heading_std_factor >= 0.0, "heading_std_factor", "must be >= 0")
+        require(
+            self.heading_tolerance <= self.heading_tolerance_max < math.pi / 2,
+            "heading_tolerance_max",
+            "must be in [heading_tolerance, pi/2) (rad)",
+        )
+        require(self.twist_rate > 0.0, "twist_rate", "must be positive (rad/s)")
+        require(
+            0.0 < self.twist_rate_slow <= self.twist_rate, "twist_rate_slow", "must be in (0, twist_rate]"
+        )
+        require(self.slow_twist_angle >= 0.0, "slow_twist_angle", "must be >= 0 (rad)")
+        require(self.obstacle_points >= 0, "obstacle_points", "must be >= 0")
+        require(self.obstacle_checks >= 1, "obstacle_checks", "must be >= 1")
+        require(self.forward_stop_distance >= 0.0, "forward_stop_distance", "must be >= 0 (m)")
+        require(self.forward_stop_margin >= 0.0, "forward_stop_margin", "must be >= 0 (m)")
+        require(self.max_tunnel_exits >= 0, "max_tunnel_exits", "must be >= 0")
+        require(self.twist_timeout > 0.0, "twist_timeout", "must be positive (s)")
+        require(self.max_twist_retries >= 0, "max_twist_retries", "must be >= 0")
+        require(self.max_replans >= 0, "max_replans", "must be >= 0")
+        require(self.max_lost_time >= 0.0, "max_lost_time", "must be >= 0 (s)")
+        require(self.forward_timeout_factor >= 1.0, "forward_timeout_factor", "must be >= 1")
+
+
+@dataclass
+class _Segment:
+    """The active step: from ``start`` (where the step began, or was re-anchored) to path node ``index``."""
+
+    index: int
+    node: PathNode
+    radius: float  # P_n * R (m)
+    start: tuple[float, float]
+    circles: np.ndarray  # (K, 3) [x, y, r]
+
+
+class TunnelController:
+    """The paper's :class:`~gridnav_bullet.interfaces.Controller` (registry name ``tunnel``)."""
+
+    def __init__(self, params: TunnelParams, ctx: ComponentContext) -> None:
+        self.params = params
+        self.max_speed = ctx.robot.max_speed
+        self.max_omega = ctx.robot.max_omega
+        self.half_width = ctx.robot.half_extent[1]
+        self.replans = RetryCounter("replans", params.max_replans)
+        self.exits = RetryCounter("tunnel_exits", params.max_tunnel_exits)
+        self.twist_retries = RetryCounter("twist_retries", params.max_twist_retries)
+        self._path: Path | None = None
+        self._state: State = "idle"
+        self._command = Command.stop()
+        self._segment: _Segment | None = None
+        self._scans: deque[np.ndarray] = deque(maxlen=params.obstacle_checks)
+        self._since = 0.0  # s: when the current twist / forward motion / loss began
+        self._twist_dir = 0.0  # +1 CCW, -1 CW
+        self._twist_slow = False
+        self._halted: tuple[ControlStatus, str] = ("active", "")
+        self._resume_state: Literal["start", "resume"] = "start"
+        self._forward_deadline = math.inf  # s: a forward motion still going on then is stuck
+
+    # --- public API -----------------------------------------------------------------------------------
+    @property
+    def state(self) -> State:
+        return self._state
+
+    @property
+    def segment_index(self) -> int:
+        """Index of the path node being approached (-1 before the first step)."""
+        return -1 if self._segment is None else self._segment.index
+
+    def follow(self, path: Path, grid: OccupancyGrid) -> None:
+        """Start ``path``: nodes[0] is where the robot is, the first segment goes to nodes[1] (to nodes[0]
+        for a one-node path). The replan count carries over; the per-segment counters start over."""
+        if not path.nodes:
+            raise ValueError("TunnelController.follow() needs a path with at least one node")
+        self._path = path
+        self._state = "start"
+        self._segment = None
+        self._scans.clear()
+        self._halted = ("active", "")
+
+    def step(self, estimate: Estimate, scan: Scan | None, t: float) -> ControlOutput:
+        """One control step (20 Hz): compare the estimate with the tunnel and the node; decide only on a
+        transition. Returns the held command otherwise."""
+        if self._path is None:
+            raise RuntimeError("TunnelController.step() called before follow()")
+        ev = EventBuffer(t)
+        if self._state == "halted":
+            return self._output(Command.stop(), ev, *self._halted)
+        if scan is not None:
+            self._scans.append(scan.points_in_base())
+        if estimate.lost or self._state == "lost":
+            out = self._handle_lost(estimate, t, ev)
+            if out is not None:
+                return out
+        if self._state == "start":
+            tunnel = self._begin_segment(self._first_index(), estimate, ev)
+            return self._decide_after_start(estimate, t, ev, tunnel)
+        if self._reached(estimate):
+            return self._node_reached(estimate, t, ev)
+        if self._state == "forward":
+            return self._forward(estimate, scan is not None, t, ev)
+        return self._twist(estimate, t, ev)
+
+    # --- segments ---------------------------------------------------------------------------------------
+    def _first_index(self) -> int:
+        assert self._path is not None
+        return 1 if len(self._path.nodes) > 1 else 0
+
+    def _begin_segment(
+        self, index: int, estimate: Estimate, ev: EventBuffer, *, new: bool = True
+    ) -> np.ndarray:
+        """Build the tunnel from the estimate to node ``index``; ``new`` = a new node (counters start over),
+        else a re-anchoring of the same node. Returns the circles for ControlOutput.tunnel."""
+        assert self._path is not None
+        node = self._path.nodes[index]
+        radius = node.precision * self.params.radius
+        start = (estimate.pose.x, estimate.pose.y)
+        circles = tunnel_circles(start, (node.x, node.y), radius, self.params.corridor_fraction)
+        self._segment = _Segment(index, node, radius, start, circles)
+        if new:
+            self.exits.reset()
+            self.twist_retries.reset()
+            ev.add(
+                "segment_start",
+                f"toward node {index} at ({node.x:.2f}, {node.y:.2f}), P = {node.precision:.2f}",
+                node=index,
+                start=list(start),
+                goal=[node.x, node.y],
+                radius=radius,
+                circles=len(circles),
+            )
+        return circles.copy()
+
+    def _decide_after_start(
+        self, estimate: Estimate, t: float, ev: EventBuffer, tunnel: np.ndarray | None
+    ) -> ControlOutput:
+        """Right after a segment (re)starts: the node may already be reached, else twist or go."""
+        if self._reached(estimate):
+            return self._node_reached(estimate, t, ev, tunnel)
+        return self._start_twist(estimate, t, ev, tunnel)
+
+    def _reached(self, estimate: Estimate) -> bool:
+        seg = self._segment
+        assert seg is not None
+        d = math.hypot(seg.node.x - estimate.pose.x, seg.node.y - estimate.pose.y)
+        return d <= self.params.reach_fraction * seg.radius
+
+    def _node_reached(
+        self, estimate: Estimate, t: float, ev: EventBuffer, tunnel: np.ndarray | None = None
+    ) -> ControlOutput:
+        """Stop at the node; go on with the next one, or finish. Consecutive nodes already within reach of
+        the estimate are passed in the same step (at most once each)."""
+        assert self._path is not None and self._segment is not None
+        last = len(self._path.nodes) - 1
+        while True:
+            idx = self._segment.index
+            ev.add("node_reached", f"node {idx} reached", node=idx)
+            if idx >= last:
+                ev.add("done", "the last node is reached by the estimate")
+                return self._halt("done", "last node reached", ev, tunnel)
+            tunnel = self._begin_segment(idx + 1, estimate, ev)
+            if not self._reached(estimate):
+                return self._start_twist(estimate, t, ev, tunnel)
+
+    # --- twisting --------------------------------------------------------------------------------------
+    def _tolerance(self, estimate: Estimate) -> float:
+        """E (rad): E_theta, widened by the localizer's heading std, capped."""
+        p = self.params
+        widened = max(p.heading_tolerance, p.heading_std_factor * estimate.heading_std)
+        return min(widened, p.heading_tolerance_max)
+
+    def _error(self, estimate: Estimate) -> float:
+        seg = self._segment
+        assert seg is not None
+        pose = estimate.pose
+        return float(heading_error(pose.x, pose.y, pose.theta, seg.node.x, seg.node.y))
+
+    def _twist_command(self) -> Command:
+        rate = self.params.twist_rate_slow if self._twist_slow else self.params.twist_rate
+        return Command(0.0, self._twist_dir * min(rate, self.max_omega))
+
+    def _start_twist(
+        self, estimate: Estimate, t: float, ev: EventBuffer, tunnel: np.ndarray | None
+    ) -> ControlOutput:
+        """Stop and twist toward the node, or go straight on when already facing it."""
+        err, tol = self._error(estimate), self._tolerance(estimate)
+        if abs(err) < tol:
+            return self._start_forward(estimate, t, ev, tunnel)
+        self._state = "twist"
+        self._since = t
+        self._twist_dir = 1.0 if err > 0.0 else -1.0
+        self._twist_slow = abs(err) < self.params.slow_twist_angle
+        ev.add("twist", f"twist {math.degrees(err):+.1f} deg", error=err, tolerance=tol)
+        return self._output(self._twist_command(), ev, tunnel=tunnel)
+
+    def _twist(self, estimate: Estimate, t: float, ev: EventBuffer) -> ControlOutput:
+        """Compare the estimate's heading error with E; change the held twist only on a decision."""
+        err, tol = self._error(estimate), self._tolerance(estimate)
+        if abs(err) < tol:
+            return self._start_forward(estimate, t, ev, None)
+        if t - self._since > self.params.twist_timeout:
+            if self.twist_retries.hit():
+                return self._stuck("twist bound hit", self.twist_retries, ev)
+            ev.add(
+                "twist", "twist took too long: restarted", "warning", error=err, **self.twist_retries.data()
+            )
+            self._twist_dir = 0.0
+            return self._start_twist(estimate, t, ev, None)
+        if err * self._twist_dir < 0.0:  # overshoot: reverse, slowly
+            self._twist_dir = -self._twist_dir
+            self._twist_slow = True
+        elif not self._twist_slow and abs(err) < self.params.slow_twist_angle:
+            self._twist_slow = True
+        return self._output(self._twist_command(), ev)
+
+    # --- driving forward -------------------------------------------------------------------------------
+    def _start_forward(
+        self, estimate: Estimate, t: float, ev: EventBuffer, tunnel: np.ndarray | None
+    ) -> ControlOutput:
+        seg = self._segment
+        assert seg is not None
+        speed = min(seg.node.speed, self.max_speed)
+        if speed <= 0.0:  # a path without speeds: fall back on P_n * the robot's top speed
+            speed = seg.node.precision * self.max_speed
+        self._state = "forward"
+        self._since = t
+        remaining = math.hypot(seg.node.x - estimate.pose.x, seg.node.y - estimate.pose.y)
+        self._forward_deadline = (
+            t + self.params.forward_timeout_factor * remaining / speed + self.params.twist_timeout
+        )
+        ev.add("forward", f"forward at {speed:.2f} m/s", speed=speed, distance=remaining)
+        return self._output(Command(speed, 0.0), ev, tunnel=tunnel)
+
+    def _forward(self, estimate: Estimate, new_scan: bool, t: float, ev: EventBuffer) -> ControlOutput:
+        seg = self._segment
+        assert seg is not None
+        if new_scan:
+            count = self._obstacle_count()
+            if count > self.params.obstacle_points:
+                return self._obstacle_stop(count, ev)
+        if not inside_tunnel(seg.circles, estimate.pose.x, estimate.pose.y):
+            return self._left_tunnel(estimate, t, ev)
+        if t > self._forward_deadline:
+            return self._stuck("forward motion took too long", None, ev)
+        return self._output(self._command, ev)
+
+    def _left_tunnel(self, estimate: Estimate, t: float, ev: EventBuffer) -> ControlOutput:
+        """Stop, re-anchor the tunnel at the estimate, twist toward the node, go on (bounded per segment)."""
+        seg = self._segment
+        assert seg is not None
+        if self.exits.hit():
+            return self._stuck("tunnel exit bound hit", self.exits, ev)
+        ev.add(
+            "left_tunnel",
+            f"estimate left the tunnel of node {seg.index}",
+            "warning",
+            node=seg.index,
+            position=[estimate.pose.x, estimate.pose.y],
+            **self.exits.data(),
+        )
+        tunnel = self._begin_segment(seg.index, estimate, ev, new=False)
+        return self._start_twist(estimate, t, ev, tunnel)
+
+    def _obstacle_count(self) -> int:
+        """The most points any of the N_c newest scans has closer than P_n R (or in the forward box)."""
+        seg = self._segment
+        assert seg is not None
+        p = self.params
+        best = 0
+        for pts in self._scans:  # at most N_c scans (1 by default); each count is vectorized
+            n = count_points_within(pts, seg.radius)
+            if p.forward_stop_distance > 0.0:
+                n = max(
+                    n,
+                    count_points_ahead(pts, p.forward_stop_distance, self.half_width + p.forward_stop_margin),
+                )
+            best = max(best, n)
+        return best
+
+    def _obstacle_stop(self, count: int, ev: EventBuffer) -> ControlOutput:
+        seg = self._segment
+        assert seg is not None
+        ev.add(
+            "obstacle_stop",
+            f"{count} scan points closer than {seg.radius:.2f} m (N_s = {self.params.obstacle_points})",
+            "warning",
+            points=count,
+            radius=seg.radius,
+            **self.replans.data(),
+        )
+        if self.replans.hit():
+            return self._stuck("replan bound hit", self.replans, ev)
+        return self._halt("replan", f"obstacle: {count} scan points within {seg.radius:.2f} m", ev)
+
+    # --- localization loss -----------------------------------------------------------------------------
+    def _handle_lost(self, estimate: Estimate, t: float, ev: EventBuffer) -> ControlOutput | None:
+        """Stop and hold while lost (one event), bounded; when found again, restart the segment from the new
+        estimate. Returns None when stepping should go on normally."""
+        if estimate.lost:
+            if self._state != "lost":
+                self._resume_state = "start" if self._segment is None else "resume"
+                self._state = "lost"
+                self._since = t
+                ev.add("localizer_lost", "localizer lost: stopped", "warning")
+            elif t - self._since > self.params.max_lost_time:
+                return self._stuck(f"localizer lost for more than {self.params.max_lost_time:g} s", None, ev)
+            return self._output(Command.stop(), ev)
+        ev.add("localizer_recovered", "localizer found the robot again: segment restarted")
+        if self._resume_state == "start":
+            self._state = "start"
+            return None
+        assert self._segment is not None
+        tunnel = self._begin_segment(self._segment.index, estimate, ev, new=False)
+        return self._decide_after_start(estimate, t, ev, tunnel)
+
+    # --- outputs ---------------------------------------------------------------------------------------
+    def _stuck(self, what: str, counter: RetryCounter | None, ev: EventBuffer) -> ControlOutput:
+        data = counter.data() if counter is not None else {}
+        reason = f"{what} ({counter.name} {counter.count} > {counter.bound})" if counter is not None else what
+        ev.add("stuck", reason, "error", **data)
+        return self._halt("stuck", reason, ev)
+
+    def _halt(
+        self, status: ControlStatus, reason: str, ev: EventBuffer, tunnel: np.ndarray | None = None
+    ) -> ControlOutput:
+        """Stop and hold ``status`` until the next follow()."""
+        self._state = "halted"
+        self._halted = (status, reason)
+        return self._output(Command.stop(), ev, status, reason, tunnel=tunnel)
+
+    def _output(
+        self,
+        command: Command,
+        ev: EventBuffer,
+        status: ControlStatus = "active",
+        reason: str = "",
+        *,
+        tunnel: np.ndarray | None = None,
+    ) -> ControlOutput:
+        issued = command != self._command
+        self._command = command
+        return ControlOutput(command, status, reason, issued, ev.as_tuple(), tunnel)
+
+
+def make_tunnel(params: Mapping[str, Any], ctx: ComponentContext) -> TunnelController:
+    """Registry factory: controller ``tunnel``."""
+    return TunnelController(parse_params(TunnelParams, params), ctx)

@@ -1,0 +1,312 @@
+"""The tunnel controller's state machine with scripted estimates and scans, and on a kinematic unicycle."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from gridnav_bullet import registry
+from gridnav_bullet.control.common import integrate_unicycle, tunnel_margin
+from gridnav_bullet.control.pure_pursuit import make_pure_pursuit
+from gridnav_bullet.control.tunnel import TunnelController, make_tunnel
+from gridnav_bullet.errors import BadInput
+from gridnav_bullet.geometry import Pose2
+from gridnav_bullet.grid import OccupancyGrid
+from gridnav_bullet.interfaces import ComponentContext, ControlOutput, Estimate, Path, PathNode, Scan
+
+DT = 0.05  # s, the 20 Hz control period
+GRID = OccupancyGrid(np.zeros((10, 10)), 0.1)
+
+
+def _ctx() -> ComponentContext:
+    return ComponentContext(rng=np.random.default_rng(0))
+
+
+def _ctrl(**params: object) -> TunnelController:
+    return make_tunnel(params, _ctx())
+
+
+def _path(points: list[tuple[float, float]], precision: float = 1.0, speed: float = 0.5) -> Path:
+    nodes = tuple(PathNode(x, y, 0.0, precision, speed) for x, y in points)
+    xy = np.array(points)
+    return Path(nodes, float(np.sum(np.hypot(*np.diff(xy, axis=0).T))))
+
+
+def _est(
+    x: float, y: float, th: float, t: float = 0.0, heading_std: float = 0.0, lost: bool = False
+) -> Estimate:
+    cov = np.diag([0.0, 0.0, heading_std**2])
+    return Estimate(t, Pose2(x, y, th), cov, lost)
+
+
+def _scan(points: np.ndarray, stamp: float = 0.0) -> Scan:
+    return Scan(
+        stamp, np.arctan2(points[:, 1], points[:, 0]), np.hypot(points[:, 0], points[:, 1]), 0.05, 8.0
+    )
+
+
+def _kinds(out: ControlOutput) -> list[str]:
+    return [e.kind for e in out.events]
+
+
+def _drive(
+    ctrl,
+    pose: Pose2,
+    steps: int,
+    rng: np.random.Generator | None = None,
+    pos_noise: float = 0.0,
+    heading_noise: float = 0.0,
+) -> tuple[list[Pose2], list[ControlOutput]]:
+    """Run a controller on the exact unicycle with (optionally) noisy estimates of the true pose."""
+    poses, outs = [pose], []
+    for k in range(steps):
+        seen = pose
+        if rng is not None:
+            n = rng.normal(0.0, 1.0, 3) * (pos_noise, pos_noise, heading_noise)
+            seen = Pose2(pose.x + n[0], pose.y + n[1], pose.theta + n[2])
+        out = ctrl.step(Estimate(k * DT, seen), None, k * DT)
+        outs.append(out)
+        if out.status != "active":
+            break
+        pose = integrate_unicycle(pose, out.command.v, out.command.omega, DT)
+        poses.append(pose)
+    return poses, outs
+
+
+# --- the state machine -------------------------------------------------------------------------------------
+
+
+def test_twists_in_place_then_drives_straight() -> None:
+    ctrl = _ctrl()
+    ctrl.follow(_path([(0.0, 0.0), (2.0, 0.0)]), GRID)
+    poses, outs = _drive(ctrl, Pose2(0.0, 0.0, math.pi / 2), 200)
+    first = outs[0]
+    assert _kinds(first) == ["segment_start", "twist"]
+    assert first.command.v == 0.0 and first.command.omega < 0.0  # node on the right: clockwise
+    assert first.tunnel is not None and first.tunnel[-1] == pytest.approx([2.0, 0.0, 0.5])
+    k_fwd = next(i for i, o in enumerate(outs) if "forward" in _kinds(o))
+    assert all(o.command.v == 0.0 for o in outs[:k_fwd])  # a pure twist: no forward motion
+    assert abs(poses[k_fwd].theta) < 0.1 + 1.0 * DT
+    assert outs[k_fwd].command.omega == 0.0 and outs[k_fwd].command.v == pytest.approx(0.5)
+    assert outs[-1].status == "done" and _kinds(outs[-1]) == ["node_reached", "done"]
+    assert all(o.tunnel is None for o in outs[1:])
+
+
+def test_twist_rate_is_two_level_and_held_between_decisions() -> None:
+    ctrl = _ctrl(twist_rate=1.0, twist_rate_slow=0.25, slow_twist_angle=0.4)
+    ctrl.follow(_path([(0.0, 0.0), (0.0, 2.0)]), GRID)
+    _, outs = _drive(ctrl, Pose2(0.0, 0.0, 0.0), 100)
+    k_fwd = next(i for i, o in enumerate(outs) if "forward" in _kinds(o))
+    omegas = [o.command.omega for o in outs[:k_fwd]]
+    assert set(omegas) == {1.0, 0.25}
+    assert sum(o.issued for o in outs[:k_fwd]) == 2  # the twist, and the switch to the slow rate
+
+
+def test_twist_reverses_slowly_on_overshoot() -> None:
+    ctrl = _ctrl()
+    ctrl.follow(_path([(0.0, 0.0), (2.0, 0.0)]), GRID)
+    assert ctrl.step(_est(0.0, 0.0, 1.0), None, 0.0).command.omega == -1.0
+    out = ctrl.step(_est(0.0, 0.0, -0.3), None, 0.05)  # overshot past the node's bearing
+    assert out.command.omega == pytest.approx(0.3) and out.issued
+
+
+def test_heading_tolerance_widens_with_the_heading_std() -> None:
+    ctrl = _ctrl(heading_tolerance=0.1, heading_std_factor=2.0, heading_tolerance_max=0.35)
+    ctrl.follow(_path([(0.0, 0.0), (2.0, 0.0)]), GRID)
+    assert "twist" in _kinds(ctrl.step(_est(0.0, 0.0, 0.2), None, 0.0))  # 0.2 rad off, std 0: twist
+    ctrl.follow(_path([(0.0, 0.0), (2.0, 0.0)]), GRID)
+    assert "forward" in _kinds(ctrl.step(_est(0.0, 0.0, 0.2, heading_std=0.15), None, 0.0))  # E = 0.3
+    ctrl.follow(_path([(0.0, 0.0), (2.0, 0.0)]), GRID)
+    assert "twist" in _kinds(ctrl.step(_est(0.0, 0.0, 0.4, heading_std=1.0), None, 0.0))  # capped at 0.35
+
+
+def test_command_is_held_while_the_estimate_jitters_inside_the_tunnel() -> None:
+    """A noisy straight run: the tunnel controller issues a handful of commands, pure pursuit hundreds."""
+    pts = [(0.0, 0.0), (1.5, 0.0), (3.0, 0.0), (4.5, 0.0)]
+    ctrl = _ctrl()
+    ctrl.follow(_path(pts), GRID)
+    poses, outs = _drive(ctrl, Pose2(0.0, 0.0, 0.0), 400, np.random.default_rng(7), 0.04, 0.03)
+    assert outs[-1].status == "done"
+    kinds = [k for o in outs for k in _kinds(o)]
+    assert "left_tunnel" not in kinds
+    issued = sum(o.issued for o in outs)
+    assert issued <= 2 * (len(pts) - 1) + 1  # per segment at most a twist and a forward, then the stop
+    assert max(abs(p.y) for p in poses) < 0.15  # held straight commands: no weaving
+    pp = make_pure_pursuit({}, _ctx())
+    pp.follow(_path(pts), GRID)
+    _, pp_outs = _drive(pp, Pose2(0.0, 0.0, 0.0), 400, np.random.default_rng(7), 0.04, 0.03)
+    assert sum(o.issued for o in pp_outs) > 10 * issued
+
+
+def test_leaving_the_tunnel_stops_twists_and_goes_on() -> None:
+    ctrl = _ctrl()
+    ctrl.follow(_path([(0.0, 0.0), (2.0, 0.0)]), GRID)
+    assert "forward" in _kinds(ctrl.step(_est(0.0, 0.0, 0.0), None, 0.0))
+    inside = ctrl.step(_est(1.0, 0.45, 0.0, 0.5), None, 0.5)  # 0.45 m off a line of circles of r = 0.5
+    assert _kinds(inside) == [] and not inside.issued and inside.command.v == 0.5
+    out = ctrl.step(_est(1.0, 0.6, 0.0, 0.55), None, 0.55)
+    assert _kinds(out) == ["left_tunnel", "twist"]
+    assert out.command.v == 0.0 and out.command.omega < 0.0 and out.issued
+    assert out.tunnel is not None and tunnel_margin(out.tunnel, np.array([1.0, 0.6])) >= 0.0
+    assert out.tunnel[-1, :2] == pytest.approx([2.0, 0.0])
+    bearing = math.atan2(-0.6, 1.0)
+    go = ctrl.step(_est(1.0, 0.6, bearing, 1.0), None, 1.0)
+    assert _kinds(go) == ["forward"] and go.command.v == 0.5 and go.command.omega == 0.0
+
+
+def test_tunnel_exits_are_bounded_per_segment() -> None:
+    ctrl = _ctrl(max_tunnel_exits=2)
+    ctrl.follow(_path([(0.0, 0.0), (4.0, 0.0)]), GRID)
+    ctrl.step(_est(0.0, 0.0, 0.0), None, 0.0)
+    statuses, y, t = [], 0.0, 0.0
+    for _ in range(3):
+        y += 0.7  # each exit re-anchors the tunnel, so step further out each time
+        t += 0.1
+        out = ctrl.step(_est(0.5, y, 0.0), None, t)
+        statuses.append(out.status)
+        if out.status == "active":
+            ctrl.step(_est(0.5, y, math.atan2(-y, 3.5)), None, t + 0.05)  # face the node: forward again
+    assert statuses == ["active", "active", "stuck"]
+    assert "tunnel exit" in out.reason and _kinds(out) == ["stuck"] and out.command.v == 0.0
+    assert ctrl.step(_est(0.5, y, 0.0), None, t + 1.0).status == "stuck"  # held until the next follow()
+
+
+def test_node_reached_at_half_the_tunnel_radius() -> None:
+    ctrl = _ctrl()
+    ctrl.follow(_path([(0.0, 0.0), (2.0, 0.0), (2.0, 2.0)], precision=0.6), GRID)  # PR = 0.3, reach 0.15
+    ctrl.step(_est(0.0, 0.0, 0.0), None, 0.0)
+    near = ctrl.step(_est(2.0 - 0.16, 0.0, 0.0, 0.1), None, 0.1)
+    assert _kinds(near) == [] and near.command.v == pytest.approx(0.5)
+    out = ctrl.step(_est(2.0 - 0.149, 0.0, 0.0, 0.2), None, 0.2)
+    assert _kinds(out) == ["node_reached", "segment_start", "twist"]
+    assert out.command.v == 0.0 and out.command.omega > 0.0 and ctrl.segment_index == 2
+    assert out.tunnel is not None and out.tunnel[0, 2] == pytest.approx(0.3)
+    done = ctrl.step(_est(2.0, 2.0 - 0.1, math.pi / 2, 5.0), None, 5.0)
+    assert done.status == "done" and _kinds(done) == ["node_reached", "done"] and done.command.v == 0.0
+
+
+def test_nodes_already_within_reach_are_passed_in_one_step() -> None:
+    ctrl = _ctrl()
+    ctrl.follow(_path([(0.0, 0.0), (0.1, 0.0), (2.0, 0.0)]), GRID)
+    out = ctrl.step(_est(0.0, 0.0, 0.0), None, 0.0)
+    assert _kinds(out) == ["segment_start", "node_reached", "segment_start", "forward"]
+    assert ctrl.segment_index == 2
+
+
+def _ring(n: int, r: float) -> np.ndarray:
+    a = np.linspace(-0.5, 0.5, n)
+    return np.stack([r * np.cos(a), r * np.sin(a)], axis=-1)
+
+
+def test_obstacle_stop_on_more_than_ns_points_and_not_on_ns() -> None:
+    ctrl = _ctrl(obstacle_points=4)
+    ctrl.follow(_path([(0.0, 0.0), (3.0, 0.0)], precision=0.8), GRID)  # PR = 0.4
+    ctrl.step(_est(0.0, 0.0, 0.0), None, 0.0)
+    four = np.vstack([_ring(4, 0.39), _ring(10, 0.41)])  # 4 closer than PR, 10 just outside
+    out = ctrl.step(_est(0.1, 0.0, 0.0, 0.1), _scan(four), 0.1)
+    assert out.status == "active" and not out.issued
+    out = ctrl.step(_est(0.2, 0.0, 0.0, 0.2), _scan(_ring(5, 0.39)), 0.2)
+    assert out.status == "replan" and _kinds(out) == ["obstacle_stop"] and out.command.v == 0.0
+    assert out.events[0].data["points"] == 5
+    assert ctrl.step(_est(0.2, 0.0, 0.0, 0.25), None, 0.25).status == "replan"  # held until follow()
+
+
+def test_obstacle_check_uses_the_current_nodes_precision() -> None:
+    ctrl = _ctrl()
+    ctrl.follow(_path([(0.0, 0.0), (3.0, 0.0)], precision=0.5), GRID)  # PR = 0.25
+    ctrl.step(_est(0.0, 0.0, 0.0), None, 0.0)
+    assert ctrl.step(_est(0.1, 0.0, 0.0), _scan(_ring(8, 0.3)), 0.1).status == "active"
+    assert ctrl.step(_est(0.1, 0.0, 0.0), _scan(_ring(8, 0.2)), 0.2).status == "replan"
+
+
+def test_forward_box_option_and_scan_window() -> None:
+    box = _ctrl(forward_stop_distance=0.8, obstacle_points=4)
+    box.follow(_path([(0.0, 0.0), (3.0, 0.0)]), GRID)
+    box.step(_est(0.0, 0.0, 0.0), None, 0.0)
+    wall = np.stack([np.full(6, 0.7), np.linspace(-0.2, 0.2, 6)], axis=-1)  # beyond PR = 0.5, in the box
+    assert box.step(_est(0.1, 0.0, 0.0), _scan(wall), 0.1).status == "replan"
+    plain = _ctrl(obstacle_points=4, obstacle_checks=2)
+    plain.follow(_path([(0.0, 0.0), (3.0, 0.0)]), GRID)
+    plain.step(_est(0.0, 0.0, 0.0), _scan(_ring(6, 0.3)), 0.0)  # seen while starting: kept in the window
+    assert plain.step(_est(0.1, 0.0, 0.0), None, 0.05).status == "active"  # no new scan: no check
+    out = plain.step(_est(0.1, 0.0, 0.0), _scan(np.zeros((0, 2))), 0.1)
+    assert out.status == "replan"  # the window holds the 2 newest scans
+
+
+def test_replans_are_counted_across_follow_calls() -> None:
+    ctrl = _ctrl(max_replans=2)
+    statuses = []
+    for k in range(3):
+        ctrl.follow(_path([(0.0, 0.0), (3.0, 0.0)]), GRID)
+        ctrl.step(_est(0.0, 0.0, 0.0), None, float(k))
+        statuses.append(ctrl.step(_est(0.0, 0.0, 0.0), _scan(_ring(6, 0.3)), k + 0.05).status)
+    assert statuses == ["replan", "replan", "stuck"]
+    assert ctrl.replans.count == 3
+
+
+def test_a_twist_that_takes_too_long_is_retried_then_stuck() -> None:
+    ctrl = _ctrl(twist_timeout=1.0, max_twist_retries=1)
+    ctrl.follow(_path([(0.0, 0.0), (2.0, 0.0)]), GRID)
+    ctrl.step(_est(0.0, 0.0, 2.0), None, 0.0)  # the estimate never turns (a wheel slips, say)
+    outs = [ctrl.step(_est(0.0, 0.0, 2.0), None, k * DT) for k in range(1, 60)]
+    retries = [o for o in outs if any(e.kind == "twist" and e.level == "warning" for e in o.events)]
+    assert len(retries) == 1
+    assert outs[-1].status == "stuck" and "twist" in outs[-1].reason
+    stuck_at = next(k for k, o in enumerate(outs, 1) if o.status == "stuck") * DT
+    assert 2.0 < stuck_at <= 2.0 + 2 * DT
+
+
+def test_lost_localization_stops_holds_and_resumes() -> None:
+    ctrl = _ctrl(max_lost_time=1.0)
+    ctrl.follow(_path([(0.0, 0.0), (3.0, 0.0)]), GRID)
+    ctrl.step(_est(0.0, 0.0, 0.0), None, 0.0)
+    lost = [ctrl.step(_est(0.5, 0.0, 0.0, lost=True), None, 0.1 + k * DT) for k in range(5)]
+    assert _kinds(lost[0]) == ["localizer_lost"] and all(_kinds(o) == [] for o in lost[1:])
+    assert all(o.status == "active" and o.command.v == 0.0 and o.command.omega == 0.0 for o in lost)
+    back = ctrl.step(_est(0.6, 0.3, 0.0), None, 0.5)
+    assert _kinds(back)[0] == "localizer_recovered" and back.tunnel is not None
+    assert back.command.v == 0.0 and back.command.omega < 0.0  # twist toward the node from the new estimate
+    ctrl.step(_est(0.6, 0.3, 0.0, lost=True), None, 0.6)
+    assert ctrl.step(_est(0.6, 0.3, 0.0, lost=True), None, 1.5).status == "active"
+    out = ctrl.step(_est(0.6, 0.3, 0.0, lost=True), None, 1.7)
+    assert out.status == "stuck" and "lost" in out.reason
+
+
+def test_follows_an_l_shaped_path_with_noise_inside_its_tunnels() -> None:
+    pts = [(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (2.0, 1.0), (2.0, 2.0), (1.0, 2.0)]
+    ctrl = _ctrl()
+    ctrl.follow(_path(pts, precision=0.6), GRID)
+    poses, outs = _drive(ctrl, Pose2(0.0, 0.0, 0.0), 1200, np.random.default_rng(11), 0.03, 0.03)
+    assert outs[-1].status == "done"
+    reached = [e.data["node"] for o in outs for e in o.events if e.kind == "node_reached"]
+    assert reached == [1, 2, 3, 4, 5]
+    end = poses[-1]
+    assert math.hypot(end.x - 1.0, end.y - 2.0) < 0.5 * 0.3 + 3 * 0.03
+
+
+def test_step_before_follow_is_an_error() -> None:
+    with pytest.raises(RuntimeError):
+        _ctrl().step(_est(0.0, 0.0, 0.0), None, 0.0)
+
+
+def test_registry_builds_the_tunnel_controller() -> None:
+    ctrl = registry.create("controller", {"type": "tunnel", "radius": 0.4}, _ctx())
+    assert isinstance(ctrl, TunnelController) and ctrl.params.radius == 0.4
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        {"radius": 0.0},
+        {"reach_fraction": 1.0},
+        {"twist_rate_slow": 5.0},
+        {"obstacle_checks": 0},
+        {"radiu": 1},
+    ],
+)
+def test_bad_parameters_name_the_field(params: dict) -> None:
+    with pytest.raises(BadInput) as info:
+        make_tunnel(params, _ctx())
+    assert next(iter(params)) in str(info.value)
