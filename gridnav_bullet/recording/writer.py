@@ -1,0 +1,597 @@
+"""The run log writer: one MCAP file per run, JSON messages with Foxglove's schemas (docs/logging.md).
+
+All ``t`` are simulated seconds; a message's log_time = publish_time = round(t * 1e9) ns and its
+``timestamp`` is {"sec", "nsec"} of the same instant. Floats are written with Python's shortest repr, so
+every float read back is the very float written. JSON has no inf or NaN (``allow_nan=False``): a lidar
+beam without a return is written as range_max + 1 with intensity 0 (returns have intensity 1).
+
+Crash safety: the writer closes the current chunk and flushes the file once per ``flush_period`` simulated
+seconds, so a killed process loses about that much; :func:`gridnav_bullet.recording.read` reads such a file
+up to its last complete chunk.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import math
+import platform
+from collections.abc import Mapping
+from importlib import metadata as importlib_metadata
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+from mcap.writer import CompressionType, IndexType, Writer
+
+from .. import __version__
+from ..geometry import Pose2
+from ..grid import OccupancyGrid
+from ..interfaces import Command, Estimate, Event, Odometry, Scan
+from ..interfaces import Path as PlanPath
+from . import topics as tp
+
+#: Foxglove Log levels (foxglove.LogLevel)
+LOG_LEVELS: dict[str, int] = {"debug": 1, "info": 2, "warning": 3, "error": 4}
+#: Foxglove NumericType UINT8
+_UINT8 = 1
+#: SceneEntityDeletionType ALL
+_DELETE_ALL = 1
+#: the tunnel's cylinders: height (m) and RGBA colour (Fig. 7's red circles)
+TUNNEL_DISC_HEIGHT = 0.01
+TUNNEL_COLOR = {"r": 0.9, "g": 0.1, "b": 0.1, "a": 0.35}
+#: the entity id of the tunnel in /tunnel
+TUNNEL_ENTITY = "tunnel"
+#: intensities that tag a beam as a return or as "no return" (the reader decodes 0 back to inf)
+RETURN_INTENSITY = 1.0
+NO_RETURN_INTENSITY = 0.0
+#: a no-return beam is written this far beyond range_max (m)
+NO_RETURN_OFFSET = 1.0
+#: grid cells are written as round(p * GRID_SCALE) in one UINT8 field 0..100
+GRID_SCALE = 100
+#: packages whose versions go into the metadata record
+_VERSIONED_PACKAGES = ("numpy", "scipy", "pybullet", "mcap")
+
+
+class RecorderClosed(RuntimeError):
+    """A write after finish() or close_truncated()."""
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Message pieces
+# ----------------------------------------------------------------------------------------------------------
+
+
+def to_nanoseconds(t: float) -> int:
+    """Simulated seconds -> integer nanoseconds (the MCAP log time). t must be finite and >= 0."""
+    if not (isinstance(t, (int, float, np.floating, np.integer)) and math.isfinite(t) and t >= 0):
+        raise ValueError(f"a log time must be a finite number of seconds >= 0, got {t!r}")
+    return round(float(t) * 1e9)
+
+
+def stamp(ns: int) -> dict[str, int]:
+    """{"sec", "nsec"} of a time in nanoseconds."""
+    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+
+def yaw_quaternion(theta: float) -> dict[str, float]:
+    """The quaternion of a rotation by theta (rad) about z."""
+    return {"x": 0.0, "y": 0.0, "z": math.sin(0.5 * theta), "w": math.cos(0.5 * theta)}
+
+
+def planar_pose(x: float, y: float, theta: float, z: float = 0.0) -> dict[str, Any]:
+    """A foxglove.Pose in the plane."""
+    return {"position": {"x": float(x), "y": float(y), "z": z}, "orientation": yaw_quaternion(float(theta))}
+
+
+def poses_array(xyt: np.ndarray) -> list[dict[str, Any]]:
+    """(N, 3) [x, y, theta] -> N foxglove.Pose dicts (the quaternions computed in one numpy pass)."""
+    xyt = np.asarray(xyt, dtype=float).reshape(-1, 3)
+    qz, qw = np.sin(0.5 * xyt[:, 2]).tolist(), np.cos(0.5 * xyt[:, 2]).tolist()
+    xs, ys = xyt[:, 0].tolist(), xyt[:, 1].tolist()
+    return [
+        {"position": {"x": x, "y": y, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": z, "w": w}}
+        for x, y, z, w in zip(xs, ys, qz, qw, strict=True)
+    ]
+
+
+def jsonable(value: Any) -> Any:
+    """A JSON-safe copy of ``value``: numpy scalars and arrays become Python numbers and lists, tuples become
+    lists, and non-finite floats become the strings "inf", "-inf", "nan" (JSON has none of them)."""
+    if isinstance(value, Mapping):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        return v if math.isfinite(v) else ("nan" if math.isnan(v) else ("inf" if v > 0 else "-inf"))
+    if value is None or isinstance(value, str):
+        return value
+    return str(value)
+
+
+def encode_ranges(ranges: np.ndarray, range_max: float) -> tuple[list[float], list[float]]:
+    """Scan ranges (B,) with inf for no return -> (JSON ranges, intensities). Raises ValueError on NaN/-inf."""
+    ranges = np.asarray(ranges, dtype=np.float64)
+    no_return = np.isposinf(ranges)
+    if not np.all(np.isfinite(ranges) | no_return):
+        raise ValueError("scan ranges must be finite or +inf (no return); got NaN or -inf")
+    encoded = np.where(no_return, range_max + NO_RETURN_OFFSET, ranges)
+    intensity = np.where(no_return, NO_RETURN_INTENSITY, RETURN_INTENSITY)
+    return encoded.tolist(), intensity.tolist()
+
+
+def grid_message(ns: int, grid: OccupancyGrid) -> dict[str, Any]:
+    """A foxglove.Grid of one UINT8 field ("occupancy", 0 free .. 100 occupied), pose = corner of cell (0, 0),
+    rows bottom-up (row 0 = smallest y, like OccupancyGrid.prob)."""
+    cells = np.rint(grid.prob.astype(np.float64) * GRID_SCALE).astype(np.uint8)
+    return {
+        "timestamp": stamp(ns),
+        "frame_id": tp.MAP_FRAME,
+        "pose": planar_pose(grid.origin[0], grid.origin[1], 0.0),
+        "column_count": grid.width,
+        "cell_size": {"x": float(grid.resolution), "y": float(grid.resolution)},
+        "row_stride": grid.width,
+        "cell_stride": 1,
+        "fields": [{"name": "occupancy", "offset": 0, "type": _UINT8}],
+        "data": base64.b64encode(np.ascontiguousarray(cells).tobytes()).decode("ascii"),
+    }
+
+
+def subsample_indices(weights: np.ndarray, max_count: int) -> np.ndarray:
+    """Deterministic subsample of a weighted cloud: all indices when N <= max_count, else low-variance
+    (systematic) selection with the fixed offset 1/2, duplicates removed. Returns sorted int indices."""
+    n = len(weights)
+    if n <= max_count:
+        return np.arange(n)
+    w = np.asarray(weights, dtype=float)
+    total = float(w.sum()) if np.all(np.isfinite(w)) and np.all(w >= 0) else 0.0
+    if total <= 0.0:
+        w, total = np.ones(n), float(n)
+    cumulative = np.cumsum(w) / total
+    positions = (np.arange(max_count) + 0.5) / max_count
+    return np.unique(np.minimum(np.searchsorted(cumulative, positions), n - 1))
+
+
+def package_versions() -> dict[str, str]:
+    """Versions of Python, gridnav_bullet and the packages a run depends on (for the metadata record)."""
+    versions = {"version.python": platform.python_version(), "version.gridnav_bullet": __version__}
+    for name in _VERSIONED_PACKAGES:
+        try:
+            versions[f"version.{name}"] = importlib_metadata.version(name)
+        except importlib_metadata.PackageNotFoundError:
+            versions[f"version.{name}"] = "absent"
+    return versions
+
+
+def encode_record(values: Mapping[str, Any]) -> dict[str, str]:
+    """A metadata record (str -> str): strings as they are, anything else as JSON; the key "json_keys" lists
+    the JSON-encoded keys so :func:`decode_record` restores the values."""
+    out: dict[str, str] = {}
+    json_keys = []
+    for key, value in values.items():
+        if isinstance(value, str):
+            out[str(key)] = value
+        else:
+            out[str(key)] = json.dumps(jsonable(value), allow_nan=False, sort_keys=True)
+            json_keys.append(str(key))
+    out["json_keys"] = ",".join(json_keys)
+    return out
+
+
+def decode_record(record: Mapping[str, str]) -> dict[str, Any]:
+    """Inverse of :func:`encode_record`."""
+    json_keys = {k for k in record.get("json_keys", "").split(",") if k}
+    return {k: (json.loads(v) if k in json_keys else v) for k, v in record.items() if k != "json_keys"}
+
+
+# ----------------------------------------------------------------------------------------------------------
+# The recorder
+# ----------------------------------------------------------------------------------------------------------
+
+
+class RunRecorder:
+    """One MCAP file per run, JSON encoding, Foxglove schemas, chunks ZSTD, index CHUNK|MESSAGE.
+
+    The constructor writes the header (profile "gridnav"), the metadata record "gridnav" (the runner's
+    ``metadata`` plus package versions and the log format), the resolved scene as attachment "scene.yaml"
+    and the schema and channel of every topic in :data:`~gridnav_bullet.recording.topics.TOPICS`. It refuses
+    to overwrite an existing file unless ``overwrite=True`` (FileExistsError). Use it as a context manager or
+    call :meth:`finish` (normal end) or :meth:`close_truncated` (fault) on every path.
+    """
+
+    def __init__(
+        self,
+        path: Path,
+        *,
+        metadata: Mapping[str, str],
+        scene_text: str,
+        flush_period: float = 1.0,
+        overwrite: bool = False,
+        compression: CompressionType = CompressionType.ZSTD,
+    ) -> None:
+        if not (math.isfinite(flush_period) and flush_period > 0):
+            raise ValueError(f"flush_period must be a positive number of seconds, got {flush_period!r}")
+        self.path = Path(path)
+        self._flush_period = float(flush_period)
+        self._next_flush = self._flush_period
+        self._file: IO[bytes] = open(self.path, "wb" if overwrite else "xb")  # noqa: SIM115 (closed in finish)
+        self._closed = False
+        try:
+            self._writer = Writer(
+                self._file, compression=compression, index_types=IndexType.CHUNK | IndexType.MESSAGE
+            )
+            self._writer.start(profile=tp.PROFILE, library=f"gridnav_bullet {__version__}")
+            self._writer.add_metadata(tp.RUN_METADATA, self._run_metadata(metadata))
+            self._writer.add_attachment(
+                create_time=0,
+                log_time=0,
+                name=tp.SCENE_ATTACHMENT,
+                media_type="application/yaml",
+                data=scene_text.encode("utf-8"),
+            )
+            self._channels: dict[str, int] = {}
+            self._sequence: dict[str, int] = {}
+            self._register_topics()
+            self._writer.flush()
+        except BaseException:
+            self._file.close()
+            raise
+
+    # --- setup -------------------------------------------------------------------------------------------
+    @staticmethod
+    def _run_metadata(metadata: Mapping[str, str]) -> dict[str, str]:
+        record = {str(k): (v if isinstance(v, str) else json.dumps(jsonable(v))) for k, v in metadata.items()}
+        record.update(package_versions())
+        record["log_format"] = tp.LOG_FORMAT
+        return record
+
+    def _register_topics(self) -> None:
+        schema_ids: dict[str, int] = {}
+        for topic in tp.TOPICS:
+            if topic.schema not in schema_ids:
+                schema_ids[topic.schema] = self._writer.register_schema(
+                    topic.schema, tp.SCHEMA_ENCODING, tp.schema_bytes(topic.schema)
+                )
+            self._channels[topic.name] = self._writer.register_channel(
+                topic.name, tp.MESSAGE_ENCODING, schema_ids[topic.schema]
+            )
+            self._sequence[topic.name] = 0
+
+    # --- the one write path ------------------------------------------------------------------------------
+    def _publish(self, topic: str, ns: int, message: dict[str, Any]) -> None:
+        if self._closed:
+            raise RecorderClosed(f"{self.path}: the log is closed; nothing more can be written")
+        data = json.dumps(message, allow_nan=False, separators=(",", ":")).encode("utf-8")
+        seq = self._sequence[topic]
+        self._sequence[topic] = seq + 1
+        self._writer.add_message(self._channels[topic], log_time=ns, data=data, publish_time=ns, sequence=seq)
+
+    def _maybe_flush(self, t: float) -> None:
+        """Close the chunk and flush the file once per flush_period simulated seconds."""
+        if t >= self._next_flush:
+            self._writer.flush()
+            self._next_flush = t + self._flush_period
+
+    # --- topics --------------------------------------------------------------------------------------------
+    def transforms(self, t: float, estimate: Pose2, truth: Pose2, laser: Pose2) -> None:
+        """/tf: map->base_link (estimate), map->base_link_true (truth), base_link->laser (laser in base_link)."""
+        ns = to_nanoseconds(t)
+
+        def tf(parent: str, child: str, p: Pose2) -> dict[str, Any]:
+            pose = planar_pose(p.x, p.y, p.theta)
+            return {
+                "timestamp": stamp(ns),
+                "parent_frame_id": parent,
+                "child_frame_id": child,
+                "translation": pose["position"],
+                "rotation": pose["orientation"],
+            }
+
+        self._publish(
+            "/tf",
+            ns,
+            {
+                "transforms": [
+                    tf(tp.MAP_FRAME, tp.BASE_FRAME, estimate),
+                    tf(tp.MAP_FRAME, tp.TRUE_BASE_FRAME, truth),
+                    tf(tp.BASE_FRAME, tp.LASER_FRAME, laser),
+                ]
+            },
+        )
+        self._maybe_flush(t)
+
+    def scan(self, t: float, scan: Scan) -> None:
+        """/scan (foxglove.LaserScan, frame laser) and /scan/info (what replays the Scan bit for bit)."""
+        ns = to_nanoseconds(t)
+        if not (math.isfinite(scan.range_max) and math.isfinite(scan.range_min)):
+            raise ValueError("scan range_min and range_max must be finite")
+        angles = np.asarray(scan.angles, dtype=np.float64)
+        ranges, intensities = encode_ranges(scan.ranges, scan.range_max)
+        start, end = (float(angles[0]), float(angles[-1])) if len(angles) else (0.0, 0.0)
+        equally_spaced = np.array_equal(np.linspace(start, end, len(angles)), angles)
+        self._publish(
+            "/scan",
+            ns,
+            {
+                "timestamp": stamp(ns),
+                "frame_id": tp.LASER_FRAME,
+                "pose": planar_pose(0.0, 0.0, 0.0),
+                "start_angle": start,
+                "end_angle": end,
+                "ranges": ranges,
+                "intensities": intensities,
+            },
+        )
+        sp = scan.sensor_pose
+        self._publish(
+            "/scan/info",
+            ns,
+            {
+                "timestamp": stamp(ns),
+                "stamp": float(scan.stamp),
+                "range_min": float(scan.range_min),
+                "range_max": float(scan.range_max),
+                "sensor_x": float(sp.x),
+                "sensor_y": float(sp.y),
+                "sensor_theta": float(sp.theta),
+                "angles": [] if equally_spaced else angles.tolist(),
+            },
+        )
+        self._maybe_flush(t)
+
+    def _pose_in_frame(self, topic: str, ns: int, pose: Pose2) -> None:
+        self._publish(
+            topic,
+            ns,
+            {
+                "timestamp": stamp(ns),
+                "frame_id": tp.MAP_FRAME,
+                "pose": planar_pose(pose.x, pose.y, pose.theta),
+            },
+        )
+
+    def pose_true(self, t: float, pose: Pose2) -> None:
+        """/pose/true: the ground-truth pose in map."""
+        self._pose_in_frame("/pose/true", to_nanoseconds(t), pose)
+        self._maybe_flush(t)
+
+    def pose_estimate(self, t: float, est: Estimate) -> None:
+        """/pose/estimate (PoseInFrame) and /pose/estimate/covariance (3x3 row-major, lost, stds)."""
+        ns = to_nanoseconds(t)
+        self._pose_in_frame("/pose/estimate", ns, est.pose)
+        cov = np.asarray(est.covariance, dtype=float).reshape(3, 3)
+        self._publish(
+            "/pose/estimate/covariance",
+            ns,
+            {
+                "timestamp": stamp(ns),
+                "frame_id": tp.MAP_FRAME,
+                "covariance": cov.ravel().tolist(),
+                "lost": bool(est.lost),
+                "position_std": est.position_std,
+                "heading_std": est.heading_std,
+            },
+        )
+        self._maybe_flush(t)
+
+    def localization_error(self, t: float, err_xy: float, err_theta: float) -> None:
+        """/localization/error: position error (m) and absolute heading error (rad) for Foxglove's plots."""
+        ns = to_nanoseconds(t)
+        self._publish(
+            "/localization/error",
+            ns,
+            {"timestamp": stamp(ns), "position": float(err_xy), "heading": float(err_theta)},
+        )
+        self._maybe_flush(t)
+
+    def odom(self, t: float, odom: Odometry) -> None:
+        """/odom: the wheel odometry the localizer was given (exact floats; foxglove.Odometry's quaternion
+        would not give theta back bit for bit)."""
+        ns = to_nanoseconds(t)
+        self._publish(
+            "/odom",
+            ns,
+            {
+                "timestamp": stamp(ns),
+                "stamp": float(odom.stamp),
+                "frame_id": tp.ODOM_FRAME,
+                "body_frame_id": tp.BASE_FRAME,
+                "x": float(odom.pose.x),
+                "y": float(odom.pose.y),
+                "theta": float(odom.pose.theta),
+                "v": float(odom.v),
+                "omega": float(odom.omega),
+            },
+        )
+        self._maybe_flush(t)
+
+    def cmd_vel(self, t: float, cmd: Command, issued: bool) -> None:
+        """/cmd_vel: the command held this control step (v m/s, omega rad/s); issued = new this step."""
+        ns = to_nanoseconds(t)
+        self._publish(
+            "/cmd_vel",
+            ns,
+            {
+                "timestamp": stamp(ns),
+                "linear": {"x": float(cmd.v)},
+                "angular": {"z": float(cmd.omega)},
+                "issued": bool(issued),
+            },
+        )
+        self._maybe_flush(t)
+
+    def grid(self, topic: str, t: float, grid: OccupancyGrid) -> None:
+        """A map on one of GRID_TOPICS: probabilities quantized to 0..100 ({0, 1} grids round-trip exactly)."""
+        if topic not in tp.GRID_TOPICS:
+            raise ValueError(f"unknown grid topic {topic!r}; grid topics: {', '.join(tp.GRID_TOPICS)}")
+        ns = to_nanoseconds(t)
+        self._publish(topic, ns, grid_message(ns, grid))
+        self._maybe_flush(t)
+
+    def plan(self, t: float, path: PlanPath) -> None:
+        """/plan (PosesInFrame of the nodes) and /plan/nodes (precision, speed per node; search figures)."""
+        ns = to_nanoseconds(t)
+        nodes = np.array([[n.x, n.y, n.heading, n.precision, n.speed] for n in path.nodes], float).reshape(
+            -1, 5
+        )
+        self._publish(
+            "/plan",
+            ns,
+            {"timestamp": stamp(ns), "frame_id": tp.MAP_FRAME, "poses": poses_array(nodes[:, :3])},
+        )
+        self._publish(
+            "/plan/nodes",
+            ns,
+            {
+                "timestamp": stamp(ns),
+                "frame_id": tp.MAP_FRAME,
+                "x": nodes[:, 0].tolist(),
+                "y": nodes[:, 1].tolist(),
+                "heading": nodes[:, 2].tolist(),
+                "precision": nodes[:, 3].tolist(),
+                "speed": nodes[:, 4].tolist(),
+                "length": float(path.length),
+                "planner": path.planner,
+                "path_precision": float(path.precision),
+                "clearance_radius": float(path.clearance_radius),
+                "expansions": int(path.expansions),
+                "plan_time": float(path.plan_time),
+                "info": json.dumps(jsonable(path.info), allow_nan=False),
+            },
+        )
+        self._maybe_flush(t)
+
+    def tunnel(self, t: float, circles: np.ndarray) -> None:
+        """/tunnel: the safe circles (K, 3) [x, y, r] (m) as flat cylinders in map; an empty array clears them."""
+        ns = to_nanoseconds(t)
+        circles = np.asarray(circles, dtype=float).reshape(-1, 3)
+        if len(circles) == 0:
+            message = {"deletions": [{"timestamp": stamp(ns), "type": _DELETE_ALL, "id": ""}], "entities": []}
+        else:
+            xs, ys, ds = circles[:, 0].tolist(), circles[:, 1].tolist(), (2.0 * circles[:, 2]).tolist()
+            cylinders = [
+                {
+                    "pose": planar_pose(x, y, 0.0, z=0.5 * TUNNEL_DISC_HEIGHT),
+                    "size": {"x": d, "y": d, "z": TUNNEL_DISC_HEIGHT},
+                    "bottom_scale": 1.0,
+                    "top_scale": 1.0,
+                    "color": TUNNEL_COLOR,
+                }
+                for x, y, d in zip(xs, ys, ds, strict=True)
+            ]
+            entity = {
+                "timestamp": stamp(ns),
+                "frame_id": tp.MAP_FRAME,
+                "id": TUNNEL_ENTITY,
+                "lifetime": {"sec": 0, "nsec": 0},
+                "frame_locked": False,
+                "metadata": [],
+                "arrows": [],
+                "cubes": [],
+                "spheres": [],
+                "cylinders": cylinders,
+                "lines": [],
+                "triangles": [],
+                "texts": [],
+                "models": [],
+            }
+            message = {"deletions": [], "entities": [entity]}
+        self._publish("/tunnel", ns, message)
+        self._maybe_flush(t)
+
+    def particles(self, t: float, poses: np.ndarray, weights: np.ndarray, max_count: int = 200) -> None:
+        """/particles: (N, 3) poses in map with (N,) weights, subsampled deterministically to max_count."""
+        ns = to_nanoseconds(t)
+        poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+        keep = subsample_indices(np.asarray(weights, dtype=float).reshape(-1), max_count)
+        self._publish(
+            "/particles",
+            ns,
+            {"timestamp": stamp(ns), "frame_id": tp.MAP_FRAME, "poses": poses_array(poses[keep])},
+        )
+        self._maybe_flush(t)
+
+    def metrics(self, t: float, clearance: float, contacts: int, speed: float) -> None:
+        """/metrics: TRUE minimum clearance of the body (m), contact points this step, true speed (m/s)."""
+        ns = to_nanoseconds(t)
+        self._publish(
+            "/metrics",
+            ns,
+            {
+                "timestamp": stamp(ns),
+                "clearance": float(clearance),
+                "contacts": int(contacts),
+                "speed": float(speed),
+            },
+        )
+        self._maybe_flush(t)
+
+    def event(self, ev: Event) -> None:
+        """/events (foxglove.Log: name = kind) and /events/data (the event with its data as JSON text)."""
+        ns = to_nanoseconds(ev.stamp)
+        self._publish(
+            "/events",
+            ns,
+            {
+                "timestamp": stamp(ns),
+                "level": LOG_LEVELS.get(ev.level, LOG_LEVELS["info"]),
+                "message": ev.message,
+                "name": ev.kind,
+                "file": "",
+                "line": 0,
+            },
+        )
+        self._publish(
+            "/events/data",
+            ns,
+            {
+                "timestamp": stamp(ns),
+                "stamp": float(ev.stamp),
+                "kind": ev.kind,
+                "level": ev.level,
+                "message": ev.message,
+                "data": json.dumps(jsonable(ev.data), allow_nan=False),
+            },
+        )
+        self._maybe_flush(ev.stamp)
+
+    # --- ending --------------------------------------------------------------------------------------------
+    def finish(self, outcome: Mapping[str, Any]) -> None:
+        """Write the metadata record "outcome" (outcome, reason, metrics; non-strings as JSON) as the last
+        data record, then the summary and footer, and close the file. Idempotent."""
+        if self._closed:
+            return
+        self._writer.flush()
+        self._writer.add_metadata(tp.OUTCOME_METADATA, encode_record(outcome))
+        self._close()
+
+    def close_truncated(self) -> None:
+        """For faults: write what is buffered and close the file WITHOUT the outcome record (the reader then
+        reports outcome None: the run did not finish). Idempotent; a no-op after finish."""
+        if self._closed:
+            return
+        self._close()
+
+    def _close(self) -> None:
+        self._closed = True
+        try:
+            self._writer.finish()
+        finally:
+            self._file.close()
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    def __enter__(self) -> RunRecorder:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close_truncated()

@@ -1,0 +1,520 @@
+"""The MCAP run log: write a synthetic run with the writer API, read it back, validate every message.
+
+``write_synthetic_run`` is also used by tests/test_playback.py (the runner is not needed for either).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import jsonschema
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from gridnav_bullet.errors import LogFormatError
+from gridnav_bullet.geometry import Pose2
+from gridnav_bullet.grid import OccupancyGrid, rasterize_rects
+from gridnav_bullet.interfaces import Command, Estimate, Event, Odometry, PathNode, Scan
+from gridnav_bullet.interfaces import Path as PlanPath
+from gridnav_bullet.recording import TOPICS, RecorderClosed, RunRecorder, read
+from gridnav_bullet.recording.topics import schema_bytes
+from gridnav_bullet.recording.writer import subsample_indices
+
+CONTROL_DT = 0.1  # s
+SCAN_EVERY = 2  # control steps per scan
+DURATION = 12.0  # s
+SCENE_TEXT = "name: synthetic\nmap: {width: 10, height: 6}\n# ümlaut to check UTF-8\n"
+
+
+@dataclass
+class SyntheticRun:
+    """What was handed to the writer, kept for comparison."""
+
+    path: Path
+    t: np.ndarray
+    truth: np.ndarray  # (N, 3)
+    estimate: np.ndarray  # (N, 3)
+    covariance: np.ndarray  # (N, 3, 3)
+    odom: list[Odometry] = field(default_factory=list)
+    cmds: list[tuple[float, Command, bool]] = field(default_factory=list)
+    scans: list[Scan] = field(default_factory=list)
+    plans: list[tuple[float, PlanPath]] = field(default_factory=list)
+    tunnels: list[tuple[float, np.ndarray]] = field(default_factory=list)
+    particles: list[tuple[float, np.ndarray, np.ndarray]] = field(default_factory=list)
+    grids: dict[str, list[tuple[float, OccupancyGrid]]] = field(default_factory=dict)
+    metrics: list[tuple[float, float, int, float]] = field(default_factory=list)
+    events: list[Event] = field(default_factory=list)
+    outcome: dict = field(default_factory=dict)
+    metadata: dict = field(default_factory=dict)
+
+
+def _maps(rng: np.random.Generator) -> dict[str, OccupancyGrid]:
+    bounds = (0.0, 0.0, 10.0, 6.0)
+    walls = [(0, 0, 10, 0.1), (0, 5.9, 10, 6), (0, 0, 0.1, 6), (9.9, 0, 10, 6), (4.0, 0.0, 4.3, 2.5)]
+    truth = rasterize_rects(walls + [(6.0, 2.0, 6.6, 2.6)], 0.05, bounds)
+    refined = rasterize_rects(walls, 0.05, bounds)
+    prior = refined.with_prob(np.clip(refined.prob * 0.9 + rng.uniform(0, 0.08, refined.shape), 0, 1))
+    updated = refined.mark_points(np.array([[6.1, 2.1], [6.3, 2.3]]))
+    return {"truth": truth, "prior": prior, "refined": refined, "updated": updated}
+
+
+def _plan(t0: float, start: np.ndarray, goal: np.ndarray, planner: str, k: int) -> PlanPath:
+    s = np.linspace(0.0, 1.0, k)
+    xy = start[None, :] + s[:, None] * (goal - start)[None, :]
+    xy[:, 1] += 0.4 * np.sin(np.pi * s)
+    heading = np.arctan2(np.gradient(xy[:, 1]), np.gradient(xy[:, 0]))
+    precision = np.where(np.arange(k) % 3 == 0, 0.5, 1.0)
+    nodes = tuple(
+        PathNode(float(x), float(y), float(h), float(p), float(0.5 * p))
+        for (x, y), h, p in zip(xy, heading, precision, strict=True)
+    )
+    length = float(np.sum(np.hypot(*np.diff(xy, axis=0).T)))
+    return PlanPath(
+        nodes,
+        length,
+        planner=planner,
+        precision=0.75,
+        clearance_radius=0.3,
+        expansions=100 + k,
+        plan_time=0.01 * k,
+        info={"t0": t0, "children": np.arange(3)},
+    )
+
+
+def _scan(rng: np.random.Generator, t: float, jitter: bool) -> Scan:
+    n = int(rng.integers(150, 200))
+    inc = 2 * np.pi / n
+    angles = -np.pi + inc * np.arange(n)  # arange*inc: usually NOT bit-equal to linspace
+    if jitter:
+        angles = angles + rng.uniform(0, 1e-3, n)
+    ranges = rng.uniform(0.05, 8.0, n)
+    ranges[rng.random(n) < 0.2] = np.inf
+    return Scan(t, angles, ranges, 0.1, 8.0, Pose2(0.12, 0.0, 0.0))
+
+
+def write_synthetic_run(
+    path: Path, *, finish: bool = True, seed: int = 3, flush_period: float = 1.0, stop_at: float | None = None
+) -> SyntheticRun:
+    """A 12 s fake run with every topic: two plans and a replan after an obstacle appears at t = 6 s."""
+    rng = np.random.default_rng(seed)
+    t = np.round(np.arange(0.0, DURATION, CONTROL_DT), 10)
+    n = len(t)
+    truth = np.column_stack([1.0 + 0.6 * t, 1.2 + 0.3 * np.sin(0.4 * t), 0.2 * np.cos(0.4 * t)])
+    estimate = truth + rng.normal(0, [0.05, 0.05, 0.02], (n, 3))
+    covariance = np.zeros((n, 3, 3))
+    covariance[:, [0, 1, 2], [0, 1, 2]] = rng.uniform(0.001, 0.01, (n, 3))
+    maps = _maps(rng)
+    metadata = {"scene": "synthetic", "seed": str(seed), "stack": "paper", "parameters": json.dumps({"a": 1})}
+    run = SyntheticRun(path, t, truth, estimate, covariance, metadata=metadata)
+    rec = RunRecorder(path, metadata=metadata, scene_text=SCENE_TEXT, flush_period=flush_period)
+    laser = Pose2(0.12, 0.0, 0.0)
+    for name in ("truth", "prior", "refined"):
+        rec.grid(f"/map/{name}", 0.0, maps[name])
+        run.grids.setdefault(f"/map/{name}", []).append((0.0, maps[name]))
+    goal = np.array([8.5, 1.5])
+    plans = [(0.0, _plan(0.0, truth[0, :2], goal, "lattice", 12))]
+    rec.plan(*plans[0])
+    tunnel = np.column_stack([plans[0][1].xy(), np.full(12, 0.45)])
+    rec.tunnel(0.0, tunnel)
+    run.tunnels.append((0.0, tunnel))
+    cmd = Command(0.5, 0.0)
+    for i, ti in enumerate(t):
+        ti = float(ti)
+        if stop_at is not None and ti > stop_at:
+            return run
+        true_pose, est_pose = Pose2.from_array(truth[i]), Pose2.from_array(estimate[i])
+        est = Estimate(ti, est_pose, covariance[i], lost=bool(i == 40))
+        rec.transforms(ti, est_pose, true_pose, laser)
+        rec.pose_true(ti, true_pose)
+        rec.pose_estimate(ti, est)
+        err = est_pose.distance_to(true_pose)
+        rec.localization_error(
+            ti, err, abs(float(math.remainder(est_pose.theta - true_pose.theta, 2 * math.pi)))
+        )
+        odom = Odometry(
+            ti + 1e-12 * i, Pose2(*(truth[i] - truth[0])), 0.6 + 0.01 * math.sin(ti), 0.1 * math.cos(ti)
+        )
+        rec.odom(ti, odom)
+        run.odom.append(odom)
+        issued = i % 10 == 0
+        if issued:
+            cmd = Command(0.5 if i < 60 else 0.3, 0.2 * math.sin(ti))
+        rec.cmd_vel(ti, cmd, issued)
+        run.cmds.append((ti, cmd, issued))
+        contacts = 2 if 70 <= i < 73 or i == 90 else 0
+        clearance = 0.8 - 0.5 * math.exp(-((ti - 7.0) ** 2))
+        rec.metrics(ti, clearance, contacts, 0.6)
+        run.metrics.append((ti, clearance, contacts, 0.6))
+        if i % SCAN_EVERY == 0:
+            scan = _scan(rng, ti, jitter=i == 10)
+            rec.scan(ti, scan)
+            run.scans.append(scan)
+            m = int(rng.integers(150, 400))
+            poses = estimate[i] + rng.normal(0, 0.1, (m, 3))
+            weights = rng.random(m)
+            rec.particles(ti, poses, weights)
+            run.particles.append((ti, poses, weights))
+        if i == 58:
+            ev = Event(ti, "obstacle_stop", "obstacle ahead: stop", "warning", {"distance": 0.9})
+            rec.event(ev)
+            run.events.append(ev)
+        if i == 60:
+            ev = Event(ti, "obstacle_spawned", "box appeared", "info", {"rect": [6.0, 2.0, 6.6, 2.6]})
+            rec.event(ev)
+            run.events.append(ev)
+            rec.grid("/map/updated", ti, maps["updated"])
+            run.grids["/map/updated"] = [(ti, maps["updated"])]
+            replan = _plan(ti, truth[i, :2], goal, "lattice", 8)
+            ev = Event(ti, "replan", "new obstacle: replanned", "info", {"nodes": 8, "inf": math.inf})
+            rec.event(ev)
+            run.events.append(Event(ti, ev.kind, ev.message, ev.level, {"nodes": 8, "inf": "inf"}))
+            rec.plan(ti, replan)
+            plans.append((ti, replan))
+            rec.tunnel(ti, np.zeros((0, 3)))
+            run.tunnels.append((ti, np.zeros((0, 3))))
+            tunnel = np.column_stack([replan.xy(), rng.uniform(0.2, 0.5, 8)])
+            rec.tunnel(ti + 0.05, tunnel)
+            run.tunnels.append((round(ti + 0.05, 9), tunnel))
+    run.plans = plans
+    run.outcome = {"outcome": "reached", "reason": "goal reached", "metrics": {"time": DURATION, "ok": True}}
+    if finish:
+        rec.finish(run.outcome)
+    else:
+        rec.close_truncated()
+    return run
+
+
+@pytest.fixture(scope="module")
+def synthetic(tmp_path_factory: pytest.TempPathFactory) -> SyntheticRun:
+    return write_synthetic_run(tmp_path_factory.mktemp("log") / "run.mcap")
+
+
+@pytest.fixture(scope="module")
+def log(synthetic: SyntheticRun):
+    return read(synthetic.path)
+
+
+# --------------------------------------------------------------------------------------------------------
+# Schemas
+# --------------------------------------------------------------------------------------------------------
+
+
+def test_every_message_validates_against_the_schema_embedded_in_the_file(synthetic: SyntheticRun) -> None:
+    """Read through mcap's own (seeking, indexed) reader: an independent route from our StreamReader pass."""
+    seen: dict[str, int] = {}
+    with open(synthetic.path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        validators = {
+            sid: jsonschema.Draft202012Validator(json.loads(s.data)) for sid, s in summary.schemas.items()
+        }
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            assert schema.encoding == "jsonschema" and channel.message_encoding == "json"
+            assert message.log_time == message.publish_time
+            doc = json.loads(message.data)
+            validators[schema.id].validate(doc)
+            if "timestamp" in doc:  # the message stamp is the log time
+                assert doc["timestamp"]["sec"] * 10**9 + doc["timestamp"]["nsec"] == message.log_time
+            seen[channel.topic] = seen.get(channel.topic, 0) + 1
+    assert set(seen) == {t.name for t in TOPICS}
+
+
+def test_custom_schemas_are_objects_with_one_type_per_field() -> None:
+    """Foxglove's JSON-schema parser accepts objects with properties, one (string) type per field."""
+
+    def check(node: dict, where: str) -> None:
+        if "type" in node:
+            assert isinstance(node["type"], str), where
+        for key, child in node.get("properties", {}).items():
+            check(child, f"{where}.{key}")
+        if isinstance(node.get("items"), dict):
+            check(node["items"], f"{where}[]")
+
+    for topic in TOPICS:
+        doc = json.loads(schema_bytes(topic.schema))
+        assert doc["title"] == topic.schema
+        jsonschema.Draft202012Validator.check_schema(doc)
+        if topic.schema.startswith("gridnav."):
+            assert doc["type"] == "object" and doc["properties"]
+            check(doc, topic.schema)
+
+
+# --------------------------------------------------------------------------------------------------------
+# Round trip
+# --------------------------------------------------------------------------------------------------------
+
+
+def test_counts_and_types(log, synthetic: SyntheticRun) -> None:
+    n = len(synthetic.t)
+    assert not log.truncated and log.warnings == ()
+    for series in (
+        log.pose_true,
+        log.pose_estimate,
+        log.covariance,
+        log.localization_error,
+        log.odom,
+        log.cmd,
+        log.metrics,
+    ):
+        assert len(series) == n
+        assert series.t.shape == (n,) and np.all(np.diff(series.t) > 0)
+    assert log.pose_true.xyt.shape == (n, 3) and log.covariance.covariance.shape == (n, 3, 3)
+    assert log.cmd.issued.dtype == bool and log.metrics.contacts.dtype == np.int64
+    assert len(log.scans) == len(synthetic.scans) == n // SCAN_EVERY
+    assert all(isinstance(s, Scan) for s in log.scans)
+    assert [p for _, p in log.plans] == [p for _, p in synthetic.plans]
+    assert len(log.particles) == len(synthetic.particles)
+    assert [e.kind for e in log.events] == ["obstacle_stop", "obstacle_spawned", "replan"]
+    assert {k: len(v) for k, v in log.grids.items()} == {
+        "/map/truth": 1,
+        "/map/prior": 1,
+        "/map/refined": 1,
+        "/map/updated": 1,
+    }
+    assert log.counts["/tf"] == n and log.counts["/events"] == 3
+
+
+def test_poses_covariance_and_commands_match_what_was_written(log, synthetic: SyntheticRun) -> None:
+    np.testing.assert_array_equal(log.pose_true.t, synthetic.t)
+    np.testing.assert_array_equal(log.pose_true.xyt[:, :2], synthetic.truth[:, :2])  # positions are exact
+    np.testing.assert_allclose(log.pose_true.xyt[:, 2], synthetic.truth[:, 2], atol=1e-14)  # via quaternion
+    np.testing.assert_allclose(log.pose_estimate.xyt, synthetic.estimate, atol=1e-14)
+    np.testing.assert_array_equal(log.covariance.covariance, synthetic.covariance)
+    assert np.flatnonzero(log.covariance.lost).tolist() == [40]
+    np.testing.assert_allclose(
+        log.covariance.position_std, np.sqrt(np.linalg.eigvalsh(synthetic.covariance[:, :2, :2]).max(axis=1))
+    )
+    np.testing.assert_array_equal(log.cmd.v, [c.v for _, c, _ in synthetic.cmds])
+    np.testing.assert_array_equal(log.cmd.omega, [c.omega for _, c, _ in synthetic.cmds])
+    np.testing.assert_array_equal(log.cmd.issued, [i for _, _, i in synthetic.cmds])
+    np.testing.assert_array_equal(log.metrics.contacts, [m[2] for m in synthetic.metrics])
+    np.testing.assert_array_equal(log.metrics.clearance, [m[1] for m in synthetic.metrics])
+
+
+def test_scans_round_trip_bit_for_bit(log, synthetic: SyntheticRun) -> None:
+    for got, want in zip(log.scans, synthetic.scans, strict=True):
+        assert got.stamp == want.stamp and got.range_min == want.range_min and got.range_max == want.range_max
+        assert got.sensor_pose == want.sensor_pose
+        assert got.angles.dtype == np.float64 and got.ranges.dtype == np.float64
+        assert got.angles.tobytes() == np.asarray(want.angles, np.float64).tobytes()
+        assert got.ranges.tobytes() == np.asarray(want.ranges, np.float64).tobytes()  # inf included
+        np.testing.assert_array_equal(got.valid, want.valid)
+    assert sum(np.isinf(s.ranges).sum() for s in log.scans) > 0
+
+
+def test_equally_spaced_angles_are_not_stored_twice(tmp_path: Path) -> None:
+    angles = np.linspace(-1.0, 1.0, 5)
+    scans = [
+        Scan(0.0, angles, np.array([1.0, np.inf, 2.0, 3.0, np.inf]), 0.1, 5.0),
+        Scan(0.1, np.array([0.5]), np.array([np.inf]), 0.1, 5.0),
+        Scan(0.2, np.zeros(0), np.zeros(0), 0.1, 5.0),
+    ]
+    with RunRecorder(tmp_path / "s.mcap", metadata={}, scene_text="") as rec:
+        for s in scans:
+            rec.scan(s.stamp, s)
+    with open(tmp_path / "s.mcap", "rb") as f:
+        infos = [json.loads(m.data) for _, _, m in make_reader(f).iter_messages(topics=["/scan/info"])]
+    assert [i["angles"] for i in infos] == [[], [], []]
+    for got, want in zip(read(tmp_path / "s.mcap").scans, scans, strict=True):
+        assert got.angles.tobytes() == want.angles.tobytes() and got.ranges.tobytes() == want.ranges.tobytes()
+
+
+def test_scan_ranges_that_json_cannot_carry_are_refused(tmp_path: Path) -> None:
+    with RunRecorder(tmp_path / "bad.mcap", metadata={}, scene_text="") as rec:
+        with pytest.raises(ValueError, match="NaN"):
+            rec.scan(0.0, Scan(0.0, np.zeros(2), np.array([1.0, np.nan]), 0.1, 5.0))
+        with pytest.raises(ValueError, match="log time"):
+            rec.pose_true(-1.0, Pose2(0, 0, 0))
+
+
+def test_odometry_round_trips_exactly(log, synthetic: SyntheticRun) -> None:
+    assert log.odom.messages() == synthetic.odom
+
+
+def test_grids_round_trip(log, synthetic: SyntheticRun) -> None:
+    for topic, entries in synthetic.grids.items():
+        (t_got, got), (t_want, want) = log.grids[topic][0], entries[0]
+        assert t_got == t_want
+        assert got.resolution == want.resolution and got.origin == want.origin and got.shape == want.shape
+        if set(np.unique(want.prob)) <= {0.0, 1.0}:
+            np.testing.assert_array_equal(got.prob, want.prob)
+        else:  # quantized to 1/100
+            assert np.max(np.abs(got.prob - want.prob)) <= 0.005 + 1e-6
+    assert not np.array_equal(log.grids["/map/updated"][0][1].prob, log.grids["/map/refined"][0][1].prob)
+
+
+def test_tunnels_round_trip_exactly(log, synthetic: SyntheticRun) -> None:
+    assert len(log.tunnels) == len(synthetic.tunnels) == 3
+    for (t_got, got), (t_want, want) in zip(log.tunnels, synthetic.tunnels, strict=True):
+        assert t_got == pytest.approx(t_want, abs=1e-9)
+        np.testing.assert_array_equal(got, want)
+    assert log.tunnels[1][1].shape == (0, 3)  # the clear
+
+
+def test_particles_are_a_deterministic_weighted_subsample(log, synthetic: SyntheticRun) -> None:
+    for (t_got, got), (t_want, poses, weights) in zip(log.particles, synthetic.particles, strict=True):
+        assert t_got == t_want
+        keep = subsample_indices(weights, 200)
+        assert len(got) == len(keep) <= 200
+        np.testing.assert_array_equal(got[:, :2], poses[keep, :2])
+        np.testing.assert_allclose(np.cos(got[:, 2] - poses[keep, 2]), 1.0)
+
+
+def test_subsample_keeps_heavy_particles_and_everything_when_small() -> None:
+    w = np.ones(1000)
+    w[7] = 1000.0  # half of the mass
+    idx = subsample_indices(w, 100)
+    assert 7 in idx and len(idx) == 51 and np.all(np.diff(idx) > 0)
+    np.testing.assert_array_equal(subsample_indices(np.ones(50), 200), np.arange(50))
+    assert len(subsample_indices(np.zeros(400), 200)) == 200  # degenerate weights: uniform
+
+
+def test_events_metadata_outcome_and_scene(log, synthetic: SyntheticRun) -> None:
+    assert log.events == synthetic.events
+    assert log.events[1].data["rect"] == [6.0, 2.0, 6.6, 2.6]
+    for key, value in synthetic.metadata.items():
+        assert log.metadata[key] == value
+    assert log.metadata["log_format"] == "1" and "version.numpy" in log.metadata
+    assert log.outcome == synthetic.outcome and log.finished
+    assert log.scene_text == SCENE_TEXT
+
+
+# --------------------------------------------------------------------------------------------------------
+# Life cycle
+# --------------------------------------------------------------------------------------------------------
+
+
+def test_overwrite_is_refused_unless_asked(tmp_path: Path) -> None:
+    path = tmp_path / "run.mcap"
+    path.write_bytes(b"precious")
+    with pytest.raises(FileExistsError):
+        RunRecorder(path, metadata={}, scene_text="")
+    assert path.read_bytes() == b"precious"
+    rec = RunRecorder(path, metadata={"scene": "x"}, scene_text="", overwrite=True)
+    rec.finish({"outcome": "reached"})
+    assert read(path).metadata["scene"] == "x"
+
+
+def test_finish_is_idempotent_and_final(tmp_path: Path) -> None:
+    rec = RunRecorder(tmp_path / "run.mcap", metadata={}, scene_text="")
+    rec.pose_true(0.0, Pose2(1, 2, 3))
+    rec.finish({"outcome": "reached", "reason": "", "n": 3})
+    size = (tmp_path / "run.mcap").stat().st_size
+    rec.finish({"outcome": "other"})
+    rec.close_truncated()
+    with pytest.raises(RecorderClosed):
+        rec.pose_true(1.0, Pose2(1, 2, 3))
+    assert (tmp_path / "run.mcap").stat().st_size == size
+    assert read(tmp_path / "run.mcap").outcome == {"outcome": "reached", "reason": "", "n": 3}
+
+
+def test_close_truncated_gives_a_readable_log_without_outcome(tmp_path: Path) -> None:
+    run = write_synthetic_run(tmp_path / "fault.mcap", finish=False)
+    log = read(run.path)
+    assert log.outcome is None and not log.finished and not log.truncated
+    assert any("did not finish" in w for w in log.warnings)
+    assert len(log.pose_true) == len(run.t)
+
+
+def test_context_manager_closes_on_error(tmp_path: Path) -> None:
+    with (
+        pytest.raises(ZeroDivisionError),
+        RunRecorder(tmp_path / "e.mcap", metadata={}, scene_text="") as rec,
+    ):
+        rec.pose_true(0.0, Pose2(0, 0, 0))
+        _ = 1 / 0
+    log = read(tmp_path / "e.mcap")
+    assert log.outcome is None and len(log.pose_true) == 1
+
+
+# --------------------------------------------------------------------------------------------------------
+# Truncation and bad files
+# --------------------------------------------------------------------------------------------------------
+
+
+def test_a_killed_writer_loses_at_most_one_flush_period(tmp_path: Path) -> None:
+    """Snapshot the file of a writer that was never finished (what SIGKILL leaves behind)."""
+    stop_at = 7.3
+    write_synthetic_run(tmp_path / "live.mcap", stop_at=stop_at)  # the recorder is dropped unfinished
+    shutil.copy(tmp_path / "live.mcap", tmp_path / "killed.mcap")
+    log = read(tmp_path / "killed.mcap")
+    assert log.truncated and log.outcome is None
+    assert any("truncated" in w for w in log.warnings)
+    assert stop_at - 1.0 - CONTROL_DT <= log.pose_true.t[-1] <= stop_at
+    np.testing.assert_array_equal(log.pose_true.t, np.round(np.arange(len(log.pose_true)) * CONTROL_DT, 10))
+    assert log.metadata["scene"] == "synthetic" and log.scene_text == SCENE_TEXT
+
+
+@pytest.mark.parametrize("fraction", [0.02, 0.1, 0.35, 0.5, 0.77, 0.95, 0.999])
+def test_truncated_copies_read_with_a_warning(
+    synthetic: SyntheticRun, tmp_path: Path, fraction: float
+) -> None:
+    data = synthetic.path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: int(len(data) * fraction)])
+    log = read(cut)
+    assert log.truncated and log.warnings and "truncated" in log.warnings[0]
+    full = read(synthetic.path)
+    n = len(log.pose_true)
+    assert n <= len(full.pose_true)
+    np.testing.assert_array_equal(log.pose_true.xyt, full.pose_true.xyt[:n])  # a prefix of the run
+    assert len(log.scans) <= len(full.scans)
+
+
+def test_truncation_recovers_more_the_later_the_cut(synthetic: SyntheticRun, tmp_path: Path) -> None:
+    data = synthetic.path.read_bytes()
+    counts = []
+    for fraction in np.linspace(0.05, 0.99, 8):
+        (tmp_path / "c.mcap").write_bytes(data[: int(len(data) * fraction)])
+        counts.append(sum(read(tmp_path / "c.mcap").counts.values()))
+    assert counts == sorted(counts) and counts[-1] > counts[0]
+
+
+def test_not_mcap_and_empty_files_are_log_format_errors(tmp_path: Path) -> None:
+    for name, data in {
+        "text.mcap": b"hello, not a log\n" * 10,
+        "empty.mcap": b"",
+        "magic.mcap": b"\x89MC",
+    }.items():
+        (tmp_path / name).write_bytes(data)
+        with pytest.raises(LogFormatError, match="not an MCAP file") as info:
+            read(tmp_path / name)
+        assert info.value.source == str(tmp_path / name)
+    with pytest.raises(LogFormatError, match="does not exist"):
+        read(tmp_path / "missing.mcap")
+    with pytest.raises(LogFormatError, match="directory"):
+        read(tmp_path)
+
+
+def test_a_foreign_mcap_is_a_log_format_error(tmp_path: Path) -> None:
+    from mcap.writer import Writer
+
+    with open(tmp_path / "foreign.mcap", "wb") as f:
+        w = Writer(f)
+        w.start(profile="ros2", library="someone else")
+        sid = w.register_schema("foxglove.Log", "jsonschema", schema_bytes("foxglove.Log"))
+        cid = w.register_channel("/pose/true", "json", sid)
+        w.add_message(cid, log_time=0, data=b"{}", publish_time=0)
+        w.finish()
+    with pytest.raises(LogFormatError, match="not a gridnav_bullet log"):
+        read(tmp_path / "foreign.mcap")
+
+
+def test_corrupted_bytes_never_escape_as_other_exceptions(synthetic: SyntheticRun, tmp_path: Path) -> None:
+    data = np.frombuffer(synthetic.path.read_bytes(), dtype=np.uint8)
+    rng = np.random.default_rng(0)
+    for k in range(6):
+        damaged = data.copy()
+        pos = rng.integers(len(data) // 10, len(data), 4)
+        damaged[pos] ^= rng.integers(1, 256, 4).astype(np.uint8)
+        (tmp_path / f"d{k}.mcap").write_bytes(damaged.tobytes())
+        try:
+            log = read(tmp_path / f"d{k}.mcap")
+        except LogFormatError:
+            continue
+        assert len(log.pose_true) <= len(synthetic.t)
