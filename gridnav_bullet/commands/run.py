@@ -61,13 +61,13 @@ def run(args: argparse.Namespace) -> int:
     from ..runner import run as run_scene
     from ..scene import load_scene
 
-    scene = load_scene(args.scene, args.overrides)
     if args.seed is not None and args.seed < 0:
         raise BadInput("--seed", None, "must be >= 0")
     if args.gui and not (os.environ.get("DISPLAY") or sys.platform in ("darwin", "win32")):
         raise BadInput(
             "--gui", None, "no display found (DISPLAY is unset); run without --gui, or under xvfb-run"
         )
+    scene = load_scene(args.scene, args.overrides)
     log_path = out_dir = None
     if args.out is not None:
         if args.out.suffix == ".mcap":
