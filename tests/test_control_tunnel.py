@@ -310,3 +310,20 @@ def test_bad_parameters_name_the_field(params: dict) -> None:
     with pytest.raises(BadInput) as info:
         make_tunnel(params, _ctx())
     assert next(iter(params)) in str(info.value)
+
+
+def test_ignore_mapped_counts_only_points_off_the_known_walls() -> None:
+    prob = np.zeros((40, 60))
+    prob[25, :] = 1.0  # a known wall along y = 1.25 m (cells of 0.05 m, origin at 0)
+    grid = OccupancyGrid(prob, 0.05)
+    wall_pts = np.stack([np.linspace(-0.3, 0.3, 8), np.full(8, 0.375)], axis=-1)  # the wall, 0.375 m left
+    for tol, expected in [(0.0, "replan"), (0.1, "active")]:
+        ctrl = _ctrl(ignore_mapped_within=tol)
+        ctrl.follow(_path([(1.0, 0.9), (2.5, 0.9)]), grid)
+        ctrl.step(_est(1.0, 0.9, 0.0), None, 0.0)
+        assert ctrl.step(_est(1.1, 0.9, 0.0), _scan(wall_pts), 0.1).status == expected
+    ctrl = _ctrl(ignore_mapped_within=0.1)
+    ctrl.follow(_path([(1.0, 0.9), (2.5, 0.9)]), grid)
+    ctrl.step(_est(1.0, 0.9, 0.0), None, 0.0)
+    box = np.stack([np.full(6, 0.3), np.linspace(-0.1, 0.1, 6)], axis=-1)  # a new obstacle ahead
+    assert ctrl.step(_est(1.1, 0.9, 0.0), _scan(np.vstack([wall_pts, box])), 0.1).status == "replan"

@@ -33,6 +33,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ..geometry import Pose2, transform_points
 from ..grid import OccupancyGrid
 from ..interfaces import (
     Command,
@@ -75,6 +76,8 @@ class TunnelParams:
       re-reads the sensor N_c times per iteration).
     forward_stop_distance (m), forward_stop_margin (m): an additional check (0 = off) of the box ahead,
       forward_stop_distance long and the robot's half width + margin to each side, with the same N_s.
+    ignore_mapped_within (m, 0 = off, the paper's): scan points (placed with the estimate) closer than this
+      to an occupied cell of the follow() grid are known walls, not counted: only new obstacles stop.
     max_tunnel_exits: per segment; one more -> "stuck". max_twist_retries: twists longer than
       twist_timeout (s) per segment; one more -> "stuck". max_replans: obstacle stops over the controller's
       life (across follow() calls); one more -> "stuck". max_lost_time: how long (s) to wait for a lost
@@ -95,7 +98,8 @@ class TunnelParams:
     obstacle_checks: int = 1
     forward_stop_distance: float = 0.0
     forward_stop_margin: float = 0.05
-    max_tunnel_exits: int = 5
+    ignore_mapped_within: float = 0.0
+    max_tunnel_exits: int = 10
     twist_timeout: float = 10.0
     max_twist_retries: int = 2
     max_replans: int = 20
@@ -122,6 +126,7 @@ class TunnelParams:
         require(self.obstacle_checks >= 1, "obstacle_checks", "must be >= 1")
         require(self.forward_stop_distance >= 0.0, "forward_stop_distance", "must be >= 0 (m)")
         require(self.forward_stop_margin >= 0.0, "forward_stop_margin", "must be >= 0 (m)")
+        require(self.ignore_mapped_within >= 0.0, "ignore_mapped_within", "must be >= 0 (m)")
         require(self.max_tunnel_exits >= 0, "max_tunnel_exits", "must be >= 0")
         require(self.twist_timeout > 0.0, "twist_timeout", "must be positive (s)")
         require(self.max_twist_retries >= 0, "max_twist_retries", "must be >= 0")
@@ -156,7 +161,9 @@ class TunnelController:
         self._state: State = "idle"
         self._command = Command.stop()
         self._segment: _Segment | None = None
-        self._scans: deque[np.ndarray] = deque(maxlen=params.obstacle_checks)
+        self._grid: OccupancyGrid | None = None
+        # the N_c newest scans: (K, 2) end points in base_link and the estimate they were seen from
+        self._scans: deque[tuple[np.ndarray, Pose2]] = deque(maxlen=params.obstacle_checks)
         self._since = 0.0  # s: when the current twist / forward motion / loss began
         self._twist_dir = 0.0  # +1 CCW, -1 CW
         self._twist_slow = False
@@ -180,6 +187,7 @@ class TunnelController:
         if not path.nodes:
             raise ValueError("TunnelController.follow() needs a path with at least one node")
         self._path = path
+        self._grid = grid
         self._state = "start"
         self._segment = None
         self._scans.clear()
@@ -194,7 +202,7 @@ class TunnelController:
         if self._state == "halted":
             return self._output(Command.stop(), ev, *self._halted)
         if scan is not None:
-            self._scans.append(scan.points_in_base())
+            self._scans.append((scan.points_in_base(), estimate.pose))
         if estimate.lost or self._state == "lost":
             out = self._handle_lost(estimate, t, ev)
             if out is not None:
@@ -374,7 +382,8 @@ class TunnelController:
         assert seg is not None
         p = self.params
         best = 0
-        for pts in self._scans:  # at most N_c scans (1 by default); each count is vectorized
+        for pts_all, pose in self._scans:  # at most N_c scans (1 by default); each count is vectorized
+            pts = self._unmapped(pts_all, pose)
             n = count_points_within(pts, seg.radius)
             if p.forward_stop_distance > 0.0:
                 n = max(
@@ -383,6 +392,15 @@ class TunnelController:
                 )
             best = max(best, n)
         return best
+
+    def _unmapped(self, points: np.ndarray, pose: Pose2) -> np.ndarray:
+        """The scan points (K, 2), base_link, that are not known walls (all of them unless
+        ignore_mapped_within > 0): placed in the map with ``pose``, farther than that from occupied cells."""
+        tol = self.params.ignore_mapped_within
+        if tol <= 0.0 or self._grid is None or points.size == 0:
+            return points
+        in_map = transform_points(pose.as_array()[None, :], points)[0]
+        return points[self._grid.clearance_at(in_map) > tol]
 
     def _obstacle_stop(self, count: int, ev: EventBuffer) -> ControlOutput:
         seg = self._segment
