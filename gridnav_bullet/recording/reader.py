@@ -235,8 +235,7 @@ def _take(raw: _Raw, record: Any) -> None:
 
 def _check_format(path: Path, raw: _Raw) -> None:
     if raw.header is None:
-        why = f" ({raw.error.__class__.__name__})" if raw.error else ""
-        raise LogFormatError(str(path), None, f"not an MCAP file{why}")
+        raise LogFormatError(str(path), None, "not an MCAP file (no MCAP magic and header at its start)")
     ours = raw.header.profile == tp.PROFILE or tp.RUN_METADATA in raw.metadata
     if not ours:
         raise LogFormatError(

@@ -1,0 +1,119 @@
+"""``gridnav play LOG [LOG ...] [--json]``: the figures of one or more run logs."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+#: (field, heading, format) of the one-row-per-run table
+_COLUMNS: tuple[tuple[str, str, str], ...] = (
+    ("scene", "scene", "{}"),
+    ("seed", "seed", "{}"),
+    ("stack", "stack", "{}"),
+    ("outcome", "outcome", "{}"),
+    ("duration", "time s", "{:.1f}"),
+    ("path_length", "driven m", "{:.2f}"),
+    ("replans", "replans", "{}"),
+    ("stops", "stops", "{}"),
+    ("contacts", "contacts", "{}"),
+    ("min_clearance", "min clr m", "{:.3f}"),
+    ("position_error_rms", "err rms m", "{:.3f}"),
+    ("position_error_max", "err max m", "{:.3f}"),
+    ("commands_issued", "cmds", "{}"),
+)
+
+#: (field, label, format, unit) of the one-run table
+_ROWS: tuple[tuple[str, str, str, str], ...] = (
+    ("file", "log", "{}", ""),
+    ("scene", "scene", "{}", ""),
+    ("seed", "seed", "{}", ""),
+    ("stack", "stack", "{}", ""),
+    ("outcome", "outcome", "{}", ""),
+    ("reason", "reason", "{}", ""),
+    ("truncated", "truncated", "{}", ""),
+    ("duration", "duration", "{:.2f}", "s"),
+    ("path_length", "path length driven (true)", "{:.3f}", "m"),
+    ("planned_length", "first plan length", "{:.3f}", "m"),
+    ("replans", "replans", "{}", ""),
+    ("stops", "obstacle stops", "{}", ""),
+    ("contacts", "contact episodes", "{}", ""),
+    ("contact_steps", "control steps in contact", "{}", ""),
+    ("min_clearance", "min true clearance", "{:.3f}", "m"),
+    ("position_error_rms", "position error RMS", "{:.3f}", "m"),
+    ("position_error_p95", "position error 95th pct", "{:.3f}", "m"),
+    ("position_error_max", "position error max", "{:.3f}", "m"),
+    ("heading_error_rms", "heading error RMS", "{:.4f}", "rad"),
+    ("heading_error_p95", "heading error 95th pct", "{:.4f}", "rad"),
+    ("heading_error_max", "heading error max", "{:.4f}", "rad"),
+    ("commands_issued", "commands issued", "{}", ""),
+    ("control_steps", "control steps", "{}", ""),
+)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "play",
+        help="summarize run logs: outcome, path length, replans, clearance, localization error",
+        description=(
+            "Read one or more MCAP run logs and print their figures, computed from the logged topics: one "
+            "log gives a table of every figure, several give one row per run. A truncated log (the run was "
+            "killed) is read up to its last complete chunk, with a warning on stderr. Exit 2 when a file is "
+            "not a gridnav log."
+        ),
+        epilog="examples:\n  gridnav play logs/scene1-seed0.mcap\n  gridnav play logs/*.mcap --json",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "logs", nargs="+", type=Path, metavar="LOG", help="MCAP log file(s) written by gridnav run"
+    )
+    p.add_argument("--json", action="store_true", help="print a JSON list of per-run objects instead")
+    p.set_defaults(func=run)
+
+
+def _cell(fmt: str, value: Any) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    return fmt.format(value)
+
+
+def single_table(summary: dict[str, Any]) -> str:
+    """Every figure of one run, one per line."""
+    width = max(len(label) for _, label, _, _ in _ROWS)
+    lines = []
+    for key, label, fmt, unit in _ROWS:
+        text = _cell(fmt, summary[key])
+        lines.append(f"{label:<{width}}  {text}{' ' + unit if unit and text != '-' else ''}")
+    return "\n".join(lines)
+
+
+def runs_table(summaries: list[dict[str, Any]]) -> str:
+    """One row per run, columns aligned."""
+    header = ["log", *(h for _, h, _ in _COLUMNS)]
+    rows = [[Path(s["file"]).name, *(_cell(fmt, s[k]) for k, _, fmt in _COLUMNS)] for s in summaries]
+    widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
+    return "\n".join(
+        "  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in [header, *rows]
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..analysis.summary import summarize
+    from ..recording import read
+
+    summaries = []
+    for path in args.logs:
+        log = read(path)
+        for warning in log.warnings:
+            sys.stderr.write(f"gridnav: warning: {warning}\n")
+        summaries.append(summarize(log).as_dict())
+    if args.json:
+        print(json.dumps(summaries, indent=2, allow_nan=False))
+    elif len(summaries) == 1:
+        print(single_table(summaries[0]))
+    else:
+        print(runs_table(summaries))
+    return 0
