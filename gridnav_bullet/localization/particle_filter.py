@@ -1,0 +1,366 @@
+"""The paper's localizer: a particle filter on wheel odometry and the lidar (Monte Carlo localization).
+
+One step, all particles at once:
+
+1. predict -- :func:`~gridnav_bullet.localization.motion.sample_motion_model_odometry` between consecutive
+   wheel-odometry poses (alpha1..alpha4).
+2. correct -- the scan's end points are scored against the robot's map by the selected sensor model
+   (``paper``: eq. 8 as a chamfer score; ``likelihood_field``), in log space; particles whose centre lies in
+   an occupied cell or off the map are multiplied by ``occupied_weight``.
+3. monitor -- augmented MCL's short- and long-term averages (w_fast, w_slow) of the per-beam scan
+   likelihood, and the best particle's mean end-point distance (m): above ``lost_distance`` the filter
+   reports itself lost.
+4. resample -- when N_eff < resample_threshold * N, or when particles are injected; injected particles
+   (uniform over free space) replace max(0, 1 - w_fast / w_slow) of the set (at least ``lost_injection``
+   while lost, at most ``max_injection``).
+
+Randomness comes only from the Generator handed to the filter, drawn in an order that depends only on the
+inputs, so the same seed and the same odometry and scans give bit-identical estimates. The resamplers
+re-implement filterpy.monte_carlo's algorithms (which draw from numpy's GLOBAL random state) with that
+Generator and with searchsorted instead of Python loops; see docs/localization.md.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from ..geometry import Pose2, circular_mean, wrap_angle
+from ..grid import OccupancyGrid
+from ..interfaces import ComponentContext, Estimate, Odometry, RobotGeometry, Scan
+from ..registry import parse_params, require
+from .motion import OdometryNoise, odometry_delta, sample_motion_model_odometry
+from .sensor_models import (
+    EndPointField,
+    EndPoints,
+    LikelihoodFieldModel,
+    PaperChamferModel,
+    SensorModel,
+    capped_distance_field,
+)
+
+ModelName = Literal["paper", "likelihood_field"]
+ResamplerName = Literal["systematic", "stratified", "residual", "multinomial"]
+
+
+@dataclass(frozen=True)
+class ParticleFilterParams:
+    """Parameters of the particle filter (SI units).
+
+    particles: N. init_std: std of the initial spread around the start (m, m, rad). motion: alpha1..alpha4
+    of the odometry motion model. model: the sensor model. paper_floor: eq. 8's division guard, added to
+    the mean end-point distance (m). z_hit, z_rand, sigma_hit (m), max_beams (0 = all): the likelihood field.
+    max_distance: distances are capped here; also the distance of an end point off the map (m).
+    occupied_weight: the factor applied to particles whose centre cell is occupied or off the map.
+    resampler, resample_threshold (fraction of N for N_eff). alpha_slow, alpha_fast: the averaging rates of
+    w_slow and w_fast per scan (0 < alpha_slow < alpha_fast <= 1). lost_distance: the best particle's mean
+    end-point distance above which the filter is lost (m). lost_injection, max_injection: bounds on the
+    fraction of particles injected per correction.
+    """
+
+    particles: int = 1000
+    init_std: tuple[float, float, float] = (0.3, 0.3, 0.15)
+    motion: OdometryNoise = OdometryNoise()
+    model: ModelName = "paper"
+    paper_floor: float = 0.025
+    z_hit: float = 0.9
+    z_rand: float = 0.1
+    sigma_hit: float = 0.1
+    max_beams: int = 60
+    max_distance: float = 1.0
+    occupied_weight: float = 1e-3
+    resampler: ResamplerName = "systematic"
+    resample_threshold: float = 0.5
+    alpha_slow: float = 0.01
+    alpha_fast: float = 0.2
+    lost_distance: float = 0.15
+    lost_injection: float = 0.05
+    max_injection: float = 0.5
+
+    def __post_init__(self) -> None:
+        require(self.particles >= 1, "particles", "must be at least 1")
+        require(all(s >= 0 for s in self.init_std), "init_std", "must be >= 0")
+        require(self.paper_floor > 0, "paper_floor", "must be > 0 (it guards eq. 8's division)")
+        require(0 <= self.z_hit <= 1 and 0 <= self.z_rand <= 1, "z_hit", "z_hit and z_rand must be in [0, 1]")
+        require(self.z_rand > 0, "z_rand", "must be > 0 (keeps the log-likelihood finite)")
+        require(self.sigma_hit > 0, "sigma_hit", "must be > 0")
+        require(self.max_beams >= 0, "max_beams", "must be >= 0 (0 = all beams)")
+        require(self.max_distance > 0, "max_distance", "must be > 0")
+        require(0 <= self.occupied_weight <= 1, "occupied_weight", "must be within [0, 1]")
+        require(0 < self.resample_threshold <= 1, "resample_threshold", "must be within (0, 1]")
+        require(
+            0 < self.alpha_slow < self.alpha_fast <= 1, "alpha_slow", "need 0 < alpha_slow < alpha_fast <= 1"
+        )
+        require(self.lost_distance > 0, "lost_distance", "must be > 0")
+        require(
+            0 <= self.lost_injection <= self.max_injection, "lost_injection", "must be in [0, max_injection]"
+        )
+        require(0 <= self.max_injection <= 1, "max_injection", "must be within [0, 1]")
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Resampling: filterpy.monte_carlo's algorithms, drawing from the filter's Generator
+# ----------------------------------------------------------------------------------------------------------
+
+
+def _cumulative(weights: np.ndarray) -> np.ndarray:
+    c = np.cumsum(weights)
+    c[-1] = 1.0  # round-off must not leave a position beyond the last particle
+    return c
+
+
+def systematic_resample(weights: np.ndarray, rng: np.random.Generator, count: int) -> np.ndarray:
+    """One uniform offset, ``count`` positions 1/count apart. weights: (N,) summing to 1. Returns (count,) intp."""
+    positions = (rng.random() + np.arange(count)) / count
+    return np.searchsorted(_cumulative(weights), positions, side="right").clip(max=weights.size - 1)
+
+
+def stratified_resample(weights: np.ndarray, rng: np.random.Generator, count: int) -> np.ndarray:
+    """One uniform position in each of ``count`` equal strata."""
+    positions = (rng.random(count) + np.arange(count)) / count
+    return np.searchsorted(_cumulative(weights), positions, side="right").clip(max=weights.size - 1)
+
+
+def multinomial_resample(weights: np.ndarray, rng: np.random.Generator, count: int) -> np.ndarray:
+    """``count`` independent draws (roulette wheel)."""
+    return np.searchsorted(_cumulative(weights), rng.random(count)).clip(max=weights.size - 1)
+
+
+def residual_resample(weights: np.ndarray, rng: np.random.Generator, count: int) -> np.ndarray:
+    """floor(count * w_i) copies of each particle, the rest drawn multinomially from the residuals
+    count * w_i - floor(count * w_i). (filterpy 1.4.5 subtracts the copies from w_i instead of count * w_i,
+    which gives negative residuals; this is the published algorithm of Liu and Chen 1998.)"""
+    scaled = count * weights
+    copies = np.floor(scaled).astype(np.intp)
+    kept = np.repeat(np.arange(weights.size), copies)
+    rest = count - kept.size
+    if rest == 0:
+        return kept
+    residual = scaled - copies
+    drawn = np.searchsorted(_cumulative(residual / residual.sum()), rng.random(rest)).clip(
+        max=weights.size - 1
+    )
+    return np.concatenate([kept, drawn])
+
+
+RESAMPLERS: dict[str, Callable[[np.ndarray, np.random.Generator, int], np.ndarray]] = {
+    "systematic": systematic_resample,
+    "stratified": stratified_resample,
+    "residual": residual_resample,
+    "multinomial": multinomial_resample,
+}
+
+
+def effective_sample_size(weights: np.ndarray) -> float:
+    """N_eff = 1 / sum w_i^2 for normalized weights."""
+    return float(1.0 / np.dot(weights, weights))
+
+
+def weighted_estimate(particles: np.ndarray, weights: np.ndarray) -> tuple[Pose2, np.ndarray]:
+    """The weighted mean pose (circular mean for the heading) and the (3, 3) weighted covariance over
+    (x, y, theta) with heading deviations wrapped about the mean (m^2, rad^2)."""
+    mx, my = weights @ particles[:, 0], weights @ particles[:, 1]
+    mt = circular_mean(particles[:, 2], weights)
+    dev = np.column_stack([particles[:, 0] - mx, particles[:, 1] - my, wrap_angle(particles[:, 2] - mt)])
+    cov = (dev * weights[:, None]).T @ dev
+    return Pose2(float(mx), float(my), float(mt)), 0.5 * (cov + cov.T)
+
+
+@dataclass(frozen=True)
+class FilterHealth:
+    """What the filter says about itself after the last correction (for the runner's events).
+
+    lost: the best particle's mean end-point distance exceeds lost_distance. diverged: lost became true at
+    the last correction. injected: particles injected at the last correction; injected_total since reset.
+    n_eff: effective sample size before resampling. resampled: the last correction resampled.
+    w_fast, w_slow: the averages of the per-beam likelihood. best_mean_distance: m (nan before any scan).
+    """
+
+    lost: bool = False
+    diverged: bool = False
+    injected: int = 0
+    injected_total: int = 0
+    n_eff: float = math.nan
+    resampled: bool = False
+    w_fast: float = math.nan
+    w_slow: float = math.nan
+    best_mean_distance: float = math.nan
+    corrections: int = 0
+
+
+class ParticleFilter:
+    """Monte Carlo localization on a refined occupancy grid. Implements interfaces.Localizer and
+    interfaces.ParticleSource. ``rng`` is its only source of randomness."""
+
+    def __init__(self, params: ParticleFilterParams, rng: np.random.Generator, robot: RobotGeometry) -> None:
+        self.params = params
+        self._rng = rng
+        self._robot = robot
+        self._resample = RESAMPLERS[params.resampler]
+        self._particles = np.zeros((0, 3))
+        self._weights = np.zeros(0)
+        self._last_odom: Pose2 | None = None
+        self._stamp = 0.0
+        self._health = FilterHealth()
+        self._model: SensorModel | None = None
+
+    # --- Localizer -----------------------------------------------------------------------------------
+    def reset(self, initial: Pose2, grid: OccupancyGrid, stamp: float = 0.0) -> None:
+        """Spread the particles around ``initial`` (map frame) and take ``grid`` as the map."""
+        p = self.params
+        self._distance = capped_distance_field(grid, p.max_distance)
+        self._chamfer = PaperChamferModel(self._distance, p.paper_floor)
+        self._model = self._chamfer if p.model == "paper" else self._likelihood_field(grid)
+        self._blocked = EndPointField(grid, grid.occupied().astype(np.float32), 1.0)
+        self._free_cells = self._injection_cells(grid)
+        self._grid = grid
+        n = p.particles
+        spread = self._rng.standard_normal((n, 3)) * np.asarray(p.init_std)
+        self._particles = initial.as_array()[None, :] + spread
+        self._particles[:, 2] = wrap_angle(self._particles[:, 2])
+        self._weights = np.full(n, 1.0 / n)
+        self._last_odom = None
+        self._stamp = stamp
+        self._health = FilterHealth()
+
+    def predict(self, odom: Odometry) -> None:
+        """Move the particles by the wheel-odometry motion since the previous call."""
+        self._require_reset()
+        if self._last_odom is not None:
+            delta = odometry_delta(self._last_odom, odom.pose)
+            if not delta.is_zero:
+                self._particles = sample_motion_model_odometry(
+                    self._particles, delta, self.params.motion, self._rng
+                )
+        self._last_odom = odom.pose
+        self._stamp = odom.stamp
+
+    def correct(self, scan: Scan) -> None:
+        """Weight the particles by the scan, watch for divergence, inject and resample."""
+        self._require_reset()
+        end_points = EndPoints.from_scan(scan)
+        self._stamp = scan.stamp
+        if end_points.count == 0:
+            return  # no return: nothing to compare with the map
+        assert self._model is not None
+        score = self._model.score(self._particles, end_points)
+        prior = self._weights
+        quality = float(prior @ np.exp(score.log_per_beam))
+        w_slow, w_fast = self._update_averages(quality)
+        self._weights = self._posterior(prior, score.log_likelihood + self._blocked_log_factor())
+        best = self._particles[int(np.argmax(self._weights))][None, :]
+        best_distance = float(self._chamfer.mean_distance(best, end_points.points)[0])
+        lost = best_distance > self.params.lost_distance
+        n_inject = self._injection_count(w_fast, w_slow, lost)
+        n_eff = effective_sample_size(self._weights)
+        resample = n_inject > 0 or n_eff < self.params.resample_threshold * self.params.particles
+        if resample:
+            self._resample_and_inject(n_inject)
+        h = self._health
+        self._health = FilterHealth(
+            lost=lost,
+            diverged=lost and not h.lost,
+            injected=n_inject,
+            injected_total=h.injected_total + n_inject,
+            n_eff=n_eff,
+            resampled=resample,
+            w_fast=w_fast,
+            w_slow=w_slow,
+            best_mean_distance=best_distance,
+            corrections=h.corrections + 1,
+        )
+
+    def estimate(self) -> Estimate:
+        """The weighted mean pose with its weighted covariance; ``lost`` as in :meth:`health`."""
+        self._require_reset()
+        pose, cov = weighted_estimate(self._particles, self._weights)
+        return Estimate(self._stamp, pose, cov, self._health.lost)
+
+    # --- ParticleSource and health ------------------------------------------------------------------
+    def particles(self) -> tuple[np.ndarray, np.ndarray]:
+        """Copies of the (N, 3) particle poses [x, y, theta] (map frame) and their (N,) normalized weights."""
+        return self._particles.copy(), self._weights.copy()
+
+    def health(self) -> dict[str, Any]:
+        """The state of the divergence monitor after the last correction (keys: see :class:`FilterHealth`)."""
+        return asdict(self._health)
+
+    # --- steps -------------------------------------------------------------------------------------
+    def _likelihood_field(self, grid: OccupancyGrid) -> LikelihoodFieldModel:
+        p = self.params
+        return LikelihoodFieldModel(
+            grid, p.max_distance, z_hit=p.z_hit, z_rand=p.z_rand, sigma_hit=p.sigma_hit, max_beams=p.max_beams
+        )
+
+    def _injection_cells(self, grid: OccupancyGrid) -> np.ndarray:
+        """Flat indices of the cells where injected particles may appear: free cells with room for the
+        robot's body (clearance >= its inradius), or every free cell when there are none."""
+        roomy = np.flatnonzero(grid.distance_field().ravel() >= self._robot.inradius)
+        return roomy if roomy.size else np.flatnonzero(~grid.occupied().ravel())
+
+    def _blocked_log_factor(self) -> np.ndarray:
+        """(N,) log of the occupied/off-map factor: log(occupied_weight) where blocked, else 0."""
+        blocked = self._blocked.at_points(self._particles[:, :2]) > 0.5
+        factor = math.log(self.params.occupied_weight) if self.params.occupied_weight > 0 else -math.inf
+        return np.where(blocked, factor, 0.0)
+
+    @staticmethod
+    def _posterior(prior: np.ndarray, log_likelihood: np.ndarray) -> np.ndarray:
+        """Normalized prior * exp(log_likelihood); uniform when every particle has weight 0."""
+        with np.errstate(divide="ignore"):
+            log_w = np.log(prior) + log_likelihood
+        top = log_w.max()
+        if not np.isfinite(top):
+            return np.full(prior.size, 1.0 / prior.size)
+        w = np.exp(log_w - top)
+        return w / w.sum()
+
+    def _update_averages(self, quality: float) -> tuple[float, float]:
+        """Augmented MCL's exponential averages of the per-beam likelihood; both start at the first scan's."""
+        h, p = self._health, self.params
+        if h.corrections == 0:
+            return quality, quality
+        return (
+            h.w_slow + p.alpha_slow * (quality - h.w_slow),
+            h.w_fast + p.alpha_fast * (quality - h.w_fast),
+        )
+
+    def _injection_count(self, w_fast: float, w_slow: float, lost: bool) -> int:
+        p = self.params
+        fraction = max(0.0, 1.0 - w_fast / w_slow) if w_slow > 0 else 0.0
+        if lost:
+            fraction = max(fraction, p.lost_injection)
+        fraction = min(fraction, p.max_injection)
+        return int(round(fraction * p.particles)) if self._free_cells.size else 0
+
+    def _resample_and_inject(self, n_inject: int) -> None:
+        n = self.params.particles
+        keep = (
+            self._resample(self._weights, self._rng, n - n_inject) if n_inject < n else np.zeros(0, np.intp)
+        )
+        self._particles = np.concatenate([self._particles[keep], self._random_free_poses(n_inject)])
+        self._weights = np.full(n, 1.0 / n)
+
+    def _random_free_poses(self, count: int) -> np.ndarray:
+        """(count, 3) poses uniform over the injection cells, headings uniform."""
+        g = self._grid
+        cells = self._free_cells[self._rng.integers(0, self._free_cells.size, count)]
+        row, col = np.divmod(cells, g.width)
+        jitter = self._rng.random((count, 2))
+        x = g.origin[0] + (col + jitter[:, 0]) * g.resolution
+        y = g.origin[1] + (row + jitter[:, 1]) * g.resolution
+        theta = self._rng.uniform(-math.pi, math.pi, count)
+        return np.column_stack([x, y, theta])
+
+    def _require_reset(self) -> None:
+        if self._model is None:
+            raise RuntimeError("ParticleFilter: call reset(initial, grid) first")
+
+
+def make_particle_filter(params: Mapping[str, Any], ctx: ComponentContext) -> ParticleFilter:
+    """Registry factory for localizer ``particle_filter``."""
+    return ParticleFilter(parse_params(ParticleFilterParams, params), ctx.rng, ctx.robot)

@@ -1,0 +1,195 @@
+"""Scan-to-map sensor models for the particle filter, evaluated for all particles x beams at once.
+
+Both models look up a per-cell table at every scan end point of every particle. :class:`EndPointField`
+holds such a table padded with a one-cell border (the value for end points off the map) and flattened, so
+one evaluation is a (2N x 3) x (3 x K) float32 product giving the end points in cell units, a clip into the
+padded table, and ONE flat gather: no Python loop over particles or beams.
+
+Models (both return log-likelihoods, so products of many beams cannot underflow):
+
+* :class:`PaperChamferModel` -- the paper's eq. 8 read as DESIGN.md 1.5 says: W = |S| / sum_S M(x, y) with
+  M the distance from the end point to the nearest obstacle (a chamfer score), i.e. W = 1 / mean distance.
+  The division is guarded by adding ``floor`` (m) to the mean distance: an end point in an occupied cell has
+  M = 0 up to the grid's quantization, so the guard is of the order of half a cell.
+* :class:`LikelihoodFieldModel` -- Thrun et al.'s likelihood field: each (sub-sampled) beam contributes
+  log(z_hit * N(M; 0, sigma_hit) + z_rand / range_max), summed over beams.
+
+Distances are capped at ``max_distance`` (m), which is also the value off the map: one spurious return far
+from every mapped wall (a new obstacle, a person) then costs a bounded amount.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from ..grid import OccupancyGrid
+from ..interfaces import Scan
+
+
+class EndPointField:
+    """A per-cell float32 table over a grid, looked up at scan end points.
+
+    values: (H, W) per cell of ``grid``; outside: the value for points off the map. Cells are indexed as
+    in :mod:`gridnav_bullet.grid` (row 0 at the bottom).
+    """
+
+    def __init__(self, grid: OccupancyGrid, values: np.ndarray, outside: float) -> None:
+        h, w = grid.shape
+        padded = np.full((h + 2, w + 2), outside, dtype=np.float32)
+        padded[1:-1, 1:-1] = values
+        self.flat: np.ndarray = padded.ravel()
+        self.padded_width = w + 2
+        self._max_col = float(w + 1)
+        self._max_row = float(h + 1)
+        self._inv_res = 1.0 / grid.resolution
+        self._origin = grid.origin
+
+    def at_end_points(self, poses: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """Table values at the end points of every particle.
+
+        poses: (N, 3) float64 [x, y, theta] base poses in the map frame; points: (K, 2) end points in
+        base_link (m). Returns (N, K) float32.
+        """
+        n, k = poses.shape[0], points.shape[0]
+        s = self._inv_res
+        cos, sin = np.cos(poses[:, 2]) * s, np.sin(poses[:, 2]) * s
+        # padded cell coordinates: col = (x - x0) / res + 1, row = (y - y0) / res + 1
+        coef = np.empty((2, n, 3), dtype=np.float32)
+        coef[0, :, 0], coef[0, :, 1], coef[0, :, 2] = cos, -sin, (poses[:, 0] - self._origin[0]) * s + 1.0
+        coef[1, :, 0], coef[1, :, 1], coef[1, :, 2] = sin, cos, (poses[:, 1] - self._origin[1]) * s + 1.0
+        homogeneous = np.empty((3, k), dtype=np.float32)
+        homogeneous[0], homogeneous[1], homogeneous[2] = points[:, 0], points[:, 1], 1.0
+        # (2N, K): cols then rows, in cells. einsum, not BLAS: a threaded sgemm stalls when the other core
+        # is busy (measured 20x slower under load) and its kernel choice is not ours to fix.
+        cells = np.einsum("nj,jk->nk", coef.reshape(2 * n, 3), homogeneous)
+        return self._gather(cells[:n], cells[n:])
+
+    def at_points(self, xy: np.ndarray) -> np.ndarray:
+        """Table values at map points xy (M, 2). Returns (M,) float32."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        col = ((xy[:, 0] - self._origin[0]) * self._inv_res + 1.0).astype(np.float32)
+        row = ((xy[:, 1] - self._origin[1]) * self._inv_res + 1.0).astype(np.float32)
+        return self._gather(col, row)
+
+    def _gather(self, col: np.ndarray, row: np.ndarray) -> np.ndarray:
+        """Look up padded float cell coordinates (modified in place). Anything below 0 or beyond the last
+        column/row clips onto the border, which holds ``outside``; truncation is floor once non-negative."""
+        np.clip(col, 0.0, self._max_col, out=col)
+        np.clip(row, 0.0, self._max_row, out=row)
+        index = row.astype(np.intp)
+        index *= self.padded_width
+        index += col.astype(np.intp)
+        return self.flat.take(index)
+
+
+def capped_distance_field(grid: OccupancyGrid, max_distance: float) -> EndPointField:
+    """The grid's distance-to-nearest-obstacle field (m) capped at max_distance, which it also is off
+    the map."""
+    return EndPointField(grid, np.minimum(grid.distance_field(), max_distance), max_distance)
+
+
+@dataclass(frozen=True, eq=False)
+class EndPoints:
+    """The end points of one scan's valid beams. points: (K, 2) float32 in base_link (m); range_max (m)."""
+
+    points: np.ndarray
+    range_max: float
+
+    @staticmethod
+    def from_scan(scan: Scan) -> EndPoints:
+        return EndPoints(scan.points_in_base().astype(np.float32), float(scan.range_max))
+
+    @property
+    def count(self) -> int:
+        return int(self.points.shape[0])
+
+
+@dataclass(frozen=True, eq=False)
+class ScanScore:
+    """Per-particle scores of one scan. log_likelihood: (N,) float64, the log weight update (up to a
+    constant shared by all particles). log_per_beam: (N,) float64, the log of a per-end-point likelihood,
+    comparable between scans with different beam counts (what the divergence monitor averages)."""
+
+    log_likelihood: np.ndarray
+    log_per_beam: np.ndarray
+
+
+class SensorModel(Protocol):
+    """Scores the end points of one scan for N particle poses ((N, 3) [x, y, theta], map frame)."""
+
+    def score(self, poses: np.ndarray, end_points: EndPoints) -> ScanScore: ...
+
+
+class PaperChamferModel:
+    """Eq. 8 as a chamfer score: log W = log |S| - log(sum_S M + |S| floor) = -log(mean M + floor).
+
+    distance: the capped distance field; floor: the guard added to the mean distance (m, > 0).
+    """
+
+    def __init__(self, distance: EndPointField, floor: float) -> None:
+        self.distance = distance
+        self.floor = floor
+
+    def mean_distance(self, poses: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """(N,) float64 mean end-point distance to the nearest obstacle (m); points (K, 2), K >= 1."""
+        d = self.distance.at_end_points(poses, points)
+        return d.sum(axis=1, dtype=np.float64) / points.shape[0]
+
+    def score(self, poses: np.ndarray, end_points: EndPoints) -> ScanScore:
+        log_w = -np.log(self.mean_distance(poses, end_points.points) + self.floor)
+        return ScanScore(log_w, log_w)  # W is already a per-end-point quantity
+
+
+class LikelihoodFieldModel:
+    """The likelihood field model: each beam scores log(z_hit * N(M; 0, sigma_hit) + z_rand / range_max)
+    (sigma_hit in m, z_rand uniform over [0, range_max]); at most ``max_beams`` evenly spaced beams are used
+    (0 = all). The per-cell table depends on the scan's range_max and is built once per value.
+    """
+
+    def __init__(
+        self,
+        grid: OccupancyGrid,
+        max_distance: float,
+        *,
+        z_hit: float,
+        z_rand: float,
+        sigma_hit: float,
+        max_beams: int,
+    ) -> None:
+        self._grid = grid
+        self._distance = np.minimum(grid.distance_field(), max_distance)
+        self._max_distance = max_distance
+        self.z_hit, self.z_rand, self.sigma_hit, self.max_beams = z_hit, z_rand, sigma_hit, max_beams
+        self._tables: dict[float, EndPointField] = {}
+
+    def table(self, range_max: float) -> EndPointField:
+        """The per-cell log p(end point | map) for scans of this range_max (m)."""
+        if range_max not in self._tables:
+            outside = float(self.log_p(np.float64(self._max_distance), range_max))
+            self._tables[range_max] = EndPointField(
+                self._grid, self.log_p(self._distance, range_max), outside
+            )
+        return self._tables[range_max]
+
+    def log_p(self, d: np.ndarray, range_max: float) -> np.ndarray:
+        """log(z_hit * gaussian(d) + z_rand / range_max) for distances d (m)."""
+        gauss = np.exp(-0.5 * (d / self.sigma_hit) ** 2) / (math.sqrt(2.0 * math.pi) * self.sigma_hit)
+        return np.log(self.z_hit * gauss + self.z_rand / range_max)
+
+    def score(self, poses: np.ndarray, end_points: EndPoints) -> ScanScore:
+        points = select_beams(end_points.points, self.max_beams)
+        table = self.table(end_points.range_max)
+        log_l = table.at_end_points(poses, points).sum(axis=1, dtype=np.float64)
+        return ScanScore(log_l, log_l / points.shape[0])
+
+
+def select_beams(points: np.ndarray, max_beams: int) -> np.ndarray:
+    """At most max_beams of the (K, 2) end points, evenly spaced over the scan (0 = all)."""
+    k = points.shape[0]
+    if max_beams <= 0 or k <= max_beams:
+        return points
+    return points[np.linspace(0, k - 1, max_beams).round().astype(np.intp)]
