@@ -114,12 +114,23 @@ def test_twist_reverses_slowly_on_overshoot() -> None:
 
 def test_heading_tolerance_widens_with_the_heading_std() -> None:
     ctrl = _ctrl(heading_tolerance=0.1, heading_std_factor=2.0, heading_tolerance_max=0.35)
-    ctrl.follow(_path([(0.0, 0.0), (2.0, 0.0)]), GRID)
+    short = _path([(0.0, 0.0), (0.3, 0.0)])  # the aim bound asin(0.125 / 0.3) = 0.43 rad does not bind
+    ctrl.follow(short, GRID)
     assert "twist" in _kinds(ctrl.step(_est(0.0, 0.0, 0.2), None, 0.0))  # 0.2 rad off, std 0: twist
-    ctrl.follow(_path([(0.0, 0.0), (2.0, 0.0)]), GRID)
+    ctrl.follow(short, GRID)
     assert "forward" in _kinds(ctrl.step(_est(0.0, 0.0, 0.2, heading_std=0.15), None, 0.0))  # E = 0.3
-    ctrl.follow(_path([(0.0, 0.0), (2.0, 0.0)]), GRID)
+    ctrl.follow(short, GRID)
     assert "twist" in _kinds(ctrl.step(_est(0.0, 0.0, 0.4, heading_std=1.0), None, 0.0))  # capped at 0.35
+
+
+def test_heading_tolerance_narrows_so_a_long_run_ends_in_the_reach_circle() -> None:
+    ctrl = _ctrl(heading_tolerance=0.1, aim_fraction=0.5)
+    ctrl.follow(_path([(0.0, 0.0), (2.0, 0.0)]), GRID)  # aim bound asin(0.5 * 0.25 / 2) = 0.0625 rad
+    assert "twist" in _kinds(ctrl.step(_est(0.0, 0.0, 0.08), None, 0.0))
+    assert "forward" in _kinds(ctrl.step(_est(0.0, 0.0, 0.06), None, 0.05))
+    floor = _ctrl(heading_tolerance_min=0.05)
+    floor.follow(_path([(0.0, 0.0), (20.0, 0.0)]), GRID)  # aim bound 0.006 rad, floored at 0.05
+    assert "forward" in _kinds(floor.step(_est(0.0, 0.0, 0.045), None, 0.0))
 
 
 def test_command_is_held_while_the_estimate_jitters_inside_the_tunnel() -> None:
@@ -272,6 +283,15 @@ def test_lost_localization_stops_holds_and_resumes() -> None:
     assert ctrl.step(_est(0.6, 0.3, 0.0, lost=True), None, 1.5).status == "active"
     out = ctrl.step(_est(0.6, 0.3, 0.0, lost=True), None, 1.7)
     assert out.status == "stuck" and "lost" in out.reason
+
+
+def test_noise_free_run_never_leaves_its_tunnels() -> None:
+    pts = [(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (2.0, 1.0), (2.0, 2.0), (1.0, 2.0), (1.0, 3.0), (2.5, 3.5)]
+    ctrl = _ctrl()
+    ctrl.follow(_path(pts, precision=0.6, speed=0.3), GRID)
+    _, outs = _drive(ctrl, Pose2(0.0, 0.0, 0.0), 2000)
+    assert outs[-1].status == "done"
+    assert not any(e.kind == "left_tunnel" for o in outs for e in o.events)
 
 
 def test_follows_an_l_shaped_path_with_noise_inside_its_tunnels() -> None:

@@ -68,7 +68,9 @@ class TunnelParams:
     corridor_fraction: the circles guarantee a corridor of half-width corridor_fraction * P_n * R along the
       whole segment; long segments get more checkpoints than the paper's three (see common.checkpoint_count).
     heading_tolerance: E_theta (rad); the twist stops below E = clip(max(E_theta, heading_std_factor *
-      heading_std), E_theta, heading_tolerance_max).
+      heading_std), E_theta, heading_tolerance_max), narrowed to the aim bound asin(aim_fraction *
+      reach_fraction * P R / D) (D: distance to the node) so the straight run ends inside the node's reach
+      circle, but never below heading_tolerance_min (rad).
     twist_rate, twist_rate_slow (rad/s): the two held twist rates; the slow one is used once the error is
       below slow_twist_angle (rad) and after a reversal. Both are capped by the robot's max_omega.
     obstacle_points: N_s; more scan points than this closer than P_n * R -> stop and replan.
@@ -91,6 +93,8 @@ class TunnelParams:
     heading_tolerance: float = 0.1
     heading_std_factor: float = 2.0
     heading_tolerance_max: float = 0.35
+    heading_tolerance_min: float = 0.02
+    aim_fraction: float = 0.5
     twist_rate: float = 1.0
     twist_rate_slow: float = 0.3
     slow_twist_angle: float = 0.4
@@ -117,6 +121,12 @@ class TunnelParams:
             "heading_tolerance_max",
             "must be in [heading_tolerance, pi/2) (rad)",
         )
+        require(
+            0.0 < self.heading_tolerance_min <= self.heading_tolerance,
+            "heading_tolerance_min",
+            "must be in (0, heading_tolerance] (rad)",
+        )
+        require(0.0 < self.aim_fraction <= 1.0, "aim_fraction", "must be in (0, 1]")
         require(self.twist_rate > 0.0, "twist_rate", "must be positive (rad/s)")
         require(
             0.0 < self.twist_rate_slow <= self.twist_rate, "twist_rate_slow", "must be in (0, twist_rate]"
@@ -279,10 +289,20 @@ class TunnelController:
 
     # --- twisting --------------------------------------------------------------------------------------
     def _tolerance(self, estimate: Estimate) -> float:
-        """E (rad): E_theta, widened by the localizer's heading std, capped."""
+        """E (rad): E_theta widened by the localizer's heading std and capped (the noise band), then
+        narrowed so that a straight run from here passes within aim_fraction of the reach radius of the
+        node: D sin(E) <= aim_fraction * reach_fraction * P R (the aim bound), never below
+        heading_tolerance_min."""
         p = self.params
-        widened = max(p.heading_tolerance, p.heading_std_factor * estimate.heading_std)
-        return min(widened, p.heading_tolerance_max)
+        seg = self._segment
+        assert seg is not None
+        band = min(
+            max(p.heading_tolerance, p.heading_std_factor * estimate.heading_std), p.heading_tolerance_max
+        )
+        d = math.hypot(seg.node.x - estimate.pose.x, seg.node.y - estimate.pose.y)
+        aim_offset = p.aim_fraction * p.reach_fraction * seg.radius
+        aim = math.asin(min(1.0, aim_offset / d)) if d > 0.0 else math.pi / 2
+        return max(min(band, aim), p.heading_tolerance_min)
 
     def _error(self, estimate: Estimate) -> float:
         seg = self._segment
