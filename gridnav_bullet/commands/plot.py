@@ -1,0 +1,45 @@
+"""``gridnav plot LOG [LOG ...] -o DIR``: PNG figures of run logs (paths, tunnels, trajectories, errors)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "plot",
+        help="draw a run log: map, planned and replanned paths, safe circles, trajectories, errors",
+        description=(
+            "Write two PNGs per log into DIR: <log>.trajectory.png (the map, the planned path(s) with their "
+            "safe circles, the true and estimated trajectories and any new obstacle, like the paper's Fig. 7 "
+            "and 8) and <log>.localization_error.png (position and heading error over time). Exit 2 when a "
+            "file is not a gridnav log."
+        ),
+        epilog="example:\n  gridnav plot logs/scene2-seed0.mcap -o figures/",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "logs", nargs="+", type=Path, metavar="LOG", help="MCAP log file(s) written by gridnav run"
+    )
+    p.add_argument(
+        "-o", "--out", type=Path, default=Path("."), metavar="DIR", help="output folder (default: .)"
+    )
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..analysis.plots import plot_run
+    from ..errors import BadInput
+    from ..recording import read
+
+    if args.out.exists() and not args.out.is_dir():
+        raise BadInput("-o", None, f"{args.out} exists and is not a folder")
+    for path in args.logs:
+        log = read(path)
+        for warning in log.warnings:
+            sys.stderr.write(f"gridnav: warning: {warning}\n")
+        for png in plot_run(log, args.out):
+            print(png)
+    return 0
