@@ -50,17 +50,17 @@ def world():
 def test_box_mesh_triangles_face_outwards() -> None:
     rects = np.array([[0.0, 0.0, 1.0, 2.0], [3.0, -1.0, 3.5, 0.5]])
     verts, idx = box_mesh(rects, 0.0, 0.6)
-    assert verts.shape == (16, 3) and idx.shape == (72,)
+    assert verts.shape == (16, 3) and idx.shape == (60,)
     tri = verts[idx.reshape(-1, 3)]
     normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    box = np.repeat(np.arange(2), 12)
+    box = np.repeat(np.arange(2), 10)
     centre = np.stack([(rects[:, 0] + rects[:, 2]) / 2, (rects[:, 1] + rects[:, 3]) / 2, [0.3, 0.3]], -1)
     outward = np.einsum("ij,ij->i", normal, tri.mean(axis=1) - centre[box])
     assert np.all(outward > 0)
-    # each box's faces cover its surface area exactly
+    # each box's faces cover its surface but the bottom exactly
     area = 0.5 * np.linalg.norm(normal, axis=1)
     w, d, h = rects[:, 2] - rects[:, 0], rects[:, 3] - rects[:, 1], 0.6
-    np.testing.assert_allclose(np.bincount(box, area), 2 * (w * d + w * h + d * h))
+    np.testing.assert_allclose(np.bincount(box, area), w * d + 2 * (w * h + d * h))
 
 
 def test_grid_wall_rects_cover_exactly_the_occupied_cells() -> None:

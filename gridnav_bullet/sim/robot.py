@@ -112,7 +112,7 @@ class Robot:
         self._ramp = _Ramp()
         self._set_wheel_targets(0.0, 0.0)
         self._odom_pose = start
-        self._odom_angles = self._wheel_angles()
+        self._odom_angles = self.wheel_angles()
         self._odom_stamp: float | None = None
 
     # --- loading and geometry -------------------------------------------------------------------------------
@@ -209,8 +209,8 @@ class Robot:
         return float(v_origin[0] * math.cos(theta) + v_origin[1] * math.sin(theta)), float(ang[2])
 
     # --- odometry ---------------------------------------------------------------------------------------------
-    def _wheel_angles(self) -> np.ndarray:
-        """(2,) left, right wheel joint angles (rad)."""
+    def wheel_angles(self) -> np.ndarray:
+        """(2,) left, right wheel joint angles (rad), exact (the encoders' noise is added in read_odometry)."""
         states = self._c.getJointStates(self.body_id, [self._left, self._right])
         return np.array([states[0][0], states[1][0]], dtype=float)
 
@@ -223,7 +223,7 @@ class Robot:
     def read_odometry(self, stamp: float) -> Odometry:
         """Integrate the wheel angle increments since the previous call (exact arc per call) into the odom
         pose. v, omega: the increment divided by the time since the previous call (0 on the first call)."""
-        angles = self._wheel_angles()
+        angles = self.wheel_angles()
         d_left, d_right = self._wheel_travel(angles - self._odom_angles)
         self._odom_angles = angles
         ds = 0.5 * (d_left + d_right)

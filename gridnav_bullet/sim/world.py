@@ -34,18 +34,18 @@ ALL_GROUPS = -1
 
 GRAVITY = 9.81  # m/s^2
 # pybullet's limits for one GEOM_MESH created from vertices/indices (measured with pybullet 3.2.7; above
-# them createCollisionShape fails). A box of the wall mesh uses 8 vertices and 36 indices.
+# them createCollisionShape fails). A box of the wall mesh uses 8 vertices and 30 indices.
 MAX_MESH_VERTICES = 131072
 MAX_MESH_INDICES = 524288
 _VERTS_PER_BOX = 8
-_INDICES_PER_BOX = 36
+_INDICES_PER_BOX = 30
 MAX_BOXES_PER_MESH = min(MAX_MESH_VERTICES // _VERTS_PER_BOX, MAX_MESH_INDICES // _INDICES_PER_BOX)
 
-# The 12 outward-facing triangles of a box whose corners are numbered: bottom 0-3 counter-clockwise seen from
-# above starting at (x_min, y_min), top 4-7 above them.
+# The 10 outward-facing triangles of a box whose corners are numbered: bottom 0-3 counter-clockwise seen from
+# above starting at (x_min, y_min), top 4-7 above them. No bottom face: it lies on the floor, no ray or body
+# reaches it, and leaving it out makes rays about 10 % cheaper.
 _BOX_TRIANGLES = np.array(
     [
-        [0, 2, 1], [0, 3, 2],  # bottom (faces -z)
         [4, 5, 6], [4, 6, 7],  # top (faces +z)
         [0, 1, 5], [0, 5, 4],  # y_min side
         [1, 2, 6], [1, 6, 5],  # x_max side
@@ -89,7 +89,8 @@ def box_mesh(rects: np.ndarray, z0: float, z1: float) -> tuple[np.ndarray, np.nd
     """Triangle mesh of axis-aligned boxes.
 
     rects: (K, 4) [x_min, y_min, x_max, y_max] (m); each box spans z0..z1 (m).
-    Returns vertices (8K, 3) float64 and triangle indices (36K,) int64 (12 outward-facing triangles per box).
+    Returns vertices (8K, 3) float64 and triangle indices (30K,) int64: per box the top and the four sides
+    as 10 outward-facing triangles (no bottom face: boxes stand on the floor).
     """
     rects = np.asarray(rects, dtype=float).reshape(-1, 4)
     k = len(rects)
