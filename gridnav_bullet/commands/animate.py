@@ -1,0 +1,53 @@
+"""``gridnav animate LOG -o FILE.gif [--fps N] [--speed X]``: a top-down replay of a run log."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..analysis.animate import DEFAULT_FPS, DEFAULT_SPEED
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "animate",
+        help="render a run log as an animated GIF (or MP4 with ffmpeg)",
+        description=(
+            "Replay a run from its log, seen from above: the robot's footprint (true and estimated), the "
+            "lidar points (drawn from the estimate), the particles, the active plan and safe circles, and "
+            "new obstacles as they appear. Writes a GIF, or an MP4 when FILE ends in .mp4 and ffmpeg is on "
+            "PATH. A progress bar goes to stderr."
+        ),
+        epilog="examples:\n  gridnav animate logs/scene2-seed0.mcap -o scene2.gif\n"
+        "  gridnav animate logs/scene2-seed0.mcap -o scene2.gif --fps 15 --speed 4",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("log", type=Path, metavar="LOG", help="MCAP log file written by gridnav run")
+    p.add_argument("-o", "--out", type=Path, required=True, metavar="FILE", help="output .gif or .mp4")
+    p.add_argument(
+        "--fps", type=float, default=DEFAULT_FPS, help=f"frames per second (default {DEFAULT_FPS:g})"
+    )
+    p.add_argument(
+        "--speed",
+        type=float,
+        default=DEFAULT_SPEED,
+        help=f"simulated seconds per second of video (default {DEFAULT_SPEED:g})",
+    )
+    p.add_argument("--overwrite", action="store_true", help="replace FILE if it exists")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..analysis.animate import animate_run, default_progress
+    from ..errors import BadInput
+    from ..recording import read
+
+    if args.out.exists() and not args.overwrite:
+        raise BadInput(str(args.out), None, "exists (use --overwrite)")
+    log = read(args.log)
+    for warning in log.warnings:
+        sys.stderr.write(f"gridnav: warning: {warning}\n")
+    frames = animate_run(log, args.out, fps=args.fps, speed=args.speed, progress=default_progress())
+    print(f"{args.out}: {frames} frames")
+    return 0
