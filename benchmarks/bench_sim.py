@@ -59,13 +59,28 @@ def tiled(grid: OccupancyGrid, shape: tuple[int, int]) -> OccupancyGrid:
     return grid.with_prob(np.tile(grid.prob, reps)[: shape[0], : shape[1]])
 
 
+def speckled(grid: OccupancyGrid, fraction: float, seed: int = 0) -> OccupancyGrid:
+    """The grid with ``fraction`` of its cells set occupied at random (a worst case for merging)."""
+    rng = np.random.default_rng(seed)
+    return grid.with_prob(np.where(rng.random(grid.shape) < fraction, 1.0, grid.prob).astype(np.float32))
+
+
 def bench_build(big: OccupancyGrid, repeats: int) -> None:
     print(f"## world build, {big.width} x {big.height} cells at {big.resolution} m")
+    for grid, name in ((big, "tiled map"), (speckled(big, 0.01), "tiled map + 1 % random occupied cells")):
+        bench_build_one(grid, name, repeats)
+
+
+def bench_build_one(big: OccupancyGrid, name: str, repeats: int) -> None:
+    print(f"### {name}")
     rects = grid_wall_rects(big, 0.65)
     t_merge = median_time(lambda: grid_wall_rects(big, 0.65), repeats)
 
     def build() -> None:
         World(truth_grid=big).close()
+
+    with World(truth_grid=big) as world:
+        meshes = len(world.wall_ids)
 
     def bare_client() -> None:
         BulletClient(connection_mode=pybullet.DIRECT).disconnect()
@@ -73,7 +88,7 @@ def bench_build(big: OccupancyGrid, repeats: int) -> None:
     t_build, t_client = median_time(build, repeats), median_time(bare_client, repeats)
     print(f"rectangles: {len(rects)} from {int(big.occupied(0.65).sum())} occupied cells")
     print(f"merge cells -> rects: {t_merge * 1e3:8.1f} ms")
-    print(f"World(truth_grid):    {t_build * 1e3:8.1f} ms (limit 1000 ms)")
+    print(f"World(truth_grid):    {t_build * 1e3:8.1f} ms (limit 1000 ms), {meshes} wall mesh(es)")
     print(f"bare DIRECT client:   {t_client * 1e3:8.1f} ms (ratio build/client {t_build / t_client:.1f})")
 
 

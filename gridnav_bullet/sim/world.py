@@ -228,7 +228,12 @@ class World:
         shape = c.createCollisionShape(
             pybullet.GEOM_MESH, vertices=v, indices=i, flags=pybullet.GEOM_FORCE_CONCAVE_TRIMESH
         )
-        visual = c.createVisualShape(pybullet.GEOM_MESH, vertices=v, indices=i, rgbaColor=WALL_RGBA)
+        # a visual mesh only for the GUI: nothing renders DIRECT worlds, and it costs as much as the shape
+        visual = (
+            c.createVisualShape(pybullet.GEOM_MESH, vertices=v, indices=i, rgbaColor=WALL_RGBA)
+            if self.params.gui
+            else -1
+        )
         return c.createMultiBody(0.0, shape, visual)
 
     # --- the clock ------------------------------------------------------------------------------------------
