@@ -129,8 +129,13 @@ def bench_scan(big: OccupancyGrid, repeats: int) -> None:
         def bare() -> None:
             world.client.rayTestBatch(starts_l, ends_l, numThreads=1, collisionFilterMask=mask)
 
-        t_bare = median_time(bare, repeats, inner=200)
-        t_scan = median_time(lambda: lidar.scan(0.0), repeats, inner=200)
+        # interleave the two so that load from other processes hits both alike
+        pairs = [
+            (median_time(bare, 1, inner=200), median_time(lambda: lidar.scan(0.0), 1, inner=200))
+            for _ in range(2 * repeats)
+        ]
+        t_bare = statistics.median(p[0] for p in pairs)
+        t_scan = statistics.median(p[1] for p in pairs)
         hits = int(np.isfinite(lidar.scan(0.0).ranges).sum())
         print(f"bare rayTestBatch: {t_bare * 1e6:7.1f} us")
         print(
