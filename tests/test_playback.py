@@ -214,3 +214,17 @@ def test_frame_helpers() -> None:
     corners = footprint(np.array([1.0, 2.0, math.pi / 2]), (0.25, 0.25))
     np.testing.assert_allclose(np.sort(corners[:, 0]), [0.75, 0.75, 1.25, 1.25])
     np.testing.assert_allclose(corners[0], [0.75, 2.25])  # front-left corner after a quarter turn
+
+
+def test_foxglove_layout_names_only_logged_topics() -> None:
+    from gridnav_bullet.recording.topics import TOPIC_SCHEMA
+
+    layout = json.loads(
+        (Path(__file__).resolve().parents[1] / "foxglove" / "gridnav_layout.json").read_text()
+    )
+    three_d = layout["configById"]["3D!gridnav"]
+    assert set(three_d["topics"]) <= set(TOPIC_SCHEMA)
+    for panel in ("Plot!cmdvel", "Plot!locerr"):
+        for p in layout["configById"][panel]["paths"]:
+            topic = p["value"].split(".", 1)[0]
+            assert topic in TOPIC_SCHEMA, p["value"]
