@@ -10,9 +10,11 @@ One step, all particles at once:
 3. monitor -- augmented MCL's short- and long-term averages (w_fast, w_slow) of the per-beam scan
    likelihood, and the best particle's mean end-point distance (m): above ``lost_distance`` the filter
    reports itself lost.
-4. resample -- when N_eff < resample_threshold * N, or when particles are injected; injected particles
-   (uniform over free space) replace max(0, 1 - w_fast / w_slow) of the set (at least ``lost_injection``
-   while lost, at most ``max_injection``).
+4. resample -- when N_eff < resample_threshold * N, with a small Gaussian roughening of the copies.
+5. inject -- the monitor sets how many particles the NEXT correction replaces by poses uniform over free
+   space: max(0, 1 - w_fast / w_slow) of the set (at least ``lost_injection`` while lost, at most
+   ``max_injection``). Injecting just before weighting means a random particle is scored by a scan before
+   it can enter an estimate.
 
 Randomness comes only from the Generator handed to the filter, drawn in an order that depends only on the
 inputs, so the same seed and the same odometry and scans give bit-identical estimates. The resamplers
@@ -56,7 +58,8 @@ class ParticleFilterParams:
     the mean end-point distance (m). z_hit, z_rand, sigma_hit (m), max_beams (0 = all): the likelihood field.
     max_distance: distances are capped here; also the distance of an end point off the map (m).
     occupied_weight: the factor applied to particles whose centre cell is occupied or off the map.
-    resampler, resample_threshold (fraction of N for N_eff). alpha_slow, alpha_fast: the averaging rates of
+    resampler, resample_threshold (fraction of N for N_eff). roughening: std of the Gaussian jitter added
+    to resampled particles (m, m, rad) so that a robot standing still keeps a diverse set. alpha_slow, alpha_fast: the averaging rates of
     w_slow and w_fast per scan (0 < alpha_slow < alpha_fast <= 1). lost_distance: the best particle's mean
     end-point distance above which the filter is lost (m). lost_injection, max_injection: bounds on the
     fraction of particles injected per correction.
@@ -75,8 +78,9 @@ class ParticleFilterParams:
     occupied_weight: float = 1e-3
     resampler: ResamplerName = "systematic"
     resample_threshold: float = 0.5
-    alpha_slow: float = 0.01
-    alpha_fast: float = 0.2
+    roughening: tuple[float, float, float] = (0.01, 0.01, 0.005)
+    alpha_slow: float = 0.05
+    alpha_fast: float = 0.3
     lost_distance: float = 0.15
     lost_injection: float = 0.05
     max_injection: float = 0.5
@@ -92,6 +96,7 @@ class ParticleFilterParams:
         require(self.max_distance > 0, "max_distance", "must be > 0")
         require(0 <= self.occupied_weight <= 1, "occupied_weight", "must be within [0, 1]")
         require(0 < self.resample_threshold <= 1, "resample_threshold", "must be within (0, 1]")
+        require(all(s >= 0 for s in self.roughening), "roughening", "must be >= 0")
         require(
             0 < self.alpha_slow < self.alpha_fast <= 1, "alpha_slow", "need 0 < alpha_slow < alpha_fast <= 1"
         )
@@ -175,7 +180,9 @@ class FilterHealth:
     """What the filter says about itself after the last correction (for the runner's events).
 
     lost: the best particle's mean end-point distance exceeds lost_distance. diverged: lost became true at
-    the last correction. injected: particles injected at the last correction; injected_total since reset.
+    the last correction. injected: random particles injected at the start of the last correction (the
+    previous one decided how many); injected_total since reset; pending_injection: how many the next
+    correction will inject.
     n_eff: effective sample size before resampling. resampled: the last correction resampled.
     w_fast, w_slow: the averages of the per-beam likelihood. best_mean_distance: m (nan before any scan).
     """
@@ -184,6 +191,7 @@ class FilterHealth:
     diverged: bool = False
     injected: int = 0
     injected_total: int = 0
+    pending_injection: int = 0
     n_eff: float = math.nan
     resampled: bool = False
     w_fast: float = math.nan
@@ -240,32 +248,38 @@ class ParticleFilter:
         self._stamp = odom.stamp
 
     def correct(self, scan: Scan) -> None:
-        """Weight the particles by the scan, watch for divergence, inject and resample."""
+        """Inject the particles the last correction asked for, weight by the scan, watch for divergence,
+        resample when N_eff is low."""
         self._require_reset()
         end_points = EndPoints.from_scan(scan)
         self._stamp = scan.stamp
         if end_points.count == 0:
             return  # no return: nothing to compare with the map
         assert self._model is not None
+        h, p = self._health, self.params
+        injected = h.pending_injection
+        carried = self._inject(injected)
         score = self._model.score(self._particles, end_points)
         prior = self._weights
-        quality = float(prior @ np.exp(score.log_per_beam))
+        quality = self._scan_quality(prior[:carried], score.log_per_beam[:carried])
         w_slow, w_fast = self._update_averages(quality)
         self._weights = self._posterior(prior, score.log_likelihood + self._blocked_log_factor())
         best = self._particles[int(np.argmax(self._weights))][None, :]
         best_distance = float(self._chamfer.mean_distance(best, end_points.points)[0])
-        lost = best_distance > self.params.lost_distance
-        n_inject = self._injection_count(w_fast, w_slow, lost)
+        lost = best_distance > p.lost_distance
         n_eff = effective_sample_size(self._weights)
-        resample = n_inject > 0 or n_eff < self.params.resample_threshold * self.params.particles
+        resample = n_eff < p.resample_threshold * p.particles
         if resample:
-            self._resample_and_inject(n_inject)
-        h = self._health
+            self._particles = self._roughen(
+                self._particles[self._resample(self._weights, self._rng, p.particles)]
+            )
+            self._weights = np.full(p.particles, 1.0 / p.particles)
         self._health = FilterHealth(
             lost=lost,
             diverged=lost and not h.lost,
-            injected=n_inject,
-            injected_total=h.injected_total + n_inject,
+            injected=injected,
+            injected_total=h.injected_total + injected,
+            pending_injection=self._injection_count(w_fast, w_slow, lost),
             n_eff=n_eff,
             resampled=resample,
             w_fast=w_fast,
@@ -337,13 +351,31 @@ class ParticleFilter:
         fraction = min(fraction, p.max_injection)
         return int(round(fraction * p.particles)) if self._free_cells.size else 0
 
-    def _resample_and_inject(self, n_inject: int) -> None:
+    def _inject(self, count: int) -> int:
+        """Replace ``count`` particles by random free poses: resample N - count from the weights and append
+        the new ones (all weights 1/N). Returns the number of carried-over particles (they come first)."""
         n = self.params.particles
-        keep = (
-            self._resample(self._weights, self._rng, n - n_inject) if n_inject < n else np.zeros(0, np.intp)
+        if count == 0:
+            return n
+        keep = self._resample(self._weights, self._rng, n - count) if count < n else np.zeros(0, np.intp)
+        self._particles = np.concatenate(
+            [self._roughen(self._particles[keep]), self._random_free_poses(count)]
         )
-        self._particles = np.concatenate([self._particles[keep], self._random_free_poses(n_inject)])
         self._weights = np.full(n, 1.0 / n)
+        return n - count
+
+    @staticmethod
+    def _scan_quality(prior: np.ndarray, log_per_beam: np.ndarray) -> float:
+        """The prior-weighted mean per-beam likelihood of the carried-over particles (augmented MCL's
+        w_avg). Injected particles are left out: counting them would lower w_fast and inject still more."""
+        total = float(prior.sum())
+        return float(prior @ np.exp(log_per_beam)) / total if total > 0 else 0.0
+
+    def _roughen(self, particles: np.ndarray) -> np.ndarray:
+        """Resampled copies with Gaussian jitter (std ``roughening``), headings wrapped. Draws 3 * len normals."""
+        out = particles + self._rng.standard_normal(particles.shape) * np.asarray(self.params.roughening)
+        out[:, 2] = wrap_angle(out[:, 2])
+        return out
 
     def _random_free_poses(self, count: int) -> np.ndarray:
         """(count, 3) poses uniform over the injection cells, headings uniform."""

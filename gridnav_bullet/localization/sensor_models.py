@@ -71,8 +71,9 @@ class EndPointField:
     def at_points(self, xy: np.ndarray) -> np.ndarray:
         """Table values at map points xy (M, 2). Returns (M,) float32."""
         xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-        col = ((xy[:, 0] - self._origin[0]) * self._inv_res + 1.0).astype(np.float32)
-        row = ((xy[:, 1] - self._origin[1]) * self._inv_res + 1.0).astype(np.float32)
+        # float64 here (few points): the cell agrees exactly with OccupancyGrid.world_to_cell
+        col = (xy[:, 0] - self._origin[0]) * self._inv_res + 1.0
+        row = (xy[:, 1] - self._origin[1]) * self._inv_res + 1.0
         return self._gather(col, row)
 
     def _gather(self, col: np.ndarray, row: np.ndarray) -> np.ndarray:
