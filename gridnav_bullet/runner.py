@@ -166,6 +166,7 @@ class _Runner:
         self.dt_control = 1.0 / self.rates.control
         self.events: list[Event] = []
         self.rec: Any = None
+        self._wheel_friction: float | None = None
 
     # --- set-up -------------------------------------------------------------------------------------------
     def _build_sim(self) -> None:
@@ -564,7 +565,7 @@ class _Runner:
     def _spawn(self, spec: EventSpec, t: float) -> int:
         keep = [keep_clear_circle(self.robot.true_pose(), self.geometry.circumradius)]
         if spec.type == "moving_obstacle":
-            return self.world.spawn_moving_box(spec.rect, spec.velocity)
+            return self.world.spawn_moving_box(spec.rect, spec.velocity, keep_clear=keep)
         return self.world.spawn_box(spec.rect, keep_clear=keep)
 
     def _start_fault(self, spec: EventSpec, t: float) -> None:
@@ -576,6 +577,8 @@ class _Runner:
         elif kind == "spurious_returns":
             self.lidar.set_fault(spurious=spec.value)
         elif kind == "wheel_slip":
+            if self._wheel_friction is None:
+                self._wheel_friction = self.robot.wheel_friction()
             self.robot.set_wheel_friction(spec.value)
         elif kind == "odometry_bias":
             self.faults.odometry_bias = spec.value
@@ -593,8 +596,8 @@ class _Runner:
             self.lidar.set_fault(dropout=self.lidar_params.dropout)
         elif kind == "spurious_returns":
             self.lidar.set_fault(spurious=0.0)
-        elif kind == "wheel_slip":
-            self.robot.set_wheel_friction(1.0)
+        elif kind == "wheel_slip" and self._wheel_friction is not None:
+            self.robot.set_wheel_friction(self._wheel_friction)
         elif kind == "odometry_bias":
             self.faults.odometry_bias = 0.0
         elif kind == "push":

@@ -279,6 +279,10 @@ class Robot:
             self.body_id, -1, [float(force_xy[0]), float(force_xy[1]), 0.0], com_pos, pybullet.WORLD_FRAME
         )
 
+    def wheel_friction(self) -> float:
+        """The left wheel's lateral friction as pybullet has it now (both wheels are set together)."""
+        return float(self._c.getDynamicsInfo(self.body_id, self._left)[1])
+
     def set_wheel_friction(self, mu: float) -> None:
         """Set both wheels' lateral friction (pybullet multiplies it with the floor's)."""
         if not (math.isfinite(mu) and mu >= 0.0):
