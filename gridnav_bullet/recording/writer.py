@@ -277,7 +277,8 @@ class RunRecorder:
         """Close the chunk and flush the file once per flush_period simulated seconds."""
         if t >= self._next_flush:
             self._writer.flush()
-            self._next_flush = t + self._flush_period
+            # the next multiple of the period: flush times do not drift with the message times
+            self._next_flush = (math.floor(t / self._flush_period) + 1) * self._flush_period
 
     # --- topics --------------------------------------------------------------------------------------------
     def transforms(self, t: float, estimate: Pose2, truth: Pose2, laser: Pose2) -> None:
