@@ -28,7 +28,7 @@ from gridnav_bullet.interfaces import (
 )
 from gridnav_bullet.planning.fields import guaranteed_clearance, sample_spacing
 
-PLANNERS = ["grid_astar"]  # lattice joins in the next commit
+PLANNERS = ["grid_astar", "lattice"]
 ROBOT = RobotGeometry()
 
 

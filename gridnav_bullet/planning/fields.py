@@ -12,6 +12,7 @@ everywhere (:func:`guaranteed_clearance`).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -136,6 +137,41 @@ def passable_mask(
 
 
 # ----------------------------------------------------------------------------------------------------------
+# Polylines
+
+
+def prune_line_of_sight(
+    xy: np.ndarray, clear: Callable[[np.ndarray, np.ndarray], np.ndarray], window: int
+) -> np.ndarray:
+    """Greedy line-of-sight pruning. xy: (N, 2) points of a valid polyline; clear(starts, ends) -> (K,) bool.
+    From each kept point, jump to the farthest it sees of the next 16 points and of a geometric progression
+    of farther ones up to ``window`` points ahead (about 60 segment tests per waypoint). Returns (M, 2)."""
+    kept = [0]
+    i, n = 0, len(xy)
+    steps = np.unique(
+        np.concatenate([np.arange(1, 17), np.geomspace(16, max(window, 16), 48).astype(np.int64)])
+    )
+    while i < n - 1:
+        cand = np.union1d(i + steps[steps <= min(window, n - 1 - i)], [min(n - 1, i + window)])
+        ok = clear(xy[i], xy[cand])
+        visible = cand[ok]
+        i = int(visible[-1]) if len(visible) else i + 1
+        kept.append(i)
+    return xy[kept]
+
+
+def headings_of(xy: np.ndarray, start_heading: float) -> np.ndarray:
+    """(N,) heading on arrival at each point: the direction of the segment into it; the start keeps its own."""
+    d = np.diff(xy, axis=0)
+    return np.concatenate([[start_heading], np.arctan2(d[:, 1], d[:, 0])])
+
+
+def polyline_length(xy: np.ndarray) -> float:
+    """Sum of segment lengths (m) of an (N, 2) polyline (eq. 5)."""
+    return float(np.sum(np.linalg.norm(np.diff(xy, axis=0), axis=1)))
+
+
+# ----------------------------------------------------------------------------------------------------------
 # Obstacle-aware lower bound of the distance to the goal
 # ----------------------------------------------------------------------------------------------------------
 
@@ -188,14 +224,33 @@ class GoalDistance:
 
     @staticmethod
     def build(
-        grid: OccupancyGrid, goal_xy: tuple[float, float], clearance: float, cell: float
+        grid: OccupancyGrid,
+        goal_xy: tuple[float, float],
+        clearance: float,
+        cell: float,
+        *,
+        relaxed: float | None = None,
+        anchors: np.ndarray | None = None,
+        relax_radius: float = 0.0,
     ) -> GoalDistance:
+        """clearance: the segment requirement (m); within relax_radius (m) of the anchors ((A, 2) world
+        points: start and goal) the requirement is ``relaxed`` instead. cell: coarse cell edge (m)."""
         factor = max(1, int(round(cell / grid.resolution)))
         field = grid.distance_field()
         h, w = field.shape
         hc, wc = -(-h // factor), -(-w // factor)
         fine = np.zeros((hc * factor, wc * factor), bool)
-        fine[:h, :w] = field >= clearance - grid.resolution
+        res = grid.resolution
+        if relaxed is None or anchors is None:
+            fine[:h, :w] = field >= clearance - res
+        else:
+            fine[:h, :w] = passable_mask(
+                field,
+                clearance - res,
+                relaxed=relaxed - res,
+                anchors_rc=grid.world_to_cell(anchors),
+                radius_cells=relax_radius / res + 1.0,
+            )
         free = fine.reshape(hc, factor, wc, factor).any(axis=(1, 3))
         coarse = factor * grid.resolution
         gr = int((goal_xy[1] - grid.origin[1]) // coarse)

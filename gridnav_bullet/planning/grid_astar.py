@@ -30,7 +30,15 @@ from ..interfaces import (
     StartBlocked,
 )
 from ..registry import parse_params, require
-from .fields import ClearanceLookup, passable_mask, sample_spacing, segments_clear
+from .fields import (
+    ClearanceLookup,
+    headings_of,
+    passable_mask,
+    polyline_length,
+    prune_line_of_sight,
+    sample_spacing,
+    segments_clear,
+)
 
 
 @dataclass(frozen=True)
@@ -108,35 +116,6 @@ def astar_cells(
     raise NoPathFound(
         "grid_astar: the goal is not reachable at the required clearance", expansions=expansions
     )
-
-
-def prune_line_of_sight(xy: np.ndarray, clear: Any, window: int) -> np.ndarray:
-    """Greedy line-of-sight pruning. xy: (N, 2) points of a valid polyline; clear(starts, ends) -> (K,) bool.
-    From each kept point, jump to the farthest it sees of the next 16 points and of a geometric progression
-    of farther ones up to ``window`` points ahead (about 60 segment tests per waypoint). Returns (M, 2)."""
-    kept = [0]
-    i, n = 0, len(xy)
-    steps = np.unique(
-        np.concatenate([np.arange(1, 17), np.geomspace(16, max(window, 16), 48).astype(np.int64)])
-    )
-    while i < n - 1:
-        cand = np.union1d(i + steps[steps <= min(window, n - 1 - i)], [min(n - 1, i + window)])
-        ok = clear(xy[i], xy[cand])
-        visible = cand[ok]
-        i = int(visible[-1]) if len(visible) else i + 1
-        kept.append(i)
-    return xy[kept]
-
-
-def headings_of(xy: np.ndarray, start_heading: float) -> np.ndarray:
-    """(N,) heading on arrival at each point: the direction of the segment into it; the start keeps its own."""
-    d = np.diff(xy, axis=0)
-    return np.concatenate([[start_heading], np.arctan2(d[:, 1], d[:, 0])])
-
-
-def polyline_length(xy: np.ndarray) -> float:
-    """Sum of segment lengths (m) of an (N, 2) polyline (eq. 5)."""
-    return float(np.sum(np.linalg.norm(np.diff(xy, axis=0), axis=1)))
 
 
 class GridAstar:

@@ -1,0 +1,484 @@
+"""The paper's lattice A* (section 3, DESIGN.md 1.2-1.3): nodes (x, y, heading); children on two concentric
+circles around the parent within +/- theta_m of its heading; one search per precision factor P; the path with
+the smallest length (eq. 5) wins; then node inflation (Table 1, corrected) sets P_n and the speed P_n S_max.
+
+Registry: planner ``lattice`` -> :func:`make_lattice`. Physical safety (docs/planning.md): a search at P
+requires a clearance lookup of max(P R, circumradius + margin) at every node (the body twists there) and of
+max(P R, inradius + margin) along every segment (the body drives straight, heading along the segment).
+
+Two costs: ``paper`` (eqs. 2-4 literally, Table 3 gains) and ``default`` (non-negative steps and an
+admissible obstacle-aware heuristic, see :func:`default_step_cost`).
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from ..geometry import Pose2, wrap_angle
+from ..grid import OccupancyGrid
+from ..interfaces import (
+    ComponentContext,
+    GoalBlocked,
+    NoPathFound,
+    Path,
+    PathNode,
+    RobotGeometry,
+    StartBlocked,
+)
+from ..registry import parse_params, require
+from .fields import (
+    ClearanceLookup,
+    GoalDistance,
+    headings_of,
+    polyline_length,
+    prune_line_of_sight,
+    sample_spacing,
+    segment_fractions,
+    segments_clear,
+)
+from .inflation import inflate_precisions
+
+
+@dataclass(frozen=True)
+class LatticeParams:
+    """robot_size: R (m). theta_m: largest heading change per step (deg). precisions: one search per P.
+    cost: ``default`` or ``paper``. k_d, k_r, k_o, k_h: the gains of eqs. 2-3 (Table 3). step_cost: fixed
+    cost per node (m) of the default cost (a stop and a twist). radii: the two circles' radii in units of R.
+    angle_step: spacing of the children's headings at P = 1 (deg), times P at other P. margin: clearance (m)
+    added to the body for localization error. start_tolerance: how much less clearance (m) start and goal may
+    have. inflation_step: Table 1's increment. s_max: top speed (m/s), default the robot's max_speed.
+    budget_per_m2: expansions per search per square metre of map. closed_xy (m), closed_heading (deg): the
+    closed set's discretization of (x, y, heading). heuristic_cell: coarse cell (m) of the goal-distance field.
+    shortcut: drop nodes that the line of sight between their neighbours makes redundant."""
+
+    robot_size: float = 0.5
+    theta_m: float = 45.0
+    precisions: tuple[float, ...] = (1.0, 0.75, 0.5)
+    cost: Literal["default", "paper"] = "default"
+    k_d: float = 1.0
+    k_r: float = 0.05
+    k_o: float = 1.0
+    k_h: float = 0.1
+    step_cost: float = 0.05
+    radii: tuple[float, float] = (1.0, 2.0)
+    angle_step: float = 15.0
+    margin: float = 0.1
+    start_tolerance: float = 0.1
+    inflation_step: float = 0.25
+    s_max: float | None = None
+    budget_per_m2: float = 50.0
+    closed_xy: float = 0.1
+    closed_heading: float = 22.5
+    heuristic_cell: float = 0.2
+    shortcut: bool = True
+    heuristic_weight: float = 1.5
+
+    def __post_init__(self) -> None:
+        require(self.robot_size > 0.0, "robot_size", "must be positive")
+        require(0.0 < self.theta_m <= 180.0, "theta_m", "must be within (0, 180] degrees")
+        require(len(self.precisions) > 0, "precisions", "needs at least one value")
+        for i, p in enumerate(self.precisions):
+            require(0.0 < p <= 1.0, f"precisions[{i}]", f"must be within (0, 1], got {p}")
+        for name in ("k_d", "k_r", "k_o", "k_h", "step_cost", "margin", "start_tolerance"):
+            require(getattr(self, name) >= 0.0, name, "must be >= 0")
+        require(0.0 < self.radii[0] < self.radii[1], "radii", "needs 0 < inner < outer")
+        require(0.0 < self.angle_step <= self.theta_m, "angle_step", "must be within (0, theta_m]")
+        require(0.0 < self.inflation_step <= 1.0, "inflation_step", "must be within (0, 1]")
+        require(self.s_max is None or self.s_max > 0.0, "s_max", "must be positive")
+        require(self.budget_per_m2 > 0.0, "budget_per_m2", "must be positive")
+        require(self.closed_xy > 0.0, "closed_xy", "must be positive")
+        require(0.0 < self.closed_heading <= 360.0, "closed_heading", "must be within (0, 360]")
+        require(self.heuristic_cell > 0.0, "heuristic_cell", "must be positive")
+        require(self.heuristic_weight >= 1.0, "heuristic_weight", "must be >= 1")
+
+
+def make_lattice(params: Mapping[str, Any], ctx: ComponentContext) -> LatticePlanner:
+    """Registry factory."""
+    return LatticePlanner(parse_params(LatticeParams, params), ctx.robot)
+
+
+@dataclass(frozen=True)
+class SearchSpec:
+    """What one search at precision P needs: clearance requirements (m, distance-field lookups), the goal
+    radius (m) and the children's offsets relative to the parent: headings (K,) rad and radii (K,) m."""
+
+    precision: float
+    node_clearance: float
+    segment_clearance: float
+    goal_radius: float
+    angle_spacing: float
+    delta: np.ndarray
+    radius: np.ndarray
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    """One search's outcome: (N, 2) node positions from start to goal (None on failure) and its work."""
+
+    precision: float
+    xy: np.ndarray | None
+    expansions: int
+    seconds: float
+    reason: str = ""
+
+
+def search_spec(p: LatticeParams, robot: RobotGeometry, precision: float) -> SearchSpec:
+    """The lattice at one precision: circles of radii R x radii, headings every P angle_step within
+    +/- theta_m (so a smaller P gives more candidates, as the paper says)."""
+    pr = precision * p.robot_size
+    n_side = max(1, int(math.ceil(p.theta_m / (precision * p.angle_step) - 1e-9)))
+    delta = np.deg2rad(np.linspace(-p.theta_m, p.theta_m, 2 * n_side + 1))
+    radii = p.robot_size * np.asarray(p.radii, dtype=float)
+    dd, rr = np.meshgrid(delta, radii)
+    return SearchSpec(
+        precision=precision,
+        node_clearance=max(pr, robot.circumradius + p.margin),
+        segment_clearance=max(pr, robot.inradius + p.margin),
+        goal_radius=pr,
+        angle_spacing=math.radians(p.theta_m) / n_side,
+        delta=dd.ravel(),
+        radius=rr.ravel(),
+    )
+
+
+def default_step_cost(
+    p: LatticeParams, dist: np.ndarray, turn: np.ndarray, clearance: np.ndarray
+) -> np.ndarray:
+    """Default cost of the steps parent -> child (m-equivalent, every term >= 0):
+    k_d D + k_r R |dtheta| / theta_m + step_cost + k_o D max(0, 1 - O(c) / R).
+
+    Long steps win through the fixed step cost, little rotation through the second term, clearance through
+    the last (a step ending close to an obstacle costs up to (1 + k_o) times its length). Every step costs at
+    least k_d D, so k_d times a lower bound of the remaining path length is an admissible heuristic."""
+    r = p.robot_size
+    return (
+        p.k_d * dist
+        + p.k_r * r * np.abs(turn) / math.radians(p.theta_m)
+        + p.step_cost
+        + p.k_o * dist * np.maximum(0.0, 1.0 - clearance / r)
+    )
+
+
+def paper_step_cost(
+    p: LatticeParams, dist: np.ndarray, turn: np.ndarray, clearance: np.ndarray
+) -> np.ndarray:
+    """Eq. 2's increment f(c) - f(p) = -K_d D / R + K_r dtheta / theta_m - K_o O(c) / R (negative terms and
+    all, as printed)."""
+    r = p.robot_size
+    return -p.k_d * dist / r + p.k_r * np.abs(turn) / math.radians(p.theta_m) - p.k_o * clearance / r
+
+
+def relax_radius(p: LatticeParams, grid: OccupancyGrid) -> float:
+    """Distance (m) from start and goal within which the requirements drop by start_tolerance."""
+    return p.start_tolerance + 2.0 * grid.resolution
+
+
+class LatticePlanner:
+    """The paper's lattice A* with precision factors and node inflation."""
+
+    name = "lattice"
+
+    def __init__(self, params: LatticeParams, robot: RobotGeometry) -> None:
+        self.params = params
+        self.robot = robot
+        self.s_max = robot.max_speed if params.s_max is None else params.s_max
+        self.specs = tuple(search_spec(params, robot, pr) for pr in params.precisions)
+
+    # --- the plan: one search per P, the shortest wins, then inflation ----------------------------------
+    def plan(self, grid: OccupancyGrid, start: Pose2, goal: Pose2) -> Path:
+        t0 = time.process_time()
+        p = self.params
+        lookup = ClearanceLookup.of(grid)
+        s_xy, g_xy = np.array([start.x, start.y]), np.array([goal.x, goal.y])
+        loosest = min(s.node_clearance for s in self.specs) - p.start_tolerance
+        c_start, c_goal = lookup(np.stack([s_xy, g_xy]))
+        if c_start < loosest:
+            raise StartBlocked(
+                f"lattice: start ({start.x:.2f}, {start.y:.2f}) has clearance {c_start:.3f} m < {loosest:.3f} m"
+            )
+        if c_goal < loosest:
+            raise GoalBlocked(
+                f"lattice: goal ({goal.x:.2f}, {goal.y:.2f}) has clearance {c_goal:.3f} m < {loosest:.3f} m"
+            )
+        lower_bounds = self.goal_distances(grid, start, goal)
+        if not any(np.isfinite(lb(s_xy[None])[0]) for lb in lower_bounds.values()):
+            raise NoPathFound("lattice: the goal is not connected to the start at any precision's clearance")
+        budget = max(1, int(p.budget_per_m2 * grid.height * grid.width * grid.resolution**2))
+        results = [
+            LatticeSearch(
+                p, spec, grid, lookup, lower_bounds[spec.segment_clearance], start, goal, budget
+            ).run()
+            for spec in self.specs
+        ]
+        expansions = sum(r.expansions for r in results)
+        found = [r for r in results if r.xy is not None]
+        if not found:
+            reasons = "; ".join(f"P={r.precision:g}: {r.reason}" for r in results)
+            raise NoPathFound(f"lattice: no path ({reasons})", expansions=expansions)
+        best = min(found, key=lambda r: polyline_length(r.xy))
+        spec = next(s for s in self.specs if s.precision == best.precision)
+        return self.to_path(grid, best, spec, start, results, expansions, time.process_time() - t0)
+
+    def goal_distances(self, grid: OccupancyGrid, start: Pose2, goal: Pose2) -> dict[float, GoalDistance]:
+        """One goal-distance lower bound per distinct segment clearance of the searches."""
+        p = self.params
+        anchors = np.array([[start.x, start.y], [goal.x, goal.y]])
+        out: dict[float, GoalDistance] = {}
+        for c in sorted({s.segment_clearance for s in self.specs}):
+            out[c] = GoalDistance.build(
+                grid,
+                (goal.x, goal.y),
+                c,
+                p.heuristic_cell,
+                relaxed=c - p.start_tolerance,
+                anchors=anchors,
+                relax_radius=relax_radius(p, grid),
+            )
+        return out
+
+    def to_path(
+        self,
+        grid: OccupancyGrid,
+        best: SearchResult,
+        spec: SearchSpec,
+        start: Pose2,
+        results: list[SearchResult],
+        expansions: int,
+        seconds: float,
+    ) -> Path:
+        xy = best.xy
+        pn = inflate_precisions(grid, xy, self.params.robot_size, self.params.inflation_step)
+        heads = headings_of(xy, start.theta)
+        nodes = tuple(
+            PathNode(float(x), float(y), float(h), float(q), float(q * self.s_max))
+            for (x, y), h, q in zip(xy, heads, pn, strict=True)
+        )
+        per_p = {
+            f"{r.precision:g}": {
+                "success": r.xy is not None,
+                "length": polyline_length(r.xy) if r.xy is not None else None,
+                "expansions": r.expansions,
+                "seconds": r.seconds,
+                "reason": r.reason,
+            }
+            for r in results
+        }
+        return Path(
+            nodes=nodes,
+            length=polyline_length(xy),
+            planner=self.name,
+            precision=spec.precision,
+            clearance_radius=spec.segment_clearance,
+            expansions=expansions,
+            plan_time=seconds,
+            info={
+                "cost": self.params.cost,
+                "goal_radius": spec.goal_radius,
+                "node_clearance": spec.node_clearance,
+                "per_precision": per_p,
+            },
+        )
+
+
+class LatticeSearch:
+    """One A* search over the lattice at one precision factor."""
+
+    def __init__(
+        self,
+        params: LatticeParams,
+        spec: SearchSpec,
+        grid: OccupancyGrid,
+        lookup: ClearanceLookup,
+        lower_bound: GoalDistance,
+        start: Pose2,
+        goal: Pose2,
+        budget: int,
+    ) -> None:
+        self.p = params
+        self.spec = spec
+        self.grid = grid
+        self.lookup = lookup
+        self.lower_bound = lower_bound
+        self.start = np.array([start.x, start.y])
+        self.start_heading = start.theta
+        self.goal = np.array([goal.x, goal.y])
+        self.budget = budget
+        self.anchors = np.stack([self.start, self.goal])
+        self.relaxed_node = spec.node_clearance - params.start_tolerance
+        self.relaxed_segment = spec.segment_clearance - params.start_tolerance
+        self.relax_radius = relax_radius(params, grid)
+        self.spacing = sample_spacing(grid)
+        self.fractions = segment_fractions(float(spec.radius.max()), self.spacing)
+        # the start may turn to any heading (the robot twists in place before its first step)
+        full = np.arange(-math.pi, math.pi - 1e-9, spec.angle_spacing)
+        radii = np.unique(spec.radius)
+        dd, rr = np.meshgrid(full, radii)
+        self.start_delta, self.start_radius = dd.ravel(), rr.ravel()
+        self.paper = params.cost == "paper"
+        self.max_step = float(spec.radius.max())
+        self.q_heading = math.radians(params.closed_heading)
+
+    # --- the steps of the search ------------------------------------------------------------------------
+    def key(self, x: float, y: float, h: float) -> tuple[int, int, int]:
+        """The closed set's cell of a node: (x, y) in closed_xy squares, heading in closed_heading sectors."""
+        q = self.p.closed_xy
+        return (
+            round(x / q),
+            round(y / q),
+            round(h / self.q_heading) % max(1, round(2 * math.pi / self.q_heading)),
+        )
+
+    def children(self, x: float, y: float, h: float, first: bool) -> tuple[np.ndarray, ...]:
+        """Valid children of (x, y, h): (M, 2) positions, (M,) headings, (M,) turn, (M,) length, (M,) child
+        clearance. Candidates on both circles plus the goal itself when it is within the outer circle."""
+        delta, radius = (
+            (self.start_delta, self.start_radius) if first else (self.spec.delta, self.spec.radius)
+        )
+        ang = h + delta
+        pos = np.stack([x + radius * np.cos(ang), y + radius * np.sin(ang)], axis=-1)
+        parent = np.array([x, y])
+        to_goal = self.goal - parent
+        d_goal = math.hypot(to_goal[0], to_goal[1])
+        if 0.0 < d_goal <= float(radius.max()):
+            pos = np.vstack([pos, self.goal])
+            g_ang = math.atan2(to_goal[1], to_goal[0])
+            ang = np.append(ang, g_ang)
+            radius = np.append(radius, d_goal)
+        pts = parent + self.fractions[None, :, None] * (pos - parent)[:, None, :]  # (K, S, 2)
+        vals = self.lookup(pts)  # (K, S)
+        seg_ok = vals >= self.spec.segment_clearance
+        node_ok = vals[:, -1] >= self.spec.node_clearance
+        near = d_goal <= float(radius.max()) + self.relax_radius or first
+        if near and not (seg_ok.all() and node_ok.all()):
+            seg_ok, node_ok = self.relaxed_checks(pts, vals, seg_ok, node_ok)
+        ok = node_ok & np.all(seg_ok, axis=1)
+        turn = wrap_angle(ang - h)
+        return pos[ok], wrap_angle(ang[ok]), turn[ok], radius[ok], vals[ok, -1]
+
+    def relaxed_checks(
+        self, pts: np.ndarray, vals: np.ndarray, seg_ok: np.ndarray, node_ok: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Within relax_radius of start or goal the requirements drop by start_tolerance."""
+        d2 = np.min(np.sum((pts[..., None, :] - self.anchors) ** 2, axis=-1), axis=-1)
+        near = d2 <= self.relax_radius**2
+        seg_ok = seg_ok | (near & (vals >= self.relaxed_segment))
+        node_ok = node_ok | (near[:, -1] & (vals[:, -1] >= self.relaxed_node))
+        return seg_ok, node_ok
+
+    def priorities(
+        self,
+        g_parent: float,
+        parent: np.ndarray,
+        pos: np.ndarray,
+        turn: np.ndarray,
+        dist: np.ndarray,
+        clr: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(g, priority) of the children. Paper: eq. 2 for g, eq. 4 = g + eq. 3. Default: g + k_d lower bound."""
+        if self.paper:
+            g = g_parent + paper_step_cost(self.p, dist, turn, clr)
+            d_c = np.hypot(pos[:, 0] - self.goal[0], pos[:, 1] - self.goal[1])
+            d_p = math.hypot(parent[0] - self.goal[0], parent[1] - self.goal[1])
+            return g, g + self.p.k_h * (d_c - d_p) / self.p.robot_size
+        g = g_parent + default_step_cost(self.p, dist, turn, clr)
+        remaining = np.maximum(0.0, self.lower_bound(pos) - self.spec.goal_radius)
+        h = (self.p.k_d + self.p.step_cost / self.max_step) * remaining
+        return g, g + self.p.heuristic_weight * h
+
+    def run(self) -> SearchResult:
+        t0 = time.process_time()
+        spec = self.spec
+        if self.lookup(self.start[None])[0] < self.relaxed_node:
+            return SearchResult(
+                spec.precision, None, 0, time.process_time() - t0, "start too close to an obstacle"
+            )
+        if self.lookup(self.goal[None])[0] < self.relaxed_node:
+            return SearchResult(
+                spec.precision, None, 0, time.process_time() - t0, "goal too close to an obstacle"
+            )
+        if not np.isfinite(self.lower_bound(self.start[None])[0]):
+            return SearchResult(spec.precision, None, 0, time.process_time() - t0, "goal not connected")
+        xs, ys, hs, gs, parents = [self.start[0]], [self.start[1]], [self.start_heading], [0.0], [-1]
+        heap: list[tuple[float, int]] = [(0.0, 0)]
+        closed: set[tuple[int, int, int]] = set()
+        expansions = 0
+        goal_r2 = spec.goal_radius**2
+        while heap:
+            _, i = heapq.heappop(heap)
+            x, y, h = xs[i], ys[i], hs[i]
+            k = self.key(x, y, h)
+            if k in closed:
+                continue
+            if (x - self.goal[0]) ** 2 + (y - self.goal[1]) ** 2 <= goal_r2:
+                return SearchResult(
+                    spec.precision, self.finish(i, xs, ys, parents), expansions, time.process_time() - t0
+                )
+            closed.add(k)
+            expansions += 1
+            if expansions > self.budget:
+                return SearchResult(
+                    spec.precision,
+                    None,
+                    expansions,
+                    time.process_time() - t0,
+                    f"budget of {self.budget} expansions exhausted",
+                )
+            pos, head, turn, dist, clr = self.children(x, y, h, i == 0)
+            if len(pos) == 0:
+                continue
+            g, prio = self.priorities(gs[i], np.array([x, y]), pos, turn, dist, clr)
+            finite = np.isfinite(prio)
+            for (cx, cy), ch, cg, cp in zip(
+                pos[finite].tolist(),
+                head[finite].tolist(),
+                g[finite].tolist(),
+                prio[finite].tolist(),
+                strict=True,
+            ):
+                xs.append(cx)
+                ys.append(cy)
+                hs.append(ch)
+                gs.append(cg)
+                parents.append(i)
+                heapq.heappush(heap, (cp, len(xs) - 1))
+        return SearchResult(
+            spec.precision, None, expansions, time.process_time() - t0, "search space exhausted"
+        )
+
+    def finish(self, i: int, xs: list[float], ys: list[float], parents: list[int]) -> np.ndarray:
+        """The node chain start -> i, plus the goal itself when the last segment to it is valid, shortcut."""
+        chain = [i]
+        while parents[chain[-1]] >= 0:
+            chain.append(parents[chain[-1]])
+        xy = np.array([[xs[j], ys[j]] for j in reversed(chain)])
+        if np.hypot(*(xy[-1] - self.goal)) > 1e-9 and self.segments_ok(xy[-1], self.goal[None])[0]:
+            xy = np.vstack([xy, self.goal])
+        if len(xy) == 1:  # the start lies in the goal region and cannot see the goal itself
+            xy = np.vstack([xy, xy])
+        if self.p.shortcut and len(xy) > 2:
+            xy = prune_line_of_sight(xy, self.segments_ok, window=len(xy))
+        return xy
+
+    def segments_ok(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """(K,) bool: segments a -> b[k] keep the segment clearance and end at a valid node."""
+        seg = segments_clear(
+            self.lookup,
+            a,
+            b,
+            self.spacing,
+            self.spec.segment_clearance,
+            relaxed=self.relaxed_segment,
+            anchors=self.anchors,
+            relax_radius=self.relax_radius,
+        )
+        end = self.lookup(np.atleast_2d(b))
+        d2 = np.min(np.sum((np.atleast_2d(b)[:, None, :] - self.anchors) ** 2, axis=-1), axis=-1)
+        need = np.where(d2 <= self.relax_radius**2, self.relaxed_node, self.spec.node_clearance)
+        return seg & (end >= need)
