@@ -1,0 +1,198 @@
+"""The particle filter's parts against independent oracles: the odometry motion model, the vectorized
+end-point lookup, eq. 8's ranking of poses, the resamplers (filterpy's own code as the oracle) and the
+weighted estimate."""
+
+from __future__ import annotations
+
+import math
+
+import filterpy.monte_carlo.resampling as fp
+import numpy as np
+import pytest
+from test_particle_filter_scenes import RANGE_MAX, lidar, room
+
+from gridnav_bullet.geometry import Pose2, wrap_angle
+from gridnav_bullet.localization.motion import (
+    OdometryNoise,
+    odometry_delta,
+    sample_motion_model_odometry,
+)
+from gridnav_bullet.localization.particle_filter import (
+    RESAMPLERS,
+    residual_resample,
+    weighted_estimate,
+)
+from gridnav_bullet.localization.sensor_models import (
+    EndPoints,
+    LikelihoodFieldModel,
+    PaperChamferModel,
+    capped_distance_field,
+    select_beams,
+)
+
+# --- motion model ------------------------------------------------------------------------------------------
+
+
+def test_noiseless_motion_composes_the_odometry_increment_in_each_particle_frame() -> None:
+    rng = np.random.default_rng(0)
+    prev, curr = Pose2(1.0, 2.0, 0.3), Pose2(1.4, 2.1, 0.9)
+    particles = np.column_stack([rng.uniform(0, 5, 50), rng.uniform(0, 5, 50), rng.uniform(-3, 3, 50)])
+    moved = sample_motion_model_odometry(
+        particles, odometry_delta(prev, curr), OdometryNoise(0, 0, 0, 0), rng
+    )
+    increment = curr.relative_to(prev)
+    expected = np.array([Pose2.from_array(p).compose(increment).as_array() for p in particles])
+    np.testing.assert_allclose(moved[:, :2], expected[:, :2], atol=1e-12)
+    np.testing.assert_allclose(wrap_angle(moved[:, 2] - expected[:, 2]), 0.0, atol=1e-12)
+
+
+def test_motion_noise_has_the_model_variances() -> None:
+    rng = np.random.default_rng(1)
+    noise = OdometryNoise(0.01, 0.002, 0.01, 0.004)  # small enough that trans never changes sign
+    delta = odometry_delta(Pose2(0, 0, 0), Pose2(0.3, 0.1, 0.4))
+    n = 200_000
+    moved = sample_motion_model_odometry(np.zeros((n, 3)), delta, noise, rng)
+    trans = np.hypot(moved[:, 0], moved[:, 1])
+    rot1 = np.arctan2(moved[:, 1], moved[:, 0])
+    r1, t, r2 = delta.rot1, delta.trans, delta.rot2
+    assert trans.mean() == pytest.approx(t, abs=1e-3)
+    assert rot1.mean() == pytest.approx(r1, abs=1e-3)
+    assert trans.std() == pytest.approx(math.sqrt(0.01 * t**2 + 0.004 * (r1**2 + r2**2)), rel=0.02)
+    assert rot1.std() == pytest.approx(math.sqrt(0.01 * r1**2 + 0.002 * t**2), rel=0.02)
+
+
+def test_no_motion_means_no_diffusion_and_backward_moves_are_not_half_turns() -> None:
+    rng = np.random.default_rng(2)
+    particles = np.tile([1.0, 1.0, 0.5], (100, 1))
+    still = odometry_delta(Pose2(0.0, 0.0, 0.5), Pose2(0.0, 0.0, 0.5))
+    np.testing.assert_array_equal(
+        sample_motion_model_odometry(particles, still, OdometryNoise(), rng), particles
+    )
+    back = odometry_delta(Pose2(0.0, 0.0, 0.0), Pose2(-0.2, 0.0, 0.0))
+    assert abs(back.rot1) == pytest.approx(math.pi)
+    moved = sample_motion_model_odometry(particles, back, OdometryNoise(0.5, 0.0, 0.0, 0.0), rng)
+    # rotation noise from min(|rot|, pi - |rot|) = 0: the heading is unchanged
+    np.testing.assert_allclose(moved[:, 2], 0.5, atol=1e-12)
+
+
+def test_tiny_translation_has_no_first_rotation() -> None:
+    d = odometry_delta(Pose2(0.0, 0.0, 0.0), Pose2(0.001, 0.001, 0.2))
+    assert d.rot1 == 0.0 and d.rot2 == pytest.approx(0.2)
+
+
+# --- sensor models ------------------------------------------------------------------------------------------
+
+
+def naive_distances(grid, max_distance: float, poses: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Oracle: per particle, per point, float64 world_to_cell with an explicit bounds check."""
+    field = np.minimum(grid.distance_field(), max_distance)
+    out = np.empty((poses.shape[0], points.shape[0]))
+    for i, p in enumerate(poses):
+        c, s = math.cos(p[2]), math.sin(p[2])
+        for k, (bx, by) in enumerate(points):
+            r, col = grid.world_to_cell(np.array([p[0] + c * bx - s * by, p[1] + s * bx + c * by]))
+            out[i, k] = field[r, col] if grid.in_bounds(np.array([r, col])) else max_distance
+    return out
+
+
+def test_vectorized_end_point_lookup_matches_the_naive_loop() -> None:
+    grid = room()
+    rng = np.random.default_rng(3)
+    poses = np.column_stack([rng.uniform(-1, 9, 60), rng.uniform(-1, 7, 60), rng.uniform(-4, 4, 60)])
+    points = rng.uniform(-6, 6, (70, 2)).astype(np.float32)
+    got = capped_distance_field(grid, 1.0).at_end_points(poses, points)
+    expected = naive_distances(grid, 1.0, poses, points.astype(float))
+    assert got.shape == (60, 70) and got.dtype == np.float32
+    # float32 cell coordinates may round a point lying within ~1e-4 cell of a boundary into its neighbour
+    mismatch = ~np.isclose(got, expected, atol=1e-6)
+    assert mismatch.mean() < 1e-3
+    assert np.all(np.abs(got - expected)[mismatch] <= grid.resolution + 1e-6)
+
+
+@pytest.mark.parametrize("true_pose", [Pose2(1.0, 1.0, 0.0), Pose2(4.0, 3.3, 2.0), Pose2(6.5, 2.2, -1.0)])
+def test_paper_weight_ranks_the_true_pose_above_shifted_and_rotated_ones(true_pose: Pose2) -> None:
+    grid = room()
+    model = PaperChamferModel(capped_distance_field(grid, 1.0), floor=0.025)
+    end_points = EndPoints.from_scan(lidar(grid, true_pose, 0.0, np.random.default_rng(4)))
+    t = true_pose.as_array()
+    shifted = [
+        t + [d * math.cos(a), d * math.sin(a), 0.0] for d in (0.2, 0.5) for a in np.arange(8) * math.pi / 4
+    ]
+    rotated = [t + [0.0, 0.0, math.radians(s * d)] for d in (10, 30) for s in (-1, 1)]
+    poses = np.array([t, *shifted, *rotated])
+    w = np.exp(model.score(poses, end_points).log_likelihood)
+    assert np.all(w[0] > w[1:])
+    # and eq. 8 is literally |S| / sum M (+ the guard): check against the oracle distances
+    d = naive_distances(grid, 1.0, poses[:1], end_points.points.astype(float))
+    assert w[0] == pytest.approx(d.shape[1] / (d.sum() + d.shape[1] * 0.025), rel=1e-4)
+
+
+def test_likelihood_field_is_a_per_beam_gaussian_mixture() -> None:
+    grid = room()
+    model = LikelihoodFieldModel(grid, 1.0, z_hit=0.8, z_rand=0.2, sigma_hit=0.1, max_beams=40)
+    pose = np.array([[4.0, 3.3, 2.0]])
+    end_points = EndPoints.from_scan(lidar(grid, Pose2(4.0, 3.3, 2.0), 0.0, np.random.default_rng(5)))
+    score = model.score(pose, end_points)
+    used = select_beams(end_points.points, 40)
+    d = naive_distances(grid, 1.0, pose, used.astype(float))[0]
+    gauss = np.exp(-0.5 * (d / 0.1) ** 2) / (math.sqrt(2 * math.pi) * 0.1)
+    expected = np.log(0.8 * gauss + 0.2 / RANGE_MAX).sum()
+    assert used.shape == (40, 2)
+    assert score.log_likelihood[0] == pytest.approx(expected, rel=1e-5)
+    assert score.log_per_beam[0] == pytest.approx(expected / 40, rel=1e-5)
+
+
+# --- resampling ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["systematic", "stratified", "multinomial"])
+def test_resamplers_match_filterpy_given_the_same_uniforms(
+    name: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    weights = np.random.default_rng(6).random(500) ** 3
+    weights /= weights.sum()
+    oracle_rng = np.random.default_rng(7)
+    monkeypatch.setattr(fp, "random", lambda *size: oracle_rng.random(*size))
+    expected = getattr(fp, f"{name}_resample")(weights)
+    got = RESAMPLERS[name](weights, np.random.default_rng(7), weights.size)
+    np.testing.assert_array_equal(got, expected)
+
+
+def test_residual_resampling_keeps_the_deterministic_copies() -> None:
+    weights = np.random.default_rng(8).random(300) ** 2
+    weights /= weights.sum()
+    idx = residual_resample(weights, np.random.default_rng(9), 300)
+    counts = np.bincount(idx, minlength=300)
+    assert idx.size == 300
+    floor = np.floor(300 * weights).astype(int)
+    assert np.all(counts >= floor) and np.all(counts <= floor + (300 - floor.sum()))
+    assert np.all(counts[weights < 1e-9] == 0)
+
+
+@pytest.mark.parametrize("name", sorted(RESAMPLERS))
+def test_every_resampler_is_unbiased_and_returns_count_indices(name: str) -> None:
+    weights = np.array([0.5, 0.25, 0.125, 0.125, 0.0])
+    rng = np.random.default_rng(10)
+    idx = np.concatenate([RESAMPLERS[name](weights, rng, 40) for _ in range(500)])
+    assert idx.size == 40 * 500 and idx.max() < weights.size
+    np.testing.assert_allclose(np.bincount(idx, minlength=5) / idx.size, weights, atol=0.01)
+
+
+# --- estimate -----------------------------------------------------------------------------------------------
+
+
+def test_weighted_estimate_matches_numpy_cov_and_wraps_headings() -> None:
+    rng = np.random.default_rng(11)
+    particles = np.column_stack(
+        [rng.normal(1, 0.2, 400), rng.normal(2, 0.1, 400), rng.normal(0.3, 0.05, 400)]
+    )
+    w = rng.random(400)
+    w /= w.sum()
+    pose, cov = weighted_estimate(particles, w)
+    assert pose.x == pytest.approx(w @ particles[:, 0]) and pose.y == pytest.approx(w @ particles[:, 1])
+    np.testing.assert_allclose(cov, np.cov(particles.T, aweights=w, bias=True), atol=1e-5)
+    # headings either side of +-pi: the mean is near pi and the variance small
+    across = particles.copy()
+    across[:, 2] = wrap_angle(math.pi + rng.normal(0, 0.05, 400))
+    pose, cov = weighted_estimate(across, w)
+    assert abs(wrap_angle(pose.theta - math.pi)) < 0.01 and cov[2, 2] < 0.01
