@@ -1,0 +1,184 @@
+"""The safety rule: the refined map never opens a passage the world does not have.
+
+Property: every cell occupied in the noise-free rasterized ground truth stays occupied, for random walls
+(1-5 cells thick, any orientation, any offset against the block grid) and rectangles; and on every
+shared ROS map, every thresholded cell outside a speckle stays occupied. Speckles and filled components
+are checked against skimage's labelling, an implementation independent of the one the refiner uses.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import shared_map_yamls
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from skimage import measure
+
+from gridnav_bullet.grid import OccupancyGrid, load_ros_map, rasterize_rects
+from gridnav_bullet.interfaces import RobotGeometry
+from gridnav_bullet.prior import PriorNoise, add_noise
+from gridnav_bullet.refine.hopfield import HopfieldParams, HopfieldRefiner
+from gridnav_bullet.refine.morphology import MorphologyRefiner
+
+RES = 0.05  # m per cell; block 10 cells for the 0.5 m robot; speckles <= 4 cells (0.01 m^2)
+
+
+def rasterize_wall(shape: tuple[int, int], p0, p1, thickness: float) -> np.ndarray:
+    """(H, W) bool supercover of a straight wall: the cells whose square overlaps the rectangle of
+    length |p1 - p0| and the given thickness centred on the segment (cell units; cell (i, j) covers
+    x in [j, j+1], y in [i, i+1]). Exact, by the separating axis test on the four axes x, y, u, n."""
+    p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+    d = p1 - p0
+    length = float(np.hypot(*d))
+    u = d / length
+    n = np.array([-u[1], u[0]])
+    centre = (p0 + p1) / 2
+    half_len, half_t = length / 2, thickness / 2
+    yy, xx = np.mgrid[0 : shape[0], 0 : shape[1]]
+    rel = np.stack([xx + 0.5 - centre[0], yy + 0.5 - centre[1]], axis=-1)
+    cell_u = 0.5 * (abs(u[0]) + abs(u[1]))
+    on_x = np.abs(rel[..., 0]) < half_len * abs(u[0]) + half_t * abs(n[0]) + 0.5
+    on_y = np.abs(rel[..., 1]) < half_len * abs(u[1]) + half_t * abs(n[1]) + 0.5
+    on_u = np.abs(rel @ u) < half_len + cell_u
+    on_n = np.abs(rel @ n) < half_t + cell_u
+    return on_x & on_y & on_u & on_n
+
+
+def test_wall_rasterizer_matches_hand_counts():
+    shape = (10, 10)
+    axis = rasterize_wall(shape, (2.0, 3.0), (8.0, 3.0), 2.0)  # y in [2, 4], x in [2, 8]: rows 2, 3
+    assert np.array_equal(np.argwhere(axis.any(axis=1)).ravel(), [2, 3])
+    assert axis.sum() == 12
+    shifted = rasterize_wall(shape, (2.0, 3.5), (8.0, 3.5), 1.0)  # y in [3, 4]: one row
+    assert shifted.sum() == 6
+    diagonal = rasterize_wall(shape, (1.0, 1.0), (9.0, 9.0), 0.2)
+    assert diagonal[np.arange(1, 9), np.arange(1, 9)].all()
+    assert measure.label(diagonal, connectivity=1).max() == 1  # a supercover is 4-connected
+
+
+walls = st.tuples(
+    st.floats(22.0, 38.0),  # centre x (cells): any offset against the 10-cell block grid
+    st.floats(22.0, 38.0),  # centre y
+    st.floats(0.0, np.pi),  # direction: any orientation, diagonals included
+    st.floats(5.0, 36.0),  # length: more than the 4-cell speckle limit; the wall stays inside the map
+    st.floats(1.0, 5.0),  # thickness (cells)
+)
+
+
+def wall_map(spec_list, size: int = 60) -> np.ndarray:
+    occ = np.zeros((size, size), dtype=bool)
+    for cx, cy, angle, length, thickness in spec_list:
+        half = 0.5 * length * np.array([np.cos(angle), np.sin(angle)])
+        occ |= rasterize_wall(occ.shape, np.array([cx, cy]) - half, np.array([cx, cy]) + half, thickness)
+    return occ
+
+
+@settings(max_examples=120, deadline=None)
+@given(spec=st.lists(walls, min_size=1, max_size=4), seed=st.integers(0, 2**32 - 1))
+def test_random_walls_are_never_opened(spec, seed):
+    truth = wall_map(spec)
+    rng = np.random.default_rng(seed)
+    # a realistic prior: probabilities, never crossing the 0.1 threshold, plus extra occupied speckles
+    prob = np.where(truth, rng.uniform(0.1, 1.0, truth.shape), rng.uniform(0.0, 0.0999, truth.shape))
+    prob[rng.random(truth.shape) < 0.01] = 1.0
+    grid = OccupancyGrid(prob, RES)
+    refined = HopfieldRefiner().refine(grid).prob > 0.5
+    assert not np.any(truth & ~refined)
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    rects=st.lists(
+        st.tuples(st.floats(0.1, 2.5), st.floats(0.1, 2.5), st.floats(0.05, 0.25), st.floats(0.25, 1.5)),
+        min_size=1,
+        max_size=5,
+    ),
+    vertical=st.lists(st.booleans(), min_size=5, max_size=5),
+    offset=st.tuples(st.floats(0.0, 0.5), st.floats(0.0, 0.5)),
+)
+def test_rasterized_rectangles_are_never_opened(rects, vertical, offset):
+    """Axis-aligned walls 1-5 cells thick from grid.rasterize_rects, at every offset of the block grid
+    (the map origin moves by up to one block)."""
+    boxes = []
+    for (x, y, t, length), v in zip(rects, vertical, strict=False):
+        w, h = (t, length) if v else (length, t)
+        boxes.append((x, y, x + w, y + h))
+    ox, oy = offset
+    truth = rasterize_rects(boxes, RES, (-ox, -oy, 3.0, 3.0)).prob > 0.5
+    grid = OccupancyGrid(truth.astype(np.float32), RES, (-ox, -oy))
+    refined = HopfieldRefiner().refine(grid).prob > 0.5
+    assert not np.any(truth & ~refined)
+
+
+@pytest.mark.parametrize("offset", range(10))
+@pytest.mark.parametrize("thickness", [1, 2, 3])
+def test_thin_walls_survive_at_every_block_offset_while_the_literal_method_erases_them(thickness, offset):
+    truth = np.zeros((40, 40), dtype=bool)
+    truth[10 + offset : 10 + offset + thickness, 3:37] = True
+    grid = OccupancyGrid(truth.astype(np.float32), RES)
+    safe = HopfieldRefiner().refine(grid).prob > 0.5
+    literal = HopfieldRefiner(HopfieldParams(mode="literal")).refine(grid).prob > 0.5
+    assert not np.any(truth & ~safe)
+    if thickness <= 2:
+        assert np.any(truth & ~literal)  # the unsafe method really opens it
+
+
+def test_morphology_opening_erases_a_thin_wall():
+    """The baseline is unsafe: that is what the table in docs/refinement.md shows."""
+    truth = np.zeros((30, 30), dtype=bool)
+    truth[14, 2:28] = True
+    refined = MorphologyRefiner().refine(OccupancyGrid(truth.astype(np.float32), RES)).prob > 0.5
+    assert not refined[14, 5:25].any()
+
+
+def test_noise_speckles_never_remove_true_walls_and_holes_get_filled():
+    rng = np.random.default_rng(11)
+    truth_grid = rasterize_rects(
+        [
+            (0, 0, 6, 0.1),
+            (0, 0, 0.1, 6),
+            (0, 5.9, 6, 6),
+            (5.9, 0, 6, 6),
+            (2.0, 1.0, 2.1, 5.0),
+            (3, 3, 4.5, 4.5),
+        ],
+        RES,
+        (0, 0, 6, 6),
+    )
+    noisy = add_noise(truth_grid, PriorNoise(prob_sigma=0.02, speckles=0.02), rng)
+    refined = HopfieldRefiner().refine(noisy).prob > 0.5
+    truth = truth_grid.prob > 0.5
+    assert not np.any(truth & ~refined)
+
+
+def _stages(path):
+    grid = load_ros_map(path)
+    refiner = HopfieldRefiner(robot=RobotGeometry())
+    return grid, refiner.refine_detailed(grid)
+
+
+@pytest.mark.parametrize("path", shared_map_yamls(), ids=lambda p: p.parent.name)
+def test_shared_maps_keep_every_obstacle_larger_than_a_speckle(path):
+    grid, r = _stages(path)
+    cell_area = grid.resolution**2
+    max_speckle = int(np.floor(0.01 / cell_area + 1e-9))
+    labels = measure.label(r.thresholded, connectivity=2)
+    sizes = np.bincount(labels.ravel())
+    large = (sizes > max_speckle)[labels] & r.thresholded
+    assert not np.any(large & ~r.refined)
+    # what was removed is speckle cells the Hopfield map calls free, and nothing else
+    assert np.array_equal(r.removed, r.thresholded & ~large & ~r.hopfield)
+    assert np.array_equal(r.thresholded & ~r.refined, r.removed)
+    # what was added is Hopfield blocks or free components too small for the robot's footprint
+    free_labels = measure.label(~(r.hopfield | (r.thresholded & ~r.removed)), connectivity=1)
+    free_sizes = np.bincount(free_labels.ravel())
+    small_free = (free_sizes * cell_area < 0.25)[free_labels] & (free_labels > 0)
+    assert np.array_equal(r.refined, r.hopfield | (r.thresholded & ~r.removed) | small_free)
+
+
+@pytest.mark.parametrize("path", shared_map_yamls(), ids=lambda p: p.parent.name)
+def test_shared_maps_without_speckle_removal_keep_every_thresholded_cell(path):
+    grid = load_ros_map(path)
+    refined = HopfieldRefiner(HopfieldParams(speckle_area=0.0)).refine(grid).prob > 0.5
+    assert not np.any(grid.occupied() & ~refined)
