@@ -186,7 +186,10 @@ class World:
             client = BulletClient(connection_mode=pybullet.GUI)
             client.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0)
             return client
-        return BulletClient(connection_mode=pybullet.DIRECT)
+        from ._quiet import silenced_fds
+
+        with silenced_fds():  # pybullet prints "argv[0]=" on connect
+            return BulletClient(connection_mode=pybullet.DIRECT)
 
     def _build_floor(self) -> int:
         c = self.client
