@@ -54,8 +54,8 @@ class ClearanceLookup:
         col = np.floor((xy[..., 0] - self.origin[0]) / self.resolution).astype(np.int64)
         row = np.floor((xy[..., 1] - self.origin[1]) / self.resolution).astype(np.int64)
         inside = (row >= 0) & (row < h) & (col >= 0) & (col < w)
-        vals = self.field[np.clip(row, 0, h - 1), np.clip(col, 0, w - 1)]
-        return np.where(inside, vals, 0.0)
+        flat = np.where(inside, row * w + col, 0)
+        return np.where(inside, self.field.ravel()[flat], 0.0)
 
 
 def segment_fractions(length: float, spacing: float) -> np.ndarray:
@@ -263,9 +263,9 @@ class GoalDistance:
     def __call__(self, xy: np.ndarray) -> np.ndarray:
         """xy: (..., 2) world points -> (...,) lower bound (m) of the path length to the goal."""
         h, w = self.dist.shape
-        col = np.clip(np.floor((xy[..., 0] - self.origin[0]) / self.cell).astype(np.int64), 0, w - 1)
-        row = np.clip(np.floor((xy[..., 1] - self.origin[1]) / self.cell).astype(np.int64), 0, h - 1)
-        coarse = self.dist[row, col] / _OVERESTIMATE16 - self.cell * math.sqrt(2.0)
+        col = np.minimum(np.maximum(((xy[..., 0] - self.origin[0]) // self.cell).astype(np.int64), 0), w - 1)
+        row = np.minimum(np.maximum(((xy[..., 1] - self.origin[1]) // self.cell).astype(np.int64), 0), h - 1)
+        coarse = self.dist.ravel()[row * w + col] / _OVERESTIMATE16 - self.cell * math.sqrt(2.0)
         straight = np.hypot(xy[..., 0] - self.goal[0], xy[..., 1] - self.goal[1])
         return np.maximum(coarse, straight)
 

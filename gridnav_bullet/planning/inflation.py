@@ -25,7 +25,7 @@ def precision_candidates(step: float) -> np.ndarray:
 def inflate_precisions(grid: OccupancyGrid, xy: np.ndarray, robot_size: float, step: float) -> np.ndarray:
     """(N,) P_n for the (N, 2) node positions (m). robot_size: R (m). step: the precision increment."""
     cands = precision_candidates(step)
-    dist = obstacle_distance(grid, xy, robot_size)  # (N,) m, capped at R
+    dist = obstacle_distance(grid, xy, robot_size + grid.resolution)  # (N,) m, capped above R
     free = cands[None, :] * robot_size < dist[:, None]  # (N, K); nested circles, so monotone in K
     n_free = np.sum(np.cumprod(free, axis=1), axis=1)
     return np.where(n_free > 0, cands[np.maximum(n_free - 1, 0)], cands[0])

@@ -1,0 +1,135 @@
+"""Lattice-specific properties: node inflation against a slow literal oracle of Table 1 (corrected), speeds,
+the per-P searches and their choice by eq. 5, the paper cost, and the obstacle-aware lower bound."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from test_planning import ROBOT, assert_valid, make_planner, rooms_map
+
+from gridnav_bullet.geometry import Pose2
+from gridnav_bullet.grid import OccupancyGrid, rasterize_rects
+from gridnav_bullet.planning.fields import GoalDistance
+from gridnav_bullet.planning.inflation import inflate_precisions, precision_candidates
+
+
+def circle_free_oracle(grid: OccupancyGrid, x: float, y: float, radius: float) -> bool:
+    """Literal: no occupied cell square (nor anything beyond the border) meets the closed disk."""
+    x0, x1, y0, y1 = grid.extent
+    if x - radius <= x0 or x + radius >= x1 or y - radius <= y0 or y + radius >= y1:
+        return False
+    occ = grid.occupied()
+    res = grid.resolution
+    for i in range(grid.height):
+        for j in range(grid.width):
+            if occ[i, j]:
+                cx0, cy0 = grid.origin[0] + j * res, grid.origin[1] + i * res
+                dx = max(cx0 - x, 0.0, x - (cx0 + res))
+                dy = max(cy0 - y, 0.0, y - (cy0 + res))
+                if math.hypot(dx, dy) <= radius:
+                    return False
+    return True
+
+
+def table1_oracle(grid: OccupancyGrid, x: float, y: float, r: float, step: float) -> float:
+    """Table 1 with the candidate tested before P is raised."""
+    p = step
+    while p < 1.0 - 1e-9 and circle_free_oracle(grid, x, y, min(p + step, 1.0) * r):
+        p = min(p + step, 1.0)
+    return p
+
+
+@pytest.mark.parametrize("step", [0.25, 0.5, 0.3])
+def test_inflation_matches_the_literal_table1(step: float) -> None:
+    grid = rasterize_rects([(1.0, 1.0, 1.5, 3.0), (2.6, 0.0, 2.7, 2.0)], 0.1, (0.0, 0.0, 4.0, 4.0))
+    rng = np.random.default_rng(3)
+    xy = rng.uniform(0.2, 3.8, size=(40, 2))
+    fast = inflate_precisions(grid, xy, 0.5, step)
+    slow = [table1_oracle(grid, x, y, 0.5, step) for x, y in xy]
+    np.testing.assert_allclose(fast, slow)
+    assert len(set(np.round(fast, 6))) > 1  # the sample covers several outcomes
+
+
+def test_precision_candidates_end_at_one() -> None:
+    np.testing.assert_allclose(precision_candidates(0.25), [0.25, 0.5, 0.75, 1.0])
+    np.testing.assert_allclose(precision_candidates(0.3), [0.3, 0.6, 0.9, 1.0])
+    np.testing.assert_allclose(precision_candidates(1.0), [1.0])
+
+
+def test_nodes_get_inflated_precision_and_speed() -> None:
+    grid = rooms_map(1.0)
+    path = make_planner("lattice", inflation_step=0.25, s_max=0.4).plan(
+        grid, Pose2(1.5, 1.5), Pose2(8.5, 8.3)
+    )
+    xy = path.xy()
+    np.testing.assert_allclose([n.precision for n in path.nodes], inflate_precisions(grid, xy, 0.5, 0.25))
+    np.testing.assert_allclose([n.speed for n in path.nodes], [0.4 * n.precision for n in path.nodes])
+    # every node keeps circumradius + margin, so C(n, 0.75 R) = 0.375 m is free at every node
+    assert min(n.precision for n in path.nodes) >= 0.75
+
+
+def test_shortest_of_the_precisions_is_chosen() -> None:
+    grid = rooms_map(1.2)
+    path = make_planner("lattice", precisions=[1.0, 0.75, 0.5]).plan(grid, Pose2(1.5, 1.5), Pose2(8.5, 8.3))
+    per_p = path.info["per_precision"]
+    assert set(per_p) == {"1", "0.75", "0.5"}
+    lengths = {p: r["length"] for p, r in per_p.items() if r["success"]}
+    assert path.length == pytest.approx(min(lengths.values()))
+    assert per_p[f"{path.precision:g}"]["length"] == pytest.approx(path.length)
+    assert path.expansions == sum(r["expansions"] for r in per_p.values())
+    assert path.clearance_radius == pytest.approx(max(0.5 * path.precision, ROBOT.inradius + 0.1))
+
+
+def test_full_precision_cannot_pass_a_narrow_door_but_a_smaller_one_can() -> None:
+    grid = rooms_map(0.9)
+    path = make_planner("lattice").plan(grid, Pose2(1.5, 1.5), Pose2(8.5, 8.3))
+    per_p = path.info["per_precision"]
+    assert not per_p["1"]["success"]
+    assert path.precision < 1.0
+
+
+@pytest.mark.parametrize("cost", ["paper", "default"])
+def test_both_costs_run_and_keep_the_invariants(cost: str) -> None:
+    grid = rooms_map(1.2)
+    start, goal = Pose2(1.5, 1.5), Pose2(8.5, 8.3)
+    path = make_planner("lattice", cost=cost).plan(grid, start, goal)
+    assert_valid(grid, path, start, goal)
+    assert path.info["cost"] == cost
+
+
+def test_default_cost_is_not_longer_than_the_paper_cost() -> None:
+    grid = rooms_map(1.2)
+    start, goal = Pose2(1.5, 1.5), Pose2(8.5, 8.3)
+    paper = make_planner("lattice", cost="paper").plan(grid, start, goal)
+    default = make_planner("lattice").plan(grid, start, goal)
+    assert default.length <= paper.length + 1e-9
+    assert default.expansions < paper.expansions
+
+
+def test_goal_distance_is_a_lower_bound_of_the_geodesic() -> None:
+    # a wall with one gap: from the left side, the path to the goal must go around through the gap
+    grid = rasterize_rects([(4.0, 0.0, 4.2, 7.0)], 0.05, (0.0, 0.0, 8.0, 8.0))
+    lb = GoalDistance.build(grid, (6.0, 1.0), 0.35, 0.2)
+    got = float(lb(np.array([[2.0, 1.0]]))[0])
+    around = math.dist((2.0, 1.0), (4.1, 7.5)) + math.dist((4.1, 7.5), (6.0, 1.0))
+    assert math.dist((2.0, 1.0), (6.0, 1.0)) < got <= around
+    assert got > 0.9 * around  # and it is informative: obstacle-aware, not the straight line
+
+
+def test_paper_cost_exhausts_its_budget_on_unreachable_goals() -> None:
+    rects = [
+        (0, 0, 10, 0.1),
+        (0, 9.9, 10, 10),
+        (0, 0, 0.1, 10),
+        (9.9, 0, 10, 10),
+        (6, 6, 10, 6.1),
+        (6, 6, 6.1, 10),
+    ]
+    grid = rasterize_rects(rects, 0.05, (0.0, 0.0, 10.0, 10.0))
+    from gridnav_bullet.interfaces import NoPathFound
+
+    with pytest.raises(NoPathFound) as info:
+        make_planner("lattice", cost="paper").plan(grid, Pose2(2.0, 2.0), Pose2(8.0, 8.0))
+    assert info.value.expansions == 0  # the connectivity check answers before any search
