@@ -70,11 +70,11 @@ def test_block_size_derives_from_robot_size_and_resolution():
 def test_isolated_speckles_are_removed_and_holes_inside_obstacles_filled():
     prob = np.zeros((80, 80), np.float32)
     rng = np.random.default_rng(2)
-    cells = rng.choice(np.arange(5, 75, 3), size=(60, 2))  # spaced by >= 3: never 8-adjacent
+    cells = rng.choice(np.arange(5, 75, 5), size=(60, 2))  # >= 5 cells apart: isolated at 0.15 m
     block = np.zeros_like(prob, dtype=bool)
     block[30:55, 20:50] = True
     near_block = np.zeros_like(block)
-    near_block[28:57, 18:52] = True
+    near_block[26:59, 16:54] = True
     cells = cells[~near_block[cells[:, 0], cells[:, 1]]]  # isolated: not touching the obstacle
     prob[cells[:, 0], cells[:, 1]] = 1.0
     prob[block] = 1.0
@@ -82,7 +82,7 @@ def test_isolated_speckles_are_removed_and_holes_inside_obstacles_filled():
     holes[30, :] = holes[54, :] = holes[:, 20] = holes[:, 49] = False  # holes inside, not on the rim
     prob[holes] = 0.0
     grid = OccupancyGrid(prob, RES)
-    out = HopfieldRefiner().refine(grid).prob > 0.5
+    out = HopfieldRefiner(HopfieldParams(speckle_isolation=0.1)).refine(grid).prob > 0.5
     threshold = registry.create("refiner", {"type": "threshold"}, ctx()).refine(grid).prob > 0.5
     speckle = (prob > 0.5) & ~block
     assert speckle.any() and not out[speckle].any()  # every isolated speckle gone
@@ -113,6 +113,7 @@ def test_disabling_the_cleaning_steps_leaves_hopfield_or_threshold():
         ("hopfield", {"threshold": 1.5}, "threshold"),
         ("hopfield", {"speckle_area": -1.0}, "speckle_area"),
         ("hopfield", {"hole_area": -0.1}, "hole_area"),
+        ("hopfield", {"speckle_isolation": -0.1}, "speckle_isolation"),
         ("hopfield", {"mode": "fast"}, "mode"),
         ("hopfield", {"block_sise": 10}, "block_sise"),
         ("threshold", {"threshold": 0.0}, "threshold"),

@@ -152,29 +152,58 @@ def test_noise_speckles_never_remove_true_walls_and_holes_get_filled():
     assert not np.any(truth & ~refined)
 
 
-def _stages(path):
-    grid = load_ros_map(path)
-    refiner = HopfieldRefiner(robot=RobotGeometry())
-    return grid, refiner.refine_detailed(grid)
+def isolated_small_components(occupied: np.ndarray, max_cells: int, half_side: int) -> np.ndarray:
+    """Oracle for the speckle rule, one component at a time: skimage's labels, and for each small
+    component the union of the squares of ``half_side`` around its cells, built cell by cell."""
+    labels = measure.label(occupied, connectivity=2)
+    out = np.zeros_like(occupied)
+    h, w = occupied.shape
+    for region in measure.regionprops(labels):
+        if region.area > max_cells:
+            continue
+        own = labels == region.label
+        near = np.zeros_like(occupied)
+        for r, c in region.coords:
+            near[max(r - half_side, 0) : r + half_side + 1, max(c - half_side, 0) : c + half_side + 1] = True
+        if not np.any(near & occupied & ~own):
+            out |= own
+    return out
 
 
 @pytest.mark.parametrize("path", shared_map_yamls(), ids=lambda p: p.parent.name)
-def test_shared_maps_keep_every_obstacle_larger_than_a_speckle(path):
-    grid, r = _stages(path)
+def test_shared_maps_keep_every_obstacle_but_isolated_speckles(path):
+    grid = load_ros_map(path)
+    r = HopfieldRefiner(robot=RobotGeometry()).refine_detailed(grid)
     cell_area = grid.resolution**2
     max_speckle = int(np.floor(0.01 / cell_area + 1e-9))
-    labels = measure.label(r.thresholded, connectivity=2)
-    sizes = np.bincount(labels.ravel())
-    large = (sizes > max_speckle)[labels] & r.thresholded
-    assert not np.any(large & ~r.refined)
-    # what was removed is speckle cells the Hopfield map calls free, and nothing else
-    assert np.array_equal(r.removed, r.thresholded & ~large & ~r.hopfield)
+    speckle = isolated_small_components(
+        r.thresholded, max_speckle, int(np.ceil(0.5 / grid.resolution - 1e-9))
+    )
+    assert not np.any(r.thresholded & ~speckle & ~r.refined)
+    # what was removed is isolated speckle cells the Hopfield map calls free, and nothing else
+    assert np.array_equal(r.removed, speckle & ~r.hopfield)
     assert np.array_equal(r.thresholded & ~r.refined, r.removed)
     # what was added is Hopfield blocks or free components too small for the robot's footprint
-    free_labels = measure.label(~(r.hopfield | (r.thresholded & ~r.removed)), connectivity=1)
+    kept = r.hopfield | (r.thresholded & ~r.removed)
+    free_labels = measure.label(~kept, connectivity=1)
     free_sizes = np.bincount(free_labels.ravel())
     small_free = (free_sizes * cell_area < 0.25)[free_labels] & (free_labels > 0)
-    assert np.array_equal(r.refined, r.hopfield | (r.thresholded & ~r.removed) | small_free)
+    assert np.array_equal(r.refined, kept | small_free)
+
+
+def test_a_cluster_of_small_blobs_is_kept_and_a_lone_one_removed():
+    """Table legs 0.3 m apart are no speckles (the robot could not pass between them anyway); a lone
+    blob 1 m from everything is. With the isolation test off, the legs go too."""
+    occ = np.zeros((80, 80), dtype=bool)
+    legs = [(20, 20), (20, 26), (26, 20), (26, 26)]
+    for r, c in legs:
+        occ[r : r + 2, c : c + 2] = True
+    occ[60, 60] = True
+    grid = OccupancyGrid(occ.astype(np.float32), RES)
+    kept = HopfieldRefiner().refine(grid).prob > 0.5
+    assert all(kept[r, c] for r, c in legs) and not kept[60, 60]
+    bare = HopfieldRefiner(HopfieldParams(speckle_isolation=0.0)).refine(grid).prob > 0.5
+    assert not bare[occ].any()
 
 
 @pytest.mark.parametrize("path", shared_map_yamls(), ids=lambda p: p.parent.name)

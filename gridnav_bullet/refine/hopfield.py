@@ -288,13 +288,32 @@ def from_blocks(
 # ----------------------------------------------------------------------------------------------------------
 
 
-def speckles(occupied: np.ndarray, max_cells: int) -> np.ndarray:
-    """(H, W) bool: the cells of 8-connected occupied components of at most ``max_cells`` cells."""
+def speckles(occupied: np.ndarray, max_cells: int, isolation_cells: int = 0) -> np.ndarray:
+    """(H, W) bool: the cells of speckles, 8-connected occupied components of at most ``max_cells``
+    cells that are also isolated: no other occupied cell lies within ``isolation_cells`` of any of their
+    cells (Chebyshev distance: a square of that half-side; 0 = no isolation needed).
+
+    Isolation is tested with an integral image, at the candidate cells only: a component of k cells spans
+    at most k cells, so when the half-side r >= k - 1 the square around each of its cells holds the whole
+    component, and the component is isolated exactly when every such square holds k occupied cells. The
+    half-side is therefore raised to max_cells - 1 when smaller (a larger square only keeps more).
+    """
     if max_cells <= 0:
         return np.zeros_like(occupied)
     labels, _ = ndimage.label(occupied, structure=_EIGHT)
-    small = np.bincount(labels.ravel()) <= max_cells
+    sizes = np.bincount(labels.ravel())
+    small = sizes <= max_cells
     small[0] = False
+    if isolation_cells > 0 and small.any():
+        r = max(isolation_cells, max_cells - 1)
+        rows, cols = np.nonzero(small[labels])
+        integral = np.zeros((occupied.shape[0] + 1, occupied.shape[1] + 1), dtype=np.int32)
+        integral[1:, 1:] = occupied.cumsum(axis=0, dtype=np.int32).cumsum(axis=1, dtype=np.int32)
+        r0, r1 = np.clip(rows - r, 0, None), np.minimum(rows + r + 1, occupied.shape[0])
+        c0, c1 = np.clip(cols - r, 0, None), np.minimum(cols + r + 1, occupied.shape[1])
+        count = integral[r1, c1] - integral[r0, c1] - integral[r1, c0] + integral[r0, c0]
+        own = labels[rows, cols]
+        small[own[count > sizes[own]]] = False
     return small[labels]
 
 
@@ -323,6 +342,10 @@ class HopfieldParams:
     mode: "safe" (the safety rule, default) or "literal" (the paper's block patterns alone: erases walls).
     speckle_area: m^2; occupied 8-connected components of at most this area may be removed where the
       Hopfield map is free (0 keeps every thresholded cell). Default 0.01 m^2 = 4 cells at 0.05 m.
+    speckle_isolation: m; ...but only when no other occupied component lies within this distance
+      (a square of this half-side); None = the robot's size 2 * max(half_extent): a small blob closer
+      than that to another obstacle is part of a structure the robot could not pass through anyway
+      (table legs, a railing) and is kept. 0 = size alone decides.
     hole_area: m^2; free 4-connected components smaller than this are filled; None = the robot's
       footprint area 4 * half_extent[0] * half_extent[1] (the robot cannot stand in them); 0 = never.
     """
@@ -331,6 +354,7 @@ class HopfieldParams:
     threshold: float = PAPER_THRESHOLD
     mode: Literal["safe", "literal"] = "safe"
     speckle_area: float = 0.01
+    speckle_isolation: float | None = None
     hole_area: float | None = None
 
     def __post_init__(self) -> None:
@@ -341,6 +365,11 @@ class HopfieldParams:
         )
         require(0.0 < self.threshold <= 1.0, "threshold", f"must be within (0, 1], got {self.threshold}")
         require(self.speckle_area >= 0.0, "speckle_area", f"must be >= 0 (m^2), got {self.speckle_area}")
+        require(
+            self.speckle_isolation is None or self.speckle_isolation >= 0.0,
+            "speckle_isolation",
+            f"must be >= 0 (m) or null, got {self.speckle_isolation}",
+        )
         require(
             self.hole_area is None or self.hole_area >= 0.0,
             "hole_area",
@@ -403,7 +432,11 @@ class HopfieldRefiner:
         if self.params.mode == "literal":
             return HopfieldResult(occ, hop, occ & ~hop, hop & ~occ, hop, b, sweeps)
         cell_area = grid.resolution**2
-        removed = speckles(occ, int(math.floor(self.params.speckle_area / cell_area + 1e-9))) & ~hop
+        max_cells = int(math.floor(self.params.speckle_area / cell_area + 1e-9))
+        isolation = self.params.speckle_isolation
+        if isolation is None:
+            isolation = 2.0 * max(self.robot.half_extent)
+        removed = speckles(occ, max_cells, int(math.ceil(isolation / grid.resolution - 1e-9))) & ~hop
         kept = hop | (occ & ~removed)
         hole_area = self.params.hole_area
         if hole_area is None:
