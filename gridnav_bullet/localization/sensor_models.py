@@ -3,7 +3,8 @@
 Both models look up a per-cell table at every scan end point of every particle. :class:`EndPointField`
 holds such a table padded with a one-cell border (the value for end points off the map) and flattened, so
 one evaluation is a (2N x 3) x (3 x K) float32 product giving the end points in cell units, a clip into the
-padded table, and ONE flat gather: no Python loop over particles or beams.
+padded table, and ONE flat gather: no Python loop over particles or beams (the product runs in blocks of
+a few hundred particles to keep OpenBLAS on one thread; see :meth:`EndPointField.at_end_points`).
 
 Models (both return log-likelihoods, so products of many beams cannot underflow):
 
@@ -29,6 +30,9 @@ import numpy as np
 from ..grid import OccupancyGrid
 from ..interfaces import Scan
 
+#: the largest m * n * k of one sgemm that stays single-threaded, with some margin (OpenBLAS: 65536 * 4)
+_GEMM_SINGLE_THREAD = 200_000
+
 
 class EndPointField:
     """A per-cell float32 table over a grid, looked up at scan end points.
@@ -43,6 +47,8 @@ class EndPointField:
         padded[1:-1, 1:-1] = values
         self.flat: np.ndarray = padded.ravel()
         self.padded_width = w + 2
+        #: float32 represents every flat index exactly (integers below 2^24)
+        self.exact_float32 = self.flat.size < 2**24
         self._max_col = float(w + 1)
         self._max_row = float(h + 1)
         self._inv_res = 1.0 / grid.resolution
@@ -63,9 +69,14 @@ class EndPointField:
         coef[1, :, 0], coef[1, :, 1], coef[1, :, 2] = sin, cos, (poses[:, 1] - self._origin[1]) * s + 1.0
         homogeneous = np.empty((3, k), dtype=np.float32)
         homogeneous[0], homogeneous[1], homogeneous[2] = points[:, 0], points[:, 1], 1.0
-        # (2N, K): cols then rows, in cells. einsum, not BLAS: a threaded sgemm stalls when the other core
-        # is busy (measured 20x slower under load) and its kernel choice is not ours to fix.
-        cells = np.einsum("nj,jk->nk", coef.reshape(2 * n, 3), homogeneous)
+        # (2N, K): cols then rows, in cells. An sgemm per block of rows: OpenBLAS runs a product below
+        # m * n * k = 262144 on one thread, and a threaded sgemm stalls whenever the other core is busy
+        # (measured for 10000 x 3 x 140: median 15 ms threaded under load, 0.45 ms in blocks; einsum 1.3 ms).
+        cells = np.empty((2 * n, k), dtype=np.float32)
+        rows = max(1, _GEMM_SINGLE_THREAD // (3 * k))
+        flat_coef = coef.reshape(2 * n, 3)
+        for i in range(0, 2 * n, rows):
+            np.matmul(flat_coef[i : i + rows], homogeneous, out=cells[i : i + rows])
         return self._gather(cells[:n], cells[n:])
 
     def at_points(self, xy: np.ndarray) -> np.ndarray:
@@ -78,13 +89,22 @@ class EndPointField:
 
     def _gather(self, col: np.ndarray, row: np.ndarray) -> np.ndarray:
         """Look up padded float cell coordinates (modified in place). Anything below 0 or beyond the last
-        column/row clips onto the border, which holds ``outside``; truncation is floor once non-negative."""
+        column/row clips onto the border, which holds ``outside``.
+
+        The flat index floor(row) * width + floor(col) is formed in the coordinates' own float type and
+        converted to an integer once (float32 -> int64 conversion is the slowest pass, so it is done on one
+        array, not two). It is exact while the padded table has fewer than 2^24 cells, which the
+        constructor checks for float32 input via :attr:`exact_float32`.
+        """
+        if col.dtype == np.float32 and not self.exact_float32:
+            col, row = col.astype(np.float64), row.astype(np.float64)
         np.clip(col, 0.0, self._max_col, out=col)
         np.clip(row, 0.0, self._max_row, out=row)
-        index = row.astype(np.intp)
-        index *= self.padded_width
-        index += col.astype(np.intp)
-        return self.flat.take(index)
+        np.floor(col, out=col)
+        np.floor(row, out=row)
+        row *= self.padded_width
+        row += col
+        return self.flat.take(row.astype(np.intp))
 
 
 def capped_distance_field(grid: OccupancyGrid, max_distance: float) -> EndPointField:
@@ -138,7 +158,7 @@ class PaperChamferModel:
     def mean_distance(self, poses: np.ndarray, points: np.ndarray) -> np.ndarray:
         """(N,) float64 mean end-point distance to the nearest obstacle (m); points (K, 2), K >= 1."""
         d = self.distance.at_end_points(poses, points)
-        return d.sum(axis=1, dtype=np.float64) / points.shape[0]
+        return d.sum(axis=1).astype(np.float64) / points.shape[0]
 
     def score(self, poses: np.ndarray, end_points: EndPoints) -> ScanScore:
         log_w = -np.log(self.mean_distance(poses, end_points.points) + self.floor)
@@ -184,7 +204,7 @@ class LikelihoodFieldModel:
     def score(self, poses: np.ndarray, end_points: EndPoints) -> ScanScore:
         points = select_beams(end_points.points, self.max_beams)
         table = self.table(end_points.range_max)
-        log_l = table.at_end_points(poses, points).sum(axis=1, dtype=np.float64)
+        log_l = table.at_end_points(poses, points).sum(axis=1).astype(np.float64)
         return ScanScore(log_l, log_l / points.shape[0])
 
 
