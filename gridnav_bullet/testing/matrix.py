@@ -165,16 +165,16 @@ def select_cases(
     return list(out.values())
 
 
-def parse_seeds(text: str) -> list[int]:
-    """ "0,1,2" or "0-4" or "0-2,7" -> a sorted list of seeds. BadInput on anything else."""
+def parse_seeds(text: str, *, source: str | None = "--gridnav-seeds", field: str | None = None) -> list[int]:
+    """ "0,1,2" or "0-4" or "0-2,7" -> a sorted list of seeds. BadInput(source, field) on anything else."""
     seeds: set[int] = set()
     for part in (p.strip() for p in text.split(",")):
         m = re.fullmatch(r"(\d+)(?:-(\d+))?", part)
         if not m:
-            raise BadInput("--gridnav-seeds", None, f"{text!r}: use a list like 0,1,2 or a range like 0-4")
+            raise BadInput(source, field, f"{text!r}: use a list like 0,1,2 or a range like 0-4")
         lo, hi = int(m.group(1)), int(m.group(2) or m.group(1))
         if hi < lo:
-            raise BadInput("--gridnav-seeds", None, f"range {part} runs backwards")
+            raise BadInput(source, field, f"range {part} runs backwards")
         seeds.update(range(lo, hi + 1))
     return sorted(seeds)
 

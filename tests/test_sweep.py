@@ -1,0 +1,215 @@
+"""gridnav sweep: a tiny spec through the CLI with 2 workers, resume, the tables, the statistics against
+scipy's Wilson interval, the plot, and bad specs."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+from PIL import Image
+from scipy.stats import binomtest
+
+from gridnav_bullet.cli import main
+from gridnav_bullet.errors import BadInput
+from gridnav_bullet.sweep import (
+    expand,
+    load_spec,
+    plot_headline,
+    run_sweep,
+    spec_from_dict,
+    summarize,
+    wilson_interval,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+CLEAN = {"prior.noise.prob_sigma": 0.0, "prior.noise.speckles": 0.0, "prior.noise.holes": 0.0}
+TINY = {
+    "name": "tiny",
+    "scenes": ["scene1"],
+    "seeds": [0],
+    "set": {"stack": "baseline", "localizer.type": "noisy", **CLEAN},
+    "grid": {"localizer.level": [0.0, 0.02]},
+}
+
+
+def _write(tmp: Path, doc: object, name: str = "spec.yaml") -> Path:
+    p = tmp / name
+    p.write_text(yaml.safe_dump(doc) if not isinstance(doc, str) else doc)
+    return p
+
+
+@pytest.fixture(scope="module")
+def tiny_sweep(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """The tiny spec (2 runs) run through the CLI with 2 workers."""
+    tmp = tmp_path_factory.mktemp("sweep")
+    spec = _write(tmp, TINY)
+    out = tmp / "out"
+    assert main(["sweep", str(spec), "-o", str(out), "--workers", "2"]) == 0
+    return spec, out
+
+
+def test_tiny_sweep_writes_one_log_and_result_per_run_and_the_tables(tiny_sweep) -> None:
+    spec, out = tiny_sweep
+    ids = {"scene1-localizer.level=0.0-seed0", "scene1-localizer.level=0.02-seed0"}
+    assert {p.stem for p in (out / "runs").glob("*.json")} == ids
+    assert {p.stem for p in (out / "logs").glob("*.mcap")} == ids
+    with open(out / "results.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert {r["run_id"] for r in rows} == ids
+    for r in rows:
+        stored = json.loads((out / "runs" / f"{r['run_id']}.json").read_text())
+        assert r["outcome"] == stored["outcome"] == "reached", stored
+        assert float(r["path_length"]) == pytest.approx(stored["path_length"]) and stored["path_length"] > 5
+        assert int(r["contacts"]) == 0 and float(r["min_clearance"]) > 0
+        assert (out / r["log"]).is_file()
+    levels = sorted(float(r["localizer.level"]) for r in rows)
+    assert levels == [0.0, 0.02]
+    err = {float(r["localizer.level"]): float(r["loc_error_mean"]) for r in rows}
+    assert err[0.0] < 1e-9 < err[0.02]  # the grid value reached the localizer
+    md = (out / "results.md").read_text()
+    assert "| localizer.level | n | success | 95% CI (Wilson) |" in md
+    assert "| 0 | 1 | 100% (1/1) | 21-100% |" in md
+
+
+def test_resume_skips_finished_runs_and_reruns_missing_ones(tiny_sweep, capsys) -> None:
+    spec, out = tiny_sweep
+    with pytest.raises(BadInput, match="--resume"):
+        run_sweep(load_spec(spec), out)
+    before = {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.json")}
+    report = run_sweep(load_spec(spec), out, resume=True)
+    assert (report.total, report.executed, report.skipped) == (2, 0, 2)
+    assert {p.name: p.stat().st_mtime_ns for p in (out / "runs").glob("*.json")} == before
+    victim = out / "runs" / "scene1-localizer.level=0.02-seed0.json"
+    victim.unlink()
+    report = run_sweep(load_spec(spec), out, resume=True, workers=1)
+    assert (report.executed, report.skipped) == (1, 1) and victim.is_file()
+    assert len(report.rows) == 2
+    assert "1/1 100%" in capsys.readouterr().err  # the progress bar went to stderr
+
+
+def test_expand_is_the_full_product_with_variants() -> None:
+    spec = spec_from_dict(
+        {
+            "name": "p",
+            "scenes": ["scene1", "office:2"],
+            "seeds": "0-2",
+            "grid": {"stack": ["paper", "baseline"], "planner.margin": [0.1, 0.2]},
+            "variants": [{"label": "a", "set": {"localizer.type": "truth"}}, {"label": "b"}],
+        }
+    )
+    tasks = expand(spec, Path("/x"))
+    assert len(tasks) == 2 * 2 * 2 * 2 * 3 == len({t.run_id for t in tasks})
+    t = next(t for t in tasks if t.run_id == "office2-stack=paper-planner.margin=0.2-a-seed1")
+    assert t.overrides == {"stack": "paper", "planner.margin": 0.2, "localizer.type": "truth"}
+    assert t.values == {"stack": "paper", "planner.margin": 0.2, "variant": "a"} and t.seed == 1
+    assert spec.grouping() == ("stack", "planner.margin", "variant")
+
+
+@pytest.mark.parametrize(("k", "n"), [(0, 5), (1, 5), (3, 7), (10, 10), (37, 50), (1, 1)])
+def test_wilson_interval_matches_scipy(k: int, n: int) -> None:
+    ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+    lo, hi = wilson_interval(k, n)
+    assert lo == pytest.approx(ci.low, abs=1e-12) and hi == pytest.approx(ci.high, abs=1e-12)
+    assert wilson_interval(0, 0) == (0.0, 1.0)
+
+
+def test_summary_groups_and_means() -> None:
+    rows = [
+        {"stack": "p", "outcome": "reached", "contacts": 0, "min_clearance": 0.2, "loc_error_mean": 0.1},
+        {"stack": "p", "outcome": "collision", "contacts": 4, "min_clearance": -0.01, "loc_error_mean": 0.3},
+        {"stack": "b", "outcome": "no_path", "contacts": 0, "min_clearance": None, "loc_error_mean": 0.0},
+    ]
+    p, b = summarize(rows, ["stack"])
+    assert (p.key, p.n, p.successes, p.rate) == (("p",), 2, 1, 0.5)
+    assert p.mean_contacts == 2 and p.mean_clearance == pytest.approx(0.095)
+    assert p.mean_loc_error == pytest.approx(0.2)
+    assert b.rate == 0 and math.isnan(b.mean_clearance)
+
+
+def test_plot_headline(tmp_path: Path) -> None:
+    csv_path = tmp_path / "r.csv"
+    with open(csv_path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=["stack", "localizer.level", "outcome", "contacts", "min_clearance"])
+        w.writeheader()
+        for stack in ("paper", "baseline"):
+            for level in (0.0, 0.1, 0.2):
+                for seed in range(3):
+                    ok = seed < (3 if stack == "paper" else 2 - int(level * 10))
+                    w.writerow(
+                        {
+                            "stack": stack,
+                            "localizer.level": level,
+                            "outcome": "reached" if ok else "collision",
+                            "contacts": 0 if ok else 5,
+                            "min_clearance": 0.1,
+                        }
+                    )
+    png = plot_headline(csv_path, tmp_path / "h.png")
+    with Image.open(png) as im:
+        assert im.size[0] > 600 and im.size[1] > 300
+    with pytest.raises(BadInput, match="no such column"):
+        plot_headline(csv_path, tmp_path / "x.png", x="planner.margin")
+
+
+def test_headline_spec_is_valid() -> None:
+    spec = load_spec(REPO / "sweeps" / "headline.yaml")
+    tasks = expand(spec, Path("/x"))
+    assert len(tasks) == 3 * 2 * 5 * 5
+    assert spec.grid["localizer.level"] == [0.0, 0.05, 0.1, 0.2, 0.3]
+
+
+@pytest.mark.parametrize(
+    ("doc", "field"),
+    [
+        ({"name": "x", "sceens": ["scene1"]}, "sceens"),
+        ({"name": "x"}, "scenes"),
+        ({"name": "x", "scenes": ["scene1"], "seeds": "2-1"}, "seeds"),
+        ({"name": "x", "scenes": ["scene1"], "seeds": [-1]}, "seeds"),
+        ({"name": "x", "scenes": ["scene1"], "grid": {"stack": "paper"}}, "grid"),
+        ({"name": "x", "scenes": ["scene1"], "group_by": ["colour"]}, "group_by"),
+        ({"name": "x", "scenes": ["scene1"], "variants": [{"label": "a"}, {"label": "a"}]}, "variants"),
+        ("name: [unclosed", "line 1"),
+        ("- just\n- a list\n", None),
+    ],
+)
+def test_bad_specs_name_the_file_and_field(tmp_path: Path, doc: object, field: str | None) -> None:
+    path = _write(tmp_path, doc)
+    with pytest.raises(BadInput) as err:
+        load_spec(path)
+    assert err.value.source == str(path)
+    if field is not None:
+        assert err.value.field == field
+
+
+@pytest.mark.parametrize(
+    ("extra", "field"),
+    [
+        ({"grid": {"planner.type": ["grid_astar", "grid_astra"]}}, "grid.planner.type"),
+        ({"set": {"localizer.type": "noisy", "localizer.levle": 0.1}}, "set.localizer.levle"),
+        ({"scenes": ["no_such_scene"]}, "scenes"),
+        ({"variants": [{"label": "v", "set": {"controller.type": "tunel"}}]}, "variants.v"),
+    ],
+)
+def test_specs_that_name_bad_components_fail_before_any_run(tmp_path: Path, extra: dict, field: str) -> None:
+    path = _write(tmp_path, {"name": "x", "scenes": ["scene1"], **extra})
+    with pytest.raises(BadInput) as err:
+        run_sweep(load_spec(path), tmp_path / "out", source=str(path))
+    assert (err.value.source, err.value.field) == (str(path), field)
+    assert not (tmp_path / "out" / "runs").exists()
+
+
+def test_cli_options_are_checked(tmp_path: Path, capsys) -> None:
+    spec = _write(tmp_path, TINY)
+    out = tmp_path / "o"
+    assert main(["sweep", str(spec), "-o", str(out), "--workers", "0"]) == 2
+    assert "--workers" in capsys.readouterr().err
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        assert main(["sweep", str(spec), "-o", str(out), "--executor", "ray"]) == 2
+        assert "ray is not installed" in capsys.readouterr().err
+    assert main(["sweep", str(tmp_path / "missing.yaml"), "-o", str(out)]) == 2
