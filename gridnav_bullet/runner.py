@@ -35,6 +35,7 @@ from .interfaces import (
     Odometry,
     ParticleSource,
     PlanningError,
+    Scan,
     StartBlocked,
     TruthAware,
 )
@@ -167,6 +168,7 @@ class _Runner:
         self.events: list[Event] = []
         self.rec: Any = None
         self._wheel_friction: float | None = None
+        self.last_scan: Scan | None = None
 
     # --- set-up -------------------------------------------------------------------------------------------
     def _build_sim(self) -> None:
@@ -365,6 +367,7 @@ class _Runner:
             scan = self.lidar.scan(t) if k % self.controls_per_scan == 0 else None
             if scan is not None:
                 localizer.correct(scan)
+                self.last_scan = scan
             est = localizer.estimate()
             self._record_state(t, truth, est, odom, scan, localizer)
 
@@ -390,7 +393,9 @@ class _Runner:
                 self.stops += 1
                 self._apply(Command.stop(), t, issued=last_cmd != Command.stop())
                 last_cmd = Command.stop()
-                self._settle()
+                if self._physics():  # the base decelerates while the map is updated
+                    truth = self.robot.true_pose()
+                    return "collision", f"contact while stopping at ({truth.x:.2f}, {truth.y:.2f})"
                 result = self._replan(planner, controller, refiner, localizer, goal, out.reason)
                 if result is not None:
                     return result
@@ -446,16 +451,6 @@ class _Runner:
             v, _ = self.robot.true_velocity()
             self.rec.metrics(self.t + self.dt_control, clearance, int(hit), abs(v))
         return hit and self.scene.body.stop_on_collision
-
-    def _settle(self) -> None:
-        """After a stop command, step physics until the base has (nearly) stopped, at most 1 s."""
-        for _ in range(int(self.rates.control)):
-            v, w = self.robot.true_velocity()
-            if abs(v) < 0.02 and abs(w) < 0.05:
-                break
-            self.robot.apply(Command.stop(), self.dt_control)
-            if self._physics():
-                break
 
     def _record_state(
         self, t: float, truth: Pose2, est: Any, odom: Odometry, scan: Any, localizer: Any
@@ -541,7 +536,7 @@ class _Runner:
         if self.replans > MAX_REPLANS:
             return "stuck", f"more than {MAX_REPLANS} replans"
         est = localizer.estimate()
-        scan = self.lidar.scan(self.t)
+        scan = self.last_scan if self.last_scan is not None else self.lidar.scan(self.t)
         pts = scan.points_in_map(est.pose)
         if len(pts):
             clear = self.map_prob.clearance_at(pts)

@@ -46,7 +46,9 @@ STACKS: dict[str, dict[str, Any]] = {
     "paper": {
         "refiner": {"type": "hopfield"},
         "planner": {"type": "lattice"},
-        "controller": {"type": "tunnel"},
+        # the safety layer we add to the paper's all-round check at P*R (docs/architecture.md): stop for
+        # points in a box 0.45 m ahead of the front face, and only for points not already in the map
+        "controller": {"type": "tunnel", "forward_stop_distance": 0.45, "ignore_mapped_within": 0.15},
     },
 }
 

@@ -1,7 +1,7 @@
 # Scene 2 (after the paper's Fig. 6b and Fig. 8): a new obstacle appears on the planned path. The robot
 # must stop in time, add what its lidar sees to the map, replan and reach the goal.
 name: scene2
-description: Two rooms and a 3 m wide corridor; a 1 m box appears in the corridor when the robot nears it.
+description: Two rooms and a 3 m wide corridor; a 0.6 m box appears in the corridor when the robot nears it.
 seed: 0
 stack: paper
 world:
@@ -27,7 +27,7 @@ goal_tolerance: 0.3
 time_limit: 150
 prior:
   resolution: 0.05
-  noise: {prob_sigma: 0.03, speckles: 0.002, holes: 0.01}
+  noise: {prob_sigma: 0.02, holes: 0.01}   # speckles: see docs/refinement.md
 events:
-  # the corridor's centre line at x 6.5..7.5: a path along the corridor must pass it
-  - {type: spawn_obstacle, name: new_box, rect: [6.5, 4.0, 7.5, 5.0], when_near: [7.0, 4.5], distance: 3.2}
+  # in the corridor centre (gaps of 1.1 m either side): any path along the corridor meets it
+  - {type: spawn_obstacle, name: new_box, rect: [6.7, 4.2, 7.3, 4.8], when_near: [7.0, 4.5], distance: 3.2}

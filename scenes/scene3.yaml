@@ -33,4 +33,4 @@ goal_tolerance: 0.3
 time_limit: 180
 prior:
   resolution: 0.05
-  noise: {prob_sigma: 0.03, speckles: 0.002, holes: 0.01}
+  noise: {prob_sigma: 0.02, holes: 0.01}   # speckles: see docs/refinement.md

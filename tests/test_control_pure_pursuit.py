@@ -15,7 +15,7 @@ from gridnav_bullet.grid import OccupancyGrid
 from gridnav_bullet.interfaces import ComponentContext, Estimate, Path, PathNode, Scan
 
 DT = 0.05  # s, the 20 Hz control period
-GRID = OccupancyGrid(np.zeros((10, 10)), 0.1)
+GRID = OccupancyGrid(np.zeros((100, 100)), 0.1, (-5.0, -5.0))  # all free, borders far away
 
 
 def _ctx() -> ComponentContext:

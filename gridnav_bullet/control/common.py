@@ -11,7 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry import Pose2, wrap_angle
+from ..geometry import Pose2, transform_points, wrap_angle
+from ..grid import OccupancyGrid
 from ..interfaces import Event, EventLevel
 
 TWO_PI = 2.0 * math.pi
@@ -127,6 +128,19 @@ def count_points_within(points: np.ndarray, radius: float, cone_half_angle: floa
     if cone_half_angle < math.pi:
         near &= np.abs(np.arctan2(points[:, 1], points[:, 0])) <= cone_half_angle
     return int(np.count_nonzero(near))
+
+
+def unmapped_points(
+    points: np.ndarray, pose: Pose2, grid: OccupancyGrid | None, tolerance: float
+) -> np.ndarray:
+    """The scan end points (K, 2), base_link (m), that are NOT known obstacles: placed in the map with the
+    estimated ``pose``, off the map or farther than ``tolerance`` (m) from every occupied cell of ``grid``. With no grid or a
+    zero tolerance every point counts (the paper's literal check)."""
+    if tolerance <= 0.0 or grid is None or points.size == 0:
+        return points
+    in_map = transform_points(pose.as_array()[None, :], points)[0]
+    off_map = ~grid.in_bounds(grid.world_to_cell(in_map))  # nothing is known out there
+    return points[off_map | (grid.clearance_at(in_map) > tolerance)]
 
 
 def count_points_ahead(points: np.ndarray, distance: float, half_width: float) -> int:

@@ -23,7 +23,7 @@ from ..geometry import Pose2
 from ..grid import OccupancyGrid
 from ..interfaces import Command, ComponentContext, ControlOutput, ControlStatus, Estimate, Path, Scan
 from ..registry import parse_params, require
-from .common import EventBuffer, RetryCounter, count_points_ahead, heading_error
+from .common import EventBuffer, RetryCounter, count_points_ahead, heading_error, unmapped_points
 
 
 @dataclass(frozen=True)
@@ -32,9 +32,11 @@ class PurePursuitParams:
     is this close to the last node (m). slowdown_distance: the speed falls linearly to ``min_speed`` (m/s)
     over the last metres to the goal (m). slow_angle: the speed falls linearly to zero as the heading error
     grows to this angle (rad). rotate_angle: beyond this heading error the robot turns in place (rad) at
-    ``rotate_rate`` (rad/s). stop_distance (m), stop_margin (m): the safety box ahead is stop_distance long
-    and the robot's half width + stop_margin to each side. stop_points: more points than this in the box ->
-    "replan". max_replans: more replans than this over the run -> "stuck"."""
+    ``rotate_rate`` (rad/s). stop_distance (m), stop_margin (m): the safety box reaches stop_distance
+    beyond the robot's front face and the robot's half width + stop_margin to each side. stop_points: more points than this in the box ->
+    "replan"; checked only while the command drives forward. ignore_mapped_within (m, 0 = off): points (placed
+    with the estimate) this close to an occupied cell of the followed map are known walls, not new obstacles.
+    max_replans: more replans than this over the run -> "stuck"."""
 
     lookahead: float = 0.6
     goal_tolerance: float = 0.15
@@ -46,6 +48,7 @@ class PurePursuitParams:
     stop_distance: float = 0.45
     stop_margin: float = 0.05
     stop_points: int = 4
+    ignore_mapped_within: float = 0.15
     max_replans: int = 20
 
     def __post_init__(self) -> None:
@@ -59,6 +62,7 @@ class PurePursuitParams:
         require(self.stop_distance >= 0.0, "stop_distance", "must be >= 0 (m)")
         require(self.stop_margin >= 0.0, "stop_margin", "must be >= 0 (m)")
         require(self.stop_points >= 0, "stop_points", "must be >= 0")
+        require(self.ignore_mapped_within >= 0.0, "ignore_mapped_within", "must be >= 0 (m)")
         require(self.max_replans >= 0, "max_replans", "must be >= 0")
 
 
@@ -69,7 +73,7 @@ class PurePursuit:
         self.params = params
         self.max_speed = ctx.robot.max_speed
         self.max_omega = ctx.robot.max_omega
-        self.half_width = ctx.robot.half_extent[1]
+        self.half_length, self.half_width = ctx.robot.half_extent
         self.replans = RetryCounter("replans", params.max_replans)
         self._path: Path | None = None
         self._command = Command.stop()
@@ -78,7 +82,9 @@ class PurePursuit:
 
     # --- path geometry ---------------------------------------------------------------------------------
     def follow(self, path: Path, grid: OccupancyGrid) -> None:
-        """Start following ``path`` (nodes[0] is where the robot is). The grid is not used."""
+        """Start following ``path`` (nodes[0] is where the robot is) on ``grid`` (the safety stop ignores
+        what it already holds)."""
+        self._grid = grid
         xy = path.xy()
         self._path = path
         self._xy = xy
@@ -150,14 +156,15 @@ class PurePursuit:
             return self._output(Command.stop(), "done", "goal reached", ev)
         if estimate.lost:
             return self._output(Command.stop(), "active", "localizer lost", ev)
-        if scan is not None:
-            n = count_points_ahead(
-                scan.points_in_base(), self.params.stop_distance, self.half_width + self.params.stop_margin
-            )
-            if n > self.params.stop_points:
-                return self._obstacle_stop(n, ev)
         self._progress = self._project(pose.x, pose.y)
-        return self._output(self._pursue(pose, self._progress), "active", "", ev)
+        command = self._pursue(pose, self._progress)
+        if scan is not None and command.v > 0.0:
+            p = self.params
+            pts = unmapped_points(scan.points_in_base(), pose, self._grid, p.ignore_mapped_within)
+            n = count_points_ahead(pts, self.half_length + p.stop_distance, self.half_width + p.stop_margin)
+            if n > p.stop_points:
+                return self._obstacle_stop(n, ev)
+        return self._output(command, "active", "", ev)
 
     def _obstacle_stop(self, n: int, ev: EventBuffer) -> ControlOutput:
         ev.add("obstacle_stop", f"{n} scan points in the box ahead", "warning", points=n)

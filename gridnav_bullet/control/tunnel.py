@@ -33,7 +33,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ..geometry import Pose2, transform_points
+from ..geometry import Pose2
 from ..grid import OccupancyGrid
 from ..interfaces import (
     Command,
@@ -54,6 +54,7 @@ from .common import (
     heading_error,
     inside_tunnel,
     tunnel_circles,
+    unmapped_points,
 )
 
 State = Literal["idle", "start", "twist", "forward", "lost", "halted"]
@@ -77,7 +78,8 @@ class TunnelParams:
     obstacle_checks: N_c; the check looks at the N_c newest scans (one check per scan; the paper's loop
       re-reads the sensor N_c times per iteration).
     forward_stop_distance (m), forward_stop_margin (m): an additional check (0 = off) of the box ahead,
-      forward_stop_distance long and the robot's half width + margin to each side, with the same N_s.
+      reaching forward_stop_distance beyond the robot's front face and the robot's half width + margin to
+      each side, with the same N_s.
     ignore_mapped_within (m, 0 = off, the paper's): scan points (placed with the estimate) closer than this
       to an occupied cell of the follow() grid are known walls, not counted: only new obstacles stop.
     max_tunnel_exits: per segment; one more -> "stuck". max_twist_retries: twists longer than
@@ -163,7 +165,7 @@ class TunnelController:
         self.params = params
         self.max_speed = ctx.robot.max_speed
         self.max_omega = ctx.robot.max_omega
-        self.half_width = ctx.robot.half_extent[1]
+        self.half_length, self.half_width = ctx.robot.half_extent
         self.replans = RetryCounter("replans", params.max_replans)
         self.exits = RetryCounter("tunnel_exits", params.max_tunnel_exits)
         self.twist_retries = RetryCounter("twist_retries", params.max_twist_retries)
@@ -403,24 +405,19 @@ class TunnelController:
         p = self.params
         best = 0
         for pts_all, pose in self._scans:  # at most N_c scans (1 by default); each count is vectorized
-            pts = self._unmapped(pts_all, pose)
+            pts = unmapped_points(pts_all, pose, self._grid, p.ignore_mapped_within)
             n = count_points_within(pts, seg.radius)
             if p.forward_stop_distance > 0.0:
                 n = max(
                     n,
-                    count_points_ahead(pts, p.forward_stop_distance, self.half_width + p.forward_stop_margin),
+                    count_points_ahead(
+                        pts,
+                        self.half_length + p.forward_stop_distance,
+                        self.half_width + p.forward_stop_margin,
+                    ),
                 )
             best = max(best, n)
         return best
-
-    def _unmapped(self, points: np.ndarray, pose: Pose2) -> np.ndarray:
-        """The scan points (K, 2), base_link, that are not known walls (all of them unless
-        ignore_mapped_within > 0): placed in the map with ``pose``, farther than that from occupied cells."""
-        tol = self.params.ignore_mapped_within
-        if tol <= 0.0 or self._grid is None or points.size == 0:
-            return points
-        in_map = transform_points(pose.as_array()[None, :], points)[0]
-        return points[self._grid.clearance_at(in_map) > tol]
 
     def _obstacle_stop(self, count: int, ev: EventBuffer) -> ControlOutput:
         seg = self._segment
