@@ -5,7 +5,11 @@ the same process: a Python loop over particles, each scored with numpy over its 
 OccupancyGrid.world_to_cell, and filterpy's loop-based systematic_resample. Budgets (issue 6): at most
 1.0 ms for 1000 x 140 and 5.0 ms for 5000 x 140 on the project's 2-core machine.
 
-Run:  /work/venv/bin/python benchmarks/bench_localization.py [--repeats 200] [--naive-repeats 5]
+With --accuracy it also measures what the tests bound (scenes of tests/test_particle_filter_scenes.py,
+no physics): the tracking error along the test route and the scans needed to recover a teleported robot,
+over several seeds, as Markdown tables for docs/localization.md.
+
+Run:  /work/venv/bin/python benchmarks/bench_localization.py [--repeats 200] [--naive-repeats 5] [--accuracy]
 """
 
 from __future__ import annotations
@@ -20,7 +24,11 @@ from pathlib import Path
 import filterpy.monte_carlo as fmc
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout, not installed
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))  # run from a checkout, not installed
+sys.path.insert(0, str(REPO / "tests"))
+
+from test_particle_filter_scenes import ROUTE, drifting_odometry, drive, errors, lidar, room  # noqa: E402
 
 from gridnav_bullet.geometry import Pose2  # noqa: E402
 from gridnav_bullet.grid import OccupancyGrid, rasterize_rects  # noqa: E402
@@ -104,10 +112,72 @@ def time_naive(n: int, pose: Pose2, grid: OccupancyGrid, scan: Scan, repeats: in
     return out
 
 
+def tracking_row(model: str, seed: int, particles: int = 500) -> tuple[float, float, float, float]:
+    """The test route with drifting odometry, the start told 0.25 m / 0.1 rad off. Returns, over the
+    steps after the first 3 s: max and mean position error (m), max heading error (deg), and the
+    odometry-only final error (m)."""
+    grid, truth = room(), drive(ROUTE)
+    rng = np.random.default_rng(seed)
+    odom = drifting_odometry(truth, rng)
+    pf = make_particle_filter(
+        {"model": model, "particles": particles}, ComponentContext(rng=np.random.default_rng(seed + 1))
+    )
+    pf.reset(truth[0].compose(Pose2(0.2, -0.15, 0.1)), grid)
+    err = []
+    for k, (pose, o) in enumerate(zip(truth, odom, strict=True)):
+        pf.predict(o)
+        if k % 2 == 0:
+            pf.correct(lidar(grid, pose, o.stamp, rng))
+        err.append(errors(pf.estimate().pose, pose))
+    e = np.array(err)[60:]
+    odom_final = truth[0].compose(odom[-1].pose).distance_to(truth[-1])
+    return float(e[:, 0].max()), float(e[:, 0].mean()), math.degrees(float(e[:, 1].max())), odom_final
+
+
+def teleport_row(model: str, seed: int, particles: int = 1000, scans: int = 80) -> tuple[int | None, float]:
+    """20 scans at a, then scans from b with odometry standing still. Returns the scans after the jump
+    until the filter is not lost and within 0.15 m of b (None: not within ``scans``), and the final error."""
+    grid = room()
+    a, b = Pose2(1.0, 1.0, 0.0), Pose2(4.0, 3.3, 2.0)
+    rng = np.random.default_rng(seed)
+    pf = make_particle_filter(
+        {"model": model, "particles": particles}, ComponentContext(rng=np.random.default_rng(seed + 1))
+    )
+    pf.reset(Pose2(1.2, 0.8, 0.1), grid)
+    odom = Odometry(0.0, Pose2(0.0, 0.0, 0.0), 0.0, 0.0)
+    recovered = None
+    for k in range(20 + scans):
+        pf.predict(odom)
+        pf.correct(lidar(grid, a if k < 20 else b, 0.1 * k, rng))
+        e = pf.estimate()
+        if k >= 20 and recovered is None and not e.lost and e.pose.distance_to(b) < 0.15:
+            recovered = k - 20
+    return recovered, pf.estimate().pose.distance_to(b)
+
+
+def accuracy(seeds: range) -> None:
+    print(
+        "\n| model | seed | max pos. error (m) | mean pos. error (m) | max heading error (deg) | odometry only (m) |"
+    )
+    print("|---|---|---|---|---|---|")
+    for model in ("paper", "likelihood_field"):
+        for seed in seeds:
+            mx, mean, head, odo = tracking_row(model, seed)
+            print(f"| {model} | {seed} | {mx:.3f} | {mean:.3f} | {head:.2f} | {odo:.2f} |")
+    print("\n| model | seed | scans to recover | final error (m) |")
+    print("|---|---|---|---|")
+    for model in ("paper", "likelihood_field"):
+        for seed in seeds:
+            rec, final = teleport_row(model, seed)
+            print(f"| {model} | {seed} | {'not within 80' if rec is None else rec} | {final:.3f} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=200)
     parser.add_argument("--naive-repeats", type=int, default=5)
+    parser.add_argument("--accuracy", action="store_true", help="also measure tracking and recovery")
+    parser.add_argument("--seeds", type=int, default=4)
     args = parser.parse_args()
     grid, pose, scan = scene()
     print(f"map {grid.width} x {grid.height} cells at {grid.resolution} m; B = {int(scan.valid.sum())} beams")
@@ -129,6 +199,8 @@ def main() -> None:
     print(
         "ratio = naive per-particle loop (paper weight, filterpy resampling) / vectorized median, same process"
     )
+    if args.accuracy:
+        accuracy(range(args.seeds))
 
 
 if __name__ == "__main__":
