@@ -118,7 +118,8 @@ class Path:
     """A planned path from the start (nodes[0]) to the goal region (nodes[-1]).
 
     length: sum of segment lengths (m, eq. 5). precision: the search's P (the path was searched with
-    clearance P * R). clearance_radius: P * R (m). expansions, plan_time (s of CPU, informative only).
+    clearance P * R). clearance_radius: the smallest clearance (m) the planner guarantees along the path's
+    segments (node clearances may be larger: see info). expansions, plan_time (s of CPU, informative only).
     """
 
     nodes: tuple[PathNode, ...]

@@ -45,10 +45,17 @@ STACKS: dict[str, dict[str, Any]] = {
     },
     "paper": {
         "refiner": {"type": "hopfield"},
-        "planner": {"type": "lattice"},
+        "planner": {"type": "lattice", "start_tolerance": 0.2},
         # the safety layer we add to the paper's all-round check at P*R (docs/architecture.md): stop for
-        # points in a box 0.45 m ahead of the front face, and only for points not already in the map
-        "controller": {"type": "tunnel", "forward_stop_distance": 0.45, "ignore_mapped_within": 0.15},
+        # points in a box 0.45 m ahead of the front face or within 0.5 m of the centre, and only for points
+        # that are not already in the map (0.15 m plus twice the estimate's position std)
+        "controller": {
+            "type": "tunnel",
+            "forward_stop_distance": 0.45,
+            "min_stop_radius": 0.45,
+            "ignore_mapped_within": 0.15,
+            "ignore_std_factor": 2.0,
+        },
     },
 }
 
@@ -474,7 +481,12 @@ def build_scene(
     set_keys = []
     for key, value in items:
         kind, _, rest = key.partition(".")
-        if kind in KINDS and rest == "type" and isinstance(doc.get(kind), dict) and doc[kind].get("type") != value:
+        if (
+            kind in KINDS
+            and rest == "type"
+            and isinstance(doc.get(kind), dict)
+            and doc[kind].get("type") != value
+        ):
             doc[kind] = {}  # another component type: the old type's parameters mean nothing to it
         _apply_override(doc, key, value)
         set_keys.append(key)

@@ -82,6 +82,11 @@ class TunnelParams:
       each side, with the same N_s.
     ignore_mapped_within (m, 0 = off, the paper's): scan points (placed with the estimate) closer than this
       to an occupied cell of the follow() grid are known walls, not counted: only new obstacles stop.
+      ignore_std_factor widens that tolerance by this many times the estimate's position std (m): a wall
+      seen through a poor estimate lands off the wall by about that much.
+    min_stop_radius (m, 0 = off, the paper's): the all-round check uses max(P_n * R, min_stop_radius), so a
+      small P never lets an obstacle come closer than the body can turn away from (the paper's 0.5 R = 0.25 m
+      is the robot's half width: the obstacle would touch the body before it counts).
     max_tunnel_exits: per segment; one more -> "stuck". max_twist_retries: twists longer than
       twist_timeout (s) per segment; one more -> "stuck". max_replans: obstacle stops over the controller's
       life (across follow() calls); one more -> "stuck". max_lost_time: how long (s) to wait for a lost
@@ -105,6 +110,8 @@ class TunnelParams:
     forward_stop_distance: float = 0.0
     forward_stop_margin: float = 0.05
     ignore_mapped_within: float = 0.0
+    ignore_std_factor: float = 0.0
+    min_stop_radius: float = 0.0
     max_tunnel_exits: int = 10
     twist_timeout: float = 10.0
     max_twist_retries: int = 2
@@ -139,6 +146,8 @@ class TunnelParams:
         require(self.forward_stop_distance >= 0.0, "forward_stop_distance", "must be >= 0 (m)")
         require(self.forward_stop_margin >= 0.0, "forward_stop_margin", "must be >= 0 (m)")
         require(self.ignore_mapped_within >= 0.0, "ignore_mapped_within", "must be >= 0 (m)")
+        require(self.ignore_std_factor >= 0.0, "ignore_std_factor", "must be >= 0")
+        require(self.min_stop_radius >= 0.0, "min_stop_radius", "must be >= 0 (m)")
         require(self.max_tunnel_exits >= 0, "max_tunnel_exits", "must be >= 0")
         require(self.twist_timeout > 0.0, "twist_timeout", "must be positive (s)")
         require(self.max_twist_retries >= 0, "max_twist_retries", "must be >= 0")
@@ -175,7 +184,7 @@ class TunnelController:
         self._segment: _Segment | None = None
         self._grid: OccupancyGrid | None = None
         # the N_c newest scans: (K, 2) end points in base_link and the estimate they were seen from
-        self._scans: deque[tuple[np.ndarray, Pose2]] = deque(maxlen=params.obstacle_checks)
+        self._scans: deque[tuple[np.ndarray, Pose2, float]] = deque(maxlen=params.obstacle_checks)
         self._since = 0.0  # s: when the current twist / forward motion / loss began
         self._twist_dir = 0.0  # +1 CCW, -1 CW
         self._twist_slow = False
@@ -214,7 +223,7 @@ class TunnelController:
         if self._state == "halted":
             return self._output(Command.stop(), ev, *self._halted)
         if scan is not None:
-            self._scans.append((scan.points_in_base(), estimate.pose))
+            self._scans.append((scan.points_in_base(), estimate.pose, estimate.position_std))
         if estimate.lost or self._state == "lost":
             out = self._handle_lost(estimate, t, ev)
             if out is not None:
@@ -404,9 +413,10 @@ class TunnelController:
         assert seg is not None
         p = self.params
         best = 0
-        for pts_all, pose in self._scans:  # at most N_c scans (1 by default); each count is vectorized
-            pts = unmapped_points(pts_all, pose, self._grid, p.ignore_mapped_within)
-            n = count_points_within(pts, seg.radius)
+        for pts_all, pose, std in self._scans:  # at most N_c scans (1 by default); each count is vectorized
+            tol = p.ignore_mapped_within + p.ignore_std_factor * std if p.ignore_mapped_within > 0 else 0.0
+            pts = unmapped_points(pts_all, pose, self._grid, tol)
+            n = count_points_within(pts, max(seg.radius, p.min_stop_radius))
             if p.forward_stop_distance > 0.0:
                 n = max(
                     n,
