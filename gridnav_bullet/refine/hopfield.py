@@ -304,17 +304,23 @@ def speckles(occupied: np.ndarray, max_cells: int, isolation_cells: int = 0) -> 
     sizes = np.bincount(labels.ravel())
     small = sizes <= max_cells
     small[0] = False
-    if isolation_cells > 0 and small.any():
-        r = max(isolation_cells, max_cells - 1)
-        rows, cols = np.nonzero(small[labels])
-        integral = np.zeros((occupied.shape[0] + 1, occupied.shape[1] + 1), dtype=np.int32)
-        integral[1:, 1:] = occupied.cumsum(axis=0, dtype=np.int32).cumsum(axis=1, dtype=np.int32)
-        r0, r1 = np.clip(rows - r, 0, None), np.minimum(rows + r + 1, occupied.shape[0])
-        c0, c1 = np.clip(cols - r, 0, None), np.minimum(cols + r + 1, occupied.shape[1])
-        count = integral[r1, c1] - integral[r0, c1] - integral[r1, c0] + integral[r0, c0]
-        own = labels[rows, cols]
-        small[own[count > sizes[own]]] = False
-    return small[labels]
+    if isolation_cells <= 0 or not small.any():
+        return small[labels]
+    r = max(isolation_cells, max_cells - 1)
+    rows, cols = np.nonzero(small[labels])
+    integral = np.zeros((occupied.shape[0] + 1, occupied.shape[1] + 1), dtype=np.int32)
+    np.cumsum(occupied, axis=0, dtype=np.int32, out=integral[1:, 1:])
+    np.cumsum(integral[1:, 1:], axis=1, out=integral[1:, 1:])
+    r0, r1 = np.clip(rows - r, 0, None), np.minimum(rows + r + 1, occupied.shape[0])
+    c0, c1 = np.clip(cols - r, 0, None), np.minimum(cols + r + 1, occupied.shape[1])
+    count = integral[r1, c1] - integral[r0, c1] - integral[r1, c0] + integral[r0, c0]
+    own = labels[rows, cols]
+    crowded = np.zeros_like(small)
+    crowded[own[count > sizes[own]]] = True
+    keep = ~crowded[own]
+    out = np.zeros_like(occupied)
+    out[rows[keep], cols[keep]] = True
+    return out
 
 
 def small_free_components(occupied: np.ndarray, below_cells: float) -> np.ndarray:
@@ -324,7 +330,7 @@ def small_free_components(occupied: np.ndarray, below_cells: float) -> np.ndarra
     labels, _ = ndimage.label(~occupied, structure=_FOUR)
     small = np.bincount(labels.ravel()) < below_cells
     small[0] = False
-    return small[labels]
+    return small[labels] if small.any() else np.zeros_like(occupied)
 
 
 # ----------------------------------------------------------------------------------------------------------
