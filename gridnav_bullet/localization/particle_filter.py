@@ -10,7 +10,8 @@ One step, all particles at once:
 3. monitor -- augmented MCL's short- and long-term averages (w_fast, w_slow) of the per-beam scan
    likelihood, and the best particle's mean end-point distance (m): above ``lost_distance`` the filter
    reports itself lost.
-4. resample -- when N_eff < resample_threshold * N, with a small Gaussian roughening of the copies.
+4. resample -- when N_eff < resample_threshold * N, with a small Gaussian roughening of the copies when
+   the robot did not move since the previous resampling.
 5. inject -- the monitor sets how many particles the NEXT correction replaces by poses uniform over free
    space: max(0, 1 - w_fast / w_slow) of the set (at least ``lost_injection`` while lost, at most
    ``max_injection``). Injecting just before weighting means a random particle is scored by a scan before
@@ -59,7 +60,8 @@ class ParticleFilterParams:
     max_distance: distances are capped here; also the distance of an end point off the map (m).
     occupied_weight: the factor applied to particles whose centre cell is occupied or off the map.
     resampler, resample_threshold (fraction of N for N_eff). roughening: std of the Gaussian jitter added
-    to resampled particles (m, m, rad) so that a robot standing still keeps a diverse set. alpha_slow, alpha_fast: the averaging rates of
+    to resampled particles when they did not move since the previous resampling (m, m, rad), so that a
+    robot standing still keeps a diverse set. alpha_slow, alpha_fast: the averaging rates of
     w_slow and w_fast per scan (0 < alpha_slow < alpha_fast <= 1). lost_distance: the best particle's mean
     end-point distance above which the filter is lost (m). lost_injection, max_injection: bounds on the
     fraction of particles injected per correction.
@@ -212,6 +214,7 @@ class ParticleFilter:
         self._particles = np.zeros((0, 3))
         self._weights = np.zeros(0)
         self._last_odom: Pose2 | None = None
+        self._moved = False  # motion was applied since the last resampling
         self._stamp = 0.0
         self._health = FilterHealth()
         self._model: SensorModel | None = None
@@ -232,6 +235,7 @@ class ParticleFilter:
         self._particles[:, 2] = wrap_angle(self._particles[:, 2])
         self._weights = np.full(n, 1.0 / n)
         self._last_odom = None
+        self._moved = False
         self._stamp = stamp
         self._health = FilterHealth()
 
@@ -244,6 +248,7 @@ class ParticleFilter:
                 self._particles = sample_motion_model_odometry(
                     self._particles, delta, self.params.motion, self._rng
                 )
+                self._moved = True
         self._last_odom = odom.pose
         self._stamp = odom.stamp
 
@@ -372,7 +377,12 @@ class ParticleFilter:
         return float(prior @ np.exp(log_per_beam)) / total if total > 0 else 0.0
 
     def _roughen(self, particles: np.ndarray) -> np.ndarray:
-        """Resampled copies with Gaussian jitter (std ``roughening``), headings wrapped. Draws 3 * len normals."""
+        """Resampled copies with Gaussian jitter (std ``roughening``), headings wrapped, drawing 3 * len
+        normals -- only when the particles have not moved since the last resampling: motion noise already
+        spreads the copies of a moving robot."""
+        if self._moved:
+            self._moved = False
+            return particles
         out = particles + self._rng.standard_normal(particles.shape) * np.asarray(self.params.roughening)
         out[:, 2] = wrap_angle(out[:, 2])
         return out
