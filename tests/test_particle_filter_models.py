@@ -109,6 +109,25 @@ def test_vectorized_end_point_lookup_matches_the_naive_loop() -> None:
     assert np.all(np.abs(got - expected)[mismatch] <= grid.resolution + 1e-6)
 
 
+def test_unclipped_fast_path_equals_the_clipped_path() -> None:
+    grid = room()
+    field = capped_distance_field(grid, 1.0)
+    rng = np.random.default_rng(12)
+    on_map = np.column_stack(
+        [rng.uniform(0.5, 7.5, 300), rng.uniform(0.5, 5.5, 300), rng.uniform(-4, 4, 300)]
+    )
+    points = rng.uniform(-7, 7, (90, 2)).astype(np.float32)
+    fast = field.at_end_points(on_map, points)  # every particle on the map: no clipping
+    margin = field.margin
+    with_stray = np.vstack([on_map, [[-50.0, 3.0, 0.0]]])  # one far off the map forces the clipped path
+    clipped = field.at_end_points(with_stray, points)
+    assert field.margin == margin and margin * grid.resolution >= np.hypot(*points.T).max()
+    np.testing.assert_array_equal(fast, clipped[:-1])
+    assert np.all(clipped[-1] == 1.0)
+    oracle = naive_distances(grid, 1.0, on_map[:20], points.astype(float))
+    assert np.mean(~np.isclose(fast[:20], oracle, atol=1e-6)) < 1e-3  # float32 rounding at cell edges
+
+
 @pytest.mark.parametrize("true_pose", [Pose2(1.0, 1.0, 0.0), Pose2(4.0, 3.3, 2.0), Pose2(6.5, 2.2, -1.0)])
 def test_paper_weight_ranks_the_true_pose_above_shifted_and_rotated_ones(true_pose: Pose2) -> None:
     grid = room()

@@ -39,20 +39,32 @@ class EndPointField:
 
     values: (H, W) per cell of ``grid``; outside: the value for points off the map. Cells are indexed as
     in :mod:`gridnav_bullet.grid` (row 0 at the bottom).
+
+    The table is stored with a border of ``outside`` cells around the map, at least one cell and widened
+    (once, lazily) to the reach of the scans it is asked about. While every particle is on the map, its
+    end points then land inside the padded table and the lookup skips clipping; otherwise coordinates
+    are clipped onto the border. Both paths give the same values.
     """
 
     def __init__(self, grid: OccupancyGrid, values: np.ndarray, outside: float) -> None:
-        h, w = grid.shape
-        padded = np.full((h + 2, w + 2), outside, dtype=np.float32)
-        padded[1:-1, 1:-1] = values
-        self.flat: np.ndarray = padded.ravel()
-        self.padded_width = w + 2
-        #: float32 represents every flat index exactly (integers below 2^24)
-        self.exact_float32 = self.flat.size < 2**24
-        self._max_col = float(w + 1)
-        self._max_row = float(h + 1)
+        self._values = np.asarray(values, dtype=np.float32)
+        self._outside = outside
         self._inv_res = 1.0 / grid.resolution
         self._origin = grid.origin
+        self._pad(1)
+
+    def _pad(self, margin: int) -> None:
+        """(Re)build the flat table with ``margin`` border cells on every side."""
+        h, w = self._values.shape
+        padded = np.full((h + 2 * margin, w + 2 * margin), self._outside, dtype=np.float32)
+        padded[margin : margin + h, margin : margin + w] = self._values
+        self.flat: np.ndarray = padded.ravel()
+        self.margin = margin
+        self.padded_width = w + 2 * margin
+        #: float32 represents every flat index exactly (integers below 2^24)
+        self.exact_float32 = self.flat.size < 2**24
+        self._max_col = float(w + 2 * margin - 1)
+        self._max_row = float(h + 2 * margin - 1)
 
     def at_end_points(self, poses: np.ndarray, points: np.ndarray) -> np.ndarray:
         """Table values at the end points of every particle.
@@ -62,11 +74,16 @@ class EndPointField:
         """
         n, k = poses.shape[0], points.shape[0]
         s = self._inv_res
+        reach = float(np.sqrt((points.astype(np.float64) ** 2).sum(axis=1).max())) * s if k else 0.0
+        if reach + 2.0 > self.margin:
+            self._pad(int(math.ceil(reach)) + 2)
         cos, sin = np.cos(poses[:, 2]) * s, np.sin(poses[:, 2]) * s
-        # padded cell coordinates: col = (x - x0) / res + 1, row = (y - y0) / res + 1
+        # padded cell coordinates of the particles: col = (x - x0) / res + margin, row likewise
+        col0 = (poses[:, 0] - self._origin[0]) * s + self.margin
+        row0 = (poses[:, 1] - self._origin[1]) * s + self.margin
         coef = np.empty((2, n, 3), dtype=np.float32)
-        coef[0, :, 0], coef[0, :, 1], coef[0, :, 2] = cos, -sin, (poses[:, 0] - self._origin[0]) * s + 1.0
-        coef[1, :, 0], coef[1, :, 1], coef[1, :, 2] = sin, cos, (poses[:, 1] - self._origin[1]) * s + 1.0
+        coef[0, :, 0], coef[0, :, 1], coef[0, :, 2] = cos, -sin, col0
+        coef[1, :, 0], coef[1, :, 1], coef[1, :, 2] = sin, cos, row0
         homogeneous = np.empty((3, k), dtype=np.float32)
         homogeneous[0], homogeneous[1], homogeneous[2] = points[:, 0], points[:, 1], 1.0
         # (2N, K): cols then rows, in cells. An sgemm per block of rows: OpenBLAS runs a product below
@@ -77,29 +94,38 @@ class EndPointField:
         flat_coef = coef.reshape(2 * n, 3)
         for i in range(0, 2 * n, rows):
             np.matmul(flat_coef[i : i + rows], homogeneous, out=cells[i : i + rows])
-        return self._gather(cells[:n], cells[n:])
+        # one cell of slack for float32 rounding of the product
+        inside = (
+            n > 0
+            and col0.min() - reach >= 1.0
+            and row0.min() - reach >= 1.0
+            and col0.max() + reach <= self._max_col - 1.0
+            and row0.max() + reach <= self._max_row - 1.0
+        )
+        return self._gather(cells[:n], cells[n:], clip=not inside)
 
     def at_points(self, xy: np.ndarray) -> np.ndarray:
         """Table values at map points xy (M, 2). Returns (M,) float32."""
         xy = np.asarray(xy, dtype=float).reshape(-1, 2)
         # float64 here (few points): the cell agrees exactly with OccupancyGrid.world_to_cell
-        col = (xy[:, 0] - self._origin[0]) * self._inv_res + 1.0
-        row = (xy[:, 1] - self._origin[1]) * self._inv_res + 1.0
-        return self._gather(col, row)
+        col = (xy[:, 0] - self._origin[0]) * self._inv_res + self.margin
+        row = (xy[:, 1] - self._origin[1]) * self._inv_res + self.margin
+        return self._gather(col, row, clip=True)
 
-    def _gather(self, col: np.ndarray, row: np.ndarray) -> np.ndarray:
-        """Look up padded float cell coordinates (modified in place). Anything below 0 or beyond the last
-        column/row clips onto the border, which holds ``outside``.
+    def _gather(self, col: np.ndarray, row: np.ndarray, *, clip: bool) -> np.ndarray:
+        """Look up padded float cell coordinates (modified in place). With ``clip``, anything below 0 or
+        beyond the last column/row clips onto the border, which holds ``outside``.
 
         The flat index floor(row) * width + floor(col) is formed in the coordinates' own float type and
         converted to an integer once (float32 -> int64 conversion is the slowest pass, so it is done on one
-        array, not two). It is exact while the padded table has fewer than 2^24 cells, which the
-        constructor checks for float32 input via :attr:`exact_float32`.
+        array, not two). It is exact while the padded table has fewer than 2^24 cells (:attr:`exact_float32`);
+        larger tables are indexed in float64.
         """
         if col.dtype == np.float32 and not self.exact_float32:
             col, row = col.astype(np.float64), row.astype(np.float64)
-        np.clip(col, 0.0, self._max_col, out=col)
-        np.clip(row, 0.0, self._max_row, out=row)
+        if clip:
+            np.clip(col, 0.0, self._max_col, out=col)
+            np.clip(row, 0.0, self._max_row, out=row)
         np.floor(col, out=col)
         np.floor(row, out=row)
         row *= self.padded_width
