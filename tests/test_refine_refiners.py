@@ -100,7 +100,7 @@ def test_literal_mode_is_the_block_patterns_alone():
 
 def test_disabling_the_cleaning_steps_leaves_hopfield_or_threshold():
     grid = room()
-    r = HopfieldRefiner(HopfieldParams(speckle_area=0.0, hole_area=0.0)).refine_detailed(grid)
+    r = HopfieldRefiner(HopfieldParams(speckle_area=0.0, hole_area=0.0, gap_width=0.0)).refine_detailed(grid)
     assert not r.removed.any() and not r.filled.any()
     assert np.array_equal(r.refined, r.hopfield | r.thresholded)
 
@@ -113,6 +113,7 @@ def test_disabling_the_cleaning_steps_leaves_hopfield_or_threshold():
         ("hopfield", {"threshold": 1.5}, "threshold"),
         ("hopfield", {"speckle_area": -1.0}, "speckle_area"),
         ("hopfield", {"hole_area": -0.1}, "hole_area"),
+        ("hopfield", {"gap_width": -0.1}, "gap_width"),
         ("hopfield", {"speckle_isolation": -0.1}, "speckle_isolation"),
         ("hopfield", {"mode": "fast"}, "mode"),
         ("hopfield", {"block_sise": 10}, "block_sise"),

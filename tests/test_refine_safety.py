@@ -13,7 +13,7 @@ import pytest
 from conftest import shared_map_yamls
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from skimage import measure
+from skimage import measure, morphology
 
 from gridnav_bullet.grid import OccupancyGrid, load_ros_map, rasterize_rects
 from gridnav_bullet.interfaces import RobotGeometry
@@ -183,12 +183,27 @@ def test_shared_maps_keep_every_obstacle_but_isolated_speckles(path):
     # what was removed is isolated speckle cells the Hopfield map calls free, and nothing else
     assert np.array_equal(r.removed, speckle & ~r.hopfield)
     assert np.array_equal(r.thresholded & ~r.refined, r.removed)
-    # what was added is Hopfield blocks or free components too small for the robot's footprint
+    # what was added is Hopfield blocks, gaps <= 0.1 m and free components too small for the footprint
     kept = r.hopfield | (r.thresholded & ~r.removed)
+    k = int(np.floor(0.1 / grid.resolution + 1e-9)) + 1
+    free = np.pad(~kept, k, mode="edge")
+    covered = morphology.opening(free, footprint=np.ones((k, k), dtype=bool))[k:-k, k:-k].astype(bool)
+    kept |= ~kept & ~covered
     free_labels = measure.label(~kept, connectivity=1)
     free_sizes = np.bincount(free_labels.ravel())
     small_free = (free_sizes * cell_area < 0.25)[free_labels] & (free_labels > 0)
     assert np.array_equal(r.refined, kept | small_free)
+
+
+def test_holes_in_thin_walls_are_closed():
+    truth = np.zeros((40, 40), dtype=bool)
+    truth[20, 2:38] = True
+    prior = truth.copy()
+    prior[20, [8, 15, 16, 30]] = False  # one- and two-cell holes
+    grid = OccupancyGrid(prior.astype(np.float32), RES)
+    assert not np.any(truth & ~(HopfieldRefiner().refine(grid).prob > 0.5))
+    open_gaps = HopfieldRefiner(HopfieldParams(gap_width=0.0)).refine(grid).prob > 0.5
+    assert not open_gaps[20, 8] and not open_gaps[20, 30]
 
 
 def test_a_cluster_of_small_blobs_is_kept_and_a_lone_one_removed():

@@ -17,10 +17,11 @@ Method (DESIGN.md 1.1, docs/refinement.md):
    three or four occupied quadrants -> full, zero or one -> empty, two adjacent -> that half.
 5. Safety rule (mode "safe", the default): the literal result erases walls 1-3 cells thick, so the
    Hopfield map may only ADD occupied cells and may only REMOVE occupied cells that are speckles
-   (8-connected occupied components of at most ``speckle_area``). Then free 4-connected components
-   smaller than the robot's footprint are filled (the robot cannot stand in them). Hence
-   refined = (hopfield | (thresholded & ~speckles)) | small free components, a superset of every
-   thresholded obstacle larger than a speckle.
+   (8-connected occupied components of at most ``speckle_area`` with no other obstacle within the
+   robot's size). Then free gaps at most ``gap_width`` wide (holes in thin walls) and free 4-connected
+   components smaller than the robot's footprint are filled (the robot cannot stand in them). Hence
+   refined = (hopfield | (thresholded & ~speckles)) | narrow gaps | small free components, a superset
+   of every thresholded obstacle that is not an isolated speckle.
 
 Speed: the weights have rank <= 6 (rank 3 for even b: the six patterns are three +/- pairs), so a neuron's
 field is sum_mu xi_mu[k] m_mu - P x_k with the overlaps m = xi x. Neurons with the same pattern values
@@ -323,6 +324,16 @@ def speckles(occupied: np.ndarray, max_cells: int, isolation_cells: int = 0) -> 
     return out
 
 
+def narrow_gaps(occupied: np.ndarray, k: int) -> np.ndarray:
+    """(H, W) bool: free cells that no all-free k x k square covers (free gaps narrower than k cells),
+    i.e. free & ~opening(free, k x k). The map is padded by repeating its border. k <= 1: none."""
+    if k <= 1:
+        return np.zeros_like(occupied)
+    free = np.pad(~occupied, k, mode="edge")
+    covered = ndimage.binary_opening(free, structure=np.ones((k, k), dtype=bool))[k:-k, k:-k]
+    return ~occupied & ~covered
+
+
 def small_free_components(occupied: np.ndarray, below_cells: float) -> np.ndarray:
     """(H, W) bool: the cells of 4-connected free components with fewer than ``below_cells`` cells."""
     if below_cells <= 1:
@@ -352,6 +363,9 @@ class HopfieldParams:
       (a square of this half-side); None = the robot's size 2 * max(half_extent): a small blob closer
       than that to another obstacle is part of a structure the robot could not pass through anyway
       (table legs, a railing) and is kept. 0 = size alone decides.
+    gap_width: m; free cells in gaps at most this wide are filled (the free cells that no free square of
+      floor(gap_width / resolution) + 1 cells covers: a hole in a thin wall). Default 0.1 m = 2 cells at
+      0.05 m; 0 = never.
     hole_area: m^2; free 4-connected components smaller than this are filled; None = the robot's
       footprint area 4 * half_extent[0] * half_extent[1] (the robot cannot stand in them); 0 = never.
     """
@@ -361,6 +375,7 @@ class HopfieldParams:
     mode: Literal["safe", "literal"] = "safe"
     speckle_area: float = 0.01
     speckle_isolation: float | None = None
+    gap_width: float = 0.1
     hole_area: float | None = None
 
     def __post_init__(self) -> None:
@@ -376,6 +391,7 @@ class HopfieldParams:
             "speckle_isolation",
             f"must be >= 0 (m) or null, got {self.speckle_isolation}",
         )
+        require(self.gap_width >= 0.0, "gap_width", f"must be >= 0 (m), got {self.gap_width}")
         require(
             self.hole_area is None or self.hole_area >= 0.0,
             "hole_area",
@@ -388,7 +404,8 @@ class HopfieldResult:
     """Every stage of one refinement, (H, W) bool each (True = occupied) on the input grid's cells.
 
     thresholded: p >= threshold. hopfield: the block patterns (the literal paper result). removed: speckle
-    cells taken out. filled: cells added by the small-free-component rule. refined: the output.
+    cells taken out. filled: cells added by the narrow-gap and small-free-component rules. refined: the
+    output.
     block_size: b used (cells). sweeps: asynchronous sweeps of the slowest block (incl. the final one)."""
 
     thresholded: np.ndarray
@@ -447,8 +464,10 @@ class HopfieldRefiner:
         hole_area = self.params.hole_area
         if hole_area is None:
             hole_area = 4.0 * self.robot.half_extent[0] * self.robot.half_extent[1]
+        kept |= narrow_gaps(kept, int(math.floor(self.params.gap_width / grid.resolution + 1e-9)) + 1)
         filled = small_free_components(kept, hole_area / cell_area - 1e-9) if hole_area > 0 else none
-        return HopfieldResult(occ, hop, removed, filled & ~occ, kept | filled, b, sweeps)
+        refined = kept | filled
+        return HopfieldResult(occ, hop, removed, refined & ~occ & ~hop, refined, b, sweeps)
 
 
 def run_form(occupied: np.ndarray, table: RunTable) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
