@@ -132,7 +132,7 @@ FAST: tuple[Matrix, ...] = (
 )
 
 #: Everything: the paper's scenes, the real-map scene (needs ../shared), four generated offices; both stacks;
-#: five localizers; three seeds (360 runs: hours on 2 cores; use ``gridnav sweep`` for statistics).
+#: five localizers; three seeds (240 runs: hours on 2 cores; use ``gridnav sweep`` for statistics).
 FULL: tuple[Matrix, ...] = (
     Matrix(
         ("scene1", "scene2", "scene3", "house", "office:1", "office:2", "office:3", "office:4"),
