@@ -8,6 +8,8 @@ import math
 import numpy as np
 import pytest
 from test_particle_filter_scenes import (
+    RESOLUTION,
+    ROOM_RECTS,
     ROUTE,
     drifting_odometry,
     drive,
@@ -19,6 +21,7 @@ from test_particle_filter_scenes import (
 from gridnav_bullet import registry
 from gridnav_bullet.errors import BadInput
 from gridnav_bullet.geometry import Pose2
+from gridnav_bullet.grid import OccupancyGrid, rasterize_rects
 from gridnav_bullet.interfaces import ComponentContext, Localizer, Odometry, ParticleSource
 from gridnav_bullet.localization.particle_filter import ParticleFilter, make_particle_filter
 
@@ -33,10 +36,14 @@ def make(seed: int, **params: object) -> ParticleFilter:
     return pf
 
 
-def run_route(pf: ParticleFilter, seed: int, start_error: Pose2) -> np.ndarray:
+def run_route(
+    pf: ParticleFilter, seed: int, start_error: Pose2, world: OccupancyGrid | None = None
+) -> np.ndarray:
     """Drive ROUTE with drifting odometry, the filter told a start off by start_error (in the start's
-    frame); returns (T, 3) [position error (m), heading error (rad), lost]."""
+    frame) and given room() as its map; the scans see ``world`` (default: the same room). Returns (T, 3)
+    [position error (m), heading error (rad), lost]."""
     grid, truth = room(), drive(ROUTE)
+    world = world if world is not None else grid
     rng = np.random.default_rng(seed)
     odom = drifting_odometry(truth, rng)
     pf.reset(truth[0].compose(start_error), grid)
@@ -44,7 +51,7 @@ def run_route(pf: ParticleFilter, seed: int, start_error: Pose2) -> np.ndarray:
     for k, (pose, o) in enumerate(zip(truth, odom, strict=True)):
         pf.predict(o)
         if k % 2 == 0:
-            pf.correct(lidar(grid, pose, o.stamp, rng))
+            pf.correct(lidar(world, pose, o.stamp, rng))
         e = pf.estimate()
         out.append([*errors(e.pose, pose), float(e.lost)])
     return np.array(out)
@@ -61,6 +68,20 @@ def test_converges_from_the_start_spread_and_tracks_the_route(model: str) -> Non
     assert not trace[:, 2].any()
     # the odometry alone ends 0.8 m off (test_particle_filter_scenes); the filter stays within the bound
     assert trace[-1, 0] < pos_bound
+
+
+@pytest.mark.parametrize("model", ["paper", "likelihood_field"])
+def test_unmapped_obstacles_neither_lose_the_robot_nor_inject(model: str) -> None:
+    # two boxes the map does not hold, 0.4 m beside the route: up to a third of the beams hit them
+    world = rasterize_rects(
+        [*ROOM_RECTS, (3.0, 0.3, 3.5, 0.6), (0.5, 2.0, 1.0, 2.6)], RESOLUTION, (0, 0, 8, 6)
+    )
+    pf = make(7, model=model, particles=500)
+    trace = run_route(pf, seed=3, start_error=Pose2(0.0, 0.0, 0.0), world=world)
+    assert not trace[:, 2].any()
+    assert pf.health()["injected_total"] == 0
+    # measured (3 seeds): max 0.072-0.082 m (paper), 0.063-0.067 m (likelihood_field)
+    assert trace[60:, 0].max() < 0.12
 
 
 def test_static_robot_converges_and_shrinks_its_covariance() -> None:

@@ -8,13 +8,15 @@ One step, all particles at once:
    (``paper``: eq. 8 as a chamfer score; ``likelihood_field``), in log space; particles whose centre lies in
    an occupied cell or off the map are multiplied by ``occupied_weight``.
 3. monitor -- augmented MCL's short- and long-term averages (w_fast, w_slow) of the per-beam scan
-   likelihood, and the best particle's mean end-point distance (m): above ``lost_distance`` the filter
-   reports itself lost.
+   likelihood, and the best particle's MEDIAN end-point distance to the map (m): above ``lost_distance``
+   the filter reports itself lost. The median ignores up to half the beams hitting things the map does
+   not hold (the paper's new obstacle), which a mean would not.
 4. resample -- when N_eff < resample_threshold * N, with a small Gaussian roughening of the copies when
    the robot did not move since the previous resampling.
-5. inject -- the monitor sets how many particles the NEXT correction replaces by poses uniform over free
-   space: max(0, 1 - w_fast / w_slow) of the set (at least ``lost_injection`` while lost, at most
-   ``max_injection``). Injecting just before weighting means a random particle is scored by a scan before
+5. inject -- while lost, the monitor sets how many particles the NEXT correction replaces by poses uniform
+   over free space: max(0, 1 - w_fast / w_slow) of the set, at least ``lost_injection``, at most
+   ``max_injection``. Not lost, nothing is injected: a drop of w_fast alone is what an unmapped obstacle
+   does too, and eq. 8's flat weight cannot tell random particles from good ones well. Injecting just before weighting means a random particle is scored by a scan before
    it can enter an estimate.
 
 Randomness comes only from the Generator handed to the filter, drawn in an order that depends only on the
@@ -62,9 +64,9 @@ class ParticleFilterParams:
     resampler, resample_threshold (fraction of N for N_eff). roughening: std of the Gaussian jitter added
     to resampled particles when they did not move since the previous resampling (m, m, rad), so that a
     robot standing still keeps a diverse set. alpha_slow, alpha_fast: the averaging rates of
-    w_slow and w_fast per scan (0 < alpha_slow < alpha_fast <= 1). lost_distance: the best particle's mean
+    w_slow and w_fast per scan (0 < alpha_slow < alpha_fast <= 1). lost_distance: the best particle's median
     end-point distance above which the filter is lost (m). lost_injection, max_injection: bounds on the
-    fraction of particles injected per correction.
+    fraction of particles injected per correction while lost.
     """
 
     particles: int = 1000
@@ -181,12 +183,13 @@ def weighted_estimate(particles: np.ndarray, weights: np.ndarray) -> tuple[Pose2
 class FilterHealth:
     """What the filter says about itself after the last correction (for the runner's events).
 
-    lost: the best particle's mean end-point distance exceeds lost_distance. diverged: lost became true at
+    lost: the best particle's median end-point distance exceeds lost_distance. diverged: lost became true at
     the last correction. injected: random particles injected at the start of the last correction (the
     previous one decided how many); injected_total since reset; pending_injection: how many the next
     correction will inject.
     n_eff: effective sample size before resampling. resampled: the last correction resampled.
-    w_fast, w_slow: the averages of the per-beam likelihood. best_mean_distance: m (nan before any scan).
+    w_fast, w_slow: the averages of the per-beam likelihood. best_median_distance: the best particle's
+    median end-point distance to the map (m; nan before any scan).
     """
 
     lost: bool = False
@@ -198,7 +201,7 @@ class FilterHealth:
     resampled: bool = False
     w_fast: float = math.nan
     w_slow: float = math.nan
-    best_mean_distance: float = math.nan
+    best_median_distance: float = math.nan
     corrections: int = 0
 
 
@@ -270,7 +273,7 @@ class ParticleFilter:
         w_slow, w_fast = self._update_averages(quality)
         self._weights = self._posterior(prior, score.log_likelihood + self._blocked_log_factor())
         best = self._particles[int(np.argmax(self._weights))][None, :]
-        best_distance = float(self._chamfer.mean_distance(best, end_points.points)[0])
+        best_distance = float(np.median(self._distance.at_end_points(best, end_points.points)))
         lost = best_distance > p.lost_distance
         n_eff = effective_sample_size(self._weights)
         resample = n_eff < p.resample_threshold * p.particles
@@ -289,7 +292,7 @@ class ParticleFilter:
             resampled=resample,
             w_fast=w_fast,
             w_slow=w_slow,
-            best_mean_distance=best_distance,
+            best_median_distance=best_distance,
             corrections=h.corrections + 1,
         )
 
@@ -350,11 +353,11 @@ class ParticleFilter:
 
     def _injection_count(self, w_fast: float, w_slow: float, lost: bool) -> int:
         p = self.params
-        fraction = max(0.0, 1.0 - w_fast / w_slow) if w_slow > 0 else 0.0
-        if lost:
-            fraction = max(fraction, p.lost_injection)
-        fraction = min(fraction, p.max_injection)
-        return int(round(fraction * p.particles)) if self._free_cells.size else 0
+        if not lost or self._free_cells.size == 0:
+            return 0  # a drop of w_fast alone (an unmapped obstacle, a person) injects nothing
+        ratio = max(0.0, 1.0 - w_fast / w_slow) if w_slow > 0 else 0.0
+        fraction = min(max(ratio, p.lost_injection), p.max_injection)
+        return int(round(fraction * p.particles))
 
     def _inject(self, count: int) -> int:
         """Replace ``count`` particles by random free poses: resample N - count from the weights and append
