@@ -324,14 +324,33 @@ def speckles(occupied: np.ndarray, max_cells: int, isolation_cells: int = 0) -> 
     return out
 
 
+def _square_erode(mask: np.ndarray, k: int) -> np.ndarray:
+    """(H - k + 1, W - k + 1) bool: True where the k x k square with that lower-left cell is all True
+    (separable: an AND of k shifted rows, then of k shifted columns)."""
+    h, w = mask.shape
+    rows = mask[: h - k + 1].copy()
+    for d in range(1, k):
+        rows &= mask[d : h - k + 1 + d]
+    out = rows[:, : w - k + 1].copy()
+    for d in range(1, k):
+        out &= rows[:, d : w - k + 1 + d]
+    return out
+
+
 def narrow_gaps(occupied: np.ndarray, k: int) -> np.ndarray:
     """(H, W) bool: free cells that no all-free k x k square covers (free gaps narrower than k cells),
     i.e. free & ~opening(free, k x k). The map is padded by repeating its border. k <= 1: none."""
     if k <= 1:
         return np.zeros_like(occupied)
-    free = np.pad(~occupied, k, mode="edge")
-    covered = ndimage.binary_opening(free, structure=np.ones((k, k), dtype=bool))[k:-k, k:-k]
-    return ~occupied & ~covered
+    h, w = occupied.shape
+    pad = k - 1  # a square covering a map cell reaches at most k - 1 cells outside the map
+    free = np.pad(~occupied, pad, mode="edge")
+    fits = _square_erode(free, k)  # fits[i, j]: the square with lower-left (i, j) of `free` is all free
+    covered = np.zeros_like(free)
+    for dr in range(k):
+        for dc in range(k):
+            covered[dr : dr + fits.shape[0], dc : dc + fits.shape[1]] |= fits
+    return ~occupied & ~covered[pad : pad + h, pad : pad + w]
 
 
 def small_free_components(occupied: np.ndarray, below_cells: float) -> np.ndarray:
