@@ -28,7 +28,16 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))  # run from a checkout, not installed
 sys.path.insert(0, str(REPO / "tests"))
 
-from test_particle_filter_scenes import ROUTE, drifting_odometry, drive, errors, lidar, room  # noqa: E402
+from test_particle_filter_scenes import (  # noqa: E402
+    RESOLUTION,
+    ROOM_RECTS,
+    ROUTE,
+    drifting_odometry,
+    drive,
+    errors,
+    lidar,
+    room,
+)
 
 from gridnav_bullet.geometry import Pose2  # noqa: E402
 from gridnav_bullet.grid import OccupancyGrid, rasterize_rects  # noqa: E402
@@ -112,26 +121,35 @@ def time_naive(n: int, pose: Pose2, grid: OccupancyGrid, scan: Scan, repeats: in
     return out
 
 
-def tracking_row(model: str, seed: int, particles: int = 500) -> tuple[float, float, float, float]:
-    """The test route with drifting odometry, the start told 0.25 m / 0.1 rad off. Returns, over the
-    steps after the first 3 s: max and mean position error (m), max heading error (deg), and the
-    odometry-only final error (m)."""
+#: two boxes the filter's map does not hold, 0.4 m beside the test route
+UNMAPPED = [(3.0, 0.3, 3.5, 0.6), (0.5, 2.0, 1.0, 2.6)]
+
+
+def tracking_row(
+    model: str, seed: int, particles: int = 500, unmapped: bool = False
+) -> tuple[float, float, float, float, int]:
+    """The test route with drifting odometry, the start told 0.25 m / 0.1 rad off (told the truth when
+    ``unmapped``, and the scans also see UNMAPPED). Returns, over the steps after the first 3 s: max and
+    mean position error (m), max heading error (deg); the odometry-only final error (m); the steps lost."""
     grid, truth = room(), drive(ROUTE)
+    world = rasterize_rects([*ROOM_RECTS, *UNMAPPED], RESOLUTION, (0.0, 0.0, 8.0, 6.0)) if unmapped else grid
     rng = np.random.default_rng(seed)
     odom = drifting_odometry(truth, rng)
     pf = make_particle_filter(
         {"model": model, "particles": particles}, ComponentContext(rng=np.random.default_rng(seed + 1))
     )
-    pf.reset(truth[0].compose(Pose2(0.2, -0.15, 0.1)), grid)
-    err = []
+    pf.reset(truth[0].compose(Pose2(0.0, 0.0, 0.0) if unmapped else Pose2(0.2, -0.15, 0.1)), grid)
+    err, lost = [], 0
     for k, (pose, o) in enumerate(zip(truth, odom, strict=True)):
         pf.predict(o)
         if k % 2 == 0:
-            pf.correct(lidar(grid, pose, o.stamp, rng))
-        err.append(errors(pf.estimate().pose, pose))
+            pf.correct(lidar(world, pose, o.stamp, rng))
+        estimate = pf.estimate()
+        err.append(errors(estimate.pose, pose))
+        lost += estimate.lost
     e = np.array(err)[60:]
     odom_final = truth[0].compose(odom[-1].pose).distance_to(truth[-1])
-    return float(e[:, 0].max()), float(e[:, 0].mean()), math.degrees(float(e[:, 1].max())), odom_final
+    return float(e[:, 0].max()), float(e[:, 0].mean()), math.degrees(float(e[:, 1].max())), odom_final, lost
 
 
 def teleport_row(model: str, seed: int, particles: int = 1000, scans: int = 80) -> tuple[int | None, float]:
@@ -156,15 +174,19 @@ def teleport_row(model: str, seed: int, particles: int = 1000, scans: int = 80) 
 
 
 def accuracy(seeds: range) -> None:
-    print(
-        "\n| model | seed | max pos. error (m) | mean pos. error (m) | max heading error (deg) | odometry only (m) |"
-    )
-    print("|---|---|---|---|---|---|")
-    for model in ("paper", "likelihood_field"):
-        for seed in seeds:
-            mx, mean, head, odo = tracking_row(model, seed)
-            print(f"| {model} | {seed} | {mx:.3f} | {mean:.3f} | {head:.2f} | {odo:.2f} |")
-    print("\n| model | seed | scans to recover | final error (m) |")
+    for unmapped in (False, True):
+        print(f"\nTracking the route{' with two unmapped boxes in view' if unmapped else ''} (after 3 s):\n")
+        print(
+            "| model | seed | max pos. error (m) | mean pos. error (m) | max heading error (deg) "
+            "| odometry only (m) | steps lost |"
+        )
+        print("|---|---|---|---|---|---|---|")
+        for model in ("paper", "likelihood_field"):
+            for seed in seeds:
+                mx, mean, head, odo, lost = tracking_row(model, seed, unmapped=unmapped)
+                print(f"| {model} | {seed} | {mx:.3f} | {mean:.3f} | {head:.2f} | {odo:.2f} | {lost} |")
+    print("\nTeleported robot (scans jump from a to b, odometry still):\n")
+    print("| model | seed | scans to recover | final error (m) |")
     print("|---|---|---|---|")
     for model in ("paper", "likelihood_field"):
         for seed in seeds:
