@@ -30,7 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a check
 from gridnav_bullet.grid import OccupancyGrid, load_ros_map, rasterize_rects  # noqa: E402
 from gridnav_bullet.prior import PriorNoise, add_noise  # noqa: E402
 from gridnav_bullet.refine import HopfieldParams, HopfieldRefiner, MorphologyRefiner, ThresholdRefiner  # noqa: E402
-from gridnav_bullet.refine.hopfield import RunTable, _settle_runs, run_form, stored_patterns  # noqa: E402
+from gridnav_bullet.refine.hopfield import RunTable, run_form, settle_runs, stored_patterns  # noqa: E402
 
 RES = 0.05  # m
 BUDGET_MS = {(400, 400): 20.0, (1000, 1700): 200.0}
@@ -128,9 +128,9 @@ def time_refiners(repeats: int) -> None:
         occ = grid.occupied()
         table = RunTable.of(stored_patterns(10))
         sums, first, _ = run_form(occ, table)
-        closed = median_ms(partial(_settle_runs, sums, first, table), repeats)
+        closed = median_ms(partial(settle_runs, sums, first, table), repeats)
         baseline = median_ms(partial(neuron_sweep_baseline, occ, 10), max(2, repeats // 5))
-        assert np.array_equal(neuron_sweep_baseline(occ, 10), _settle_runs(sums, first, table)[0])
+        assert np.array_equal(neuron_sweep_baseline(occ, 10), settle_runs(sums, first, table)[0])
         base = t["threshold"]
 
         def cells(name: str, t: dict[str, float] = t, base: float = base) -> str:

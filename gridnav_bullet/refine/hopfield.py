@@ -129,8 +129,8 @@ class RunTable:
     xi: (N, P) int8 pattern values per neuron. starts, lengths: (R,) int64 run start (flat index in the
     block) and length. signatures: (R, P) int8 the pattern values of each run. classes: (R,) int64 the
     run's class (its distinct signature; C classes). class_signatures: (C, P) int8 the pattern values of
-    each class. gram: (C, C) int32 class signature dot products, so the
-    field shared by a class-c neuron is G_c = sum_c' gram[c, c'] * (sum of x over class c')."""
+    each class. gram: (C, C) int32 class signature dot products, so the field shared by a class-c neuron
+    is G_c = sum_c' gram[c, c'] * (sum of x over class c')."""
 
     xi: np.ndarray
     starts: np.ndarray
@@ -210,7 +210,7 @@ def _unstable(g: np.ndarray, first: np.ndarray, table: RunTable) -> np.ndarray:
     return np.any(np.sign(2 * g[table.classes] - (p2 - 1) * first) != first, axis=0)
 
 
-def _settle_runs(sums: np.ndarray, first: np.ndarray, table: RunTable) -> tuple[np.ndarray, int]:
+def settle_runs(sums: np.ndarray, first: np.ndarray, table: RunTable) -> tuple[np.ndarray, int]:
     """Settle K blocks given in run form: sums, first (R, K) integer arrays. Returns the final run values
     (R, K) (every run is uniform after the first sweep) and the number of sweeps that changed the slowest
     block (:func:`settle_literal` needs one more, which changes nothing). After the first sweep, only the
@@ -240,7 +240,7 @@ def settle(states: np.ndarray, table: RunTable) -> tuple[np.ndarray, np.ndarray,
     x = np.asarray(states, dtype=run_dtype(table.block_size))
     sums = np.add.reduceat(x, table.starts, axis=1).T
     first = x[:, table.starts].T
-    final, sweeps = _settle_runs(sums, first, table)
+    final, sweeps = settle_runs(sums, first, table)
     overlaps = pattern_overlaps(final * table.lengths[:, None], table)
     return np.repeat(final.T, table.lengths, axis=1).astype(np.int8), overlaps.T, sweeps
 
@@ -529,7 +529,7 @@ def hopfield_blocks(occupied: np.ndarray, b: int) -> tuple[np.ndarray, int]:
     table = RunTable.of(patterns)
     sums, first, grid_shape = run_form(occupied, table)
     input_overlaps = pattern_overlaps(sums, table)
-    final, sweeps = _settle_runs(sums, first, table)
+    final, sweeps = settle_runs(sums, first, table)
     final_overlaps = pattern_overlaps(final * table.lengths[:, None].astype(final.dtype), table)
     chosen = choose_patterns(final_overlaps.T, input_overlaps.T)
     blocks = (patterns > 0).reshape(len(patterns), -1)[chosen]
