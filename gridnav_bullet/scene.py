@@ -45,7 +45,7 @@ STACKS: dict[str, dict[str, Any]] = {
     },
     "paper": {
         "refiner": {"type": "hopfield"},
-        "planner": {"type": "lattice", "start_tolerance": 0.2},
+        "planner": {"type": "lattice", "start_tolerance": 0.2, "s_max": 0.5},
         # the safety layer we add to the paper's all-round check at P*R (docs/architecture.md): stop for
         # points in a box 0.45 m ahead of the front face or within 0.5 m of the centre, and only for points
         # that are not already in the map (0.15 m plus twice the estimate's position std)
@@ -55,6 +55,7 @@ STACKS: dict[str, dict[str, Any]] = {
             "min_stop_radius": 0.45,
             "ignore_mapped_within": 0.15,
             "ignore_std_factor": 2.0,
+            "exit_debounce": 3,
         },
     },
 }
@@ -477,7 +478,11 @@ def build_scene(
         if not isinstance(k, str):
             raise BadInput(source, str(k), "keys must be strings")
     doc = copy.deepcopy(raw)
-    items = overrides.items() if isinstance(overrides, Mapping) else [parse_override(o) for o in overrides]
+    items = (
+        list(overrides.items()) if isinstance(overrides, Mapping) else [parse_override(o) for o in overrides]
+    )
+    # a component's type first (it resets that component's parameters), then everything else in order
+    items.sort(key=lambda kv: 0 if kv[0] == "stack" or kv[0].endswith(".type") else 1)
     set_keys = []
     for key, value in items:
         kind, _, rest = key.partition(".")

@@ -58,9 +58,38 @@ def test_precision_candidates_end_at_one() -> None:
     np.testing.assert_allclose(precision_candidates(1.0), [1.0])
 
 
+def _square_distance_oracle(grid, pts: np.ndarray) -> np.ndarray:
+    """Brute force: distance (m) from each point to the nearest occupied cell square, all cells at once."""
+    rc = np.argwhere(grid.occupied())
+    c = grid.cell_to_world(rc)
+    half = grid.resolution / 2
+    dx = np.maximum(np.abs(pts[:, None, 0] - c[None, :, 0]) - half, 0.0)
+    dy = np.maximum(np.abs(pts[:, None, 1] - c[None, :, 1]) - half, 0.0)
+    return np.hypot(dx, dy).min(axis=1)
+
+
+def test_body_inflation_gives_the_centre_its_slack_along_each_segment() -> None:
+    grid = rooms_map(1.2)
+    path = make_planner("lattice", inflation_step=0.25, s_max=0.4).plan(
+        grid, Pose2(1.5, 1.5), Pose2(8.5, 8.3)
+    )
+    xy = path.xy()
+    assert np.all(np.hypot(*np.diff(xy, axis=0).T) <= 1.0 + 1e-9), "max_segment splits long segments"
+    offset = ROBOT.inradius  # tunnel_margin 0 by default
+    for i, node in enumerate(path.nodes):
+        a, b = (xy[max(i - 1, 0)], xy[i])
+        pts = a + np.linspace(0, 1, 60)[:, None] * (b - a)
+        clear = _square_distance_oracle(grid, pts).min()
+        p = node.precision
+        assert p == 0.25 or p * 0.5 + offset <= clear + 1e-6, (i, p, clear)
+        assert p == 1.0 or (p + 0.25) * 0.5 + offset > clear - 0.03, (i, p, clear)  # the largest, to sampling
+        assert node.speed == pytest.approx(0.4 * p)
+    assert len({n.precision for n in path.nodes}) > 1, "the doorway slows the robot, the rooms do not"
+
+
 def test_nodes_get_inflated_precision_and_speed() -> None:
     grid = rooms_map(1.0)
-    path = make_planner("lattice", inflation_step=0.25, s_max=0.4).plan(
+    path = make_planner("lattice", inflation_step=0.25, s_max=0.4, inflation="paper").plan(
         grid, Pose2(1.5, 1.5), Pose2(8.5, 8.3)
     )
     xy = path.xy()

@@ -87,6 +87,9 @@ class TunnelParams:
     min_stop_radius (m, 0 = off, the paper's): the all-round check uses max(P_n * R, min_stop_radius), so a
       small P never lets an obstacle come closer than the body can turn away from (the paper's 0.5 R = 0.25 m
       is the robot's half width: the obstacle would touch the body before it counts).
+    exit_debounce: the estimate must be outside the tunnel on this many consecutive forward steps before
+      the robot reacts (1 = the paper's: at once); white jitter of the estimate then does not stop the robot,
+      a real drift (which persists) still does.
     max_tunnel_exits: per segment; one more -> "stuck". max_twist_retries: twists longer than
       twist_timeout (s) per segment; one more -> "stuck". max_replans: obstacle stops over the controller's
       life (across follow() calls); one more -> "stuck". max_lost_time: how long (s) to wait for a lost
@@ -113,6 +116,7 @@ class TunnelParams:
     ignore_std_factor: float = 0.0
     min_stop_radius: float = 0.0
     max_tunnel_exits: int = 10
+    exit_debounce: int = 1
     twist_timeout: float = 10.0
     max_twist_retries: int = 2
     max_replans: int = 20
@@ -149,6 +153,7 @@ class TunnelParams:
         require(self.ignore_std_factor >= 0.0, "ignore_std_factor", "must be >= 0")
         require(self.min_stop_radius >= 0.0, "min_stop_radius", "must be >= 0 (m)")
         require(self.max_tunnel_exits >= 0, "max_tunnel_exits", "must be >= 0")
+        require(self.exit_debounce >= 1, "exit_debounce", "must be >= 1")
         require(self.twist_timeout > 0.0, "twist_timeout", "must be positive (s)")
         require(self.max_twist_retries >= 0, "max_twist_retries", "must be >= 0")
         require(self.max_replans >= 0, "max_replans", "must be >= 0")
@@ -177,6 +182,7 @@ class TunnelController:
         self.half_length, self.half_width = ctx.robot.half_extent
         self.replans = RetryCounter("replans", params.max_replans)
         self.exits = RetryCounter("tunnel_exits", params.max_tunnel_exits)
+        self._outside = 0  # consecutive forward steps with the estimate outside the tunnel
         self.twist_retries = RetryCounter("twist_retries", params.max_twist_retries)
         self._path: Path | None = None
         self._state: State = "idle"
@@ -248,6 +254,7 @@ class TunnelController:
         """Build the tunnel from the estimate to node ``index``; ``new`` = a new node (counters start over),
         else a re-anchoring of the same node. Returns the circles for ControlOutput.tunnel."""
         assert self._path is not None
+        self._outside = 0
         node = self._path.nodes[index]
         radius = node.precision * self.params.radius
         start = (estimate.pose.x, estimate.pose.y)
@@ -384,8 +391,13 @@ class TunnelController:
             count = self._obstacle_count()
             if count > self.params.obstacle_points:
                 return self._obstacle_stop(count, ev)
-        if not inside_tunnel(seg.circles, estimate.pose.x, estimate.pose.y):
-            return self._left_tunnel(estimate, t, ev)
+        if inside_tunnel(seg.circles, estimate.pose.x, estimate.pose.y):
+            self._outside = 0
+        else:
+            self._outside += 1
+            if self._outside >= self.params.exit_debounce:
+                self._outside = 0
+                return self._left_tunnel(estimate, t, ev)
         if t > self._forward_deadline:
             return self._stuck("forward motion took too long", None, ev)
         return self._output(self._command, ev)

@@ -43,7 +43,7 @@ from .fields import (
     segment_fractions,
     segments_clear,
 )
-from .inflation import inflate_precisions
+from .inflation import inflate_precisions, tunnel_precisions
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,14 @@ class LatticeParams:
     have. inflation_step: Table 1's increment. s_max: top speed (m/s), default the robot's max_speed.
     budget_per_m2: expansions per search per square metre of map. closed_xy (m), closed_heading (deg): the
     closed set's discretization of (x, y, heading). heuristic_cell: coarse cell (m) of the goal-distance field.
-    shortcut: drop nodes that the line of sight between their neighbours makes redundant."""
+    shortcut: drop nodes that the line of sight between their neighbours makes redundant.
+    inflation: ``body`` (default): P_n R is the tunnel's slack for the robot's centre, so P_n R plus the
+    body's half width plus tunnel_margin (m, for localization error) must be free along the segment ending
+    at the node (inflation.tunnel_precisions); ``paper``: Table 1 as printed (corrected), a free circle of
+    radius P_n R around the node (inflation.inflate_precisions), which lets the body reach the obstacle.
+    max_segment: segments longer than this (m) are split by collinear nodes after the shortcut, so P_n (and
+    the speed and tunnel width) follow the clearance along the way; the controller drives through a node it
+    already faces without stopping."""
 
     robot_size: float = 0.5
     theta_m: float = 45.0
@@ -79,6 +86,9 @@ class LatticeParams:
     heuristic_cell: float = 0.2
     shortcut: bool = True
     heuristic_weight: float = 1.5
+    inflation: Literal["body", "paper"] = "body"
+    max_segment: float = 1.0
+    tunnel_margin: float = 0.0
 
     def __post_init__(self) -> None:
         require(self.robot_size > 0.0, "robot_size", "must be positive")
@@ -86,7 +96,7 @@ class LatticeParams:
         require(len(self.precisions) > 0, "precisions", "needs at least one value")
         for i, p in enumerate(self.precisions):
             require(0.0 < p <= 1.0, f"precisions[{i}]", f"must be within (0, 1], got {p}")
-        for name in ("k_d", "k_r", "k_o", "k_h", "step_cost", "margin", "start_tolerance"):
+        for name in ("k_d", "k_r", "k_o", "k_h", "step_cost", "margin", "start_tolerance", "tunnel_margin"):
             require(getattr(self, name) >= 0.0, name, "must be >= 0")
         require(0.0 < self.radii[0] < self.radii[1], "radii", "needs 0 < inner < outer")
         require(0.0 < self.angle_step <= self.theta_m, "angle_step", "must be within (0, theta_m]")
@@ -97,6 +107,7 @@ class LatticeParams:
         require(0.0 < self.closed_heading <= 360.0, "closed_heading", "must be within (0, 360]")
         require(self.heuristic_cell > 0.0, "heuristic_cell", "must be positive")
         require(self.heuristic_weight >= 1.0, "heuristic_weight", "must be >= 1")
+        require(self.max_segment > 0.0, "max_segment", "must be positive (m)")
 
 
 def make_lattice(params: Mapping[str, Any], ctx: ComponentContext) -> LatticePlanner:
@@ -253,8 +264,13 @@ class LatticePlanner:
         expansions: int,
         seconds: float,
     ) -> Path:
-        xy = best.xy
-        pn = inflate_precisions(grid, xy, self.params.robot_size, self.params.inflation_step)
+        p = self.params
+        xy = densify(best.xy, p.max_segment, grid, spec.node_clearance)
+        if p.inflation == "paper":
+            pn = inflate_precisions(grid, xy, p.robot_size, p.inflation_step)
+        else:
+            offset = self.robot.inradius + p.tunnel_margin
+            pn = tunnel_precisions(grid, xy, p.robot_size, p.inflation_step, offset, 0.5 * grid.resolution)
         heads = headings_of(xy, start.theta)
         nodes = tuple(
             PathNode(float(x), float(y), float(h), float(q), float(q * self.s_max))
@@ -285,6 +301,20 @@ class LatticePlanner:
                 "per_precision": per_p,
             },
         )
+
+
+def densify(xy: np.ndarray, max_segment: float, grid: OccupancyGrid, node_clearance: float) -> np.ndarray:
+    """(M, 2) the polyline ``xy`` (N, 2) with collinear nodes inserted so segments are about max_segment (m)
+    long. An inserted node is kept only where a node may stand (clearance >= node_clearance, m): the
+    controller may have to twist there when the estimate's heading has drifted."""
+    out = [xy[:1]]
+    for a, b in zip(xy[:-1], xy[1:], strict=True):
+        n = max(1, int(np.ceil(np.hypot(*(b - a)) / max_segment - 1e-9)))
+        inner = a + np.arange(1, n)[:, None] / n * (b - a)
+        if len(inner):
+            out.append(inner[grid.clearance_at(inner) >= node_clearance])
+        out.append(b[None, :])
+    return np.concatenate(out)
 
 
 class LatticeSearch:
