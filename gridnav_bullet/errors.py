@@ -29,7 +29,11 @@ class BadInput(GridnavError):
         """The same error with a file name filled in and/or a field prefix prepended."""
         field = self.field
         if prefix:
-            field = prefix if not field else (f"{prefix}{field}" if field.startswith("[") else f"{prefix}.{field}")
+            field = (
+                prefix
+                if not field
+                else (f"{prefix}{field}" if field.startswith("[") else f"{prefix}.{field}")
+            )
         return BadInput(self.source or source, field, self.message)
 
 

@@ -212,7 +212,11 @@ def parse_params(cls: type[P], mapping: Mapping[str, Any] | None, *, prefix: str
             raise BadInput(None, where, f"unknown parameter{hint}; known: {', '.join(fields)}")
         kwargs[key] = _check_value(value, hints[key], where)
     for name, f in fields.items():
-        if name not in kwargs and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+        if (
+            name not in kwargs
+            and f.default is dataclasses.MISSING
+            and f.default_factory is dataclasses.MISSING
+        ):
             raise BadInput(None, f"{prefix}.{name}" if prefix else name, "missing (required)")
     try:
         return cls(**kwargs)
