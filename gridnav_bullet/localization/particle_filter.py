@@ -13,10 +13,9 @@ One step, all particles at once:
    not hold (the paper's new obstacle), which a mean would not.
 4. resample -- when N_eff < resample_threshold * N, with a small Gaussian roughening of the copies when
    the robot did not move since the previous resampling.
-5. inject -- while lost, the monitor sets how many particles the NEXT correction replaces by poses uniform
-   over free space: max(0, 1 - w_fast / w_slow) of the set, at least ``lost_injection``, at most
-   ``max_injection``. Not lost, nothing is injected: a drop of w_fast alone is what an unmapped obstacle
-   does too, and eq. 8's flat weight cannot tell random particles from good ones well. Injecting just before weighting means a random particle is scored by a scan before
+5. inject -- the monitor sets how many particles the NEXT correction replaces by poses uniform over free
+   space: max(0, 1 - w_fast / w_slow) of the set (augmented MCL), at least ``lost_injection`` while lost,
+   at most ``max_injection``. Injecting just before weighting means a random particle is scored by a scan before
    it can enter an estimate.
 
 Randomness comes only from the Generator handed to the filter, drawn in an order that depends only on the
@@ -66,7 +65,7 @@ class ParticleFilterParams:
     robot standing still keeps a diverse set. alpha_slow, alpha_fast: the averaging rates of
     w_slow and w_fast per scan (0 < alpha_slow < alpha_fast <= 1). lost_distance: the best particle's median
     end-point distance above which the filter is lost (m). lost_injection, max_injection: bounds on the
-    fraction of particles injected per correction while lost.
+    fraction of particles injected per correction (the lower one only while lost).
     """
 
     particles: int = 1000
@@ -353,11 +352,12 @@ class ParticleFilter:
 
     def _injection_count(self, w_fast: float, w_slow: float, lost: bool) -> int:
         p = self.params
-        if not lost or self._free_cells.size == 0:
-            return 0  # a drop of w_fast alone (an unmapped obstacle, a person) injects nothing
-        ratio = max(0.0, 1.0 - w_fast / w_slow) if w_slow > 0 else 0.0
-        fraction = min(max(ratio, p.lost_injection), p.max_injection)
-        return int(round(fraction * p.particles))
+        if self._free_cells.size == 0:
+            return 0
+        fraction = max(0.0, 1.0 - w_fast / w_slow) if w_slow > 0 else 0.0
+        if lost:
+            fraction = max(fraction, p.lost_injection)
+        return int(round(min(fraction, p.max_injection) * p.particles))
 
     def _inject(self, count: int) -> int:
         """Replace ``count`` particles by random free poses: resample N - count from the weights and append
