@@ -204,6 +204,27 @@ class FilterHealth:
     corrections: int = 0
 
 
+@dataclass(frozen=True, eq=False)
+class MapLookups:
+    """What the filter derives from the map at reset. distance: the capped distance field (m) at end
+    points; blocked: 1 in occupied cells and off the map; injection_cells: (M,) flat cell indices where
+    injected particles may appear."""
+
+    grid: OccupancyGrid
+    distance: EndPointField
+    blocked: EndPointField
+    injection_cells: np.ndarray
+
+    @staticmethod
+    def build(grid: OccupancyGrid, max_distance: float, robot: RobotGeometry) -> MapLookups:
+        """Injection cells: free cells with room for the robot's body (clearance >= its inradius), or every
+        free cell when there are none."""
+        roomy = np.flatnonzero(grid.distance_field().ravel() >= robot.inradius)
+        cells = roomy if roomy.size else np.flatnonzero(~grid.occupied().ravel())
+        blocked = EndPointField(grid, grid.occupied().astype(np.float32), 1.0)
+        return MapLookups(grid, capped_distance_field(grid, max_distance), blocked, cells)
+
+
 class ParticleFilter:
     """Monte Carlo localization on a refined occupancy grid. Implements interfaces.Localizer and
     interfaces.ParticleSource. ``rng`` is its only source of randomness."""
@@ -220,17 +241,24 @@ class ParticleFilter:
         self._stamp = 0.0
         self._health = FilterHealth()
         self._model: SensorModel | None = None
+        self._map: MapLookups | None = None
 
     # --- Localizer -----------------------------------------------------------------------------------
     def reset(self, initial: Pose2, grid: OccupancyGrid, stamp: float = 0.0) -> None:
         """Spread the particles around ``initial`` (map frame) and take ``grid`` as the map."""
         p = self.params
-        self._distance = capped_distance_field(grid, p.max_distance)
-        self._chamfer = PaperChamferModel(self._distance, p.paper_floor)
-        self._model = self._chamfer if p.model == "paper" else self._likelihood_field(grid)
-        self._blocked = EndPointField(grid, grid.occupied().astype(np.float32), 1.0)
-        self._free_cells = self._injection_cells(grid)
-        self._grid = grid
+        self._map = MapLookups.build(grid, p.max_distance, self._robot)
+        if p.model == "paper":
+            self._model = PaperChamferModel(self._map.distance, p.paper_floor)
+        else:
+            self._model = LikelihoodFieldModel(
+                grid,
+                p.max_distance,
+                z_hit=p.z_hit,
+                z_rand=p.z_rand,
+                sigma_hit=p.sigma_hit,
+                max_beams=p.max_beams,
+            )
         n = p.particles
         spread = self._rng.standard_normal((n, 3)) * np.asarray(p.init_std)
         self._particles = initial.as_array()[None, :] + spread
@@ -262,7 +290,7 @@ class ParticleFilter:
         self._stamp = scan.stamp
         if end_points.count == 0:
             return  # no return: nothing to compare with the map
-        assert self._model is not None
+        assert self._model is not None and self._map is not None
         h, p = self._health, self.params
         injected = h.pending_injection
         carried = self._inject(injected)
@@ -272,7 +300,7 @@ class ParticleFilter:
         w_slow, w_fast = self._update_averages(quality)
         self._weights = self._posterior(prior, score.log_likelihood + self._blocked_log_factor())
         best = self._particles[int(np.argmax(self._weights))][None, :]
-        best_distance = float(np.median(self._distance.at_end_points(best, end_points.points)))
+        best_distance = float(np.median(self._map.distance.at_end_points(best, end_points.points)))
         lost = best_distance > p.lost_distance
         n_eff = effective_sample_size(self._weights)
         resample = n_eff < p.resample_threshold * p.particles
@@ -311,21 +339,10 @@ class ParticleFilter:
         return asdict(self._health)
 
     # --- steps -------------------------------------------------------------------------------------
-    def _likelihood_field(self, grid: OccupancyGrid) -> LikelihoodFieldModel:
-        p = self.params
-        return LikelihoodFieldModel(
-            grid, p.max_distance, z_hit=p.z_hit, z_rand=p.z_rand, sigma_hit=p.sigma_hit, max_beams=p.max_beams
-        )
-
-    def _injection_cells(self, grid: OccupancyGrid) -> np.ndarray:
-        """Flat indices of the cells where injected particles may appear: free cells with room for the
-        robot's body (clearance >= its inradius), or every free cell when there are none."""
-        roomy = np.flatnonzero(grid.distance_field().ravel() >= self._robot.inradius)
-        return roomy if roomy.size else np.flatnonzero(~grid.occupied().ravel())
-
     def _blocked_log_factor(self) -> np.ndarray:
         """(N,) log of the occupied/off-map factor: log(occupied_weight) where blocked, else 0."""
-        blocked = self._blocked.at_points(self._particles[:, :2]) > 0.5
+        assert self._map is not None
+        blocked = self._map.blocked.at_points(self._particles[:, :2]) > 0.5
         factor = math.log(self.params.occupied_weight) if self.params.occupied_weight > 0 else -math.inf
         return np.where(blocked, factor, 0.0)
 
@@ -352,7 +369,8 @@ class ParticleFilter:
 
     def _injection_count(self, w_fast: float, w_slow: float, lost: bool) -> int:
         p = self.params
-        if self._free_cells.size == 0:
+        assert self._map is not None
+        if self._map.injection_cells.size == 0:
             return 0
         fraction = max(0.0, 1.0 - w_fast / w_slow) if w_slow > 0 else 0.0
         if lost:
@@ -392,8 +410,9 @@ class ParticleFilter:
 
     def _random_free_poses(self, count: int) -> np.ndarray:
         """(count, 3) poses uniform over the injection cells, headings uniform."""
-        g = self._grid
-        cells = self._free_cells[self._rng.integers(0, self._free_cells.size, count)]
+        assert self._map is not None
+        g, free = self._map.grid, self._map.injection_cells
+        cells = free[self._rng.integers(0, free.size, count)]
         row, col = np.divmod(cells, g.width)
         jitter = self._rng.random((count, 2))
         x = g.origin[0] + (col + jitter[:, 0]) * g.resolution
