@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import shared_map_yamls
 from test_particle_filter_scenes import (
     RESOLUTION,
     ROOM_RECTS,
@@ -21,7 +22,7 @@ from test_particle_filter_scenes import (
 from gridnav_bullet import registry
 from gridnav_bullet.errors import BadInput
 from gridnav_bullet.geometry import Pose2
-from gridnav_bullet.grid import OccupancyGrid, rasterize_rects
+from gridnav_bullet.grid import OccupancyGrid, load_ros_map, rasterize_rects
 from gridnav_bullet.interfaces import ComponentContext, Localizer, Odometry, ParticleSource
 from gridnav_bullet.localization.particle_filter import ParticleFilter, make_particle_filter
 
@@ -240,3 +241,23 @@ def test_bad_parameters_raise_bad_input_naming_the_field(params: dict, field: st
     with pytest.raises(BadInput) as info:
         registry.create("localizer", {"type": "particle_filter", **params}, ctx, source="scene.yaml")
     assert info.value.field == field and info.value.source == "scene.yaml"
+
+
+@pytest.mark.parametrize("yaml_path", shared_map_yamls(), ids=lambda p: p.parent.name)
+def test_converges_on_real_ros_maps(yaml_path) -> None:
+    """On the shared ROS maps (binarized as the refined map would be), from the roomiest known-free cell."""
+    grid = load_ros_map(yaml_path).binary()
+    field = np.where(grid.prob == 0.0, grid.distance_field(), 0.0)
+    row, col = np.unravel_index(int(np.argmax(field)), field.shape)
+    x, y = grid.cell_to_world(np.array([row, col]))
+    truth = Pose2(float(x), float(y), 0.7)
+    rng = np.random.default_rng(6)
+    pf = make(2, particles=1000)
+    pf.reset(truth.compose(Pose2(0.15, -0.15, 0.1)), grid)
+    odom = Odometry(0.0, Pose2(0.0, 0.0, 0.0), 0.0, 0.0)
+    for k in range(30):
+        pf.predict(odom)
+        pf.correct(lidar(grid, truth, 0.1 * k, rng))
+    position, heading = errors(pf.estimate().pose, truth)
+    assert position < 0.1 and heading < math.radians(3.0)
+    assert not pf.estimate().lost
