@@ -272,6 +272,14 @@ class Planner(Protocol):
 
 
 @runtime_checkable
+class UncertaintyAware(Protocol):
+    """Optional: a planner or controller that adapts to the localizer's current uncertainty. The runner
+    calls it before each plan with the estimate's position std (m) and heading std (rad)."""
+
+    def set_uncertainty(self, position_std: float, heading_std: float) -> None: ...
+
+
+@runtime_checkable
 class Controller(Protocol):
     """Drives along a path. ``follow`` starts a new path; ``step`` is called at the control rate with
     the latest estimate and the latest scan (None when no new scan arrived since the last step)."""

@@ -38,6 +38,7 @@ from .interfaces import (
     Scan,
     StartBlocked,
     TruthAware,
+    UncertaintyAware,
 )
 from .interfaces import Path as PlanPath
 from .registry import KINDS, parse_params
@@ -347,7 +348,9 @@ class _Runner:
             end_fault=self._end_fault,
         )
         est = localizer.estimate()
-        status = self._plan(planner, controller, refined, est.pose, goal, first=True)
+        status = self._plan(
+            planner, controller, refined, est.pose, goal, first=True, std=(est.position_std, est.heading_std)
+        )
         if status is not None:
             return status
 
@@ -484,8 +487,18 @@ class _Runner:
         return Pose2(*self.lidar_params.frame_offset)
 
     def _plan(
-        self, planner: Any, controller: Any, grid: OccupancyGrid, start: Pose2, goal: Pose2, *, first: bool
+        self,
+        planner: Any,
+        controller: Any,
+        grid: OccupancyGrid,
+        start: Pose2,
+        goal: Pose2,
+        *,
+        first: bool,
+        std: tuple[float, float] | None = None,
     ) -> tuple[str, str] | None:
+        if isinstance(planner, UncertaintyAware) and std is not None:
+            planner.set_uncertainty(*std)
         t0 = time.perf_counter()
         try:
             path: PlanPath = planner.plan(grid, start, goal)
@@ -554,7 +567,15 @@ class _Runner:
         )
         if self.rec is not None:
             self.rec.grid("/map/updated", self.t, self.refined)
-        return self._plan(planner, controller, self.refined, est.pose, goal, first=False)
+        return self._plan(
+            planner,
+            controller,
+            self.refined,
+            est.pose,
+            goal,
+            first=False,
+            std=(est.position_std, est.heading_std),
+        )
 
     # --- faults and events ----------------------------------------------------------------------------
     def _spawn(self, spec: EventSpec, t: float) -> int:

@@ -45,7 +45,14 @@ STACKS: dict[str, dict[str, Any]] = {
     },
     "paper": {
         "refiner": {"type": "hopfield"},
-        "planner": {"type": "lattice", "start_tolerance": 0.2, "s_max": 0.5},
+        "planner": {
+            "type": "lattice",
+            "s_max": 0.5,
+            "margin": 0.1,
+            "tunnel_margin": 0.05,
+            "std_factor": 2.0,
+            "start_tolerance": 0.2,
+        },
         # the safety layer we add to the paper's all-round check at P*R (docs/architecture.md): stop for
         # points in a box 0.45 m ahead of the front face or within 0.5 m of the centre, and only for points
         # that are not already in the map (0.15 m plus twice the estimate's position std)
@@ -56,6 +63,7 @@ STACKS: dict[str, dict[str, Any]] = {
             "ignore_mapped_within": 0.15,
             "ignore_std_factor": 2.0,
             "exit_debounce": 3,
+            "goal_reach": 0.1,
         },
     },
 }

@@ -66,6 +66,8 @@ class TunnelParams:
 
     radius: R, the tunnel radius at P = 1 (m); a node's circles have radius P_n * R.
     reach_fraction: the node is reached at D <= reach_fraction * P_n * R (the paper: 0.5).
+    goal_reach (m, 0 = off, the paper's): the LAST node is reached only within min(reach_fraction P_n R,
+      goal_reach), so that the true pose ends within the scene's goal tolerance despite the estimate's error.
     corridor_fraction: the circles guarantee a corridor of half-width corridor_fraction * P_n * R along the
       whole segment; long segments get more checkpoints than the paper's three (see common.checkpoint_count).
     heading_tolerance: E_theta (rad); the twist stops below E = clip(max(E_theta, heading_std_factor *
@@ -99,6 +101,7 @@ class TunnelParams:
 
     radius: float = 0.5
     reach_fraction: float = 0.5
+    goal_reach: float = 0.0
     corridor_fraction: float = 0.5
     heading_tolerance: float = 0.1
     heading_std_factor: float = 2.0
@@ -126,6 +129,7 @@ class TunnelParams:
     def __post_init__(self) -> None:
         require(self.radius > 0.0, "radius", "must be positive (m)")
         require(0.0 < self.reach_fraction < 1.0, "reach_fraction", "must be in (0, 1)")
+        require(self.goal_reach >= 0.0, "goal_reach", "must be >= 0 (m)")
         require(0.0 <= self.corridor_fraction < 1.0, "corridor_fraction", "must be in [0, 1)")
         require(0.0 < self.heading_tolerance < math.pi / 2, "heading_tolerance", "must be in (0, pi/2) (rad)")
         require(self.heading_std_factor >= 0.0, "heading_std_factor", "must be >= 0")
@@ -286,7 +290,16 @@ class TunnelController:
         seg = self._segment
         assert seg is not None
         d = math.hypot(seg.node.x - estimate.pose.x, seg.node.y - estimate.pose.y)
-        return d <= self.params.reach_fraction * seg.radius
+        return d <= self._reach_radius()
+
+    def _reach_radius(self) -> float:
+        """reach_fraction * P_n R; for the last node at most goal_reach (when set)."""
+        seg = self._segment
+        assert seg is not None and self._path is not None
+        r = self.params.reach_fraction * seg.radius
+        if self.params.goal_reach > 0.0 and seg.index == len(self._path.nodes) - 1:
+            r = min(r, self.params.goal_reach)
+        return r
 
     def _node_reached(
         self, estimate: Estimate, t: float, ev: EventBuffer, tunnel: np.ndarray | None = None
@@ -318,7 +331,7 @@ class TunnelController:
             max(p.heading_tolerance, p.heading_std_factor * estimate.heading_std), p.heading_tolerance_max
         )
         d = math.hypot(seg.node.x - estimate.pose.x, seg.node.y - estimate.pose.y)
-        aim_offset = p.aim_fraction * p.reach_fraction * seg.radius
+        aim_offset = p.aim_fraction * self._reach_radius()
         aim = math.asin(min(1.0, aim_offset / d)) if d > 0.0 else math.pi / 2
         return max(min(band, aim), p.heading_tolerance_min)
 

@@ -16,7 +16,7 @@ import heapq
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -61,6 +61,8 @@ class LatticeParams:
     body's half width plus tunnel_margin (m, for localization error) must be free along the segment ending
     at the node (inflation.tunnel_precisions); ``paper``: Table 1 as printed (corrected), a free circle of
     radius P_n R around the node (inflation.inflate_precisions), which lets the body reach the obstacle.
+    std_factor: with the localizer's position std s (m) known (set_uncertainty, called by the runner before
+    each plan), margin and tunnel_margin are at least std_factor * s (0 = off).
     max_segment: segments longer than this (m) are split by collinear nodes after the shortcut, so P_n (and
     the speed and tunnel width) follow the clearance along the way; the controller drives through a node it
     already faces without stopping."""
@@ -89,6 +91,7 @@ class LatticeParams:
     inflation: Literal["body", "paper"] = "body"
     max_segment: float = 1.0
     tunnel_margin: float = 0.0
+    std_factor: float = 0.0
 
     def __post_init__(self) -> None:
         require(self.robot_size > 0.0, "robot_size", "must be positive")
@@ -96,7 +99,17 @@ class LatticeParams:
         require(len(self.precisions) > 0, "precisions", "needs at least one value")
         for i, p in enumerate(self.precisions):
             require(0.0 < p <= 1.0, f"precisions[{i}]", f"must be within (0, 1], got {p}")
-        for name in ("k_d", "k_r", "k_o", "k_h", "step_cost", "margin", "start_tolerance", "tunnel_margin"):
+        for name in (
+            "k_d",
+            "k_r",
+            "k_o",
+            "k_h",
+            "step_cost",
+            "margin",
+            "start_tolerance",
+            "tunnel_margin",
+            "std_factor",
+        ):
             require(getattr(self, name) >= 0.0, name, "must be >= 0")
         require(0.0 < self.radii[0] < self.radii[1], "radii", "needs 0 < inner < outer")
         require(0.0 < self.angle_step <= self.theta_m, "angle_step", "must be within (0, theta_m]")
@@ -197,10 +210,20 @@ class LatticePlanner:
     name = "lattice"
 
     def __init__(self, params: LatticeParams, robot: RobotGeometry) -> None:
+        self.base_params = params
         self.params = params
         self.robot = robot
         self.s_max = robot.max_speed if params.s_max is None else params.s_max
         self.specs = tuple(search_spec(params, robot, pr) for pr in params.precisions)
+
+    def set_uncertainty(self, position_std: float, heading_std: float) -> None:
+        """interfaces.UncertaintyAware: the localizer's current position std (m) widens both margins to
+        ``std_factor`` times it (never below the configured margins). The paper: the set of valid nodes
+        depends on the localization precision and variance."""
+        p = self.base_params
+        extra = p.std_factor * max(position_std, 0.0)
+        self.params = replace(p, margin=max(p.margin, extra), tunnel_margin=max(p.tunnel_margin, extra))
+        self.specs = tuple(search_spec(self.params, self.robot, pr) for pr in self.params.precisions)
 
     # --- the plan: one search per P, the shortest wins, then inflation ----------------------------------
     def plan(self, grid: OccupancyGrid, start: Pose2, goal: Pose2) -> Path:
