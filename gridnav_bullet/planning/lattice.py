@@ -516,18 +516,25 @@ class LatticeSearch:
         if len(xy) == 1:  # the start lies in the goal region and cannot see the goal itself
             xy = np.vstack([xy, xy])
         if self.p.shortcut and len(xy) > 2:
-            xy = prune_line_of_sight(xy, self.segments_ok, window=len(xy))
+            xy = prune_line_of_sight(xy, self.shortcut_ok, window=len(xy))
         return xy
 
-    def segments_ok(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """(K,) bool: segments a -> b[k] keep the segment clearance and end at a valid node."""
+    def shortcut_ok(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """(K,) bool: a shortcut a -> b[k] keeps the node clearance along its whole length (so it does not
+        cut corners at the bare segment minimum; where none does, the lattice's own steps stay)."""
+        return self.segments_ok(a, b, required=max(self.spec.segment_clearance, self.spec.node_clearance))
+
+    def segments_ok(self, a: np.ndarray, b: np.ndarray, required: float | None = None) -> np.ndarray:
+        """(K,) bool: segments a -> b[k] keep the segment clearance (or ``required``, m) and end at a valid
+        node."""
+        required = self.spec.segment_clearance if required is None else required
         seg = segments_clear(
             self.lookup,
             a,
             b,
             self.spacing,
-            self.spec.segment_clearance,
-            relaxed=self.relaxed_segment,
+            required,
+            relaxed=self.relaxed_segment - self.spec.segment_clearance + required,
             anchors=self.anchors,
             relax_radius=self.relax_radius,
         )
