@@ -258,6 +258,14 @@ class TruthAware(Protocol):
 
 
 @runtime_checkable
+class MapAware(Protocol):
+    """Optional: a localizer that takes the robot's updated map (after new obstacles were marked) without
+    a reset."""
+
+    def update_map(self, grid: OccupancyGrid) -> None: ...
+
+
+@runtime_checkable
 class ParticleSource(Protocol):
     """Optional: a localizer that can show its particles. Returns (N, 3) poses and (N,) weights."""
 

@@ -32,6 +32,7 @@ from .interfaces import (
     Event,
     GoalBlocked,
     Localizer,
+    MapAware,
     Odometry,
     ParticleSource,
     PlanningError,
@@ -347,13 +348,6 @@ class _Runner:
             start_fault=self._start_fault,
             end_fault=self._end_fault,
         )
-        est = localizer.estimate()
-        status = self._plan(
-            planner, controller, refined, est.pose, goal, first=True, std=(est.position_std, est.heading_std)
-        )
-        if status is not None:
-            return status
-
         n_steps = int(math.ceil(body.time_limit * self.rates.control))
         last_cmd: Command | None = None
         scan = None
@@ -373,6 +367,18 @@ class _Runner:
                 self.last_scan = scan
             est = localizer.estimate()
             self._record_state(t, truth, est, odom, scan, localizer)
+            if k == 0:  # the first plan starts from the estimate after the first scan's correction
+                status = self._plan(
+                    planner,
+                    controller,
+                    refined,
+                    est.pose,
+                    goal,
+                    first=True,
+                    std=(est.position_std, est.heading_std),
+                )
+                if status is not None:
+                    return status
 
             out = controller.step(est, scan, t)
             for ev in out.events:
@@ -476,6 +482,19 @@ class _Runner:
             if isinstance(localizer, ParticleSource):
                 poses, weights = localizer.particles()
                 rec.particles(t, poses, weights)
+        health = getattr(localizer, "health", None)
+        if scan is not None and callable(health):
+            h = health()
+            if h.get("injected", 0):
+                self._emit(
+                    Event(
+                        t,
+                        "particles_injected",
+                        f"{h['injected']} random particles injected",
+                        "debug",
+                        {"injected": int(h["injected"]), "n_eff": float(h.get("n_eff", 0.0))},
+                    )
+                )
         if est.lost and not getattr(self, "_lost_reported", False):
             self._emit(Event(t, "localizer_lost", "the localizer reports it has lost the robot", "warning"))
             self._lost_reported = True
@@ -567,6 +586,8 @@ class _Runner:
         )
         if self.rec is not None:
             self.rec.grid("/map/updated", self.t, self.refined)
+        if isinstance(localizer, MapAware):
+            localizer.update_map(self.refined)
         return self._plan(
             planner,
             controller,

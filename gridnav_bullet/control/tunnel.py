@@ -85,7 +85,8 @@ class TunnelParams:
     ignore_mapped_within (m, 0 = off, the paper's): scan points (placed with the estimate) closer than this
       to an occupied cell of the follow() grid are known walls, not counted: only new obstacles stop.
       ignore_std_factor widens that tolerance by this many times the estimate's position std (m): a wall
-      seen through a poor estimate lands off the wall by about that much.
+      seen through a poor estimate lands off the wall by about that much. ignore_max (m) caps the widened
+      tolerance: a localizer reporting a huge spread must not make the robot blind to new obstacles.
     min_stop_radius (m, 0 = off, the paper's): the all-round check uses max(P_n * R, min_stop_radius), so a
       small P never lets an obstacle come closer than the body can turn away from (the paper's 0.5 R = 0.25 m
       is the robot's half width: the obstacle would touch the body before it counts).
@@ -117,6 +118,7 @@ class TunnelParams:
     forward_stop_margin: float = 0.05
     ignore_mapped_within: float = 0.0
     ignore_std_factor: float = 0.0
+    ignore_max: float = 0.3
     min_stop_radius: float = 0.0
     max_tunnel_exits: int = 10
     exit_debounce: int = 1
@@ -155,6 +157,7 @@ class TunnelParams:
         require(self.forward_stop_margin >= 0.0, "forward_stop_margin", "must be >= 0 (m)")
         require(self.ignore_mapped_within >= 0.0, "ignore_mapped_within", "must be >= 0 (m)")
         require(self.ignore_std_factor >= 0.0, "ignore_std_factor", "must be >= 0")
+        require(self.ignore_max >= 0.0, "ignore_max", "must be >= 0 (m)")
         require(self.min_stop_radius >= 0.0, "min_stop_radius", "must be >= 0 (m)")
         require(self.max_tunnel_exits >= 0, "max_tunnel_exits", "must be >= 0")
         require(self.exit_debounce >= 1, "exit_debounce", "must be >= 1")
@@ -439,7 +442,11 @@ class TunnelController:
         p = self.params
         best = 0
         for pts_all, pose, std in self._scans:  # at most N_c scans (1 by default); each count is vectorized
-            tol = p.ignore_mapped_within + p.ignore_std_factor * std if p.ignore_mapped_within > 0 else 0.0
+            tol = (
+                min(p.ignore_mapped_within + p.ignore_std_factor * std, p.ignore_max)
+                if p.ignore_mapped_within > 0
+                else 0.0
+            )
             pts = unmapped_points(pts_all, pose, self._grid, tol)
             n = count_points_within(pts, max(seg.radius, p.min_stop_radius))
             if p.forward_stop_distance > 0.0:

@@ -247,6 +247,25 @@ class ParticleFilter:
     def reset(self, initial: Pose2, grid: OccupancyGrid, stamp: float = 0.0) -> None:
         """Spread the particles around ``initial`` (map frame) and take ``grid`` as the map."""
         p = self.params
+        self._set_map(grid)
+        n = p.particles
+        spread = self._rng.standard_normal((n, 3)) * np.asarray(p.init_std)
+        self._particles = initial.as_array()[None, :] + spread
+        self._particles[:, 2] = wrap_angle(self._particles[:, 2])
+        self._weights = np.full(n, 1.0 / n)
+        self._last_odom = None
+        self._moved = False
+        self._stamp = stamp
+        self._health = FilterHealth()
+
+    def update_map(self, grid: OccupancyGrid) -> None:
+        """interfaces.MapAware: take an updated map (new obstacles marked by the runner) without touching the
+        particles, so scans of those obstacles match again."""
+        self._require_reset()
+        self._set_map(grid)
+
+    def _set_map(self, grid: OccupancyGrid) -> None:
+        p = self.params
         self._map = MapLookups.build(grid, p.max_distance, self._robot)
         if p.model == "paper":
             self._model = PaperChamferModel(self._map.distance, p.paper_floor)
@@ -259,15 +278,6 @@ class ParticleFilter:
                 sigma_hit=p.sigma_hit,
                 max_beams=p.max_beams,
             )
-        n = p.particles
-        spread = self._rng.standard_normal((n, 3)) * np.asarray(p.init_std)
-        self._particles = initial.as_array()[None, :] + spread
-        self._particles[:, 2] = wrap_angle(self._particles[:, 2])
-        self._weights = np.full(n, 1.0 / n)
-        self._last_odom = None
-        self._moved = False
-        self._stamp = stamp
-        self._health = FilterHealth()
 
     def predict(self, odom: Odometry) -> None:
         """Move the particles by the wheel-odometry motion since the previous call."""

@@ -62,7 +62,7 @@ class LatticeParams:
     at the node (inflation.tunnel_precisions); ``paper``: Table 1 as printed (corrected), a free circle of
     radius P_n R around the node (inflation.inflate_precisions), which lets the body reach the obstacle.
     std_factor: with the localizer's position std s (m) known (set_uncertainty, called by the runner before
-    each plan), margin and tunnel_margin are at least std_factor * s (0 = off).
+    each plan), margin and tunnel_margin are at least min(std_factor * s, max_std_margin) (0 = off).
     max_segment: segments longer than this (m) are split by collinear nodes after the shortcut, so P_n (and
     the speed and tunnel width) follow the clearance along the way; the controller drives through a node it
     already faces without stopping."""
@@ -92,6 +92,7 @@ class LatticeParams:
     max_segment: float = 1.0
     tunnel_margin: float = 0.0
     std_factor: float = 0.0
+    max_std_margin: float = 0.25
 
     def __post_init__(self) -> None:
         require(self.robot_size > 0.0, "robot_size", "must be positive")
@@ -221,7 +222,7 @@ class LatticePlanner:
         ``std_factor`` times it (never below the configured margins). The paper: the set of valid nodes
         depends on the localization precision and variance."""
         p = self.base_params
-        extra = p.std_factor * max(position_std, 0.0)
+        extra = min(p.std_factor * max(position_std, 0.0), p.max_std_margin)
         self.params = replace(p, margin=max(p.margin, extra), tunnel_margin=max(p.tunnel_margin, extra))
         self.specs = tuple(search_spec(self.params, self.robot, pr) for pr in self.params.precisions)
 
