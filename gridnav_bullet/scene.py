@@ -39,11 +39,13 @@ Rect = tuple[float, float, float, float]
 #: S_max = 0.5 m/s, N_s = 4, N_c = 1.
 STACKS: dict[str, dict[str, Any]] = {
     "baseline": {
+        "localizer": {"type": "particle_filter"},
         "refiner": {"type": "threshold"},
         "planner": {"type": "grid_astar"},
         "controller": {"type": "pure_pursuit"},
     },
     "paper": {
+        "localizer": {"type": "particle_filter"},
         "refiner": {"type": "hopfield"},
         "planner": {
             "type": "lattice",
@@ -68,7 +70,8 @@ STACKS: dict[str, dict[str, Any]] = {
     },
 }
 
-DEFAULT_LOCALIZER: dict[str, Any] = {"type": "truth"}
+#: both stacks localize with the particle filter (the error is real); scenes and sweeps override it
+DEFAULT_LOCALIZER: dict[str, Any] = {"type": "particle_filter"}
 
 
 @dataclass(frozen=True)

@@ -12,4 +12,4 @@ goal_tolerance: 0.3
 time_limit: 240
 prior:
   resolution: 0.05
-  noise: {prob_sigma: 0.02, speckles: 0.001, holes: 0.0}
+  noise: {prob_sigma: 0.02}
