@@ -8,9 +8,12 @@ is drawn from ``np.random.default_rng(seed)``: the same seed gives the same offi
 Validity (resampled until it holds): on the rasterized ground truth (every wall and every piece of
 furniture, known or not), the cells whose distance field is at least ``clearance`` form a connected region
 that holds both the start and the goal, and both have at least ``endpoint_clearance``. The default
-clearance, 0.30 m, is the 0.5 m square robot's inradius (0.25 m) plus 5 cm: the robot can DRIVE through
-every passage on the route, though it may not be able to twist in place in a 0.8 m doorway (that needs the
-circumradius, 0.354 m). Sweeps and the test matrix refer to generated scenes as ``office:<seed>``.
+clearance, 0.47 m, is what both stacks' planners need with the truth: the baseline grid_astar inflates by
+the 0.5 m square robot's circumradius (0.354 m) plus a 0.1 m margin, and the rasterized walls cost up to a
+cell more. Doors narrower than about 0.95 m still occur in a layout (widths are drawn from 0.8 to 1.5 m), but
+then not on every route between the start and the goal. Use ``clearance=0.30`` (the inradius plus 5 cm:
+the body can just drive through) for layouts only the lattice planner can cross. Sweeps and the test matrix
+refer to generated scenes as ``office:<seed>``.
 
 Units: metres and radians; the world frame has its origin at the lower-left outer corner.
 """
@@ -59,13 +62,13 @@ class OfficeParams:
     furniture_size: tuple[float, float] = (0.4, 1.6)
     unknown_share: float = 0.0
     side_door_share: float = 0.5
-    clearance: float = 0.30
+    clearance: float = 0.47
     endpoint_clearance: float = 0.6
     resolution: float = 0.05
     time_limit_base: float = 60.0  # s
     time_limit_per_metre: float = 5.0  # s per metre of Manhattan distance start -> goal
     prior_noise: dict[str, Any] = field(
-        default_factory=lambda: {"prob_sigma": 0.03, "speckles": 0.002, "holes": 0.01}
+        default_factory=lambda: {"prob_sigma": 0.02, "holes": 0.01}
     )
     max_attempts: int = 100
 

@@ -247,7 +247,8 @@ def test_a_users_package_runs_the_matrix_with_its_own_planner(
 
 
 def test_a_bad_option_is_a_usage_error(pytester: pytest.Pytester, monkeypatch: pytest.MonkeyPatch) -> None:
-    pytester.makeconftest('pytest_plugins = ["gridnav_bullet.testing.plugin"]')
+    if not _ENTRY_POINT:
+        pytester.makeconftest('pytest_plugins = ["gridnav_bullet.testing.plugin"]')
     pytester.makepyfile(test_x="def test_matrix(gridnav_case):\n    pass\n")
     monkeypatch.setenv("PYTHONPATH", str(REPO))
     result = pytester.runpytest_subprocess("--gridnav-seeds=4-1", "-p", "no:cacheprovider")
