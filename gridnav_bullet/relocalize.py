@@ -1,0 +1,382 @@
+"""Offline re-localization: replay a run's logged odometry and scans through a localizer, without physics.
+
+The replay makes the runner's calls in the runner's order (see :mod:`gridnav_bullet.runner`):
+
+1. ``reset(start, refined)`` with the true start pose and the first ``/map/refined`` grid, at t = 0;
+2. per control step k (the ``/odom`` messages, in order): ``predict(odom)``; ``observe_truth`` for a
+   :class:`~gridnav_bullet.interfaces.TruthAware` localizer; ``correct(scan)`` when a scan's stamp equals
+   the step's odometry stamp; ``estimate()``;
+3. after the estimate of the step at which the run logged a ``/map/updated`` grid (a replan), that grid
+   goes to ``update_map`` (:class:`~gridnav_bullet.interfaces.MapAware` localizers).
+
+The localizer is built from the log's scene attachment with :meth:`Scene.build` and the run's seed, so it
+draws from the same RNG stream (``scene.component_rng(seed, "localizer")``) as in the run: replaying the
+recorded localizer reproduces the recorded estimates bit for bit (scans, odometry and {0, 1} grids are
+logged exactly; the start heading is recovered exactly from its logged quaternion, see
+:func:`exact_heading`). ``--localizer`` / ``--set localizer.*`` replay another localizer on the same data.
+The errors are against the logged true pose; note that the trajectory is the run's (open loop): a
+different localizer would have made the robot drive differently.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from . import paths
+from .errors import BadInput
+from .geometry import Pose2, wrap_angle
+from .grid import OccupancyGrid
+from .interfaces import Estimate, Localizer, MapAware, Odometry, RobotGeometry, Scan, TruthAware
+from .recording import topics as tp
+from .recording.reader import RunLog
+from .recording.writer import yaw_quaternion
+from .scene import Scene, build_scene
+
+#: how many float steps (ulps) either side of the decoded heading :func:`exact_heading` searches
+HEADING_SEARCH_ULPS = 64
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Error statistics
+# ----------------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ErrorStats:
+    """Position (m) and absolute heading (rad) error over a run: RMS, 95th percentile, max; n samples."""
+
+    n: int
+    position_rms: float
+    position_p95: float
+    position_max: float
+    heading_rms: float
+    heading_p95: float
+    heading_max: float
+
+    @staticmethod
+    def of(position: np.ndarray, heading: np.ndarray) -> ErrorStats:
+        """position: (N,) m, heading: (N,) rad (absolute values are taken)."""
+        pos = np.abs(np.asarray(position, dtype=float))
+        head = np.abs(np.asarray(heading, dtype=float))
+        if pos.size == 0:
+            return ErrorStats(0, *([math.nan] * 6))
+        return ErrorStats(
+            int(pos.size),
+            float(np.sqrt(np.mean(pos**2))),
+            float(np.percentile(pos, 95)),
+            float(pos.max()),
+            float(np.sqrt(np.mean(head**2))),
+            float(np.percentile(head, 95)),
+            float(head.max()),
+        )
+
+    def as_dict(self) -> dict[str, float | int]:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+def pose_errors(truth: np.ndarray, estimate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 3) true and estimated [x, y, theta] -> (N,) position error (m), (N,) |heading error| (rad)."""
+    d = estimate[:, :2] - truth[:, :2]
+    return np.hypot(d[:, 0], d[:, 1]), np.abs(wrap_angle(truth[:, 2] - estimate[:, 2]))
+
+
+# ----------------------------------------------------------------------------------------------------------
+# What the replay needs from a log
+# ----------------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class ReplayInputs:
+    """The localizer's inputs of one run. start: the true start pose (map); refined: the first refined map;
+    updates: [(t, grid)] the /map/updated grids (log time, s); odometry: one Odometry per control step;
+    step_times: (N,) their log times (s); scans: stamp (s) -> Scan; truth: (N, 3) the logged true pose per
+    control step (headings via their quaternions)."""
+
+    start: Pose2
+    refined: OccupancyGrid
+    updates: tuple[tuple[float, OccupancyGrid], ...]
+    odometry: tuple[Odometry, ...]
+    step_times: np.ndarray
+    scans: dict[float, Scan]
+    truth: np.ndarray
+
+    @staticmethod
+    def from_log(log: RunLog) -> ReplayInputs:
+        src = str(log.path)
+        refined = log.grids.get("/map/refined")
+        if not refined:
+            raise BadInput(src, "/map/refined", "the log has no refined map to localize on")
+        odometry = tuple(log.odom.messages())
+        if not odometry:
+            raise BadInput(src, "/odom", "the log has no odometry to replay")
+        if len(log.pose_true) == 0:
+            raise BadInput(src, "/pose/true", "the log has no true pose (the start and the errors need it)")
+        n = min(len(odometry), len(log.pose_true))
+        if not np.array_equal(log.odom.t[:n], log.pose_true.t[:n]):
+            raise BadInput(src, "/odom", "odometry and true poses are not logged at the same control steps")
+        scans: dict[float, Scan] = {}
+        for scan in log.scans:
+            if scan.stamp in scans:
+                raise BadInput(src, "/scan", f"two scans stamped {scan.stamp:g} s")
+            scans[scan.stamp] = scan
+        stamps = {o.stamp for o in odometry[:n]}
+        stray = [s for s in scans if s not in stamps]
+        if stray and min(stray) <= odometry[n - 1].stamp:
+            raise BadInput(src, "/scan", f"a scan stamped {min(stray):g} s matches no control step")
+        x, y, _ = log.pose_true.xyt[0]
+        start = Pose2(float(x), float(y), exact_heading(log.path, "/pose/true", log.pose_true.xyt[0, 2]))
+        return ReplayInputs(
+            start=start,
+            refined=refined[0][1],
+            updates=tuple(log.grids.get("/map/updated", [])),
+            odometry=odometry[:n],
+            step_times=log.odom.t[:n],
+            scans=scans,
+            truth=log.pose_true.xyt[:n],
+        )
+
+
+def exact_heading(path: Path, topic: str, decoded: float) -> float:
+    """The heading (rad) whose logged quaternion is the FIRST message on ``topic``, exactly.
+
+    The writer logs yaw_quaternion(theta) and the reader decodes 2 atan2(z, w), which gives theta back
+    only to within a few ulps (bit-exact for about 1 heading in 5000 near 0). The replay's reset must see
+    the runner's heading bit for bit, so this searches the floats within HEADING_SEARCH_ULPS of the decoded
+    value for the one whose quaternion equals the logged (z, w). Falls back to ``decoded`` when the raw
+    message cannot be read or nothing matches; of several matches the nearest to ``decoded`` is taken.
+    """
+    q = _first_quaternion(path, topic)
+    if q is None:
+        return float(decoded)
+    candidates = _neighbouring_floats(float(decoded), HEADING_SEARCH_ULPS)
+    matches = [c for c in candidates if tuple(yaw_quaternion(c)[k] for k in ("z", "w")) == q]
+    if not matches:
+        return float(decoded)
+    return min(matches, key=lambda c: abs(c - decoded))
+
+
+def _neighbouring_floats(value: float, count: int) -> list[float]:
+    """value and the ``count`` representable floats either side of it, in order."""
+    below, above, out = value, value, [value]
+    for _ in range(count):
+        below, above = math.nextafter(below, -math.inf), math.nextafter(above, math.inf)
+        out += [below, above]
+    return out
+
+
+def _first_quaternion(path: Path, topic: str) -> tuple[float, float] | None:
+    """(z, w) of the orientation in the first message on ``topic`` (a foxglove.PoseInFrame), or None."""
+    from mcap.records import Channel, Message
+    from mcap.stream_reader import StreamReader
+
+    channel_ids: set[int] = set()
+    try:
+        with open(path, "rb") as stream:
+            for record in StreamReader(stream, validate_crcs=True).records:
+                if isinstance(record, Channel) and record.topic == topic:
+                    channel_ids.add(record.id)
+                elif isinstance(record, Message) and record.channel_id in channel_ids:
+                    q = json.loads(record.data)["pose"]["orientation"]
+                    return float(q["z"]), float(q["w"])
+    except Exception:  # a damaged file: the reader already said what it could read
+        return None
+    return None
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Building the localizer
+# ----------------------------------------------------------------------------------------------------------
+
+
+def logged_scene(log: RunLog, overrides: Sequence[str] = ()) -> Scene:
+    """The run's resolved scene (the log's scene.yaml attachment) with ``--set`` overrides applied; only
+    ``localizer`` entries (and ``seed``) may be overridden, the rest of the run is fixed by the log."""
+    src = f"{log.path}#{tp.SCENE_ATTACHMENT}"
+    if not log.scene_text.strip():
+        raise BadInput(str(log.path), tp.SCENE_ATTACHMENT, "the log has no scene attachment")
+    for item in overrides:
+        key = item.partition("=")[0].strip()
+        if not key.startswith("localizer.") and key != "localizer":
+            raise BadInput("--set", key, "a replay can only change the localizer (localizer.KEY=VALUE)")
+    try:
+        raw = yaml.safe_load(log.scene_text)
+    except yaml.YAMLError:
+        raise BadInput(src, None, "the scene attachment is not valid YAML") from None
+    scene_file = log.metadata.get("scene_file", "")
+    base = Path(scene_file).parent if scene_file and Path(scene_file).parent.is_dir() else paths.SCENES_DIR
+    return build_scene(raw, source=src, base_dir=base, overrides=list(overrides))
+
+
+def logged_seed(log: RunLog) -> int:
+    text = log.metadata.get("seed")
+    try:
+        return int(text)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise BadInput(str(log.path), "metadata.seed", f"not an integer seed: {text!r}") from None
+
+
+def logged_robot(log: RunLog) -> RobotGeometry:
+    """The robot geometry the run's components saw (its half extent is in the metadata)."""
+    text = log.metadata.get("robot_half_extent")
+    if text is None:
+        return RobotGeometry()
+    try:
+        hx, hy = (float(v) for v in json.loads(text))
+    except (ValueError, TypeError):
+        raise BadInput(str(log.path), "metadata.robot_half_extent", f"not two numbers: {text!r}") from None
+    return RobotGeometry(half_extent=(hx, hy))
+
+
+# ----------------------------------------------------------------------------------------------------------
+# The replay
+# ----------------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class Replay:
+    """The replayed localizer's output per control step. t: (N,) s; xyt: (N, 3) estimates [x, y, theta]
+    (map); covariance: (N, 3, 3); lost: (N,) bool; errors: position (m) and heading (rad) against the
+    logged truth, (N,) each."""
+
+    t: np.ndarray
+    xyt: np.ndarray
+    covariance: np.ndarray
+    lost: np.ndarray
+    position_error: np.ndarray
+    heading_error: np.ndarray
+
+    @property
+    def stats(self) -> ErrorStats:
+        return ErrorStats.of(self.position_error, self.heading_error)
+
+
+def replay(localizer: Localizer, inputs: ReplayInputs) -> Replay:
+    """Feed ``localizer`` the run's inputs in the runner's call order (module docstring)."""
+    localizer.reset(inputs.start, inputs.refined, 0.0)
+    truth = inputs.truth
+    if isinstance(localizer, TruthAware):
+        localizer.observe_truth(inputs.start, 0.0)
+    updates = list(inputs.updates)
+    estimates: list[Estimate] = []
+    for k, odom in enumerate(inputs.odometry):
+        localizer.predict(odom)
+        if isinstance(localizer, TruthAware):
+            localizer.observe_truth(Pose2(*truth[k]), odom.stamp)
+        scan = inputs.scans.get(odom.stamp)
+        if scan is not None:
+            localizer.correct(scan)
+        estimates.append(localizer.estimate())
+        while updates and updates[0][0] <= inputs.step_times[k]:
+            _, grid = updates.pop(0)
+            if isinstance(localizer, MapAware):
+                localizer.update_map(grid)
+    xyt = np.array([e.pose.as_array() for e in estimates], dtype=float).reshape(-1, 3)
+    pos, head = pose_errors(truth, xyt)
+    return Replay(
+        t=np.array([o.stamp for o in inputs.odometry], dtype=float),
+        xyt=xyt,
+        covariance=np.array([e.covariance for e in estimates], dtype=float).reshape(-1, 3, 3),
+        lost=np.array([e.lost for e in estimates], dtype=bool),
+        position_error=pos,
+        heading_error=head,
+    )
+
+
+def as_logged_heading(theta: np.ndarray) -> np.ndarray:
+    """Headings (rad) as the log gives them back: through the writer's quaternion and the reader's
+    2 atan2(z, w), so a replayed heading compares bit for bit with a logged one."""
+    out = np.empty(len(theta))
+    for i, th in enumerate(theta):
+        q = yaw_quaternion(float(th))
+        out[i] = float(wrap_angle(2.0 * math.atan2(q["z"], q["w"])))
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class Relocalization:
+    """A replay next to the run. localizer: the replayed localizer's type; seed: its seed; recorded: the
+    error the run logged (/localization/error); identical: the replay reproduced the logged estimates
+    bit for bit (x, y, theta through the quaternion, covariance); replay: the replayed series."""
+
+    log: Path
+    localizer: str
+    parameters: dict[str, Any]
+    seed: int
+    replay: Replay
+    recorded: ErrorStats
+    identical: bool
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "log": str(self.log),
+            "localizer": self.localizer,
+            "parameters": self.parameters,
+            "seed": self.seed,
+            "steps": int(len(self.replay.t)),
+            "lost_steps": int(self.replay.lost.sum()),
+            "identical_to_recorded": self.identical,
+            "replayed": self.replay.stats.as_dict(),
+            "recorded": self.recorded.as_dict(),
+        }
+
+    def table(self) -> str:
+        """A small Markdown table: the replayed and the recorded error."""
+        rows = [("replayed", self.replay.stats), ("recorded", self.recorded)]
+        lines = [
+            "| | steps | pos RMS (m) | pos p95 (m) | pos max (m) | head RMS (deg) | head p95 (deg) | head max (deg) |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for name, s in rows:
+            lines.append(
+                f"| {name} | {s.n} | {s.position_rms:.3f} | {s.position_p95:.3f} | {s.position_max:.3f} | "
+                f"{math.degrees(s.heading_rms):.2f} | {math.degrees(s.heading_p95):.2f} | "
+                f"{math.degrees(s.heading_max):.2f} |"
+            )
+        return "\n".join(lines)
+
+
+def relocalize(
+    log: RunLog, *, localizer: str | None = None, overrides: Sequence[str] = (), seed: int | None = None
+) -> Relocalization:
+    """Replay ``log`` through its own localizer, or another one (``localizer`` type name and/or
+    ``localizer.KEY=VALUE`` overrides), with the run's seed unless ``seed`` is given."""
+    items = ([f"localizer.type={localizer}"] if localizer else []) + list(overrides)
+    scene = logged_scene(log, items)
+    run_seed = logged_seed(log) if seed is None else int(seed)
+    if run_seed < 0:
+        raise BadInput("--seed", None, "must be >= 0")
+    inputs = ReplayInputs.from_log(log)
+    component = scene.build("localizer", robot=logged_robot(log), seed=run_seed)
+    result = replay(component, inputs)
+    recorded = ErrorStats.of(log.localization_error.position, log.localization_error.heading)
+    return Relocalization(
+        log=log.path,
+        localizer=str(scene.component("localizer").get("type", "?")),
+        parameters=scene.component("localizer"),
+        seed=run_seed,
+        replay=result,
+        recorded=recorded,
+        identical=reproduces(log, result),
+    )
+
+
+def reproduces(log: RunLog, result: Replay) -> bool:
+    """The replay's estimates equal the logged ones bit for bit (x, y; theta through the quaternion;
+    the covariance) at every logged step."""
+    n = len(result.t)
+    est, cov = log.pose_estimate, log.covariance
+    if len(est) != n or len(cov) != n:
+        return False
+    return bool(
+        np.array_equal(est.xyt[:, :2], result.xyt[:, :2])
+        and np.array_equal(est.xyt[:, 2], as_logged_heading(result.xyt[:, 2]))
+        and np.array_equal(cov.covariance, result.covariance)
+    )
