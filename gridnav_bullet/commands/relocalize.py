@@ -1,0 +1,64 @@
+"""``gridnav relocalize LOG [--localizer NAME] [--set localizer.KEY=VALUE ...] [--seed N] [--json]``:
+replay a run's odometry and scans through a localizer, without physics, and compare its error."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "relocalize",
+        help="replay a log's odometry and scans through a localizer and compare the error",
+        description=(
+            "Replay the logged wheel odometry (/odom) and scans (/scan) through a localizer in the runner's "
+            "call order, starting from the logged true start and the first refined map (later /map/updated "
+            "grids at their times), with the run's localizer RNG. Prints the replayed localizer's error "
+            "against the logged true pose (RMS, 95th percentile, max; position and heading) next to the "
+            "error the run recorded, and whether the replay reproduced the recorded estimates bit for bit. "
+            "The trajectory is the run's: another localizer is judged on the same data, open loop. Exit 2 "
+            "when the file is not a usable gridnav log."
+        ),
+        epilog="examples:\n  gridnav relocalize logs/scene1/seed0-paper-....mcap\n"
+        "  gridnav relocalize LOG --set localizer.particles=500 --set localizer.model=likelihood_field\n"
+        "  gridnav relocalize LOG --localizer odometry --json",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("log", type=Path, metavar="LOG", help="MCAP log written by gridnav run")
+    p.add_argument("--localizer", default=None, metavar="NAME", help="localizer type (default: the run's)")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a localizer parameter, e.g. --set localizer.particles=500 (repeatable)",
+    )
+    p.add_argument("--seed", type=int, default=None, help="localizer seed (default: the run's)")
+    p.add_argument("--json", action="store_true", help="print the figures as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..errors import BadInput
+    from ..recording import read
+    from ..relocalize import relocalize
+
+    if args.seed is not None and args.seed < 0:
+        raise BadInput("--seed", None, "must be >= 0")
+    log = read(args.log)
+    for warning in log.warnings:
+        sys.stderr.write(f"gridnav: warning: {warning}\n")
+    result = relocalize(log, localizer=args.localizer, overrides=args.overrides, seed=args.seed)
+    if args.json:
+        import json
+
+        print(json.dumps(result.as_dict(), indent=2, default=str))
+        return 0
+    print(f"{result.log}: localizer {result.localizer}, seed {result.seed}")
+    print(result.table())
+    same = "yes" if result.identical else "no"
+    print(f"lost steps {int(result.replay.lost.sum())}; identical to the recorded estimates: {same}")
+    return 0
