@@ -36,7 +36,7 @@ def test_stack_preset_fills_components():
     assert s.component("planner")["type"] == "grid_astar"
     assert s.component("refiner")["type"] == "threshold"
     assert s.component("controller")["type"] == "pure_pursuit"
-    assert s.component("localizer")["type"] == "truth"
+    assert s.component("localizer")["type"] == "particle_filter"
 
 
 def test_override_changes_type_and_drops_other_types_params():
