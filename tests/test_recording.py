@@ -518,3 +518,106 @@ def test_corrupted_bytes_never_escape_as_other_exceptions(synthetic: SyntheticRu
         except LogFormatError:
             continue
         assert len(log.pose_true) <= len(synthetic.t)
+
+
+# --- the hand-built JSON text of the hot messages against json.dumps of the documented dicts -------------
+
+
+def _dumps(message: dict) -> str:
+    return json.dumps(message, allow_nan=False, separators=(",", ":"))
+
+
+def _pose_dict(x: float, y: float, theta: float, sin=math.sin, cos=math.cos) -> dict:
+    return {
+        "position": {"x": x, "y": y, "z": 0.0},
+        "orientation": {"x": 0.0, "y": 0.0, "z": sin(0.5 * theta), "w": cos(0.5 * theta)},
+    }
+
+
+def _awkward_floats(rng: np.random.Generator, n: int) -> np.ndarray:
+    """Floats whose shortest text differs in form: tiny, huge, negative zero, integers, plain."""
+    pool = np.array([0.0, -0.0, 1.0, -3.0, 1e-300, 5e-324, 1.5e300, 0.1, 1 / 3, 123456789.125])
+    return np.where(
+        rng.random(n) < 0.3, rng.choice(pool, n), rng.normal(0, 10, n) * 10.0 ** rng.integers(-8, 8, n)
+    )
+
+
+def test_hot_message_texts_equal_json_dumps_of_their_dicts() -> None:
+    from gridnav_bullet.recording import writer as w
+
+    rng = np.random.default_rng(11)
+    for _ in range(50):
+        ns = int(rng.integers(0, 10**12))
+        st = {"sec": ns // 10**9, "nsec": ns % 10**9}
+        f = _awkward_floats(rng, 12).tolist()
+        est, truth, laser = Pose2(*f[0:3]), Pose2(*f[3:6]), Pose2(*f[6:9])
+        tf = [
+            {"timestamp": st, "parent_frame_id": p, "child_frame_id": c, "translation": d["position"],
+             "rotation": d["orientation"]}
+            for p, c, d in (
+                ("map", "base_link", _pose_dict(*f[0:3])),
+                ("map", "base_link_true", _pose_dict(*f[3:6])),
+                ("base_link", "laser", _pose_dict(*f[6:9])),
+            )
+        ]  # fmt: skip
+        assert w.tf_text(ns, est, truth, laser) == _dumps({"transforms": tf})
+        assert w.pose_in_frame_text(ns, est) == _dumps(
+            {"timestamp": st, "frame_id": "map", "pose": _pose_dict(*f[0:3])}
+        )
+        cov = _awkward_floats(rng, 9)
+        assert w.covariance_text(ns, cov.reshape(3, 3), True, f[9], f[10]) == _dumps(
+            {"timestamp": st, "frame_id": "map", "covariance": cov.tolist(), "lost": True,
+             "position_std": f[9], "heading_std": f[10]}
+        )  # fmt: skip
+        assert w.error_text(ns, f[0], f[1]) == _dumps({"timestamp": st, "position": f[0], "heading": f[1]})
+        odom = Odometry(f[0], Pose2(*f[1:4]), f[4], f[5])
+        assert w.odom_text(ns, odom) == _dumps(
+            {"timestamp": st, "stamp": f[0], "frame_id": "odom", "body_frame_id": "base_link", "x": f[1],
+             "y": f[2], "theta": f[3], "v": f[4], "omega": f[5]}
+        )  # fmt: skip
+        assert w.cmd_vel_text(ns, Command(f[0], f[1]), False) == _dumps(
+            {"timestamp": st, "linear": {"x": f[0]}, "angular": {"z": f[1]}, "issued": False}
+        )
+        assert w.metrics_text(ns, f[0], 3, f[1]) == _dumps(
+            {"timestamp": st, "clearance": f[0], "contacts": 3, "speed": f[1]}
+        )
+        xyt = _awkward_floats(rng, 3 * int(rng.integers(0, 30))).reshape(-1, 3)
+        poses = [_pose_dict(x, y, th, np.sin, np.cos) for x, y, th in xyt]
+        assert w.particles_text(ns, xyt) == _dumps(
+            {"timestamp": st, "frame_id": "map", "poses": [json.loads(_dumps(p)) for p in poses]}
+        )
+
+
+def test_scan_texts_equal_json_dumps_of_their_dicts() -> None:
+    from gridnav_bullet.recording import writer as w
+
+    rng = np.random.default_rng(12)
+    scan = _scan(rng, 1.25, jitter=True)
+    ranges, intensities = w.encode_ranges(scan.ranges, scan.range_max)
+    ns = 1_250_000_000
+    st = {"sec": 1, "nsec": 250_000_000}
+    a0, a1 = float(scan.angles[0]), float(scan.angles[-1])
+    assert w.scan_text(ns, a0, a1, ranges, intensities) == _dumps(
+        {"timestamp": st, "frame_id": "laser", "pose": _pose_dict(0.0, 0.0, 0.0), "start_angle": a0,
+         "end_angle": a1, "ranges": ranges.tolist(), "intensities": intensities.tolist()}
+    )  # fmt: skip
+    info = {"timestamp": st, "stamp": 1.25, "range_min": 0.1, "range_max": 8.0, "sensor_x": 0.12,
+            "sensor_y": 0.0, "sensor_theta": 0.0}  # fmt: skip
+    assert w.scan_info_text(ns, scan, scan.angles) == _dumps({**info, "angles": scan.angles.tolist()})
+    assert w.scan_info_text(ns, scan, None) == _dumps({**info, "angles": []})
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_hot_message_texts_refuse_what_json_cannot_carry(bad: float) -> None:
+    from gridnav_bullet.recording import writer as w
+
+    with pytest.raises(ValueError):
+        w.pose_in_frame_text(0, Pose2(bad, 0.0, 0.0))
+    with pytest.raises(ValueError):
+        w.metrics_text(0, 0.5, 0, bad)
+    with pytest.raises(ValueError):
+        w.covariance_text(0, np.full((3, 3), bad), False, 0.1, 0.1)
+    with pytest.raises(ValueError):
+        w.particles_text(0, np.array([[0.0, bad, 0.0]]))
+    with pytest.raises(ValueError):
+        w.odom_text(0, Odometry(0.0, Pose2(0.0, 0.0, 0.0), bad, 0.0))

@@ -8,6 +8,12 @@ beam without a return is written as range_max + 1 with intensity 0 (returns have
 Crash safety: the writer closes the current chunk and flushes the file once per ``flush_period`` simulated
 seconds, so a killed process loses about that much; :func:`gridnav_bullet.recording.read` reads such a file
 up to its last complete chunk.
+
+Speed: the messages written every control step or every scan (/tf, /pose/*, /odom, /cmd_vel, /metrics,
+/localization/error, /scan, /scan/info, /particles) are built as JSON text directly by the ``*_text``
+functions below, byte for byte what ``json.dumps(message, allow_nan=False, separators=(",", ":"))`` makes of
+the equivalent dict (floats by ``float.__repr__``, the same key order; tests/test_recording.py checks it).
+Rare messages (grids, plans, tunnels, events) go through ``json.dumps``.
 """
 
 from __future__ import annotations
@@ -116,15 +122,16 @@ def jsonable(value: Any) -> Any:
     return str(value)
 
 
-def encode_ranges(ranges: np.ndarray, range_max: float) -> tuple[list[float], list[float]]:
-    """Scan ranges (B,) with inf for no return -> (JSON ranges, intensities). Raises ValueError on NaN/-inf."""
+def encode_ranges(ranges: np.ndarray, range_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """Scan ranges (B,) with inf for no return -> (B,) float64 ranges JSON can carry (no return = range_max
+    + NO_RETURN_OFFSET) and (B,) intensities. Raises ValueError on NaN/-inf."""
     ranges = np.asarray(ranges, dtype=np.float64)
     no_return = np.isposinf(ranges)
     if not np.all(np.isfinite(ranges) | no_return):
         raise ValueError("scan ranges must be finite or +inf (no return); got NaN or -inf")
     encoded = np.where(no_return, range_max + NO_RETURN_OFFSET, ranges)
     intensity = np.where(no_return, NO_RETURN_INTENSITY, RETURN_INTENSITY)
-    return encoded.tolist(), intensity.tolist()
+    return encoded, intensity
 
 
 def grid_message(ns: int, grid: OccupancyGrid) -> dict[str, Any]:
@@ -189,6 +196,155 @@ def decode_record(record: Mapping[str, str]) -> dict[str, Any]:
     """Inverse of :func:`encode_record`."""
     json_keys = {k for k in record.get("json_keys", "").split(",") if k}
     return {k: (json.loads(v) if k in json_keys else v) for k, v in record.items() if k != "json_keys"}
+
+
+# ----------------------------------------------------------------------------------------------------------
+# JSON text of the fixed-shape messages (hot path: no dicts, no json.dumps)
+# ----------------------------------------------------------------------------------------------------------
+
+_repr = float.__repr__
+#: the frame ids as JSON strings
+_MAP_J, _BASE_J, _TRUE_BASE_J, _LASER_J, _ODOM_J = (
+    json.dumps(f) for f in (tp.MAP_FRAME, tp.BASE_FRAME, tp.TRUE_BASE_FRAME, tp.LASER_FRAME, tp.ODOM_FRAME)
+)
+#: one foxglove.Pose in the plane: x, y, quaternion z, w
+_POSE = '{"position":{"x":%s,"y":%s,"z":0.0},"orientation":{"x":0.0,"y":0.0,"z":%s,"w":%s}}'
+_NOT_FINITE = "Out of range float values are not JSON compliant"
+#: json's C encoder writes a list of floats faster than joining their reprs in Python (same text)
+_ARRAY_ENCODER = json.JSONEncoder(allow_nan=False, separators=(",", ":"))
+
+
+def _num(x: float) -> str:
+    """JSON text of one finite number as a float (json.dumps's text of float(x)); ValueError if not finite."""
+    v = float(x)
+    if not math.isfinite(v):
+        raise ValueError(f"{_NOT_FINITE}: {v!r}")
+    return _repr(v)
+
+
+def _floats(values: np.ndarray) -> str:
+    """JSON text "[...]" of a float array flattened in C order; ValueError if an element is not finite."""
+    return _ARRAY_ENCODER.encode(np.asarray(values, dtype=np.float64).ravel().tolist())
+
+
+def _stamp_text(ns: int) -> str:
+    sec, nsec = divmod(ns, 1_000_000_000)
+    return f'{{"sec":{sec},"nsec":{nsec}}}'
+
+
+def _bool(value: bool) -> str:
+    return "true" if value else "false"
+
+
+def pose_text(x: float, y: float, theta: float) -> str:
+    """JSON text of :func:`planar_pose` (x, y) with yaw theta (rad)."""
+    th = float(theta)
+    return _POSE % (_num(x), _num(y), _num(math.sin(0.5 * th)), _num(math.cos(0.5 * th)))
+
+
+def poses_text(xyt: np.ndarray) -> str:
+    """JSON text of the list :func:`poses_array` makes of (N, 3) [x, y, theta] (numpy sin/cos, as there)."""
+    xyt = np.asarray(xyt, dtype=np.float64).reshape(-1, 3)
+    if len(xyt) == 0:
+        return "[]"
+    half = 0.5 * xyt[:, 2]
+    # all numbers in one C-encoded list, split back into 4 texts per pose (no comma inside a number)
+    numbers = iter(
+        _floats(np.column_stack([xyt[:, 0], xyt[:, 1], np.sin(half), np.cos(half)]))[1:-1].split(",")
+    )
+    return "[" + ",".join(map(_POSE.__mod__, zip(numbers, numbers, numbers, numbers, strict=True))) + "]"
+
+
+def _transform_text(stamp_json: str, parent_json: str, child_json: str, p: Pose2) -> str:
+    th = float(p.theta)
+    qz, qw = _num(math.sin(0.5 * th)), _num(math.cos(0.5 * th))
+    return (
+        f'{{"timestamp":{stamp_json},"parent_frame_id":{parent_json},"child_frame_id":{child_json},'
+        f'"translation":{{"x":{_num(p.x)},"y":{_num(p.y)},"z":0.0}},'
+        f'"rotation":{{"x":0.0,"y":0.0,"z":{qz},"w":{qw}}}}}'
+    )
+
+
+def tf_text(ns: int, estimate: Pose2, truth: Pose2, laser: Pose2) -> str:
+    """/tf: foxglove.FrameTransforms map->base_link, map->base_link_true, base_link->laser."""
+    st = _stamp_text(ns)
+    a = _transform_text(st, _MAP_J, _BASE_J, estimate)
+    b = _transform_text(st, _MAP_J, _TRUE_BASE_J, truth)
+    c = _transform_text(st, _BASE_J, _LASER_J, laser)
+    return f'{{"transforms":[{a},{b},{c}]}}'
+
+
+def pose_in_frame_text(ns: int, pose: Pose2) -> str:
+    """foxglove.PoseInFrame in map."""
+    pose_json = pose_text(pose.x, pose.y, pose.theta)
+    return f'{{"timestamp":{_stamp_text(ns)},"frame_id":{_MAP_J},"pose":{pose_json}}}'
+
+
+def covariance_text(
+    ns: int, covariance: np.ndarray, lost: bool, position_std: float, heading_std: float
+) -> str:
+    """gridnav.PoseCovariance: covariance (3, 3) row-major, lost, stds (m, rad)."""
+    cov = _floats(np.asarray(covariance, dtype=np.float64).reshape(3, 3))
+    return (
+        f'{{"timestamp":{_stamp_text(ns)},"frame_id":{_MAP_J},"covariance":{cov},"lost":{_bool(lost)},'
+        f'"position_std":{_num(position_std)},"heading_std":{_num(heading_std)}}}'
+    )
+
+
+def error_text(ns: int, position: float, heading: float) -> str:
+    """gridnav.LocalizationError: position (m) and heading (rad) error."""
+    return f'{{"timestamp":{_stamp_text(ns)},"position":{_num(position)},"heading":{_num(heading)}}}'
+
+
+def odom_text(ns: int, odom: Odometry) -> str:
+    """gridnav.Odometry2D: the exact floats of an Odometry."""
+    p = odom.pose
+    return (
+        f'{{"timestamp":{_stamp_text(ns)},"stamp":{_num(odom.stamp)},"frame_id":{_ODOM_J},'
+        f'"body_frame_id":{_BASE_J},"x":{_num(p.x)},"y":{_num(p.y)},"theta":{_num(p.theta)},'
+        f'"v":{_num(odom.v)},"omega":{_num(odom.omega)}}}'
+    )
+
+
+def cmd_vel_text(ns: int, cmd: Command, issued: bool) -> str:
+    """gridnav.Twist2D: v (m/s), omega (rad/s), issued."""
+    return (
+        f'{{"timestamp":{_stamp_text(ns)},"linear":{{"x":{_num(cmd.v)}}},"angular":{{"z":{_num(cmd.omega)}}},'
+        f'"issued":{_bool(issued)}}}'
+    )
+
+
+def metrics_text(ns: int, clearance: float, contacts: int, speed: float) -> str:
+    """gridnav.Metrics: TRUE clearance (m), contact points, true speed (m/s)."""
+    return (
+        f'{{"timestamp":{_stamp_text(ns)},"clearance":{_num(clearance)},"contacts":{int(contacts)},'
+        f'"speed":{_num(speed)}}}'
+    )
+
+
+def scan_text(ns: int, start: float, end: float, ranges: np.ndarray, intensities: np.ndarray) -> str:
+    """foxglove.LaserScan in the laser frame (ranges already encoded by :func:`encode_ranges`)."""
+    return (
+        f'{{"timestamp":{_stamp_text(ns)},"frame_id":{_LASER_J},"pose":{pose_text(0.0, 0.0, 0.0)},'
+        f'"start_angle":{_num(start)},"end_angle":{_num(end)},"ranges":{_floats(ranges)},'
+        f'"intensities":{_floats(intensities)}}}'
+    )
+
+
+def scan_info_text(ns: int, scan: Scan, angles: np.ndarray | None) -> str:
+    """gridnav.ScanInfo: what replays the Scan bit for bit; angles None = equally spaced (not stored)."""
+    sp = scan.sensor_pose
+    stored = "[]" if angles is None else _floats(angles)
+    return (
+        f'{{"timestamp":{_stamp_text(ns)},"stamp":{_num(scan.stamp)},"range_min":{_num(scan.range_min)},'
+        f'"range_max":{_num(scan.range_max)},"sensor_x":{_num(sp.x)},"sensor_y":{_num(sp.y)},'
+        f'"sensor_theta":{_num(sp.theta)},"angles":{stored}}}'
+    )
+
+
+def particles_text(ns: int, poses: np.ndarray) -> str:
+    """foxglove.PosesInFrame in map of (N, 3) poses."""
+    return f'{{"timestamp":{_stamp_text(ns)},"frame_id":{_MAP_J},"poses":{poses_text(poses)}}}'
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -266,9 +422,12 @@ class RunRecorder:
 
     # --- the one write path ------------------------------------------------------------------------------
     def _publish(self, topic: str, ns: int, message: dict[str, Any]) -> None:
+        self._publish_text(topic, ns, json.dumps(message, allow_nan=False, separators=(",", ":")))
+
+    def _publish_text(self, topic: str, ns: int, text: str) -> None:
         if self._closed:
             raise RecorderClosed(f"{self.path}: the log is closed; nothing more can be written")
-        data = json.dumps(message, allow_nan=False, separators=(",", ":")).encode("utf-8")
+        data = text.encode("utf-8")
         seq = self._sequence[topic]
         self._sequence[topic] = seq + 1
         self._writer.add_message(self._channels[topic], log_time=ns, data=data, publish_time=ns, sequence=seq)
@@ -284,28 +443,7 @@ class RunRecorder:
     def transforms(self, t: float, estimate: Pose2, truth: Pose2, laser: Pose2) -> None:
         """/tf: map->base_link (estimate), map->base_link_true (truth), base_link->laser (laser in base_link)."""
         ns = to_nanoseconds(t)
-
-        def tf(parent: str, child: str, p: Pose2) -> dict[str, Any]:
-            pose = planar_pose(p.x, p.y, p.theta)
-            return {
-                "timestamp": stamp(ns),
-                "parent_frame_id": parent,
-                "child_frame_id": child,
-                "translation": pose["position"],
-                "rotation": pose["orientation"],
-            }
-
-        self._publish(
-            "/tf",
-            ns,
-            {
-                "transforms": [
-                    tf(tp.MAP_FRAME, tp.BASE_FRAME, estimate),
-                    tf(tp.MAP_FRAME, tp.TRUE_BASE_FRAME, truth),
-                    tf(tp.BASE_FRAME, tp.LASER_FRAME, laser),
-                ]
-            },
-        )
+        self._publish_text("/tf", ns, tf_text(ns, estimate, truth, laser))
         self._maybe_flush(t)
 
     def scan(self, t: float, scan: Scan) -> None:
@@ -317,46 +455,12 @@ class RunRecorder:
         ranges, intensities = encode_ranges(scan.ranges, scan.range_max)
         start, end = (float(angles[0]), float(angles[-1])) if len(angles) else (0.0, 0.0)
         equally_spaced = np.array_equal(np.linspace(start, end, len(angles)), angles)
-        self._publish(
-            "/scan",
-            ns,
-            {
-                "timestamp": stamp(ns),
-                "frame_id": tp.LASER_FRAME,
-                "pose": planar_pose(0.0, 0.0, 0.0),
-                "start_angle": start,
-                "end_angle": end,
-                "ranges": ranges,
-                "intensities": intensities,
-            },
-        )
-        sp = scan.sensor_pose
-        self._publish(
-            "/scan/info",
-            ns,
-            {
-                "timestamp": stamp(ns),
-                "stamp": float(scan.stamp),
-                "range_min": float(scan.range_min),
-                "range_max": float(scan.range_max),
-                "sensor_x": float(sp.x),
-                "sensor_y": float(sp.y),
-                "sensor_theta": float(sp.theta),
-                "angles": [] if equally_spaced else angles.tolist(),
-            },
-        )
+        self._publish_text("/scan", ns, scan_text(ns, start, end, ranges, intensities))
+        self._publish_text("/scan/info", ns, scan_info_text(ns, scan, None if equally_spaced else angles))
         self._maybe_flush(t)
 
     def _pose_in_frame(self, topic: str, ns: int, pose: Pose2) -> None:
-        self._publish(
-            topic,
-            ns,
-            {
-                "timestamp": stamp(ns),
-                "frame_id": tp.MAP_FRAME,
-                "pose": planar_pose(pose.x, pose.y, pose.theta),
-            },
-        )
+        self._publish_text(topic, ns, pose_in_frame_text(ns, pose))
 
     def pose_true(self, t: float, pose: Pose2) -> None:
         """/pose/true: the ground-truth pose in map."""
@@ -367,65 +471,30 @@ class RunRecorder:
         """/pose/estimate (PoseInFrame) and /pose/estimate/covariance (3x3 row-major, lost, stds)."""
         ns = to_nanoseconds(t)
         self._pose_in_frame("/pose/estimate", ns, est.pose)
-        cov = np.asarray(est.covariance, dtype=float).reshape(3, 3)
-        self._publish(
+        self._publish_text(
             "/pose/estimate/covariance",
             ns,
-            {
-                "timestamp": stamp(ns),
-                "frame_id": tp.MAP_FRAME,
-                "covariance": cov.ravel().tolist(),
-                "lost": bool(est.lost),
-                "position_std": est.position_std,
-                "heading_std": est.heading_std,
-            },
+            covariance_text(ns, est.covariance, bool(est.lost), est.position_std, est.heading_std),
         )
         self._maybe_flush(t)
 
     def localization_error(self, t: float, err_xy: float, err_theta: float) -> None:
         """/localization/error: position error (m) and absolute heading error (rad) for Foxglove's plots."""
         ns = to_nanoseconds(t)
-        self._publish(
-            "/localization/error",
-            ns,
-            {"timestamp": stamp(ns), "position": float(err_xy), "heading": float(err_theta)},
-        )
+        self._publish_text("/localization/error", ns, error_text(ns, err_xy, err_theta))
         self._maybe_flush(t)
 
     def odom(self, t: float, odom: Odometry) -> None:
         """/odom: the wheel odometry the localizer was given (exact floats; foxglove.Odometry's quaternion
         would not give theta back bit for bit)."""
         ns = to_nanoseconds(t)
-        self._publish(
-            "/odom",
-            ns,
-            {
-                "timestamp": stamp(ns),
-                "stamp": float(odom.stamp),
-                "frame_id": tp.ODOM_FRAME,
-                "body_frame_id": tp.BASE_FRAME,
-                "x": float(odom.pose.x),
-                "y": float(odom.pose.y),
-                "theta": float(odom.pose.theta),
-                "v": float(odom.v),
-                "omega": float(odom.omega),
-            },
-        )
+        self._publish_text("/odom", ns, odom_text(ns, odom))
         self._maybe_flush(t)
 
     def cmd_vel(self, t: float, cmd: Command, issued: bool) -> None:
         """/cmd_vel: the command held this control step (v m/s, omega rad/s); issued = new this step."""
         ns = to_nanoseconds(t)
-        self._publish(
-            "/cmd_vel",
-            ns,
-            {
-                "timestamp": stamp(ns),
-                "linear": {"x": float(cmd.v)},
-                "angular": {"z": float(cmd.omega)},
-                "issued": bool(issued),
-            },
-        )
+        self._publish_text("/cmd_vel", ns, cmd_vel_text(ns, cmd, bool(issued)))
         self._maybe_flush(t)
 
     def grid(self, topic: str, t: float, grid: OccupancyGrid) -> None:
@@ -512,26 +581,13 @@ class RunRecorder:
         ns = to_nanoseconds(t)
         poses = np.asarray(poses, dtype=float).reshape(-1, 3)
         keep = subsample_indices(np.asarray(weights, dtype=float).reshape(-1), max_count)
-        self._publish(
-            "/particles",
-            ns,
-            {"timestamp": stamp(ns), "frame_id": tp.MAP_FRAME, "poses": poses_array(poses[keep])},
-        )
+        self._publish_text("/particles", ns, particles_text(ns, poses[keep]))
         self._maybe_flush(t)
 
     def metrics(self, t: float, clearance: float, contacts: int, speed: float) -> None:
         """/metrics: TRUE minimum clearance of the body (m), contact points this step, true speed (m/s)."""
         ns = to_nanoseconds(t)
-        self._publish(
-            "/metrics",
-            ns,
-            {
-                "timestamp": stamp(ns),
-                "clearance": float(clearance),
-                "contacts": int(contacts),
-                "speed": float(speed),
-            },
-        )
+        self._publish_text("/metrics", ns, metrics_text(ns, clearance, contacts, speed))
         self._maybe_flush(t)
 
     def event(self, ev: Event) -> None:
