@@ -145,22 +145,31 @@ class ReplayInputs:
 
 
 def exact_heading(path: Path, topic: str, decoded: float) -> float:
-    """The heading (rad) whose logged quaternion is the FIRST message on ``topic``, exactly.
-
-    The writer logs yaw_quaternion(theta) and the reader decodes 2 atan2(z, w), which gives theta back
-    only to within a few ulps (bit-exact for about 1 heading in 5000 near 0). The replay's reset must see
-    the runner's heading bit for bit, so this searches the floats within HEADING_SEARCH_ULPS of the decoded
-    value for the one whose quaternion equals the logged (z, w). Falls back to ``decoded`` when the raw
-    message cannot be read or nothing matches; of several matches the nearest to ``decoded`` is taken.
-    """
+    """The heading (rad) whose logged quaternion is the FIRST message on ``topic``, exactly (see
+    :func:`heading_from_quaternion`); ``decoded`` (the reader's value) when the raw message cannot be read."""
     q = _first_quaternion(path, topic)
-    if q is None:
-        return float(decoded)
-    candidates = _neighbouring_floats(float(decoded), HEADING_SEARCH_ULPS)
-    matches = [c for c in candidates if tuple(yaw_quaternion(c)[k] for k in ("z", "w")) == q]
-    if not matches:
-        return float(decoded)
-    return min(matches, key=lambda c: abs(c - decoded))
+    return float(decoded) if q is None else heading_from_quaternion(*q)
+
+
+def heading_from_quaternion(z: float, w: float) -> float:
+    """The float heading theta (rad) with yaw_quaternion(theta) == (z, w) exactly.
+
+    The writer logs yaw_quaternion(theta); 2 atan2(z, w) gives theta back only to within a few ulps, and
+    the reader's wrap to [-pi, pi) rounds it further to about 4e-16 rad (bit-exact for about 1 heading in
+    5000 near 0). The replay's reset must see the runner's heading bit for bit, so this searches the floats
+    within HEADING_SEARCH_ULPS of 2 atan2(z, w) for the one whose quaternion equals the logged one. The
+    quaternion does not always determine theta (two floats can share it): measured with 2000 uniform
+    headings per band, recovered exactly for 100 % of |theta| < 0.1 rad (every scene's start heading is
+    0), 99.6 % in 0.1-0.25, 97.9 % in 0.25-0.5, 94 % in 0.5-1, 92 % in 1-2, 100 % in 2-pi; of two matches
+    the nearest to 2 atan2(z, w) is taken. 2 atan2(z, w) itself when nothing matches.
+    """
+    approx = 2.0 * math.atan2(z, w)
+    matches = [
+        c
+        for c in _neighbouring_floats(approx, HEADING_SEARCH_ULPS)
+        if (lambda q: (q["z"], q["w"]))(yaw_quaternion(c)) == (z, w)
+    ]
+    return min(matches, key=lambda c: abs(c - approx)) if matches else approx
 
 
 def _neighbouring_floats(value: float, count: int) -> list[float]:

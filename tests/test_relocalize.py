@@ -1,0 +1,193 @@
+"""Offline re-localization: the replay reproduces a real run's estimates bit for bit, runs other localizers,
+keeps the runner's call order, and turns bad logs into BadInput (exit 2)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gridnav_bullet import cli
+from gridnav_bullet.errors import BadInput
+from gridnav_bullet.geometry import Pose2, wrap_angle
+from gridnav_bullet.grid import OccupancyGrid
+from gridnav_bullet.interfaces import Estimate, Odometry, Scan
+from gridnav_bullet.recording import read
+from gridnav_bullet.recording.reader import OdomSeries
+from gridnav_bullet.recording.writer import yaw_quaternion
+from gridnav_bullet.relocalize import (
+    ErrorStats,
+    ReplayInputs,
+    as_logged_heading,
+    heading_from_quaternion,
+    relocalize,
+    replay,
+)
+from gridnav_bullet.runner import run
+from gridnav_bullet.scene import load_scene
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """An 8 s real run of scene1 (paper stack, particle filter), logged."""
+    path = tmp_path_factory.mktemp("reloc") / "scene1.mcap"
+    run(load_scene("scene1", ["time_limit=8"]), seed=3, log_path=path)
+    return path
+
+
+def test_replay_reproduces_the_recorded_estimates_exactly(short_run: Path) -> None:
+    log = read(short_run)
+    result = relocalize(log)
+    assert result.localizer == "particle_filter" and result.seed == 3
+    assert len(result.replay.t) == len(log.pose_estimate) > 100
+    est = log.pose_estimate.xyt
+    assert np.array_equal(result.replay.xyt[:, 0], est[:, 0])
+    assert np.array_equal(result.replay.xyt[:, 1], est[:, 1])
+    assert np.array_equal(as_logged_heading(result.replay.xyt[:, 2]), est[:, 2])
+    assert np.array_equal(result.replay.covariance, log.covariance.covariance)
+    assert result.identical
+    # the errors printed for the replay are the run's own
+    assert np.allclose(result.replay.position_error, log.localization_error.position, atol=1e-12)
+    assert result.replay.stats.position_max == pytest.approx(result.recorded.position_max, abs=1e-12)
+
+
+def test_another_seed_is_not_identical(short_run: Path) -> None:
+    """The exactness check can fail: the same filter with another RNG stream differs."""
+    result = relocalize(read(short_run), seed=4)
+    assert not result.identical
+    assert not np.array_equal(result.replay.xyt[:, :2], read(short_run).pose_estimate.xyt[:, :2])
+    assert result.replay.stats.position_max < 0.5  # still tracking on the same data
+
+
+def test_cli_replays_another_localizer_and_reports(short_run: Path, capsys: pytest.CaptureFixture) -> None:
+    assert cli.main(["relocalize", str(short_run), "--set", "localizer.particles=500", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["parameters"]["particles"] == 500 and doc["identical_to_recorded"] is False
+    assert doc["steps"] == doc["recorded"]["n"] == doc["replayed"]["n"] > 100
+    rep = doc["replayed"]
+    assert 0 < rep["position_rms"] <= rep["position_p95"] * 1.5 and rep["position_p95"] <= rep["position_max"]
+    assert rep["position_max"] < 0.5
+    assert cli.main(["relocalize", str(short_run), "--localizer", "odometry"]) == 0
+    out = capsys.readouterr().out
+    assert (
+        "| replayed |" in out and "| recorded |" in out and "identical to the recorded estimates: no" in out
+    )
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--set", "planner.type=grid_astar"], "only change the localizer"),
+        (["--localizer", "nope"], "unknown localizer"),
+        (["--seed", "-1"], "must be >= 0"),
+        (["--set", "localizer.particles=0"], "particles"),
+    ],
+)
+def test_bad_arguments_exit_2(
+    short_run: Path, args: list[str], needle: str, capsys: pytest.CaptureFixture
+) -> None:
+    assert cli.main(["relocalize", str(short_run), *args]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0]
+
+
+def test_bad_logs_exit_2(tmp_path: Path, short_run: Path, capsys: pytest.CaptureFixture) -> None:
+    text = tmp_path / "not_a_log.mcap"
+    text.write_text("hello")
+    assert cli.main(["relocalize", str(text)]) == 2
+    assert "not an MCAP file" in capsys.readouterr().err
+    assert cli.main(["relocalize", str(tmp_path / "missing.mcap")]) == 2
+    log = read(short_run)
+    no_odom = dataclasses.replace(log, odom=OdomSeries(*(np.zeros((0,) + s) for s in [(), (), (3,), (), ()])))
+    with pytest.raises(BadInput, match="no odometry"):
+        relocalize(no_odom)
+    with pytest.raises(BadInput, match="no refined map"):
+        relocalize(dataclasses.replace(log, grids={}))
+    with pytest.raises(BadInput, match="no scene attachment"):
+        relocalize(dataclasses.replace(log, scene_text=""))
+
+
+def test_heading_is_recovered_exactly_from_its_quaternion() -> None:
+    """Oracle: the heading the quaternion was made of. Near 0 (every scene's start) the reader's
+    2 atan2(z, w) is almost never bit-exact; the search always is."""
+    rng = np.random.default_rng(0)
+    for theta in np.concatenate([rng.normal(0.0, 1e-3, 500), rng.uniform(-0.1, 0.1, 500), [0.0]]):
+        q = yaw_quaternion(float(theta))
+        assert heading_from_quaternion(q["z"], q["w"]) == theta
+    assert sum(float(wrap_angle(2.0 * math.atan2(*_zw(t)))) == t for t in rng.normal(0.0, 1e-3, 500)) < 50
+
+
+def _zw(theta: float) -> tuple[float, float]:
+    q = yaw_quaternion(float(theta))
+    return q["z"], q["w"]
+
+
+class _Recorder:
+    """A fake MapAware localizer that records the calls it gets."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[str, float]] = []
+        self.t = 0.0
+
+    def reset(self, initial: Pose2, grid: OccupancyGrid, stamp: float = 0.0) -> None:
+        self.calls.append(("reset", initial.x))
+
+    def predict(self, odom: Odometry) -> None:
+        self.t = odom.stamp
+        self.calls.append(("predict", odom.stamp))
+
+    def correct(self, scan: Scan) -> None:
+        self.calls.append(("correct", scan.stamp))
+
+    def estimate(self) -> Estimate:
+        self.calls.append(("estimate", self.t))
+        return Estimate(self.t, Pose2(self.t, 0.0, 0.0))
+
+    def update_map(self, grid: OccupancyGrid) -> None:
+        self.calls.append(("update_map", float(grid.prob[0, 0])))
+
+
+def test_replay_keeps_the_runners_call_order() -> None:
+    grid = OccupancyGrid(np.zeros((4, 4), np.float32), 0.5, (0.0, 0.0))
+    updated = OccupancyGrid(np.ones((4, 4), np.float32), 0.5, (0.0, 0.0))
+    stamps = [0.0, 0.05, 0.1, 0.15]
+    scans = {s: Scan(s, np.array([0.0]), np.array([1.0]), 0.1, 5.0, Pose2(0.0, 0.0, 0.0)) for s in (0.0, 0.1)}
+    inputs = ReplayInputs(
+        start=Pose2(7.0, 0.0, 0.0),
+        refined=grid,
+        updates=((0.05, updated),),
+        odometry=tuple(Odometry(s, Pose2(0.0, 0.0, 0.0), 0.0, 0.0) for s in stamps),
+        step_times=np.array(stamps),
+        scans=scans,
+        truth=np.column_stack([stamps, np.zeros(4), np.zeros(4)]),
+    )
+    fake = _Recorder()
+    result = replay(fake, inputs)  # type: ignore[arg-type]
+    assert fake.calls == [
+        ("reset", 7.0),
+        ("predict", 0.0),
+        ("correct", 0.0),
+        ("estimate", 0.0),
+        ("predict", 0.05),
+        ("estimate", 0.05),
+        ("update_map", 1.0),
+        ("predict", 0.1),
+        ("correct", 0.1),
+        ("estimate", 0.1),
+        ("predict", 0.15),
+        ("estimate", 0.15),
+    ]
+    assert np.array_equal(result.position_error, np.zeros(4))  # the fake's estimate is the truth
+
+
+def test_error_stats_against_a_direct_computation() -> None:
+    pos = np.array([0.1, 0.2, 0.3, 0.4])
+    s = ErrorStats.of(pos, -pos)
+    assert s.position_rms == pytest.approx(math.sqrt(0.075))
+    assert s.position_max == 0.4 and s.heading_max == 0.4
+    assert s.position_p95 == pytest.approx(0.385)
+    assert ErrorStats.of(np.zeros(0), np.zeros(0)).n == 0
