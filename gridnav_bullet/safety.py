@@ -1,0 +1,316 @@
+"""The safety monitor: the last layer between any controller and the base, the same for both stacks.
+
+The runner calls :meth:`SafetyMonitor.check` once per control step, right after ``controller.step``, with
+the step's scan (None when no new scan arrived), the localizer's estimate and the controller's command. The
+monitor returns a :class:`Verdict`: the command to apply (the controller's, or a stop), the events of its
+reactions, and optionally an end of the run ``("stuck", reason)``. It reacts to three hazards:
+
+``obstacle``
+    at least ``min_points`` valid points of the latest usable scan lie inside the stop zone, in base_link,
+    whatever the map says: the body rectangle grown by ``margin`` on every side and, in the direction of
+    travel, by the stopping distance ``v * latency + v^2 / (2 a)`` at the speed the base has or is asked for
+    (a twist in place adds the disc swept by the body's corners). Stops at once and holds while points stay
+    inside (a moving obstacle is waited for); gives up after ``obstacle_give_up`` s.
+``blind``
+    no usable scan (none at all, or fewer than ``min_valid_share`` of the beams returned) for more than
+    ``blind_timeout`` s: stop (a ``sensor_timeout`` event) and wait; give up after ``blind_give_up`` s.
+``lost``
+    the estimate says ``lost``: stop at once, never drive on it; give up after ``lost_give_up`` s.
+
+A stop is released (``safety_resume``) once no hazard has been seen for ``resume_delay`` s. Times are
+simulated seconds; lengths metres; speeds m/s.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from .interfaces import Command, ControlOutput, Estimate, Event, RobotGeometry, Scan
+from .registry import parse_params, require
+
+HAZARDS = ("obstacle", "blind", "lost")
+
+
+@dataclass(frozen=True)
+class SafetyParams:
+    """The scene's ``safety:`` section.
+
+    enabled: False turns the monitor into a pass-through (for measuring what it prevents).
+    margin (m): the body rectangle is grown by this on every side. min_points: valid scan points inside the
+    stop zone that make an obstacle (one false short return must not stop the robot; a real surface inside
+    the zone is hit by many neighbouring beams). latency (s): the time from an obstacle entering the zone to
+    the stop taking effect (one lidar period plus one control period at the default rates).
+    min_valid_share: a scan with a smaller share of beams returning is unusable. blind_timeout (s): how long
+    the robot may go on without a usable scan. resume_delay (s): how long every hazard must have been absent
+    before a stop is released. blind_give_up, lost_give_up, obstacle_give_up (s): how long a stop for that
+    hazard may hold before the run ends as ``stuck``. twist_speed (m/s): a command slower than this with a
+    nonzero turn rate is a twist in place (its zone is the disc the corners sweep).
+    """
+
+    enabled: bool = True
+    margin: float = 0.05
+    min_points: int = 3
+    latency: float = 0.15
+    min_valid_share: float = 0.2
+    blind_timeout: float = 0.25
+    resume_delay: float = 0.3
+    blind_give_up: float = 10.0
+    lost_give_up: float = 10.0
+    obstacle_give_up: float = 20.0
+    twist_speed: float = 0.05
+
+    def __post_init__(self) -> None:
+        require(math.isfinite(self.margin) and self.margin >= 0.0, "margin", "must be >= 0 (m)")
+        require(self.min_points >= 1, "min_points", "must be >= 1")
+        require(math.isfinite(self.latency) and self.latency >= 0.0, "latency", "must be >= 0 (s)")
+        require(0.0 <= self.min_valid_share <= 1.0, "min_valid_share", "must be within [0, 1]")
+        for name in ("blind_timeout", "resume_delay", "twist_speed"):
+            value = getattr(self, name)
+            require(math.isfinite(value) and value >= 0.0, name, "must be >= 0")
+        for name in ("blind_give_up", "lost_give_up", "obstacle_give_up"):
+            value = getattr(self, name)
+            require(value > 0.0 and not math.isnan(value), name, "must be positive (s)")
+        require(
+            self.blind_give_up > self.blind_timeout,
+            "blind_give_up",
+            "must exceed blind_timeout (the robot stops first, then waits)",
+        )
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """What the monitor decided for one control step. command: what to apply to the base. overridden: the
+    command is the monitor's stop, not the controller's. events: its reactions, for /events. end: (outcome,
+    reason) when the run must end now, else None."""
+
+    command: Command
+    overridden: bool = False
+    events: tuple[Event, ...] = ()
+    end: tuple[str, str] | None = None
+
+
+@dataclass(frozen=True)
+class StopZone:
+    """The stop zone in base_link (x forward, y left), m: the rectangle x in [x_min, x_max], |y| <= half_y,
+    united with the disc of radius ``disc`` around the origin (0 = none)."""
+
+    x_min: float
+    x_max: float
+    half_y: float
+    disc: float = 0.0
+
+    def count(self, points: np.ndarray) -> int:
+        """Number of the (K, 2) points (base_link, m) inside the zone."""
+        if len(points) == 0:
+            return 0
+        x, y = points[:, 0], points[:, 1]
+        inside = (x >= self.x_min) & (x <= self.x_max) & (np.abs(y) <= self.half_y)
+        if self.disc > 0.0:
+            inside |= x * x + y * y <= self.disc * self.disc
+        return int(np.count_nonzero(inside))
+
+
+def stopping_distance(speed: float, latency: float, decel: float) -> float:
+    """Distance (m) covered from ``speed`` (m/s) during ``latency`` (s) and then braking at ``decel`` (m/s^2)."""
+    v = abs(speed)
+    return v * latency + v * v / (2.0 * decel)
+
+
+def stop_zone(
+    geometry: RobotGeometry, margin: float, speed: float, omega: float, reach: float, twist_speed: float
+) -> StopZone:
+    """The zone for a base moving at ``speed`` (m/s, signed) and ``omega`` (rad/s): the body grown by
+    ``margin``, lengthened by ``reach`` (m) on the side it moves toward; a twist in place adds the disc of
+    the circumradius + margin."""
+    hl, hw = geometry.half_extent
+    ahead = reach if speed > 0.0 else 0.0
+    behind = reach if speed < 0.0 else 0.0
+    twisting = abs(speed) < twist_speed and omega != 0.0
+    disc = geometry.circumradius + margin if twisting else 0.0
+    return StopZone(-hl - margin - behind, hl + margin + ahead, hw + margin, disc)
+
+
+def _toward(current: float, target: float, max_change: float) -> float:
+    return current + min(max(target - current, -max_change), max_change)
+
+
+@dataclass
+class SafetyMonitor:
+    """Watches every control step (see the module docstring). geometry: the robot's body. decel (m/s^2):
+    the braking the base is capable of (the drive's max_accel). control_period (s): time between checks."""
+
+    params: SafetyParams
+    geometry: RobotGeometry
+    decel: float
+    control_period: float
+    _speed: float = field(default=0.0, init=False)  # the ramp the base follows (m/s), as sim.robot ramps
+    _last_usable: float | None = field(default=None, init=False)  # s: stamp of the last usable scan
+    _points: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), init=False)
+    _valid_share: float = field(default=1.0, init=False)
+    _since: dict[str, float] = field(default_factory=dict, init=False)  # hazard -> first seen in this stop
+    _stopped_at: float | None = field(default=None, init=False)
+    _clear_since: float | None = field(default=None, init=False)
+
+    def __post_init__(self) -> None:
+        require(self.decel > 0.0, "decel", "must be positive (m/s^2)")
+        require(self.control_period > 0.0, "control_period", "must be positive (s)")
+
+    @property
+    def stopped(self) -> bool:
+        return self._stopped_at is not None
+
+    # --- the step ------------------------------------------------------------------------------------------
+    def check(self, t: float, scan: Scan | None, estimate: Estimate, command: Command) -> Verdict:
+        """One control step at simulated time ``t`` (s). ``command``: what the controller wants applied."""
+        if not self.params.enabled:
+            return Verdict(command)
+        self._take_scan(t, scan)
+        found = self._hazards(t, estimate, command)
+        events: list[Event] = []
+        self._track_hazards(t, found, events)
+        end = self._give_up(t)
+        if end is not None:
+            events.append(Event(t, "safety_give_up", end[1], "error", {"hazards": sorted(self._since)}))
+            return self._verdict(Command.stop(), True, events, end)
+        if found:
+            self._clear_since = None
+            if self._stopped_at is None:
+                self._stopped_at = t
+            return self._verdict(Command.stop(), True, events)
+        if self._stopped_at is not None and not self._release(t, events):
+            return self._verdict(Command.stop(), True, events)
+        return self._verdict(command, False, events)
+
+    # --- pieces of the step --------------------------------------------------------------------------------
+    def _take_scan(self, t: float, scan: Scan | None) -> None:
+        """Keep the latest usable scan's points (base_link) and when it arrived."""
+        if self._last_usable is None:
+            self._last_usable = t  # the blind clock starts with the run
+        if scan is None:
+            return
+        valid = scan.valid
+        self._valid_share = float(np.count_nonzero(valid)) / max(len(valid), 1)
+        if self._valid_share >= self.params.min_valid_share:
+            self._last_usable = t
+            self._points = scan.points_in_base()
+
+    def _hazards(self, t: float, estimate: Estimate, command: Command) -> dict[str, dict[str, Any]]:
+        """Each hazard present now, with what the event should say about it."""
+        p = self.params
+        found: dict[str, dict[str, Any]] = {}
+        assert self._last_usable is not None
+        blind_for = t - self._last_usable
+        if blind_for > p.blind_timeout:
+            found["blind"] = {"blind_for": blind_for, "valid_share": self._valid_share}
+        if estimate.lost:
+            found["lost"] = {}
+        zone = self._zone(command)
+        n = zone.count(self._points) if "blind" not in found else 0
+        if n >= p.min_points:
+            found["obstacle"] = {"points": n, "zone": [zone.x_min, zone.x_max, zone.half_y, zone.disc]}
+        return found
+
+    def _zone(self, command: Command) -> StopZone:
+        """The stop zone for the faster of the speed the base has and the one it is asked for (a held stop
+        is released only when the commanded speed could be braked from again)."""
+        p = self.params
+        speed = command.v if abs(command.v) >= abs(self._speed) else self._speed
+        reach = stopping_distance(speed, p.latency, self.decel)
+        return stop_zone(self.geometry, p.margin, speed, command.omega, reach, p.twist_speed)
+
+    def _track_hazards(self, t: float, found: Mapping[str, Mapping[str, Any]], events: list[Event]) -> None:
+        """Note when each hazard was first seen during the current stop (one event each). A hazard that
+        flickers (points at the zone's edge) keeps its first time until the stop is released."""
+        for hazard, data in found.items():
+            if hazard not in self._since:
+                self._since[hazard] = t
+                events.append(_hazard_event(t, hazard, data))
+
+    def _give_up(self, t: float) -> tuple[str, str] | None:
+        """("stuck", reason) once the stop has held longer than the largest give-up bound of the hazards
+        seen during it."""
+        if self._stopped_at is None or not self._since:
+            return None
+        p = self.params
+        bounds = {"obstacle": p.obstacle_give_up, "blind": p.blind_give_up, "lost": p.lost_give_up}
+        bound = max(bounds[h] for h in self._since)
+        if t - self._stopped_at <= bound:
+            return None
+        what = {
+            "obstacle": "an obstacle inside the stop zone",
+            "blind": "no usable lidar scan",
+            "lost": "the localizer lost",
+        }
+        causes = " and ".join(what[h] for h in HAZARDS if h in self._since)
+        return "stuck", f"safety: stopped for more than {bound:g} s ({causes})"
+
+    def _release(self, t: float, events: list[Event]) -> bool:
+        """True once every hazard has been absent for resume_delay (emits safety_resume)."""
+        if self._clear_since is None:
+            self._clear_since = t
+        if t - self._clear_since < self.params.resume_delay - 1e-9:
+            return False
+        assert self._stopped_at is not None
+        held = t - self._stopped_at
+        events.append(
+            Event(t, "safety_resume", f"safety: clear, resuming after {held:.2f} s", "info", {"held": held})
+        )
+        self._stopped_at = None
+        self._clear_since = None
+        self._since.clear()
+        return True
+
+    def _verdict(
+        self, command: Command, overridden: bool, events: list[Event], end: tuple[str, str] | None = None
+    ) -> Verdict:
+        self._speed = _toward(self._speed, command.v, self.decel * self.control_period)
+        return Verdict(command, overridden, tuple(events), end)
+
+
+def _hazard_event(t: float, hazard: str, data: Mapping[str, Any]) -> Event:
+    if hazard == "blind":
+        return Event(
+            t,
+            "sensor_timeout",
+            f"safety: no usable lidar scan for {data['blind_for']:.2f} s "
+            f"(last share of returns {data['valid_share']:.0%}): stopped",
+            "warning",
+            {"hazard": hazard, **data},
+        )
+    if hazard == "lost":
+        return Event(
+            t, "safety_stop", "safety: the localizer is lost: stopped", "warning", {"hazard": hazard}
+        )
+    return Event(
+        t,
+        "safety_stop",
+        f"safety: {data['points']} scan points inside the stop zone: stopped",
+        "warning",
+        {"hazard": hazard, **data},
+    )
+
+
+def parse_safety(section: Mapping[str, Any] | None) -> SafetyParams:
+    """The scene's ``safety:`` section -> SafetyParams (BadInput naming ``safety.<field>``)."""
+    return parse_params(SafetyParams, section or {}, prefix="safety")
+
+
+def monitor_for(
+    section: Mapping[str, Any] | None, geometry: RobotGeometry, *, decel: float, control_period: float
+) -> SafetyMonitor:
+    """The monitor of a run: params from the scene's ``safety:`` section, the body, the drive's braking
+    (m/s^2, DriveParams.max_accel) and the control period (s)."""
+    return SafetyMonitor(parse_safety(section), geometry, decel, control_period)
+
+
+def apply_verdict(out: ControlOutput, verdict: Verdict, last: Command | None) -> ControlOutput:
+    """The controller's output with the verdict's command. While the monitor acts (a stop, or the step it
+    releases one) ``issued`` says whether the applied command changed from ``last`` (the one applied before)."""
+    if not (verdict.overridden or verdict.events):
+        return out
+    return replace(out, command=verdict.command, issued=verdict.command != last)
