@@ -43,6 +43,7 @@ from .interfaces import (
 )
 from .interfaces import Path as PlanPath
 from .registry import KINDS, parse_params
+from .safety import apply_verdict, monitor_for
 from .scene import EventSpec, Scene, component_rng, resolve_path
 
 OUTCOMES = ("reached", "collision", "timeout", "no_path", "stuck", "missed", "aborted")
@@ -348,6 +349,9 @@ class _Runner:
             start_fault=self._start_fault,
             end_fault=self._end_fault,
         )
+        safety = monitor_for(
+            body.safety, self.geometry, decel=self.robot.params.max_accel, control_period=self.dt_control
+        )
         n_steps = int(math.ceil(body.time_limit * self.rates.control))
         last_cmd: Command | None = None
         scan = None
@@ -385,6 +389,13 @@ class _Runner:
                 self._emit(ev)
             if out.tunnel is not None and rec is not None:
                 rec.tunnel(t, out.tunnel)
+            verdict = safety.check(t, scan, est, out.command)  # the safety layer (gridnav_bullet/safety.py)
+            for ev in verdict.events:
+                self._emit(ev)
+            if verdict.end is not None and out.status == "active":
+                self._apply(Command.stop(), t, issued=last_cmd != Command.stop())
+                return verdict.end
+            out = apply_verdict(out, verdict, last_cmd)
             cmd = out.command
             if out.status == "done":
                 self._apply(Command.stop(), t, issued=last_cmd != Command.stop())
