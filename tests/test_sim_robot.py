@@ -222,3 +222,59 @@ def test_unknown_wheel_joint_is_bad_input() -> None:
     with World() as world, pytest.raises(BadInput) as exc:
         Robot(world, DEFAULT_URDF, Pose2(0, 0, 0), DriveParams(left_joint="nope"), np.random.default_rng(0))
     assert exc.value.field == "left_joint"
+
+
+# --- the fast queries against the plain ones they replace (oracles in the test) --------------------------
+
+
+def _clearance_oracle(world: World, robot: Robot, max_distance: float = 2.0) -> float:
+    """Every point pair within max_distance of every obstacle, minimum taken here."""
+    d = [
+        pt[8]
+        for b in world.obstacle_ids
+        for pt in world.client.getClosestPoints(robot.body_id, b, max_distance)
+    ]
+    return min(d, default=max_distance)
+
+
+def _contacts_oracle(world: World, robot: Robot) -> int:
+    return sum(1 for pt in world.client.getContactPoints(bodyA=robot.body_id) if pt[2] != world.floor_id)
+
+
+def _velocity_oracle(world: World, robot: Robot) -> tuple[float, float]:
+    """The base_link origin's velocity with numpy's cross product and pybullet's transforms."""
+    c = world.client
+    com_pos, com_orn = c.getBasePositionAndOrientation(robot.body_id)
+    lin, ang = (np.array(a) for a in c.getBaseVelocity(robot.body_id))
+    inertial = c.getDynamicsInfo(robot.body_id, -1)[3:5]
+    pos, orn = c.multiplyTransforms(com_pos, com_orn, *c.invertTransform(*inertial))
+    v = lin + np.cross(ang, np.array(pos) - np.array(com_pos))
+    theta = c.getEulerFromQuaternion(orn)[2]
+    return float(v[0] * math.cos(theta) + v[1] * math.sin(theta)), float(ang[2])
+
+
+def test_fast_clearance_contacts_and_velocity_equal_the_plain_queries() -> None:
+    """A drive along a corridor into a wall, a teleport, a spawned and a removed box: the warm-started
+    clearance, the per-body contact count and the float velocity equal the plain computations exactly."""
+    rects = [(-1.0, 0.6, 4.0, 0.8), (-1.0, -0.8, 4.0, -0.6), (1.0, -0.6, 1.2, 0.6)]
+    world, robot = make(rects=rects, start=Pose2(0.0, 0.0, 0.1))
+    checked, touching = 0, 0
+    with world:
+        for k, cmd in enumerate(
+            [Command(0.5, 0.3)] * 8 + [Command(0.5, -0.4)] * 8 + [Command(0.6, 0.0)] * 50
+        ):
+            if k == 20:
+                robot.teleport(Pose2(-0.5, 0.0, 0.0))  # a jump away from the wall the hint came from
+            if k == 24:
+                box = world.spawn_box((0.3, 0.35, 0.6, 0.55))
+            if k == 30:
+                world.remove(box)
+            drive(world, robot, cmd, 1.0 / CONTROL_RATE)
+            assert robot.min_clearance() == _clearance_oracle(world, robot)
+            assert robot.min_clearance(max_distance=0.3) == _clearance_oracle(world, robot, 0.3)
+            assert robot.true_velocity() == _velocity_oracle(world, robot)
+            n = robot.contacts()
+            assert n == _contacts_oracle(world, robot)
+            checked += 1
+            touching += n > 0
+    assert checked == 66 and touching > 0  # the drive ends pressed against the end wall

@@ -32,6 +32,10 @@ WHEEL_TORQUE = 20.0  # N m, motor limit of each wheel's velocity controller
 # (docs/simulation.md): 0.9999 to 1.0000. The implicit-cylinder wheels touch the floor at one point, so
 # there is no measurable tyre scrub and the nominal track is the calibrated one.
 CALIBRATED_TRACK_SCALE = 1.0
+#: min_clearance first asks pybullet for the points within the previous clearance plus this much (m): the
+#: body moves far less than that between two calls, and a query within 0.1 m of the nearest wall costs a
+#: tenth of one within 2 m (docs/performance.md). Nothing found within it: asked again within max_distance.
+CLEARANCE_SLACK = 0.1
 
 
 @dataclass(frozen=True)
@@ -103,6 +107,14 @@ class Robot:
         self._rng = rng
         self._c = world.client
         self.body_id = self._load(Path(urdf_path), start)
+        # bound pybullet calls of the hot paths (BulletClient builds a partial on every attribute access)
+        self._base_pose = self._c.getBasePositionAndOrientation
+        self._base_velocity = self._c.getBaseVelocity
+        self._multiply = self._c.multiplyTransforms
+        self._euler = self._c.getEulerFromQuaternion
+        self._closest = self._c.getClosestPoints
+        self._contact_points = self._c.getContactPoints
+        self._clearance_hint: float | None = None
         self._left = self._joint_index(params.left_joint, "left_joint")
         self._right = self._joint_index(params.right_joint, "right_joint")
         self.wheel_radius = self._wheel_radius(self._left)
@@ -123,6 +135,7 @@ class Robot:
         # loadURDF places the base link's URDF origin (not its centre of mass) at basePosition
         body = self._c.loadURDF(str(urdf_path), [start.x, start.y, 0.0], orn, flags=URDF_FLAGS)
         self._inertial = self._c.getDynamicsInfo(body, -1)[3:5]  # COM frame in the base link frame
+        self._origin_in_com = self._c.invertTransform(*self._inertial)  # base link origin in the COM frame
         return body
 
     def _joint_index(self, name: str, field: str) -> int:
@@ -189,24 +202,27 @@ class Robot:
     # --- ground truth -----------------------------------------------------------------------------------------
     def _origin_frame(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """World position and orientation of the base link's URDF origin (pybullet reports the COM frame)."""
-        com_pos, com_orn = self._c.getBasePositionAndOrientation(self.body_id)
-        inv_pos, inv_orn = self._c.invertTransform(*self._inertial)
-        return self._c.multiplyTransforms(com_pos, com_orn, inv_pos, inv_orn)
+        return self._multiply(*self._base_pose(self.body_id), *self._origin_in_com)
 
     def true_pose(self) -> Pose2:
         """The base_link origin in map (x, y in m; theta = yaw in rad)."""
         pos, orn = self._origin_frame()
-        yaw = self._c.getEulerFromQuaternion(orn)[2]
+        yaw = self._euler(orn)[2]
         return Pose2(float(pos[0]), float(pos[1]), float(yaw))
 
     def true_velocity(self) -> tuple[float, float]:
-        """(v, omega): the base_link origin's forward speed (m/s) and yaw rate (rad/s)."""
-        com_pos, _ = self._c.getBasePositionAndOrientation(self.body_id)
-        lin, ang = (np.array(a) for a in self._c.getBaseVelocity(self.body_id))
-        pos, _ = self._origin_frame()
-        v_origin = lin + np.cross(ang, np.array(pos) - np.array(com_pos))
-        theta = self.true_pose().theta
-        return float(v_origin[0] * math.cos(theta) + v_origin[1] * math.sin(theta)), float(ang[2])
+        """(v, omega): the base_link origin's forward speed (m/s) and yaw rate (rad/s).
+
+        v = (v_com + omega x (origin - com)) . heading, in plain float arithmetic (the same operations, in
+        the same order, as numpy's cross product)."""
+        com_pos, com_orn = self._base_pose(self.body_id)
+        (vx, vy, _), (wx, wy, wz) = self._base_velocity(self.body_id)
+        pos, orn = self._multiply(com_pos, com_orn, *self._origin_in_com)
+        rx, ry, rz = pos[0] - com_pos[0], pos[1] - com_pos[1], pos[2] - com_pos[2]
+        ox = vx + (wy * rz - wz * ry)
+        oy = vy + (wz * rx - wx * rz)
+        theta = float(self._euler(orn)[2])
+        return float(ox * math.cos(theta) + oy * math.sin(theta)), float(wz)
 
     # --- odometry ---------------------------------------------------------------------------------------------
     def wheel_angles(self) -> np.ndarray:
@@ -250,18 +266,39 @@ class Robot:
 
     # --- contacts and clearance -------------------------------------------------------------------------------
     def contacts(self) -> int:
-        """Number of contact points (from the last physics step) between the robot and anything but the floor."""
-        points = self._c.getContactPoints(bodyA=self.body_id)
-        return sum(1 for pt in points if pt[2] != self.world.floor_id)
+        """Number of contact points (from the last physics step) between the robot and anything but the floor:
+        one query per solid body (walls, obstacles, other robots), which skips building the wheel-floor
+        contacts a query of the robot alone would return."""
+        return sum(len(self._contact_points(self.body_id, other)) for other in self._solids())
+
+    def _solids(self) -> tuple[int, ...]:
+        """Every body but the floor and this robot."""
+        others = tuple(r for r in self.world.robot_ids if r != self.body_id)
+        return (*self.world.obstacle_ids, *others) if others else self.world.obstacle_ids
 
     def min_clearance(self, max_distance: float = 2.0) -> float:
         """True minimum distance (m) between any robot link and any wall or obstacle; max_distance when
-        nothing is closer; negative when penetrating."""
-        best = max_distance
+        nothing is closer; negative when penetrating.
+
+        Exact whatever the first query distance: pybullet returns every pair closer than the distance asked
+        for, so when the first query (previous clearance + CLEARANCE_SLACK) finds a point its minimum is the
+        minimum; when it finds none the query is repeated within max_distance."""
+        hint = self._clearance_hint
+        near = max_distance if hint is None else min(max_distance, max(hint, 0.0) + CLEARANCE_SLACK)
+        best = self._closest_within(near)
+        if best is None and near < max_distance:
+            best = self._closest_within(max_distance)
+        self._clearance_hint = best
+        return max_distance if best is None else float(best)
+
+    def _closest_within(self, distance: float) -> float | None:
+        """Smallest distance (m) of a robot-obstacle point pair closer than ``distance``; None if none."""
+        best = None
         for body in self.world.obstacle_ids:
-            for pt in self._c.getClosestPoints(self.body_id, body, distance=max_distance):
-                best = min(best, pt[8])
-        return float(best)
+            for pt in self._closest(self.body_id, body, distance=distance):
+                if best is None or pt[8] < best:
+                    best = pt[8]
+        return best
 
     # --- faults -----------------------------------------------------------------------------------------------
     def teleport(self, pose: Pose2) -> None:
@@ -271,6 +308,7 @@ class Robot:
         com_pos, com_orn = self._c.multiplyTransforms([pose.x, pose.y, 0.0], orn, *self._inertial)
         self._c.resetBasePositionAndOrientation(self.body_id, com_pos, com_orn)
         self._c.resetBaseVelocity(self.body_id, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+        self._clearance_hint = None
 
     def push(self, force_xy: tuple[float, float]) -> None:
         """Apply a horizontal force (N, map frame) at the centre of mass during the next physics step only."""

@@ -169,6 +169,7 @@ class World:
         self._obstacles: list[int] = []
         self._moving: dict[int, _MovingBox] = {}
         self._robots: list[int] = []
+        self._step_simulation = self.client.stepSimulation  # bound once: the hottest call of a run
         self.client.setGravity(0.0, 0.0, -GRAVITY)
         self.client.setTimeStep(params.timestep)
         self.floor_id = self._build_floor()
@@ -251,9 +252,11 @@ class World:
 
     def step(self, n: int = 1) -> None:
         """Advance physics by n steps of ``timestep``; moving obstacles move before each step."""
+        step = self._step_simulation
         for _ in range(n):
-            self._move_boxes(self.time + self.params.timestep)
-            self.client.stepSimulation()
+            if self._moving:
+                self._move_boxes(self.time + self.params.timestep)
+            step()
             self._steps += 1
 
     def _move_boxes(self, t: float) -> None:
@@ -271,6 +274,11 @@ class World:
         for link in range(-1, c.getNumJoints(body_id)):
             c.setCollisionFilterGroupMask(body_id, link, ROBOT_GROUP, ALL_GROUPS)
         self._robots.append(body_id)
+
+    @property
+    def robot_ids(self) -> tuple[int, ...]:
+        """Body ids of the registered robots."""
+        return tuple(self._robots)
 
     @property
     def ray_mask(self) -> int:
