@@ -13,10 +13,16 @@ One step, all particles at once:
    not hold (the paper's new obstacle), which a mean would not.
 4. resample -- when N_eff < resample_threshold * N, with a small Gaussian roughening of the copies when
    the robot did not move since the previous resampling.
-5. inject -- the monitor sets how many particles the NEXT correction replaces by poses uniform over free
-   space: max(0, 1 - w_fast / w_slow) of the set (augmented MCL), at least ``lost_injection`` while lost,
-   at most ``max_injection``. Injecting just before weighting means a random particle is scored by a scan before
-   it can enter an estimate.
+5. inject -- only on real divergence: while lost, or when the short-term average has fallen below
+   ``injection_ratio`` of the long-term one (augmented MCL's trigger with a dead band: ordinary scan
+   changes move w_fast / w_slow between about 0.85 and 1.05, and injecting on every such dip let a random
+   particle that happened to fit a corridor take the estimate away). The NEXT correction then replaces
+   max(1 - w_fast / w_slow, lost_injection while lost) of the set, at most ``max_injection``, by poses
+   uniform over free space.
+6. estimate -- the weighted mean and covariance over the MAIN MODE only (the particles within
+   ``mode_radius`` of the heaviest ``mode_cell`` neighbourhood), leaving out the particles injected at the
+   last correction: a random particle must survive two scans before it enters an estimate, and a minority
+   elsewhere cannot inflate the claimed covariance (see :func:`main_mode`).
 
 Randomness comes only from the Generator handed to the filter, drawn in an order that depends only on the
 inputs, so the same seed and the same odometry and scans give bit-identical estimates. The resamplers
@@ -32,6 +38,7 @@ from dataclasses import asdict, dataclass
 from typing import Any, Literal
 
 import numpy as np
+from scipy import ndimage
 
 from ..geometry import Pose2, circular_mean, wrap_angle
 from ..grid import OccupancyGrid
@@ -64,8 +71,11 @@ class ParticleFilterParams:
     to resampled particles when they did not move since the previous resampling (m, m, rad), so that a
     robot standing still keeps a diverse set. alpha_slow, alpha_fast: the averaging rates of
     w_slow and w_fast per scan (0 < alpha_slow < alpha_fast <= 1). lost_distance: the best particle's median
-    end-point distance above which the filter is lost (m). lost_injection, max_injection: bounds on the
-    fraction of particles injected per correction (the lower one only while lost).
+    end-point distance above which the filter is lost (m). injection_ratio: injection starts when
+    w_fast < injection_ratio * w_slow (or when lost). lost_injection, max_injection: bounds on the
+    fraction of particles injected per correction (the lower one only while lost). mode_cell, mode_radius:
+    the main mode of the estimate is found on a weighted histogram of mode_cell cells (m) and holds the
+    particles within mode_radius (m) of the heaviest 3 x 3 cell block's weighted mean.
     """
 
     particles: int = 1000
@@ -85,8 +95,11 @@ class ParticleFilterParams:
     alpha_slow: float = 0.05
     alpha_fast: float = 0.3
     lost_distance: float = 0.15
+    injection_ratio: float = 0.5
     lost_injection: float = 0.05
     max_injection: float = 0.5
+    mode_cell: float = 0.5
+    mode_radius: float = 1.0
 
     def __post_init__(self) -> None:
         require(self.particles >= 1, "particles", "must be at least 1")
@@ -108,6 +121,9 @@ class ParticleFilterParams:
             0 <= self.lost_injection <= self.max_injection, "lost_injection", "must be in [0, max_injection]"
         )
         require(0 <= self.max_injection <= 1, "max_injection", "must be within [0, 1]")
+        require(0 <= self.injection_ratio <= 1, "injection_ratio", "must be within [0, 1]")
+        require(self.mode_cell > 0, "mode_cell", "must be > 0")
+        require(self.mode_radius > 0, "mode_radius", "must be > 0")
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -178,6 +194,34 @@ def weighted_estimate(particles: np.ndarray, weights: np.ndarray) -> tuple[Pose2
     return Pose2(float(mx), float(my), float(mt)), 0.5 * (cov + cov.T)
 
 
+#: the main-mode histogram never has more cells than this (its cells grow for a set spread over a huge map)
+_MODE_MAX_CELLS = 250_000
+
+
+def main_mode(xy: np.ndarray, weights: np.ndarray, cell: float, radius: float) -> np.ndarray:
+    """(N,) bool: the particles of the main mode of a weighted cloud.
+
+    xy: (N, 2) positions (m); weights: (N,) >= 0, not all 0. The positions are binned into square cells of
+    ``cell`` m (larger when the cloud would need more than _MODE_MAX_CELLS), the weights summed over
+    every 3 x 3 block of cells, and the heaviest block's weighted mean position is the mode's centre; the
+    mode is every particle within ``radius`` m of it. A single heavy particle cannot be the mode unless it
+    carries more weight than any neighbourhood.
+    """
+    lo = xy.min(axis=0)
+    extent = float((xy.max(axis=0) - lo).max())
+    cell = max(cell, extent / (math.sqrt(_MODE_MAX_CELLS) - 1.0))
+    idx = np.floor((xy - lo) / cell).astype(np.intp)
+    shape = idx.max(axis=0) + 1
+    hist = np.bincount(idx[:, 0] * shape[1] + idx[:, 1], weights, minlength=int(shape.prod()))
+    block = ndimage.uniform_filter(hist.reshape(shape), size=3, mode="constant")
+    i, j = np.unravel_index(int(np.argmax(block)), block.shape)
+    in_block = (np.abs(idx[:, 0] - i) <= 1) & (np.abs(idx[:, 1] - j) <= 1)
+    w = weights[in_block]
+    centre = (w @ xy[in_block]) / w.sum()
+    d = xy - centre
+    return np.einsum("ij,ij->i", d, d) <= radius * radius
+
+
 @dataclass(frozen=True)
 class FilterHealth:
     """What the filter says about itself after the last correction (for the runner's events).
@@ -188,7 +232,8 @@ class FilterHealth:
     correction will inject.
     n_eff: effective sample size before resampling. resampled: the last correction resampled.
     w_fast, w_slow: the averages of the per-beam likelihood. best_median_distance: the best particle's
-    median end-point distance to the map (m; nan before any scan).
+    median end-point distance to the map (m; nan before any scan). mode_weight: the share of the weight
+    that the estimate's main mode holds (1 = unimodal; low = a competing hypothesis elsewhere).
     """
 
     lost: bool = False
@@ -202,6 +247,7 @@ class FilterHealth:
     w_slow: float = math.nan
     best_median_distance: float = math.nan
     corrections: int = 0
+    mode_weight: float = 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -236,6 +282,7 @@ class ParticleFilter:
         self._resample = RESAMPLERS[params.resampler]
         self._particles = np.zeros((0, 3))
         self._weights = np.zeros(0)
+        self._fresh = np.zeros(0, dtype=bool)  # injected at the last correction (or copies of such)
         self._last_odom: Pose2 | None = None
         self._moved = False  # motion was applied since the last resampling
         self._stamp = 0.0
@@ -253,6 +300,7 @@ class ParticleFilter:
         self._particles = initial.as_array()[None, :] + spread
         self._particles[:, 2] = wrap_angle(self._particles[:, 2])
         self._weights = np.full(n, 1.0 / n)
+        self._fresh = np.zeros(n, dtype=bool)
         self._last_odom = None
         self._moved = False
         self._stamp = stamp
@@ -315,9 +363,9 @@ class ParticleFilter:
         n_eff = effective_sample_size(self._weights)
         resample = n_eff < p.resample_threshold * p.particles
         if resample:
-            self._particles = self._roughen(
-                self._particles[self._resample(self._weights, self._rng, p.particles)]
-            )
+            chosen = self._resample(self._weights, self._rng, p.particles)
+            self._particles = self._roughen(self._particles[chosen])
+            self._fresh = self._fresh[chosen]
             self._weights = np.full(p.particles, 1.0 / p.particles)
         self._health = FilterHealth(
             lost=lost,
@@ -331,13 +379,26 @@ class ParticleFilter:
             w_slow=w_slow,
             best_median_distance=best_distance,
             corrections=h.corrections + 1,
+            mode_weight=float(self._weights @ (self.estimate_weights() > 0)),
         )
 
     def estimate(self) -> Estimate:
-        """The weighted mean pose with its weighted covariance; ``lost`` as in :meth:`health`."""
+        """The weighted mean pose with its weighted covariance over the main mode of the particles not
+        injected at the last correction (:meth:`estimate_weights`); ``lost`` as in :meth:`health`."""
         self._require_reset()
-        pose, cov = weighted_estimate(self._particles, self._weights)
+        pose, cov = weighted_estimate(self._particles, self.estimate_weights())
         return Estimate(self._stamp, pose, cov, self._health.lost)
+
+    def estimate_weights(self) -> np.ndarray:
+        """(N,) the normalized weights the estimate uses: 0 for particles injected at the last correction
+        (unless nothing else has weight) and outside the main mode (:func:`main_mode`)."""
+        w = np.where(self._fresh, 0.0, self._weights)
+        if not w.sum() > 0:
+            w = self._weights
+        w = np.where(
+            main_mode(self._particles[:, :2], w, self.params.mode_cell, self.params.mode_radius), w, 0.0
+        )
+        return w / w.sum()
 
     # --- ParticleSource and health ------------------------------------------------------------------
     def particles(self) -> tuple[np.ndarray, np.ndarray]:
@@ -382,7 +443,10 @@ class ParticleFilter:
         assert self._map is not None
         if self._map.injection_cells.size == 0:
             return 0
-        fraction = max(0.0, 1.0 - w_fast / w_slow) if w_slow > 0 else 0.0
+        ratio = w_fast / w_slow if w_slow > 0 else 1.0
+        if not (lost or ratio < p.injection_ratio):
+            return 0
+        fraction = max(0.0, 1.0 - ratio)
         if lost:
             fraction = max(fraction, p.lost_injection)
         return int(round(min(fraction, p.max_injection) * p.particles))
@@ -391,6 +455,7 @@ class ParticleFilter:
         """Replace ``count`` particles by random free poses: resample N - count from the weights and append
         the new ones (all weights 1/N). Returns the number of carried-over particles (they come first)."""
         n = self.params.particles
+        self._fresh = np.zeros(n, dtype=bool)  # every carried particle has now seen a scan
         if count == 0:
             return n
         keep = self._resample(self._weights, self._rng, n - count) if count < n else np.zeros(0, np.intp)
@@ -398,6 +463,7 @@ class ParticleFilter:
             [self._roughen(self._particles[keep]), self._random_free_poses(count)]
         )
         self._weights = np.full(n, 1.0 / n)
+        self._fresh[n - count :] = True
         return n - count
 
     @staticmethod
