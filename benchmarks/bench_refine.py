@@ -16,6 +16,7 @@ Run:  /work/venv/bin/python benchmarks/bench_refine.py [--repeats 15] [--cleanin
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import sys
 import time
@@ -107,7 +108,7 @@ def neuron_sweep_baseline(occupied: np.ndarray, b: int) -> np.ndarray:
             return x[table.starts]
 
 
-def time_refiners(repeats: int) -> None:
+def time_refiners(repeats: int, shapes: tuple[tuple[int, int], ...] = tuple(BUDGET_MS)) -> None:
     print(f"## Timing (median of {repeats} runs, ms; ratio = time / threshold of the same map)\n")
     print(
         "| map | cells | threshold | hopfield (safe) | hopfield literal | morphology | budget | "
@@ -116,7 +117,7 @@ def time_refiners(repeats: int) -> None:
     print("|---|---|---|---|---|---|---|---|---|---|")
     rng = np.random.default_rng(0)
     noise = PriorNoise(prob_sigma=0.03, speckles=0.01, holes=0.02)
-    for shape in BUDGET_MS:
+    for shape in shapes:
         grid = add_noise(building(*shape, rng), noise, rng)
         refiners = {
             "threshold": ThresholdRefiner(),
@@ -136,10 +137,11 @@ def time_refiners(repeats: int) -> None:
         def cells(name: str, t: dict[str, float] = t, base: float = base) -> str:
             return f"{t[name]:.1f} ({t[name] / base:.0f}x)"
 
-        verdict = "ok" if t["hopfield"] <= BUDGET_MS[shape] else "OVER"
+        budget = BUDGET_MS.get(shape, math.nan)
+        verdict = "ok" if t["hopfield"] <= budget else "OVER"
         print(
             f"| {shape[0]} x {shape[1]} | {occ.size} | {base:.2f} | {cells('hopfield')} | {cells('literal')} | "
-            f"{cells('morphology')} | {BUDGET_MS[shape]:.0f} ({verdict}) | {baseline:.1f} | {closed:.1f} | "
+            f"{cells('morphology')} | {budget:.0f} ({verdict}) | {baseline:.1f} | {closed:.1f} | "
             f"{baseline / closed:.0f}x |"
         )
     print()

@@ -116,7 +116,8 @@ def free_start(grid: OccupancyGrid) -> Pose2:
     return Pose2(float(x), float(y), 0.0)
 
 
-def bench_scan(big: OccupancyGrid, repeats: int) -> None:
+def bench_scan(big: OccupancyGrid, repeats: int) -> tuple[float, float]:
+    """Print and return (bare rayTestBatch, Lidar.scan) median seconds of 130 beams in a world of ``big``."""
     print("## lidar scan vs a bare rayTestBatch of the same rays (tiled map, 130 beams, 8 m)")
     with World(truth_grid=big) as world:
         robot = Robot(world, DEFAULT_URDF, free_start(big), DriveParams(), np.random.default_rng(0))
@@ -141,6 +142,7 @@ def bench_scan(big: OccupancyGrid, repeats: int) -> None:
         print(
             f"Lidar.scan:        {t_scan * 1e6:7.1f} us  ratio {t_scan / t_bare:.2f}  ({hits} of 130 beams hit)"
         )
+        return t_bare, t_scan
 
 
 def calibrate_track(omegas: tuple[float, ...] = (0.5, 1.0, 2.0)) -> None:
