@@ -1,5 +1,6 @@
 # Fault scene: push on the scene1 layout (a copy of scenes/scene1.yaml; only name, description,
-# events and expect differ). An external force the odometry does not see (the wheels roll with it only partly).
+# events and expect differ). An external force the odometry does not see. Expect any: a shove may leave the robot
+# facing a wall it then will not drive into (stuck), but never a contact.
 name: fault_push
 description: A sideways shove of 150 N for 0.4 s in the first room (below about 100 N the wheels hold).
 seed: 0
@@ -25,6 +26,6 @@ time_limit: 120
 prior:
   resolution: 0.05
   noise: {prob_sigma: 0.02, holes: 0.01}   # speckles: see docs/refinement.md
-expect: reached
+expect: any
 events:
   - {type: push, at_time: 8.0, velocity: [0.0, 150.0], duration: 0.4}

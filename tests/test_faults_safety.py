@@ -1,0 +1,193 @@
+"""The safety monitor on synthetic scans (no simulator): the stop zone, blind and lost stops, holds, give-ups."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from gridnav_bullet.errors import BadInput
+from gridnav_bullet.geometry import Pose2
+from gridnav_bullet.interfaces import Command, Estimate, RobotGeometry, Scan
+from gridnav_bullet.safety import (
+    SafetyMonitor,
+    SafetyParams,
+    monitor_for,
+    parse_safety,
+    stop_zone,
+    stopping_distance,
+)
+
+GEOM = RobotGeometry()  # 0.5 m square
+DT = 0.05
+FORWARD = Command(0.5, 0.0)
+ESTIMATE = Estimate(0.0, Pose2(0.0, 0.0, 0.0))
+LOST = Estimate(0.0, Pose2(0.0, 0.0, 0.0), lost=True)
+
+
+def monitor(**params: float) -> SafetyMonitor:
+    return monitor_for(params, GEOM, decel=1.0, control_period=DT)
+
+
+def ring_scan(t: float, radius: float = 3.0, n: int = 130) -> Scan:
+    """Every beam hits a circle of ``radius`` m around the laser (an empty room)."""
+    angles = -math.pi + np.arange(n) * 2 * math.pi / n
+    return Scan(t, angles, np.full(n, radius), 0.05, 8.0)
+
+
+def with_object(scan: Scan, bearing: float, distance: float, width: int = 7) -> Scan:
+    """``width`` neighbouring beams around ``bearing`` (rad) return ``distance`` (m)."""
+    ranges = scan.ranges.copy()
+    k = int(np.argmin(np.abs(scan.angles - bearing)))
+    ranges[max(k - width // 2, 0) : k + width // 2 + 1] = distance
+    return Scan(scan.stamp, scan.angles, ranges, scan.range_min, scan.range_max)
+
+
+def drive(m: SafetyMonitor, t0: float, t1: float, scan_at, estimate=ESTIMATE, command=FORWARD):
+    """Step the monitor every DT from t0 to t1 with a scan every other step; returns the verdicts."""
+    out = []
+    for k in range(int(round((t1 - t0) / DT))):
+        t = t0 + k * DT
+        scan = scan_at(t) if k % 2 == 0 else None
+        out.append((t, m.check(t, scan, estimate, command)))
+    return out
+
+
+def test_open_room_passes_the_command_through() -> None:
+    m = monitor()
+    verdicts = drive(m, 0.0, 3.0, ring_scan)
+    assert all(v.command == FORWARD and not v.overridden and not v.events for _, v in verdicts)
+
+
+def test_stopping_distance_is_latency_plus_braking() -> None:
+    assert stopping_distance(0.5, 0.15, 1.0) == pytest.approx(0.5 * 0.15 + 0.125)
+    assert stopping_distance(-0.5, 0.15, 1.0) == stopping_distance(0.5, 0.15, 1.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    x=st.floats(-2.0, 2.0),
+    y=st.floats(-2.0, 2.0),
+    v=st.floats(-0.6, 0.6),
+    w=st.floats(-2.0, 2.0),
+)
+def test_stop_zone_matches_a_pointwise_oracle(x: float, y: float, v: float, w: float) -> None:
+    p = SafetyParams()
+    reach = stopping_distance(v, p.latency, 1.0)
+    zone = stop_zone(GEOM, p.margin, v, w, reach, p.twist_speed)
+    hl, hw = GEOM.half_extent
+    front = hl + p.margin + (reach if v > 0 else 0.0)
+    back = hl + p.margin + (reach if v < 0 else 0.0)
+    in_rect = -back <= x <= front and abs(y) <= hw + p.margin
+    twisting = abs(v) < p.twist_speed and w != 0.0
+    in_disc = twisting and math.hypot(x, y) <= GEOM.circumradius + p.margin
+    assert zone.count(np.array([[x, y]])) == int(in_rect or in_disc)
+
+
+def test_an_obstacle_inside_the_zone_stops_at_once_whatever_the_map() -> None:
+    m = monitor()
+    drive(m, 0.0, 1.0, ring_scan)  # up to speed
+    v = m.check(1.0, with_object(ring_scan(1.0), 0.0, 0.45), ESTIMATE, FORWARD)
+    assert v.command == Command.stop() and v.overridden
+    assert [e.kind for e in v.events] == ["safety_stop"] and v.events[0].data["hazard"] == "obstacle"
+
+
+def test_an_obstacle_beside_the_zone_does_not_stop() -> None:
+    m = monitor()
+    drive(m, 0.0, 1.0, ring_scan)
+    v = m.check(1.0, with_object(ring_scan(1.0), math.pi / 2, 0.40), ESTIMATE, FORWARD)  # 0.1 m off the side
+    assert v.command == FORWARD
+
+
+def test_single_false_returns_do_not_stop() -> None:
+    m = monitor()
+    v = m.check(0.0, with_object(ring_scan(0.0), 0.0, 0.3, width=1), ESTIMATE, FORWARD)
+    assert v.command == FORWARD
+
+
+def test_a_passing_obstacle_is_waited_for_then_the_run_resumes() -> None:
+    m = monitor()
+    drive(m, 0.0, 1.0, ring_scan)
+    inside = drive(m, 1.0, 3.0, lambda t: with_object(ring_scan(t), 0.0, 0.4))
+    assert all(v.command == Command.stop() for _, v in inside)
+    assert sum(len(v.events) for _, v in inside) == 1  # one stop event, however long it holds
+    after = drive(m, 3.0, 4.0, ring_scan)
+    resumed = [t for t, v in after if v.command == FORWARD]
+    assert resumed and resumed[0] == pytest.approx(3.0 + SafetyParams().resume_delay)
+    kinds = [e.kind for _, v in after for e in v.events]
+    assert kinds == ["safety_resume"]
+
+
+def test_an_obstacle_that_stays_ends_the_run_stuck_after_its_bound() -> None:
+    m = monitor(obstacle_give_up=2.0)
+    verdicts = drive(m, 0.0, 3.0, lambda t: with_object(ring_scan(t), 0.0, 0.4))
+    ends = [(t, v.end) for t, v in verdicts if v.end is not None]
+    assert ends and ends[0][0] == pytest.approx(2.05) and ends[0][1][0] == "stuck"
+
+
+@pytest.mark.parametrize("blind", ["none", "all_inf", "sparse"])
+def test_no_usable_scan_stops_within_the_timeout_and_gives_up(blind: str) -> None:
+    p = SafetyParams(blind_timeout=0.25, blind_give_up=2.0)
+    m = monitor(blind_timeout=p.blind_timeout, blind_give_up=p.blind_give_up)
+    drive(m, 0.0, 1.0, ring_scan)
+
+    def bad(t: float) -> Scan | None:
+        if blind == "none":
+            return None
+        s = ring_scan(t)
+        r = np.full_like(s.ranges, np.inf)
+        if blind == "sparse":
+            r[::10] = 3.0  # 10% of the beams: below min_valid_share
+        return Scan(t, s.angles, r, s.range_min, s.range_max)
+
+    verdicts = drive(m, 1.0, 4.0, bad)
+    stops = [t for t, v in verdicts if v.command == Command.stop()]
+    assert stops[0] <= 1.0 + p.blind_timeout + DT + 1e-9
+    assert [e.kind for _, v in verdicts for e in v.events][0] == "sensor_timeout"
+    end = next(t for t, v in verdicts if v.end is not None)
+    assert end == pytest.approx(stops[0] + p.blind_give_up + DT, abs=DT + 1e-9)
+
+
+def test_a_lost_localizer_stops_at_once_and_recovery_resumes() -> None:
+    m = monitor()
+    drive(m, 0.0, 1.0, ring_scan)
+    lost = drive(m, 1.0, 2.0, ring_scan, estimate=LOST)
+    assert all(v.command == Command.stop() for _, v in lost)
+    assert lost[0][1].events[0].data["hazard"] == "lost"
+    found = drive(m, 2.0, 3.0, ring_scan)
+    assert found[-1][1].command == FORWARD
+
+
+def test_a_twist_in_place_guards_the_swept_disc() -> None:
+    m = monitor()
+    twist = Command(0.0, 1.0)
+    corner = with_object(ring_scan(0.0), math.pi / 4 + 0.3, 0.37)  # outside the square, inside the sweep
+    assert m.check(0.0, corner, ESTIMATE, twist).command == Command.stop()
+    assert monitor().check(0.0, corner, ESTIMATE, FORWARD).command == FORWARD
+
+
+def test_disabled_monitor_is_a_pass_through() -> None:
+    m = monitor(enabled=False)
+    v = m.check(0.0, with_object(ring_scan(0.0), 0.0, 0.3), LOST, FORWARD)
+    assert v.command == FORWARD and v.end is None
+
+
+@pytest.mark.parametrize(
+    "section, field",
+    [
+        ({"margin": -0.1}, "safety.margin"),
+        ({"min_points": 0}, "safety.min_points"),
+        ({"min_valid_share": 1.5}, "safety.min_valid_share"),
+        ({"blind_give_up": 0.1}, "safety.blind_give_up"),
+        ({"lost_give_up": float("nan")}, "safety.lost_give_up"),
+        ({"stop_margin": 0.1}, "safety.stop_margin"),
+        ({"margin": "wide"}, "safety.margin"),
+    ],
+)
+def test_bad_safety_sections_name_the_field(section: dict, field: str) -> None:
+    with pytest.raises(BadInput) as exc:
+        parse_safety(section)
+    assert exc.value.field == field
