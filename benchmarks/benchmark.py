@@ -20,6 +20,8 @@ Run:  /work/venv/bin/python benchmarks/benchmark.py [--quick] [--only SECTION]
 from __future__ import annotations
 
 import argparse
+import io
+import math
 import os
 import platform
 import statistics
@@ -136,6 +138,56 @@ def section_run(quick: bool) -> None:
     )
     print(f"of which the log: {(cpu - cpu_off) / physics:.2f}")
     print(f"real-time factor of the whole run {sim / cpu:.1f}x (target >= {RTF_TARGET:.0f}x)\n")
+    if not quick:
+        breakdown(scene)
+
+
+#: (label, file suffix, function names) of the pieces a profiled run is broken into
+PIECES = (
+    ("physics (World.step)", "sim/world.py", ("step",)),
+    ("contacts, clearance, true velocity", "sim/robot.py", ("contacts", "min_clearance", "true_velocity")),
+    ("odometry", "sim/robot.py", ("read_odometry",)),
+    ("lidar scan", "sim/lidar.py", ("scan",)),
+    ("localizer predict", "localization/particle_filter.py", ("predict",)),
+    ("localizer correct", "localization/particle_filter.py", ("correct",)),
+    ("localizer estimate", "localization/particle_filter.py", ("estimate",)),
+    ("controller step", "control/tunnel.py", ("step",)),
+    ("log: per-step messages", "recording/writer.py", ("transforms", "pose_true", "pose_estimate", "odom",
+                                                       "localization_error", "cmd_vel", "metrics")),
+    ("log: /scan and /scan/info", "recording/writer.py", ("scan",)),
+    ("log: /particles", "recording/writer.py", ("particles",)),
+)  # fmt: skip
+
+
+def breakdown(scene: Scene) -> None:
+    """cProfile one run and print the cumulative time of each piece against the profiled World.step.
+    (The profiler inflates Python-heavy pieces more than C calls: read the shares as indicative.)"""
+    import cProfile
+    import pstats
+
+    with tempfile.TemporaryDirectory() as tmp:
+        prof = cProfile.Profile()
+        prof.enable()
+        runner.run(scene, log_path=Path(tmp) / "profiled.mcap", overwrite=True)
+        prof.disable()
+    stats = pstats.Stats(prof).stats  # type: ignore[attr-defined]
+    cumulative: dict[str, float] = {}
+    total = 0.0
+    for (file, _, func), (_, _, _, cum, _) in stats.items():
+        if file.endswith("gridnav_bullet/runner.py") and func == "run":
+            total = cum
+        for label, suffix, names in PIECES:
+            if file.endswith(suffix) and func in names:
+                cumulative[label] = cumulative.get(label, 0.0) + cum
+    physics = cumulative.get(PIECES[0][0], math.nan)
+    print(f"Profiled breakdown of the same run (cProfile; whole run {total:.2f} s):\n")
+    print("| piece | profiled s | share of the run | / physics |\n|---|---|---|---|")
+    for label, _, _ in PIECES:
+        t = cumulative.get(label, 0.0)
+        print(f"| {label} | {t:.3f} | {t / total:.0%} | {t / physics:.2f} |")
+    rest = total - sum(cumulative.values())
+    print(f"| everything else (planning, refinement, set-up, runner) | {rest:.3f} | {rest / total:.0%} | "
+          f"{rest / physics:.2f} |\n")  # fmt: skip
 
 
 # --- lidar ---------------------------------------------------------------------------------------------------
@@ -229,7 +281,7 @@ def section_sweep(quick: bool) -> None:
     walls: dict[int, float] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for workers in (1, 2):
-            report = run_sweep(spec, Path(tmp) / f"w{workers}", workers=workers)
+            report = run_sweep(spec, Path(tmp) / f"w{workers}", workers=workers, progress=io.StringIO())
             walls[workers] = report.wall_time
     print("| workers | wall s | runs / s | speed-up |\n|---|---|---|---|")
     for w, t in walls.items():

@@ -269,12 +269,14 @@ class Robot:
         """Number of contact points (from the last physics step) between the robot and anything but the floor:
         one query per solid body (walls, obstacles, other robots), which skips building the wheel-floor
         contacts a query of the robot alone would return."""
-        return sum(len(self._contact_points(self.body_id, other)) for other in self._solids())
-
-    def _solids(self) -> tuple[int, ...]:
-        """Every body but the floor and this robot."""
-        others = tuple(r for r in self.world.robot_ids if r != self.body_id)
-        return (*self.world.obstacle_ids, *others) if others else self.world.obstacle_ids
+        me, points = self.body_id, self._contact_points
+        n = 0
+        for other in self.world.obstacle_ids:
+            n += len(points(me, other))
+        for other in self.world.robot_ids:
+            if other != me:
+                n += len(points(me, other))
+        return n
 
     def min_clearance(self, max_distance: float = 2.0) -> float:
         """True minimum distance (m) between any robot link and any wall or obstacle; max_distance when

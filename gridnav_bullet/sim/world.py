@@ -169,6 +169,7 @@ class World:
         self._obstacles: list[int] = []
         self._moving: dict[int, _MovingBox] = {}
         self._robots: list[int] = []
+        self._robot_ids: tuple[int, ...] = ()
         self._step_simulation = self.client.stepSimulation  # bound once: the hottest call of a run
         self.client.setGravity(0.0, 0.0, -GRAVITY)
         self.client.setTimeStep(params.timestep)
@@ -177,6 +178,7 @@ class World:
         self.wall_rects: np.ndarray = all_rects
         """(K, 4) every wall rectangle in the mesh (m)."""
         self.wall_ids: tuple[int, ...] = self._build_walls(all_rects)
+        self._solid_ids = self.wall_ids  # walls + spawned obstacles, rebuilt when they change
 
     # --- construction -------------------------------------------------------------------------------------
     @staticmethod
@@ -274,11 +276,12 @@ class World:
         for link in range(-1, c.getNumJoints(body_id)):
             c.setCollisionFilterGroupMask(body_id, link, ROBOT_GROUP, ALL_GROUPS)
         self._robots.append(body_id)
+        self._robot_ids = tuple(self._robots)
 
     @property
     def robot_ids(self) -> tuple[int, ...]:
         """Body ids of the registered robots."""
-        return tuple(self._robots)
+        return self._robot_ids
 
     @property
     def ray_mask(self) -> int:
@@ -303,6 +306,7 @@ class World:
         body = self._create_box(r, height, OBSTACLE_RGBA)
         self._reject_if_touching_robot(body)
         self._obstacles.append(body)
+        self._solid_ids = (*self.wall_ids, *self._obstacles)
         return body
 
     def spawn_moving_box(
@@ -353,13 +357,14 @@ class World:
         if body_id not in self._obstacles:
             raise KeyError(f"body {body_id} is not a spawned obstacle")
         self._obstacles.remove(body_id)
+        self._solid_ids = (*self.wall_ids, *self._obstacles)
         self._moving.pop(body_id, None)
         self.client.removeBody(body_id)
 
     @property
     def obstacle_ids(self) -> tuple[int, ...]:
         """Wall meshes and spawned obstacles (not the floor, not robots)."""
-        return (*self.wall_ids, *self._obstacles)
+        return self._solid_ids
 
     # --- lifetime -------------------------------------------------------------------------------------------
     def close(self) -> None:
