@@ -266,6 +266,12 @@ class Replay:
     def stats(self) -> ErrorStats:
         return ErrorStats.of(self.position_error, self.heading_error)
 
+    @property
+    def position_std(self) -> np.ndarray:
+        """(N,) the claimed 1-sigma position std (m): sqrt of the larger eigenvalue of the xy covariance."""
+        eig = np.linalg.eigvalsh(self.covariance[:, :2, :2])[:, -1] if len(self.t) else np.zeros(0)
+        return np.sqrt(np.maximum(eig, 0.0))
+
 
 def replay(localizer: Localizer, inputs: ReplayInputs) -> Replay:
     """Feed ``localizer`` the run's inputs in the runner's call order (module docstring)."""
@@ -334,6 +340,8 @@ class Relocalization:
             "identical_to_recorded": self.identical,
             "replayed": self.replay.stats.as_dict(),
             "recorded": self.recorded.as_dict(),
+            "replayed_std_p95": _percentile(self.replay.position_std, 95),
+            "replayed_std_max": _percentile(self.replay.position_std, 100),
         }
 
     def table(self) -> str:
@@ -350,6 +358,10 @@ class Relocalization:
                 f"{math.degrees(s.heading_max):.2f} |"
             )
         return "\n".join(lines)
+
+
+def _percentile(a: np.ndarray, q: float) -> float:
+    return float(np.percentile(a, q)) if len(a) else math.nan
 
 
 def relocalize(

@@ -61,12 +61,15 @@ def run_route(
 @pytest.mark.parametrize("model", ["paper", "likelihood_field"])
 def test_converges_from_the_start_spread_and_tracks_the_route(model: str) -> None:
     # the filter is told a start 0.25 m and 0.1 rad off the truth; its particles spread 0.3 m / 0.15 rad
-    trace = run_route(make(7, model=model, particles=500), seed=3, start_error=Pose2(0.2, -0.15, 0.1))
+    pf = make(7, model=model, particles=500)
+    trace = run_route(pf, seed=3, start_error=Pose2(0.2, -0.15, 0.1))
     pos_bound, heading_bound = TRACKING_BOUND[model]
     after = trace[60:]  # 3 s: 30 scans
     assert after[:, 0].max() < pos_bound
     assert after[:, 1].max() < heading_bound
     assert not trace[:, 2].any()
+    # ordinary scan changes are no divergence: nothing is injected (before the dead band: every run did)
+    assert pf.health()["injected_total"] == 0
     # the odometry alone ends 0.8 m off (test_particle_filter_scenes); the filter stays within the bound
     assert trace[-1, 0] < pos_bound
 
@@ -82,6 +85,8 @@ def test_unmapped_obstacles_do_not_lose_the_robot(model: str) -> None:
     assert not trace[:, 2].any()
     # measured (3 seeds): max 0.072-0.082 m (paper), 0.063-0.067 m (likelihood_field)
     assert trace[60:, 0].max() < 0.12
+    # a third of the beams on unmapped boxes is no divergence either
+    assert pf.health()["injected_total"] == 0
 
 
 def test_static_robot_converges_and_shrinks_its_covariance() -> None:
@@ -123,6 +128,11 @@ def test_teleported_robot_is_lost_then_recovered_by_injection(model: str, scans_
         lost.append(e.lost)
         if k == 20:
             assert h["diverged"] and e.lost  # the first scan from b gives it away
+        if k == 21:
+            # the first injected particles were scored by one scan only: they are not in the estimate,
+            # which stays where the old cloud is, with its small covariance
+            assert h["injected"] > 0
+            assert e.pose.distance_to(a) < 0.3 and e.position_std < 0.2
         if recovered is None and not e.lost and e.pose.distance_to(b) < 0.15:
             recovered = k - 20
     assert recovered is not None and recovered <= scans_to_recover
@@ -234,6 +244,9 @@ def test_registry_builds_it_by_name() -> None:
         ({"resample_threshold": 1.5}, "localizer.resample_threshold"),
         ({"alpha_slow": 0.5, "alpha_fast": 0.1}, "localizer.alpha_slow"),
         ({"partcles": 10}, "localizer.partcles"),
+        ({"injection_ratio": 1.5}, "localizer.injection_ratio"),
+        ({"mode_cell": 0.0}, "localizer.mode_cell"),
+        ({"mode_radius": -1.0}, "localizer.mode_radius"),
     ],
 )
 def test_bad_parameters_raise_bad_input_naming_the_field(params: dict, field: str) -> None:

@@ -19,6 +19,7 @@ from gridnav_bullet.localization.motion import (
 )
 from gridnav_bullet.localization.particle_filter import (
     RESAMPLERS,
+    main_mode,
     residual_resample,
     weighted_estimate,
 )
@@ -215,3 +216,42 @@ def test_weighted_estimate_matches_numpy_cov_and_wraps_headings() -> None:
     across[:, 2] = wrap_angle(math.pi + rng.normal(0, 0.05, 400))
     pose, cov = weighted_estimate(across, w)
     assert abs(wrap_angle(pose.theta - math.pi)) < 0.01 and cov[2, 2] < 0.01
+
+
+def test_main_mode_holds_the_heavier_cluster_whatever_the_single_heaviest_particle() -> None:
+    """Oracle: two well-separated clusters; the mode is exactly the particles within the radius of the
+    heavier cluster's weighted mean, even when the lighter cluster holds the single heaviest particle."""
+    rng = np.random.default_rng(12)
+    a = rng.normal([2.0, 3.0], 0.05, (600, 2))
+    b = rng.normal([6.0, 1.0], 0.05, (400, 2))
+    xy = np.vstack([a, b])
+    w = np.concatenate([np.full(600, 1.0), np.full(400, 0.5)])
+    w[700] = 100.0  # one particle in b outweighs any single particle of a, not all of a (600)
+    w /= w.sum()
+    mode = main_mode(xy, w, cell=0.5, radius=1.0)
+    centre = (w[:600] @ a) / w[:600].sum()
+    expected = np.hypot(*(xy - centre).T) <= 1.0
+    np.testing.assert_array_equal(mode, expected)
+    assert mode[:600].all() and not mode[600:].any()
+    # a cloud spread over a huge area still bins into a bounded histogram
+    far = np.vstack([xy, [[1e5, 1e5]]])
+    assert main_mode(far, np.append(w, 0.0), cell=0.5, radius=1.0)[:600].sum() > 0
+
+
+def test_estimate_over_the_main_mode_ignores_a_far_minority() -> None:
+    """20 % of the weight 5 m away blows the plain weighted covariance up to about 2 m; the main mode's
+    stays that of the cluster."""
+    rng = np.random.default_rng(13)
+    particles = np.column_stack(
+        [
+            np.concatenate([rng.normal(1.0, 0.03, 800), rng.normal(6.0, 0.3, 200)]),
+            rng.normal(2.0, 0.03, 1000),
+            rng.normal(0.1, 0.01, 1000),
+        ]
+    )
+    w = np.full(1000, 1e-3)
+    _, full = weighted_estimate(particles, w)
+    mode = main_mode(particles[:, :2], w, cell=0.5, radius=1.0)
+    pose, cov = weighted_estimate(particles, np.where(mode, w, 0.0) / w[mode].sum())
+    assert math.sqrt(full[0, 0]) > 1.5
+    assert math.sqrt(cov[0, 0]) < 0.05 and abs(pose.x - 1.0) < 0.01

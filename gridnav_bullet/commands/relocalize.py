@@ -60,5 +60,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"{result.log}: localizer {result.localizer}, seed {result.seed}")
     print(result.table())
     same = "yes" if result.identical else "no"
-    print(f"lost steps {int(result.replay.lost.sum())}; identical to the recorded estimates: {same}")
+    doc = result.as_dict()
+    print(
+        f"replayed claimed position std p95 {doc['replayed_std_p95']:.3f} m, max {doc['replayed_std_max']:.3f} m; "
+        f"lost steps {doc['lost_steps']}; identical to the recorded estimates: {same}"
+    )
     return 0

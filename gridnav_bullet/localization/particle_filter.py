@@ -201,23 +201,30 @@ _MODE_MAX_CELLS = 250_000
 def main_mode(xy: np.ndarray, weights: np.ndarray, cell: float, radius: float) -> np.ndarray:
     """(N,) bool: the particles of the main mode of a weighted cloud.
 
-    xy: (N, 2) positions (m); weights: (N,) >= 0, not all 0. The positions are binned into square cells of
-    ``cell`` m (larger when the cloud would need more than _MODE_MAX_CELLS), the weights summed over
-    every 3 x 3 block of cells, and the heaviest block's weighted mean position is the mode's centre; the
-    mode is every particle within ``radius`` m of it. A single heavy particle cannot be the mode unless it
-    carries more weight than any neighbourhood.
+    xy: (N, 2) positions (m); weights: (N,) >= 0, not all 0. The positions of the weighted particles are
+    binned into square cells of ``cell`` m, the weights summed over every 3 x 3 block of cells, and the
+    heaviest block's weighted mean position is the mode's centre; the mode is every particle within
+    ``radius`` m of it. A single heavy particle cannot be the mode unless it carries more weight than any
+    neighbourhood. A cloud too wide for _MODE_MAX_CELLS cells is binned coarser first and the heaviest
+    block binned again, until the cells are ``cell`` wide.
     """
-    lo = xy.min(axis=0)
-    extent = float((xy.max(axis=0) - lo).max())
-    cell = max(cell, extent / (math.sqrt(_MODE_MAX_CELLS) - 1.0))
-    idx = np.floor((xy - lo) / cell).astype(np.intp)
-    shape = idx.max(axis=0) + 1
-    hist = np.bincount(idx[:, 0] * shape[1] + idx[:, 1], weights, minlength=int(shape.prod()))
-    block = ndimage.uniform_filter(hist.reshape(shape), size=3, mode="constant")
-    i, j = np.unravel_index(int(np.argmax(block)), block.shape)
-    in_block = (np.abs(idx[:, 0] - i) <= 1) & (np.abs(idx[:, 1] - j) <= 1)
-    w = weights[in_block]
-    centre = (w @ xy[in_block]) / w.sum()
+    members = np.flatnonzero(weights > 0)
+    while True:
+        sub = xy[members]
+        lo = sub.min(axis=0)
+        extent = float((sub.max(axis=0) - lo).max())
+        size = max(cell, extent / (math.sqrt(_MODE_MAX_CELLS) - 1.0))
+        idx = np.floor((sub - lo) / size).astype(np.intp)
+        shape = idx.max(axis=0) + 1
+        flat = idx[:, 0] * shape[1] + idx[:, 1]
+        hist = np.bincount(flat, weights[members], minlength=int(shape.prod())).reshape(shape)
+        block = ndimage.uniform_filter(hist, size=3, mode="constant")
+        i, j = np.unravel_index(int(np.argmax(block)), block.shape)
+        members = members[(np.abs(idx[:, 0] - i) <= 1) & (np.abs(idx[:, 1] - j) <= 1)]
+        if size == cell:
+            break
+    w = weights[members]
+    centre = (w @ xy[members]) / w.sum()
     d = xy - centre
     return np.einsum("ij,ij->i", d, d) <= radius * radius
 
@@ -283,6 +290,7 @@ class ParticleFilter:
         self._particles = np.zeros((0, 3))
         self._weights = np.zeros(0)
         self._fresh = np.zeros(0, dtype=bool)  # injected at the last correction (or copies of such)
+        self._held: tuple[Pose2, np.ndarray] | None = None  # the last estimate (pose, covariance)
         self._last_odom: Pose2 | None = None
         self._moved = False  # motion was applied since the last resampling
         self._stamp = 0.0
@@ -301,6 +309,7 @@ class ParticleFilter:
         self._particles[:, 2] = wrap_angle(self._particles[:, 2])
         self._weights = np.full(n, 1.0 / n)
         self._fresh = np.zeros(n, dtype=bool)
+        self._held = None
         self._last_odom = None
         self._moved = False
         self._stamp = stamp
@@ -379,26 +388,39 @@ class ParticleFilter:
             w_slow=w_slow,
             best_median_distance=best_distance,
             corrections=h.corrections + 1,
-            mode_weight=float(self._weights @ (self.estimate_weights() > 0)),
+            mode_weight=self._mode_weight(),
         )
 
     def estimate(self) -> Estimate:
         """The weighted mean pose with its weighted covariance over the main mode of the particles not
-        injected at the last correction (:meth:`estimate_weights`); ``lost`` as in :meth:`health`."""
+        injected at the last correction (:meth:`estimate_weights`); ``lost`` as in :meth:`health`. When
+        resampling kept only particles injected at the last correction (a scan from an unexpected place
+        made N_eff about 1), the previous estimate is held for that one correction: a single scan of a
+        random particle is not evidence enough to move the estimate."""
         self._require_reset()
-        pose, cov = weighted_estimate(self._particles, self.estimate_weights())
+        w = self.estimate_weights()
+        if w is not None:
+            self._held = weighted_estimate(self._particles, w)
+        assert self._held is not None
+        pose, cov = self._held
         return Estimate(self._stamp, pose, cov, self._health.lost)
 
-    def estimate_weights(self) -> np.ndarray:
+    def estimate_weights(self) -> np.ndarray | None:
         """(N,) the normalized weights the estimate uses: 0 for particles injected at the last correction
-        (unless nothing else has weight) and outside the main mode (:func:`main_mode`)."""
+        and outside the main mode of the rest (:func:`main_mode`); None when only injected particles have
+        weight."""
         w = np.where(self._fresh, 0.0, self._weights)
         if not w.sum() > 0:
-            w = self._weights
+            return None
         w = np.where(
             main_mode(self._particles[:, :2], w, self.params.mode_cell, self.params.mode_radius), w, 0.0
         )
         return w / w.sum()
+
+    def _mode_weight(self) -> float:
+        """The share of all the weight in the particles the estimate uses (0 when it holds its last)."""
+        w = self.estimate_weights()
+        return 0.0 if w is None else float(self._weights @ (w > 0))
 
     # --- ParticleSource and health ------------------------------------------------------------------
     def particles(self) -> tuple[np.ndarray, np.ndarray]:
