@@ -208,25 +208,27 @@ def main_mode(xy: np.ndarray, weights: np.ndarray, cell: float, radius: float) -
     neighbourhood. A cloud too wide for _MODE_MAX_CELLS cells is binned coarser first and the heaviest
     block binned again, until the cells are ``cell`` wide.
     """
+    x, y = np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1])
     members = np.flatnonzero(weights > 0)
+    mx, my, mw = x[members], y[members], weights[members]
     while True:
-        sub = xy[members]
-        lo = sub.min(axis=0)
-        extent = float((sub.max(axis=0) - lo).max())
-        size = max(cell, extent / (math.sqrt(_MODE_MAX_CELLS) - 1.0))
-        idx = np.floor((sub - lo) / size).astype(np.intp)
-        shape = idx.max(axis=0) + 1
-        flat = idx[:, 0] * shape[1] + idx[:, 1]
-        hist = np.bincount(flat, weights[members], minlength=int(shape.prod())).reshape(shape)
+        x0, y0 = mx.min(), my.min()
+        extent = max(mx.max() - x0, my.max() - y0)
+        size = max(cell, float(extent) / (math.sqrt(_MODE_MAX_CELLS) - 1.0))
+        col = ((mx - x0) / size).astype(np.intp)  # >= 0: truncation is floor
+        row = ((my - y0) / size).astype(np.intp)
+        shape = (int(col.max()) + 1, int(row.max()) + 1)
+        hist = np.bincount(col * shape[1] + row, mw, minlength=shape[0] * shape[1]).reshape(shape)
         block = ndimage.uniform_filter(hist, size=3, mode="constant")
-        i, j = np.unravel_index(int(np.argmax(block)), block.shape)
-        members = members[(np.abs(idx[:, 0] - i) <= 1) & (np.abs(idx[:, 1] - j) <= 1)]
+        i, j = np.unravel_index(int(np.argmax(block)), shape)
+        keep = (np.abs(col - i) <= 1) & (np.abs(row - j) <= 1)
+        mx, my, mw = mx[keep], my[keep], mw[keep]
         if size == cell:
             break
-    w = weights[members]
-    centre = (w @ xy[members]) / w.sum()
-    d = xy - centre
-    return np.einsum("ij,ij->i", d, d) <= radius * radius
+    total = mw.sum()
+    cx, cy = (mw @ mx) / total, (mw @ my) / total
+    dx, dy = x - cx, y - cy
+    return dx * dx + dy * dy <= radius * radius
 
 
 @dataclass(frozen=True)
@@ -291,6 +293,7 @@ class ParticleFilter:
         self._weights = np.zeros(0)
         self._fresh = np.zeros(0, dtype=bool)  # injected at the last correction (or copies of such)
         self._held: tuple[Pose2, np.ndarray] | None = None  # the last estimate (pose, covariance)
+        self._current = False  # _held is the estimate of the particles as they are
         self._last_odom: Pose2 | None = None
         self._moved = False  # motion was applied since the last resampling
         self._stamp = 0.0
@@ -310,6 +313,7 @@ class ParticleFilter:
         self._weights = np.full(n, 1.0 / n)
         self._fresh = np.zeros(n, dtype=bool)
         self._held = None
+        self._current = False
         self._last_odom = None
         self._moved = False
         self._stamp = stamp
@@ -346,6 +350,7 @@ class ParticleFilter:
                     self._particles, delta, self.params.motion, self._rng
                 )
                 self._moved = True
+                self._current = False
         self._last_odom = odom.pose
         self._stamp = odom.stamp
 
@@ -388,7 +393,7 @@ class ParticleFilter:
             w_slow=w_slow,
             best_median_distance=best_distance,
             corrections=h.corrections + 1,
-            mode_weight=self._mode_weight(),
+            mode_weight=self._refresh_estimate(),
         )
 
     def estimate(self) -> Estimate:
@@ -398,12 +403,21 @@ class ParticleFilter:
         made N_eff about 1), the previous estimate is held for that one correction: a single scan of a
         random particle is not evidence enough to move the estimate."""
         self._require_reset()
-        w = self.estimate_weights()
-        if w is not None:
-            self._held = weighted_estimate(self._particles, w)
+        if not self._current:
+            self._refresh_estimate()
         assert self._held is not None
         pose, cov = self._held
         return Estimate(self._stamp, pose, cov, self._health.lost)
+
+    def _refresh_estimate(self) -> float:
+        """Recompute the held estimate from the particles (kept until they move or are reweighted).
+        Returns the share of all the weight in the particles it uses (0 when it holds the last one)."""
+        w = self.estimate_weights()
+        self._current = True
+        if w is None:
+            return 0.0
+        self._held = weighted_estimate(self._particles, w)
+        return float(self._weights @ (w > 0))
 
     def estimate_weights(self) -> np.ndarray | None:
         """(N,) the normalized weights the estimate uses: 0 for particles injected at the last correction
@@ -416,11 +430,6 @@ class ParticleFilter:
             main_mode(self._particles[:, :2], w, self.params.mode_cell, self.params.mode_radius), w, 0.0
         )
         return w / w.sum()
-
-    def _mode_weight(self) -> float:
-        """The share of all the weight in the particles the estimate uses (0 when it holds its last)."""
-        w = self.estimate_weights()
-        return 0.0 if w is None else float(self._weights @ (w > 0))
 
     # --- ParticleSource and health ------------------------------------------------------------------
     def particles(self) -> tuple[np.ndarray, np.ndarray]:
