@@ -110,13 +110,19 @@ def section_run(quick: bool) -> None:
     loc = scene.component("localizer")
     print(f"## Full run: {scene.name}, stack {scene.body.stack}, localizer {loc.get('type')} ", end="")
     print(f"({loc.get('particles', 'default')} particles)\n")
+    repeats = 1 if quick else 3
+    setups, ons, offs, bares = [], [], [], []
     with tempfile.TemporaryDirectory() as tmp:
-        # a run of one control step: set-up (world, refinement, first plan, log header and maps) only
-        _, setup = timed_run(load_scene("scene1", {"time_limit": 0.05}), True, Path(tmp))
-        result, cpu = timed_run(scene, True, Path(tmp))
-        _, cpu_off = timed_run(scene, False, Path(tmp))
+        for _ in range(repeats):  # interleaved, the least disturbed (smallest) of each kept
+            # a run of one control step: set-up (world, refinement, first plan, log header and maps) only
+            setups.append(timed_run(load_scene("scene1", {"time_limit": 0.05}), True, Path(tmp))[1])
+            result, cpu = timed_run(scene, True, Path(tmp))
+            ons.append(cpu)
+            offs.append(timed_run(scene, False, Path(tmp))[1])
+            bares.append(bare_physics(scene, result.metrics.sim_time))
+    setup, cpu, cpu_off, physics = min(setups), min(ons), min(offs), min(bares)
     sim = result.metrics.sim_time
-    physics = bare_physics(scene, sim)
+    print(f"smallest CPU time of {repeats} interleaved repetitions of each\n")
     loop, loop_off = cpu - setup, cpu_off - setup
     print(f"outcome {result.outcome}, {sim:.1f} s simulated, wall real-time factor ", end="")
     print(f"{result.metrics.real_time_factor:.1f}x; set-up (a 1-step run) {setup:.3f} CPU s\n")
@@ -196,12 +202,23 @@ def breakdown(scene: Scene) -> None:
 def section_lidar(quick: bool) -> None:
     import bench_sim
 
-    scene = load_scene("scene1")
-    grid = scene.truth_map()
-    print(f"## Lidar, scene1's truth map as walls ({grid.width} x {grid.height} cells)\n")
-    t_bare, t_scan = bench_sim.bench_scan(grid, 2 if quick else 5)
-    print(f"\n| call | us | ratio |\n|---|---|---|\n| rayTestBatch | {t_bare * 1e6:.1f} | 1.00 |")
-    print(f"| Lidar.scan | {t_scan * 1e6:.1f} | {t_scan / t_bare:.2f} |\n")
+    grids = [("scene1's truth map", load_scene("scene1").truth_map())]
+    if not quick and bench_sim.shared_map_yamls():
+        grids.append(
+            (
+                "the largest shared map tiled",
+                bench_sim.tiled(bench_sim.largest_shared_map(), bench_sim.BIG_SHAPE),
+            )
+        )
+    print("## Lidar: Lidar.scan (130 beams, 8 m) against a bare rayTestBatch of the same rays\n")
+    rows = []
+    for name, grid in grids:
+        print(f"### walls from {name} ({grid.width} x {grid.height} cells)")
+        rows.append((name, *bench_sim.bench_scan(grid, 2 if quick else 5)))
+    print("\n| walls | rayTestBatch us | Lidar.scan us | ratio |\n|---|---|---|---|")
+    for name, t_bare, t_scan in rows:
+        print(f"| {name} | {t_bare * 1e6:.1f} | {t_scan * 1e6:.1f} | {t_scan / t_bare:.2f} |")
+    print()
 
 
 # --- particle filter -----------------------------------------------------------------------------------------
