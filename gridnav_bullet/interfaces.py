@@ -298,6 +298,14 @@ class Controller(Protocol):
 
 
 @runtime_checkable
+class Holdable(Protocol):
+    """Optional: a controller told that the safety layer held the robot still for ``duration`` seconds
+    this step (so its own deadlines do not count time it was not allowed to move)."""
+
+    def hold(self, duration: float) -> None: ...
+
+
+@runtime_checkable
 class MapRefiner(Protocol):
     """Turns a probability map into the map the planner uses: a grid with p in {0, 1}."""
 

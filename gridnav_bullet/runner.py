@@ -15,7 +15,7 @@ import platform
 import time
 import traceback
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -31,6 +31,7 @@ from .interfaces import (
     Command,
     Event,
     GoalBlocked,
+    Holdable,
     Localizer,
     MapAware,
     Odometry,
@@ -172,6 +173,7 @@ class _Runner:
         self.rec: Any = None
         self._wheel_friction: float | None = None
         self.last_scan: Scan | None = None
+        self.safety_hold = 0.0  # s the safety monitor has kept the robot still without a break
 
     # --- set-up -------------------------------------------------------------------------------------------
     def _build_sim(self) -> None:
@@ -331,6 +333,8 @@ class _Runner:
 
         prior = scene.prior_map(component_rng(self.seed, "prior"))
         self.map_prob = prior
+        self.prior_prob = prior.prob
+        self.added = np.zeros(prior.shape, dtype=bool)  # cells that replans marked (and may clear again)
         refined = refiner.refine(prior)
         self.refined = refined
         truth0 = self.robot.true_pose()
@@ -396,6 +400,28 @@ class _Runner:
                 self._apply(Command.stop(), t, issued=last_cmd != Command.stop())
                 return verdict.end
             out = apply_verdict(out, verdict, last_cmd)
+            if verdict.overridden:
+                self.safety_hold += self.dt_control
+                if isinstance(controller, Holdable):
+                    controller.hold(self.dt_control)
+                usable = (
+                    self.last_scan is not None
+                    and t - self.last_scan.stamp <= 2 * self.dt_control * self.controls_per_scan
+                )
+                if self.safety_hold >= safety.params.replan_after and usable and not est.lost:
+                    self.safety_hold = 0.0
+                    self._emit(
+                        Event(
+                            t,
+                            "safety_replan",
+                            "the safety stop held: map the obstacle and plan again",
+                            "warning",
+                            {},
+                        )
+                    )
+                    out = replace(out, status="replan", reason="safety stop held")
+            else:
+                self.safety_hold = 0.0
             cmd = out.command
             if out.status == "done":
                 self._apply(Command.stop(), t, issued=last_cmd != Command.stop())
@@ -580,19 +606,23 @@ class _Runner:
             return "stuck", f"more than {MAX_REPLANS} replans"
         est = localizer.estimate()
         scan = self.last_scan if self.last_scan is not None else self.lidar.scan(self.t)
+        cleared = self._clear_seen_through(scan, est.pose)
         pts = scan.points_in_map(est.pose)
         if len(pts):
             clear = self.map_prob.clearance_at(pts)
             pts = pts[clear > REOBSERVED_DISTANCE]
         self.map_prob = self.map_prob.mark_points(pts, 1.0)
+        rc = self.map_prob.world_to_cell(pts)
+        rc = rc[self.map_prob.in_bounds(rc)]
+        self.added[rc[:, 0], rc[:, 1]] = True
         self.refined = refiner.refine(self.map_prob)
         self._emit(
             Event(
                 self.t,
                 "map_updated",
-                f"{len(pts)} new lidar points added to the map ({reason})",
+                f"{len(pts)} new lidar points added to the map, {cleared} cells seen through cleared ({reason})",
                 "info",
-                {"points": int(len(pts))},
+                {"points": int(len(pts)), "cleared": cleared},
             )
         )
         if self.rec is not None:
@@ -608,6 +638,39 @@ class _Runner:
             first=False,
             std=(est.position_std, est.heading_std),
         )
+
+    def _clear_seen_through(self, scan: Scan, pose: Pose2) -> int:
+        """Free the cells that earlier replans ADDED to the map and that this scan's beams now pass through
+        (an obstacle that moved away, a spurious return). The prior map's own obstacles are never cleared:
+        through a poor estimate a beam may seem to cross a real wall. Beams are sampled every half cell up
+        to 1.5 cells short of their end point (or to range_max without a return). Returns the cells freed."""
+        if not self.added.any():
+            return 0
+        grid = self.map_prob
+        res = grid.resolution
+        ranges = np.where(np.isfinite(scan.ranges), scan.ranges, scan.range_max) - 1.5 * res
+        keep = ranges > 0
+        if not keep.any():
+            return 0
+        sensor = pose.compose(scan.sensor_pose)
+        ang = scan.angles[keep] + sensor.theta
+        length = ranges[keep]
+        steps = np.arange(0.0, float(length.max()), 0.5 * res)  # (K,) m along each beam
+        inside = steps[None, :] <= length[:, None]  # (B, K)
+        xs = sensor.x + steps[None, :] * np.cos(ang)[:, None]
+        ys = sensor.y + steps[None, :] * np.sin(ang)[:, None]
+        rc = grid.world_to_cell(np.stack([xs[inside], ys[inside]], axis=-1))
+        rc = rc[grid.in_bounds(rc)]
+        hit = np.zeros_like(self.added)
+        hit[rc[:, 0], rc[:, 1]] = True
+        hit &= self.added
+        n = int(hit.sum())
+        if n:
+            prob = grid.prob.copy()
+            prob[hit] = self.prior_prob[hit]
+            self.map_prob = grid.with_prob(prob)
+            self.added &= ~hit
+        return n
 
     # --- faults and events ----------------------------------------------------------------------------
     def _spawn(self, spec: EventSpec, t: float) -> int:

@@ -49,7 +49,10 @@ class SafetyParams:
     the robot may go on without a usable scan. resume_delay (s): how long every hazard must have been absent
     before a stop is released. blind_give_up, lost_give_up, obstacle_give_up (s): how long a stop for that
     hazard may hold before the run ends as ``stuck``. twist_speed (m/s): a command slower than this with a
-    nonzero turn rate is a twist in place (its zone is the disc the corners sweep).
+    nonzero turn rate is a twist in place (its zone is the disc the corners sweep). replan_after (s): when a
+    stop has held this long with a usable scan and a localized robot, the runner adds what the lidar sees to
+    the map and plans again (a static obstacle is gone around instead of waited for; a moving one has
+    usually passed before then).
     """
 
     enabled: bool = True
@@ -63,13 +66,14 @@ class SafetyParams:
     lost_give_up: float = 10.0
     obstacle_give_up: float = 20.0
     twist_speed: float = 0.05
+    replan_after: float = 3.0
 
     def __post_init__(self) -> None:
         require(math.isfinite(self.margin) and self.margin >= 0.0, "margin", "must be >= 0 (m)")
         require(self.min_points >= 1, "min_points", "must be >= 1")
         require(math.isfinite(self.latency) and self.latency >= 0.0, "latency", "must be >= 0 (s)")
         require(0.0 <= self.min_valid_share <= 1.0, "min_valid_share", "must be within [0, 1]")
-        for name in ("blind_timeout", "resume_delay", "twist_speed"):
+        for name in ("blind_timeout", "resume_delay", "twist_speed", "replan_after"):
             value = getattr(self, name)
             require(math.isfinite(value) and value >= 0.0, name, "must be >= 0")
         for name in ("blind_give_up", "lost_give_up", "obstacle_give_up"):

@@ -435,6 +435,12 @@ class TunnelController:
         tunnel = self._begin_segment(seg.index, estimate, ev, new=False)
         return self._start_twist(estimate, t, ev, tunnel)
 
+    def hold(self, duration: float) -> None:
+        """interfaces.Holdable: the safety layer kept the robot still for ``duration`` s; the twist and
+        forward deadlines move by as much."""
+        self._since += duration
+        self._forward_deadline += duration
+
     def _obstacle_count(self) -> int:
         """The most points any of the N_c newest scans has closer than P_n R (or in the forward box)."""
         seg = self._segment
