@@ -543,6 +543,12 @@ def _validate(doc: dict[str, Any], source: str, base_dir: Path) -> Scene:
     for kind in KINDS:
         scene.build(kind)
     _check_robot_sections(scene)
+    from .safety import parse_safety
+
+    try:
+        parse_safety(scene.body.safety)
+    except BadInput as exc:
+        raise exc.located(source) from None
     return scene
 
 
@@ -586,19 +592,29 @@ def _resolve_map_path(spec: str | None, base_dir: Path, source: str) -> Path | N
     return resolve_path(spec, base_dir)
 
 
+#: the largest robot map a scene may ask for (cells); 40 million float32 cells are 160 MB per map copy
+MAX_CELLS = 40_000_000
+
+
 def _check_geometry(scene: Scene) -> None:
     src = scene.source
     mp = scene.map_path()
     if mp is not None and not mp.is_file():
         raise BadInput(src, "world.map", f"map file {mp} does not exist")
     try:
+        x0, y0, x1, y1 = scene.bounds()
+    except BadInput as exc:
+        raise exc.located(src, prefix=None) from None
+    res = scene.body.prior.resolution
+    cells = math.ceil((x1 - x0) / res) * math.ceil((y1 - y0) / res)  # before anything is allocated
+    if cells > MAX_CELLS:
+        raise BadInput(
+            src, "prior.resolution", f"gives {cells:.3g} cells over the scene; the limit is {MAX_CELLS:.0e}"
+        )
+    try:
         truth = scene.truth_map()
     except BadInput as exc:
         raise exc.located(src, prefix=None) from None
-    x0, y0, x1, y1 = scene.bounds()
-    cells = truth.width * truth.height
-    if cells > 40_000_000:
-        raise BadInput(src, "prior.resolution", f"gives {cells} cells; the limit is 40 million")
     for name, pose in (("start", scene.start), ("goal", scene.goal)):
         if not (x0 <= pose.x < x1 and y0 <= pose.y < y1):
             raise BadInput(

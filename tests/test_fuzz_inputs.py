@@ -135,19 +135,7 @@ RAW_SCENES = {
 }
 
 
-#: found by this file, reported to the lead (scene.py is theirs): the 40-million-cell check in
-#: scene._check_geometry runs after the rasterization it is meant to prevent, so numpy's "array is too big"
-#: ValueError escapes as a traceback
-KNOWN = {"tiny_resolution": "scene._check_geometry counts cells only after rasterizing"}
-
-
-@pytest.mark.parametrize(
-    "name",
-    [
-        pytest.param(n, marks=pytest.mark.xfail(reason=KNOWN[n], strict=True)) if n in KNOWN else n
-        for n in sorted(RAW_SCENES)
-    ],
-)
+@pytest.mark.parametrize("name", sorted(RAW_SCENES))
 def test_raw_scene_files_fail_cleanly(tmp_path: Path, name: str) -> None:
     text = RAW_SCENES[name]
     f = tmp_path / f"{name}.yaml"
