@@ -129,10 +129,33 @@ FAST: tuple[Matrix, ...] = (
     Matrix(("scene1", "scene2", "scene3"), ("paper", "baseline"), ("noisy0.1",), (0,)),
     Matrix(("office:1",), ("paper", "baseline"), ("truth",), (0,)),
     Matrix(("scene1",), ("paper",), ("pf",), (0,)),
+    Matrix(
+        tuple(f"scenes/faults/{n}.yaml" for n in ("blackout_short", "kidnap", "spawn_ahead")),
+        ("paper",),
+        ("pf",),
+        (0,),
+    ),
 )
 
 #: Everything: the paper's scenes, the real-map scene (needs ../shared), four generated offices; both stacks;
 #: five localizers; three seeds (240 runs: hours on 2 cores; use ``gridnav sweep`` for statistics).
+#: The fault scenes (scenes/faults/, one per fault type), each with its expected outcome in the file.
+FAULT_SCENES: tuple[str, ...] = tuple(
+    f"scenes/faults/{name}.yaml"
+    for name in (
+        "beam_dropout",
+        "blackout_long",
+        "blackout_short",
+        "kidnap",
+        "moving_obstacle",
+        "odometry_bias",
+        "push",
+        "spawn_ahead",
+        "spurious_returns",
+        "wheel_slip",
+    )
+)
+
 FULL: tuple[Matrix, ...] = (
     Matrix(
         ("scene1", "scene2", "scene3", "house", "office:1", "office:2", "office:3", "office:4"),
@@ -140,6 +163,7 @@ FULL: tuple[Matrix, ...] = (
         ("truth", "noisy0.05", "noisy0.1", "noisy0.2", "pf"),
         (0, 1, 2),
     ),
+    Matrix(FAULT_SCENES, ("paper", "baseline"), ("pf",), (0, 1, 2)),
 )
 
 
