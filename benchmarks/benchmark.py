@@ -3,6 +3,8 @@
 Sections (all by default, or one with --only):
   run       full run of scene1 (paper stack, particle filter 1000) against bare physics stepping of the same
             World and Robot for the same simulated time; stack overhead / physics; recording on and off
+  log       the run log: a simulated second of the run's messages (20 Hz state, 10 Hz scans and 1000
+            particles) against physics, and the hand-built JSON text against json.dumps of the same dicts
   lidar     Lidar.scan against a bare rayTestBatch of the same rays (benchmarks/bench_sim.py)
   pf        particle filter step, 1000 and 5000 particles x 140 beams, against a per-particle loop
             (benchmarks/bench_localization.py)
@@ -43,7 +45,7 @@ from gridnav_bullet import recording, runner  # noqa: E402,F401  (imported once 
 from gridnav_bullet.interfaces import Command  # noqa: E402
 from gridnav_bullet.scene import Scene, load_scene  # noqa: E402
 
-SECTIONS = ("run", "lidar", "pf", "refine", "planning", "sweep")
+SECTIONS = ("run", "log", "lidar", "pf", "refine", "planning", "sweep")
 #: the sweep's speed-up target with 2 workers (issue 8)
 SWEEP_TARGET = 1.7
 #: the full run's real-time target (issue 8)
@@ -196,6 +198,143 @@ def breakdown(scene: Scene) -> None:
           f"{rest / physics:.2f} |\n")  # fmt: skip
 
 
+# --- the run log ---------------------------------------------------------------------------------------------
+
+
+def log_inputs(rng: np.random.Generator) -> tuple:
+    """What a control step and a scan hand the recorder: poses, estimate, odometry, command, scan, particles."""
+    from gridnav_bullet.geometry import Pose2
+    from gridnav_bullet.interfaces import Estimate, Odometry, Scan
+    from gridnav_bullet.sim.lidar import beam_angles
+
+    pose = Pose2(*rng.uniform(0.0, 10.0, 2), float(rng.uniform(-3.0, 3.0)))
+    est = Estimate(1.0, pose, np.diag(rng.uniform(1e-4, 1e-2, 3)))
+    odom = Odometry(1.0, pose, float(rng.normal()), float(rng.normal()))
+    ranges = rng.uniform(0.1, 8.0, 130)
+    ranges[rng.random(130) < 0.05] = np.inf
+    scan = Scan(1.0, beam_angles(130), ranges, 0.05, 8.0)
+    particles = pose.as_array() + rng.normal(0.0, 0.05, (1000, 3))
+    return pose, est, odom, Command(float(rng.normal()), float(rng.normal())), scan, particles
+
+
+def record_seconds(path: Path, seconds: float, inputs: tuple) -> float:
+    """CPU s of a RunRecorder writing ``seconds`` of the run's message mix (as the runner calls it)."""
+    from gridnav_bullet.geometry import Pose2
+    from gridnav_bullet.recording.writer import RunRecorder
+
+    pose, est, odom, cmd, scan, particles = inputs
+    weights = np.ones(len(particles))
+    laser = Pose2(0.0, 0.0, 0.0)
+    t0 = time.process_time()
+    with RunRecorder(path, metadata={}, scene_text="", overwrite=True) as rec:
+        for k in range(int(round(seconds * 20))):
+            t = 0.05 * k
+            rec.transforms(t, est.pose, pose, laser)
+            rec.pose_true(t, pose)
+            rec.pose_estimate(t, est)
+            rec.odom(t, odom)
+            rec.localization_error(t, 0.01, 0.002)
+            if k % 2 == 0:
+                rec.scan(t, scan)
+                rec.particles(t, particles, weights)
+            rec.cmd_vel(t, cmd, False)
+            rec.metrics(t + 0.05, 0.5, 0, 0.3)
+        rec.finish({})
+    return time.process_time() - t0
+
+
+def dict_builders(ns: int, inputs: tuple) -> list[Callable[[], dict]]:
+    """Builders of the messages as dicts, the plain way (the writer's dict helpers), for json.dumps."""
+    from gridnav_bullet.recording import writer as w
+
+    pose, est, odom, cmd, scan, particles = inputs
+    ranges, intensities = w.encode_ranges(scan.ranges, scan.range_max)
+
+    def tf() -> dict:
+        frames = (("map", "base_link", pose), ("map", "base_link_true", pose), ("base_link", "laser", None))
+        out = []
+        for parent, child, p in frames:
+            d = w.planar_pose(p.x, p.y, p.theta) if p is not None else w.planar_pose(0.0, 0.0, 0.0)
+            out.append(
+                {
+                    "timestamp": w.stamp(ns),
+                    "parent_frame_id": parent,
+                    "child_frame_id": child,
+                    "translation": d["position"],
+                    "rotation": d["orientation"],
+                }
+            )
+        return {"transforms": out}
+
+    return [
+        tf,
+        lambda: {"timestamp": w.stamp(ns), "frame_id": "map", "pose": w.planar_pose(pose.x, pose.y, pose.theta)},
+        lambda: {"timestamp": w.stamp(ns), "frame_id": "map", "covariance": est.covariance.ravel().tolist(),
+                 "lost": False, "position_std": est.position_std, "heading_std": est.heading_std},
+        lambda: {"timestamp": w.stamp(ns), "stamp": odom.stamp, "frame_id": "odom", "body_frame_id": "base_link",
+                 "x": odom.pose.x, "y": odom.pose.y, "theta": odom.pose.theta, "v": odom.v, "omega": odom.omega},
+        lambda: {"timestamp": w.stamp(ns), "linear": {"x": cmd.v}, "angular": {"z": cmd.omega}, "issued": False},
+        lambda: {"timestamp": w.stamp(ns), "frame_id": "laser", "pose": w.planar_pose(0.0, 0.0, 0.0),
+                 "start_angle": -3.0, "end_angle": 3.0, "ranges": ranges.tolist(),
+                 "intensities": intensities.tolist()},
+        lambda: {"timestamp": w.stamp(ns), "frame_id": "map", "poses": w.poses_array(particles[:200])},
+    ]  # fmt: skip
+
+
+def text_builders(ns: int, inputs: tuple) -> list[Callable[[], str]]:
+    """Builders of the same messages as the writer's hand-built JSON text."""
+    from gridnav_bullet.geometry import Pose2
+    from gridnav_bullet.recording import writer as w
+
+    pose, est, odom, cmd, scan, particles = inputs
+    ranges, intensities = w.encode_ranges(scan.ranges, scan.range_max)
+    return [
+        lambda: w.tf_text(ns, pose, pose, Pose2(0.0, 0.0, 0.0)),
+        lambda: w.pose_in_frame_text(ns, pose),
+        lambda: w.covariance_text(ns, est.covariance, False, est.position_std, est.heading_std),
+        lambda: w.odom_text(ns, odom),
+        lambda: w.cmd_vel_text(ns, cmd, False),
+        lambda: w.scan_text(ns, -3.0, 3.0, ranges, intensities),
+        lambda: w.particles_text(ns, particles[:200]),
+    ]
+
+
+def cpu_per_call(fn: Callable[[], object], repeats: int) -> float:
+    t0 = time.process_time()
+    for _ in range(repeats):
+        fn()
+    return (time.process_time() - t0) / repeats
+
+
+def section_log(quick: bool) -> None:
+    import json
+
+    rng = np.random.default_rng(0)
+    inputs = log_inputs(rng)
+    seconds = 5.0 if quick else 30.0
+    scene = load_scene("scene1")
+    print("## Run log\n")
+    with tempfile.TemporaryDirectory() as tmp:
+        logs = [record_seconds(Path(tmp) / "log.mcap", seconds, inputs) for _ in range(1 if quick else 3)]
+    physics = min(bare_physics(scene, seconds) for _ in range(1 if quick else 3))
+    t_log = min(logs)
+    print(
+        f"{seconds:g} simulated s of the run's messages: {t_log:.3f} CPU s, physics of the same time ", end=""
+    )
+    print(f"{physics:.3f} s: log / physics {t_log / physics:.2f}\n")
+    repeats = 30 if quick else 300
+    names = ("/tf", "/pose/*", "covariance", "/odom", "/cmd_vel", "/scan", "/particles (200)")
+    dumps = json.JSONEncoder(allow_nan=False, separators=(",", ":")).encode
+    plain, hand = dict_builders(10**9, inputs), text_builders(10**9, inputs)
+    assert [dumps(b()) for b in plain] == [b() for b in hand]  # the same bytes
+    print("| message | dict + json.dumps us | hand-built text us | speed-up |\n|---|---|---|---|")
+    for name, make_dict, make_text in zip(names, plain, hand, strict=True):
+        t_dict = cpu_per_call(lambda make_dict=make_dict: dumps(make_dict()), repeats)
+        t_text = cpu_per_call(make_text, repeats)
+        print(f"| {name} | {t_dict * 1e6:.1f} | {t_text * 1e6:.1f} | {t_dict / t_text:.2f}x |")
+    print()
+
+
 # --- lidar ---------------------------------------------------------------------------------------------------
 
 
@@ -311,6 +450,7 @@ def section_sweep(quick: bool) -> None:
 
 RUNNERS: dict[str, Callable[[bool], None]] = {
     "run": section_run,
+    "log": section_log,
     "lidar": section_lidar,
     "pf": section_pf,
     "refine": section_refine,
