@@ -409,31 +409,26 @@ def section_planning(quick: bool) -> None:
 # --- sweep ---------------------------------------------------------------------------------------------------
 
 
-def sweep_spec(seeds: int, time_limit: float) -> object:
+def sweep_spec(seeds: int, quick: bool) -> object:
+    """scene1 runs without logs: the default stack (paper, particle filter; about 3 s a run, so that the
+    second or so a spawned worker spends importing is small beside them), or for --quick short baseline
+    runs with the noisy localizer."""
     from gridnav_bullet.sweep import spec_from_dict
 
+    quick_set = {"stack": "baseline", "localizer.type": "noisy", "localizer.level": 0.05, "time_limit": 3.0}
     return spec_from_dict(
-        {
-            "name": "bench",
-            "scenes": ["scene1"],
-            "seeds": list(range(seeds)),
-            "set": {
-                "stack": "baseline",
-                "localizer.type": "noisy",
-                "localizer.level": 0.05,
-                "time_limit": time_limit,
-            },
-            "record": False,
-        }
-    )
+        {"name": "bench", "scenes": ["scene1"], "seeds": list(range(seeds)), "set": quick_set if quick else {},
+         "record": False}
+    )  # fmt: skip
 
 
 def section_sweep(quick: bool) -> None:
     from gridnav_bullet.sweep import run_sweep
 
-    seeds, limit = (2, 3.0) if quick else (8, 120.0)
-    spec = sweep_spec(seeds, limit)
-    print(f"## Sweep throughput: scene1, baseline stack, noisy localizer, {seeds} runs, no logs\n")
+    seeds = 2 if quick else 8
+    spec = sweep_spec(seeds, quick)
+    what = "baseline stack, noisy localizer, 3 s" if quick else "paper stack, particle filter"
+    print(f"## Sweep throughput: scene1, {what}, {seeds} runs, no logs\n")
     walls: dict[int, float] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for workers in (1, 2):
