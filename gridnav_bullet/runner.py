@@ -339,7 +339,11 @@ class _Runner:
         self.refined = refined
         truth0 = self.robot.true_pose()
         localizer.reset(truth0, refined, 0.0)
-        if isinstance(localizer, TruthAware):
+        # optional protocols, checked once (a runtime_checkable isinstance costs tens of microseconds)
+        truth_aware = isinstance(localizer, TruthAware)
+        self.particle_source = isinstance(localizer, ParticleSource)
+        holdable = isinstance(controller, Holdable)
+        if truth_aware:
             localizer.observe_truth(truth0, 0.0)
         if rec is not None:
             rec.grid("/map/truth", 0.0, scene.truth_map())
@@ -367,7 +371,7 @@ class _Runner:
                 self._emit(ev)
             odom = self._odometry(t)
             localizer.predict(odom)
-            if isinstance(localizer, TruthAware):
+            if truth_aware:
                 localizer.observe_truth(truth, t)
             scan = self.lidar.scan(t) if k % self.controls_per_scan == 0 else None
             if scan is not None:
@@ -402,7 +406,7 @@ class _Runner:
             out = apply_verdict(out, verdict, last_cmd)
             if verdict.overridden:
                 self.safety_hold += self.dt_control
-                if isinstance(controller, Holdable):
+                if holdable:
                     controller.hold(self.dt_control)
                 usable = (
                     self.last_scan is not None
@@ -516,7 +520,7 @@ class _Runner:
             rec.localization_error(t, err, self.heading_errors[-1])
         if scan is not None:
             rec.scan(t, scan)
-            if isinstance(localizer, ParticleSource):
+            if self.particle_source:
                 poses, weights = localizer.particles()
                 rec.particles(t, poses, weights)
         health = getattr(localizer, "health", None)
