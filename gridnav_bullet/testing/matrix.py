@@ -137,8 +137,9 @@ FAST: tuple[Matrix, ...] = (
     ),
 )
 
-#: Everything: the paper's scenes, the real-map scene (needs ../shared), four generated offices; both stacks;
-#: five localizers; three seeds (240 runs: hours on 2 cores; use ``gridnav sweep`` for statistics).
+#: Everything: the paper's scenes, the three real-map scenes (need ../shared), four generated offices; both
+#: stacks; five localizers; three seeds; and the fault scenes (360 runs: hours on 2 cores; use
+#: ``gridnav sweep`` for statistics).
 #: The fault scenes (scenes/faults/, one per fault type), each with its expected outcome in the file.
 FAULT_SCENES: tuple[str, ...] = tuple(
     f"scenes/faults/{name}.yaml"
@@ -158,7 +159,18 @@ FAULT_SCENES: tuple[str, ...] = tuple(
 
 FULL: tuple[Matrix, ...] = (
     Matrix(
-        ("scene1", "scene2", "scene3", "house", "office:1", "office:2", "office:3", "office:4"),
+        (
+            "scene1",
+            "scene2",
+            "scene3",
+            "house",
+            "warehouse",
+            "maze",
+            "office:1",
+            "office:2",
+            "office:3",
+            "office:4",
+        ),
         ("paper", "baseline"),
         ("truth", "noisy0.05", "noisy0.1", "noisy0.2", "pf"),
         (0, 1, 2),
