@@ -6,6 +6,7 @@ it, the runner depends on it, neither on the other. Units: SI (m, s, rad). Frame
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol, runtime_checkable
 
@@ -81,12 +82,15 @@ class Estimate:
 
     @property
     def position_std(self) -> float:
-        """sqrt of the larger eigenvalue of the position covariance (m)."""
-        return float(np.sqrt(max(np.linalg.eigvalsh(self.covariance[:2, :2]).max(), 0.0)))
+        """sqrt of the larger eigenvalue of the position covariance (m), in closed form for 2 x 2."""
+        a, b, c = float(self.covariance[0, 0]), float(self.covariance[0, 1]), float(self.covariance[1, 1])
+        top = 0.5 * (a + c) + math.sqrt(0.25 * (a - c) ** 2 + b * b)
+        return math.sqrt(max(top, 0.0))
 
     @property
     def heading_std(self) -> float:
-        return float(np.sqrt(max(self.covariance[2, 2], 0.0)))
+        """sqrt of the heading variance (rad)."""
+        return math.sqrt(max(float(self.covariance[2, 2]), 0.0))
 
 
 @dataclass(frozen=True)

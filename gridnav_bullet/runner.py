@@ -52,6 +52,9 @@ OUTCOMES = ("reached", "collision", "timeout", "no_path", "stuck", "missed", "ab
 #: a scan point within this distance (m) of an obstacle already in the map re-observes it; only points
 #: farther away are added to the map on a replan (see docs/architecture.md, "Map updates")
 REOBSERVED_DISTANCE = 0.1
+#: s between two /particles messages: the filter's particles are the largest message by far (about 8,000
+#: floats a second at the lidar rate), and 2 Hz is plenty to watch them (docs/performance.md)
+PARTICLE_LOG_PERIOD = 0.5
 #: hard bound on replans per run, whatever the controller's own bounds
 MAX_REPLANS = 60
 
@@ -174,6 +177,7 @@ class _Runner:
         self._wheel_friction: float | None = None
         self.last_scan: Scan | None = None
         self.safety_hold = 0.0  # s the safety monitor has kept the robot still without a break
+        self._next_particles = 0.0  # s: when the next /particles message is due
 
     # --- set-up -------------------------------------------------------------------------------------------
     def _build_sim(self) -> None:
@@ -520,7 +524,8 @@ class _Runner:
             rec.localization_error(t, err, self.heading_errors[-1])
         if scan is not None:
             rec.scan(t, scan)
-            if self.particle_source:
+            if self.particle_source and t >= self._next_particles:
+                self._next_particles = t + PARTICLE_LOG_PERIOD - 1e-9
                 poses, weights = localizer.particles()
                 rec.particles(t, poses, weights)
         health = getattr(localizer, "health", None)
