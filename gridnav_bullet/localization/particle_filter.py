@@ -241,8 +241,9 @@ class FilterHealth:
     correction will inject.
     n_eff: effective sample size before resampling. resampled: the last correction resampled.
     w_fast, w_slow: the averages of the per-beam likelihood. best_median_distance: the best particle's
-    median end-point distance to the map (m; nan before any scan). mode_weight: the share of the weight
-    that the estimate's main mode holds (1 = unimodal; low = a competing hypothesis elsewhere).
+    median end-point distance to the map (m; nan before any scan). (:meth:`ParticleFilter.health` adds
+    mode_weight: the share of the weight the estimate uses -- 1 = unimodal, low = a competing hypothesis
+    elsewhere, 0 = the previous estimate is held.)
     """
 
     lost: bool = False
@@ -256,7 +257,6 @@ class FilterHealth:
     w_slow: float = math.nan
     best_median_distance: float = math.nan
     corrections: int = 0
-    mode_weight: float = 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -294,6 +294,7 @@ class ParticleFilter:
         self._fresh = np.zeros(0, dtype=bool)  # injected at the last correction (or copies of such)
         self._held: tuple[Pose2, np.ndarray] | None = None  # the last estimate (pose, covariance)
         self._current = False  # _held is the estimate of the particles as they are
+        self._mode_share = 1.0
         self._last_odom: Pose2 | None = None
         self._moved = False  # motion was applied since the last resampling
         self._stamp = 0.0
@@ -381,6 +382,7 @@ class ParticleFilter:
             self._particles = self._roughen(self._particles[chosen])
             self._fresh = self._fresh[chosen]
             self._weights = np.full(p.particles, 1.0 / p.particles)
+        self._current = False
         self._health = FilterHealth(
             lost=lost,
             diverged=lost and not h.lost,
@@ -393,7 +395,6 @@ class ParticleFilter:
             w_slow=w_slow,
             best_median_distance=best_distance,
             corrections=h.corrections + 1,
-            mode_weight=self._refresh_estimate(),
         )
 
     def estimate(self) -> Estimate:
@@ -403,21 +404,21 @@ class ParticleFilter:
         made N_eff about 1), the previous estimate is held for that one correction: a single scan of a
         random particle is not evidence enough to move the estimate."""
         self._require_reset()
-        if not self._current:
-            self._refresh_estimate()
+        self._refresh_estimate()
         assert self._held is not None
         pose, cov = self._held
         return Estimate(self._stamp, pose, cov, self._health.lost)
 
-    def _refresh_estimate(self) -> float:
-        """Recompute the held estimate from the particles (kept until they move or are reweighted).
-        Returns the share of all the weight in the particles it uses (0 when it holds the last one)."""
+    def _refresh_estimate(self) -> None:
+        """Recompute the held estimate and the main mode's share of the weight, once per change of the
+        particles (predict with motion, correct, reset)."""
+        if self._current:
+            return
         w = self.estimate_weights()
         self._current = True
-        if w is None:
-            return 0.0
-        self._held = weighted_estimate(self._particles, w)
-        return float(self._weights @ (w > 0))
+        self._mode_share = 0.0 if w is None else float(self._weights @ (w > 0))
+        if w is not None:
+            self._held = weighted_estimate(self._particles, w)
 
     def estimate_weights(self) -> np.ndarray | None:
         """(N,) the normalized weights the estimate uses: 0 for particles injected at the last correction
@@ -438,7 +439,9 @@ class ParticleFilter:
 
     def health(self) -> dict[str, Any]:
         """The state of the divergence monitor after the last correction (keys: see :class:`FilterHealth`)."""
-        return asdict(self._health)
+        if self._model is not None:
+            self._refresh_estimate()
+        return {**asdict(self._health), "mode_weight": self._mode_share}
 
     # --- steps -------------------------------------------------------------------------------------
     def _blocked_log_factor(self) -> np.ndarray:
