@@ -43,6 +43,7 @@ METRIC_COLUMNS = (
     "loc_error_mean",
     "loc_error_max",
     "replans",
+    "commands_issued",
     "wall_time",
 )
 Executor = Literal["process", "ray"]
@@ -351,8 +352,8 @@ def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, floa
 @dataclass(frozen=True)
 class GroupSummary:
     """One group of runs: key (the grouping values), n, successes (outcome reached), the Wilson 95 %
-    interval of the success rate, mean contacts, mean min clearance (m, over runs that moved), mean
-    localization error (m)."""
+    interval of the success rate, mean contacts, mean and worst min clearance (m, over runs that moved),
+    mean localization error (m), mean time to goal of the runs that reached it (s), mean commands issued."""
 
     key: tuple[Any, ...]
     n: int
@@ -362,6 +363,9 @@ class GroupSummary:
     mean_contacts: float
     mean_clearance: float
     mean_loc_error: float
+    worst_clearance: float = math.nan
+    mean_time_reached: float = math.nan
+    mean_commands: float = math.nan
 
     @property
     def rate(self) -> float:
@@ -388,21 +392,29 @@ def summarize(rows: Iterable[Mapping[str, Any]], group_by: Sequence[str]) -> lis
                 _mean(members, "contacts"),
                 _mean(members, "min_clearance"),
                 _mean(members, "loc_error_mean"),
+                _min(members, "min_clearance"),
+                _mean([r for r in members if r["outcome"] == "reached"], "sim_time"),
+                _mean(members, "commands_issued"),
             )
         )
     return out
 
 
+def _numbers(rows: Sequence[Mapping[str, Any]], col: str) -> list[float]:
+    """The column's numbers over the rows that have one (CSV cells are strings, "" = none)."""
+    return [float(v) for r in rows if (v := r.get(col)) is not None and v != ""]
+
+
 def _mean(rows: Sequence[Mapping[str, Any]], col: str) -> float:
-    """Mean of a column over the rows that have a number in it (CSV cells are strings, "" = none); NaN
-    when none has."""
-    vals = []
-    for r in rows:
-        v = r.get(col)
-        if v is None or v == "":
-            continue
-        vals.append(float(v))
+    """Mean of a column over the rows that have a number in it; NaN when none has."""
+    vals = _numbers(rows, col)
     return sum(vals) / len(vals) if vals else math.nan
+
+
+def _min(rows: Sequence[Mapping[str, Any]], col: str) -> float:
+    """Smallest number of a column; NaN when none has one."""
+    vals = _numbers(rows, col)
+    return min(vals) if vals else math.nan
 
 
 def columns(spec: SweepSpec) -> list[str]:
@@ -451,7 +463,10 @@ def markdown(spec: SweepSpec, rows: Sequence[Mapping[str, Any]]) -> str:
         "95% CI (Wilson)",
         "mean contacts",
         "mean clearance (m)",
+        "worst clearance (m)",
         "mean loc err (m)",
+        "time to goal (s)",
+        "commands",
     ]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for g in summarize(rows, group_by):
@@ -462,7 +477,10 @@ def markdown(spec: SweepSpec, rows: Sequence[Mapping[str, Any]]) -> str:
             f"{100 * g.ci_low:.0f}-{100 * g.ci_high:.0f}%",
             _fmt(g.mean_contacts),
             _fmt(g.mean_clearance),
+            _fmt(g.worst_clearance),
             _fmt(g.mean_loc_error),
+            _fmt(g.mean_time_reached),
+            _fmt(g.mean_commands),
         ]
         lines.append("| " + " | ".join(cells) + " |")
     lines += ["", "## Runs", ""]
