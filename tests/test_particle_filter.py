@@ -221,7 +221,8 @@ def test_implements_the_localizer_and_particle_source_protocols() -> None:
     pf.reset(Pose2(1.0, 1.0, 0.0), room(), stamp=2.5)
     e = pf.estimate()
     assert e.stamp == 2.5 and e.covariance.shape == (3, 3) and not e.lost
-    assert pf.health()["corrections"] == 0 and pf.health()["mode_weight"] == 1.0
+    # the 0.3 m initial spread: all but its 3-sigma tail (about 0.3 %) lies within the 1 m mode radius
+    assert pf.health()["corrections"] == 0 and 0.99 < pf.health()["mode_weight"] < 1.0
 
 
 def test_registry_builds_it_by_name() -> None:
