@@ -131,8 +131,12 @@ class ReplayInputs:
         stray = [s for s in scans if s not in stamps]
         if stray and min(stray) <= odometry[n - 1].stamp:
             raise BadInput(src, "/scan", f"a scan stamped {min(stray):g} s matches no control step")
-        x, y, _ = log.pose_true.xyt[0]
-        start = Pose2(float(x), float(y), exact_heading(log.path, "/pose/true", log.pose_true.xyt[0, 2]))
+        initial = log.metadata.get("initial_pose")
+        if initial:  # the runner writes the pose the localizer was reset with, as exact floats
+            start = Pose2(*(float(v) for v in json.loads(initial)))
+        else:  # older logs: the first true pose, its heading recovered from the quaternion
+            x, y, _ = log.pose_true.xyt[0]
+            start = Pose2(float(x), float(y), exact_heading(log.path, "/pose/true", log.pose_true.xyt[0, 2]))
         return ReplayInputs(
             start=start,
             refined=refined[0][1],

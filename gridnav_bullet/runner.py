@@ -231,6 +231,8 @@ class _Runner:
             "goal": json.dumps(list(body.goal)),
             "goal_tolerance": str(body.goal_tolerance),
             "start": json.dumps(list(body.start)),
+            # the pose the localizer is reset with, exact (repr floats): offline replays start from it
+            "initial_pose": json.dumps([float(v) for v in self.robot.true_pose().as_array()]),
             "robot_half_extent": json.dumps(list(self.geometry.half_extent)),
             "gridnav_bullet": __version__,
             "python": platform.python_version(),
