@@ -52,6 +52,9 @@ OUTCOMES = ("reached", "collision", "timeout", "no_path", "stuck", "missed", "ab
 #: a scan point within this distance (m) of an obstacle already in the map re-observes it; only points
 #: farther away are added to the map on a replan (see docs/architecture.md, "Map updates")
 REOBSERVED_DISTANCE = 0.1
+#: ...widened by this many times the estimate's position std, up to REOBSERVED_MAX (m)
+REOBSERVED_STD_FACTOR = 2.0
+REOBSERVED_MAX = 0.3
 #: s between two /particles messages: the filter's particles are the largest message by far (about 8,000
 #: floats a second at the lidar rate), and 2 Hz is plenty to watch them (docs/performance.md)
 PARTICLE_LOG_PERIOD = 0.5
@@ -620,8 +623,10 @@ class _Runner:
         cleared = self._clear_seen_through(scan, est.pose)
         pts = scan.points_in_map(est.pose)
         if len(pts):
+            # a wall seen through a poor estimate lands off the wall by about the estimate's error
+            tol = min(REOBSERVED_DISTANCE + REOBSERVED_STD_FACTOR * est.position_std, REOBSERVED_MAX)
             clear = self.map_prob.clearance_at(pts)
-            pts = pts[clear > REOBSERVED_DISTANCE]
+            pts = pts[clear > tol]
         self.map_prob = self.map_prob.mark_points(pts, 1.0)
         rc = self.map_prob.world_to_cell(pts)
         rc = rc[self.map_prob.in_bounds(rc)]

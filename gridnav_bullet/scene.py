@@ -65,6 +65,7 @@ STACKS: dict[str, dict[str, Any]] = {
             "ignore_mapped_within": 0.15,
             "ignore_std_factor": 2.0,
             "exit_debounce": 3,
+            "max_tunnel_exits": 30,
             "goal_reach": 0.1,
         },
     },

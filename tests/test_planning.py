@@ -169,8 +169,21 @@ def test_start_tolerance_lets_the_robot_leave_a_wall(name: str) -> None:
     rest = Path(path.nodes[1:], length=0.0)
     if len(rest.nodes) > 1:
         assert body_collisions(grid, rest, body_inflation(grid)) == []
+    strict = {"start_tolerance": 0.0, **({"start_floor": 1.0} if name == "lattice" else {})}
     with pytest.raises(StartBlocked):
-        make_planner(name, start_tolerance=0.0).plan(grid, start, Pose2(3.5, 3.5))
+        make_planner(name, **strict).plan(grid, start, Pose2(3.5, 3.5))
+
+
+def test_lattice_plans_out_of_a_squeezed_start() -> None:
+    # a robot that stopped 0.32 m from a wall (below every relaxed node clearance) can still leave: the
+    # start needs only the half width plus start_floor, the first node needs the full node clearance
+    grid = rooms_map(1.2)
+    start = Pose2(0.1 + 0.32, 1.5)
+    path = make_planner("lattice").plan(grid, start, Pose2(3.5, 3.5))
+    lookup = grid.clearance_at(path.xy()[1:2])
+    assert lookup[0] >= path.info["node_clearance"] - 0.1 - 2 * grid.resolution
+    with pytest.raises(StartBlocked):
+        make_planner("lattice").plan(grid, Pose2(0.1 + 0.2, 1.5), Pose2(3.5, 3.5))  # the body touches
 
 
 @pytest.mark.parametrize("name", PLANNERS)

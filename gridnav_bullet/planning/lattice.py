@@ -61,6 +61,8 @@ class LatticeParams:
     body's half width plus tunnel_margin (m, for localization error) must be free along the segment ending
     at the node (inflation.tunnel_precisions); ``paper``: Table 1 as printed (corrected), a free circle of
     radius P_n R around the node (inflation.inflate_precisions), which lets the body reach the obstacle.
+    start_floor: the start needs at most the body's half width plus this (m), however large the relaxed
+    node clearance (see start_requirement).
     std_factor: with the localizer's position std s (m) known (set_uncertainty, called by the runner before
     each plan), margin and tunnel_margin are at least min(std_factor * s, max_std_margin) (0 = off).
     max_segment: segments longer than this (m) are split by collinear nodes after the shortcut, so P_n (and
@@ -89,6 +91,7 @@ class LatticeParams:
     shortcut: bool = True
     heuristic_weight: float = 1.5
     inflation: Literal["body", "paper"] = "body"
+    start_floor: float = 0.05
     max_segment: float = 1.0
     tunnel_margin: float = 0.0
     std_factor: float = 0.0
@@ -200,6 +203,17 @@ def paper_step_cost(
     return -p.k_d * dist / r + p.k_r * np.abs(turn) / math.radians(p.theta_m) - p.k_o * clearance / r
 
 
+#: directions (rad) sampled around a start to test its connection to the goal
+RING = np.linspace(-math.pi, math.pi, 16, endpoint=False)
+
+
+def start_requirement(p: LatticeParams, robot: RobotGeometry, relaxed: float) -> float:
+    """The clearance (m) the start itself needs: the relaxed node clearance, but never more than the
+    body's half width plus start_floor: a robot that stopped close to an obstacle (an obstacle stop, a safety
+    stop) must be able to plan its way out; the first step still has to reach a valid node."""
+    return min(relaxed, robot.inradius + p.start_floor)
+
+
 def relax_radius(p: LatticeParams, grid: OccupancyGrid) -> float:
     """Distance (m) from start and goal within which the requirements drop by start_tolerance."""
     return p.start_tolerance + 2.0 * grid.resolution
@@ -234,21 +248,33 @@ class LatticePlanner:
         s_xy, g_xy = np.array([start.x, start.y]), np.array([goal.x, goal.y])
         loosest = min(s.node_clearance for s in self.specs) - p.start_tolerance
         c_start, c_goal = lookup(np.stack([s_xy, g_xy]))
-        if c_start < loosest:
+        start_need = start_requirement(p, self.robot, loosest)
+        if c_start < start_need:
             raise StartBlocked(
-                f"lattice: start ({start.x:.2f}, {start.y:.2f}) has clearance {c_start:.3f} m < {loosest:.3f} m"
+                f"lattice: start ({start.x:.2f}, {start.y:.2f}) has clearance {c_start:.3f} m < {start_need:.3f} m"
             )
         if c_goal < loosest:
             raise GoalBlocked(
                 f"lattice: goal ({goal.x:.2f}, {goal.y:.2f}) has clearance {c_goal:.3f} m < {loosest:.3f} m"
             )
         lower_bounds = self.goal_distances(grid, start, goal)
-        if not any(np.isfinite(lb(s_xy[None])[0]) for lb in lower_bounds.values()):
+        near = np.vstack(
+            [s_xy[None], s_xy + relax_radius(p, grid) * np.stack([np.cos(RING), np.sin(RING)], -1)]
+        )
+        if not any(np.isfinite(lb(near)).any() for lb in lower_bounds.values()):
             raise NoPathFound("lattice: the goal is not connected to the start at any precision's clearance")
         budget = max(1, int(p.budget_per_m2 * grid.height * grid.width * grid.resolution**2))
         results = [
             LatticeSearch(
-                p, spec, grid, lookup, lower_bounds[spec.segment_clearance], start, goal, budget
+                p,
+                spec,
+                grid,
+                lookup,
+                lower_bounds[spec.segment_clearance],
+                start,
+                goal,
+                budget,
+                start_need=start_requirement(p, self.robot, spec.node_clearance - p.start_tolerance),
             ).run()
             for spec in self.specs
         ]
@@ -354,6 +380,8 @@ class LatticeSearch:
         start: Pose2,
         goal: Pose2,
         budget: int,
+        *,
+        start_need: float | None = None,
     ) -> None:
         self.p = params
         self.spec = spec
@@ -367,6 +395,7 @@ class LatticeSearch:
         self.anchors = np.stack([self.start, self.goal])
         self.relaxed_node = spec.node_clearance - params.start_tolerance
         self.relaxed_segment = spec.segment_clearance - params.start_tolerance
+        self.start_need = self.relaxed_node if start_need is None else start_need
         self.relax_radius = relax_radius(params, grid)
         self.spacing = sample_spacing(grid)
         self.fractions = segment_fractions(float(spec.radius.max()), self.spacing)
@@ -449,7 +478,7 @@ class LatticeSearch:
     def run(self) -> SearchResult:
         t0 = time.process_time()
         spec = self.spec
-        if self.lookup(self.start[None])[0] < self.relaxed_node:
+        if self.lookup(self.start[None])[0] < self.start_need:
             return SearchResult(
                 spec.precision, None, 0, time.process_time() - t0, "start too close to an obstacle"
             )
@@ -457,7 +486,9 @@ class LatticeSearch:
             return SearchResult(
                 spec.precision, None, 0, time.process_time() - t0, "goal too close to an obstacle"
             )
-        if not np.isfinite(self.lower_bound(self.start[None])[0]):
+        # a start squeezed next to an obstacle may lie outside the bound's free cells: its surroundings count
+        ring = self.start + self.relax_radius * np.stack([np.cos(RING), np.sin(RING)], axis=-1)
+        if not np.isfinite(self.lower_bound(np.vstack([self.start[None], ring]))).any():
             return SearchResult(spec.precision, None, 0, time.process_time() - t0, "goal not connected")
         xs, ys, hs, gs, parents = [self.start[0]], [self.start[1]], [self.start_heading], [0.0], [-1]
         heap: list[tuple[float, int]] = [(0.0, 0)]
