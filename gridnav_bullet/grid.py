@@ -161,11 +161,15 @@ def rasterize_rects(
     h = max(1, int(math.ceil((y1 - y0) / resolution - 1e-9)))
     prob = np.zeros((h, w), np.float32) if base is None else np.array(base, np.float32)
     eps = 1e-9
+
+    def _index(v: float, n: int, rounding) -> int:  # clipped in float first: 1e308 m must not overflow int
+        return int(rounding(min(max(v, -1.0), n + 1.0)))
+
     for rx0, ry0, rx1, ry1 in np.asarray(rects, dtype=float).reshape(-1, 4):
-        c0 = int(math.floor((rx0 - x0) / resolution + eps))
-        c1 = int(math.ceil((rx1 - x0) / resolution - eps))
-        r0 = int(math.floor((ry0 - y0) / resolution + eps))
-        r1 = int(math.ceil((ry1 - y0) / resolution - eps))
+        c0 = _index((rx0 - x0) / resolution + eps, w, math.floor)
+        c1 = _index((rx1 - x0) / resolution - eps, w, math.ceil)
+        r0 = _index((ry0 - y0) / resolution + eps, h, math.floor)
+        r1 = _index((ry1 - y0) / resolution - eps, h, math.ceil)
         c0, c1 = max(c0, 0), min(max(c1, c0 + 1), w)
         r0, r1 = max(r0, 0), min(max(r1, r0 + 1), h)
         if c0 < c1 and r0 < r1:

@@ -607,8 +607,8 @@ def _check_geometry(scene: Scene) -> None:
     except BadInput as exc:
         raise exc.located(src, prefix=None) from None
     res = scene.body.prior.resolution
-    cells = math.ceil((x1 - x0) / res) * math.ceil((y1 - y0) / res)  # before anything is allocated
-    if cells > MAX_CELLS:
+    cells = ((x1 - x0) / res) * ((y1 - y0) / res)  # float: before anything is allocated, and never overflows
+    if not cells <= MAX_CELLS:
         raise BadInput(
             src, "prior.resolution", f"gives {cells:.3g} cells over the scene; the limit is {MAX_CELLS:.0e}"
         )

@@ -139,5 +139,7 @@ def test_a_log_cut_anywhere_still_reads(tmp_path: Path, cut: float) -> None:
     cut_path = tmp_path / "cut.mcap"
     cut_path.write_bytes(data[: int(len(data) * cut)])
     log = read(cut_path)
-    assert log.truncated and not log.finished
+    assert log.truncated
+    if log.finished:  # the cut fell in the summary section, after the outcome record: that much is whole
+        assert log.outcome["outcome"] == read(log_path).outcome["outcome"]
     assert 0.0 <= last_stamp(log) <= 3.0
