@@ -215,6 +215,10 @@ def _read_image(path: Path, yaml_path: Path) -> np.ndarray:
             return np.asarray(im.convert("L"), dtype=np.float64)
     except FileNotFoundError:
         raise BadInput(str(yaml_path), "image", f"image file {path} does not exist") from None
+    except Image.DecompressionBombError:
+        raise BadInput(
+            str(yaml_path), "image", f"{path} claims a size far beyond any map (a decompression bomb?)"
+        ) from None
     except (UnidentifiedImageError, OSError, ValueError) as exc:
         raise BadInput(
             str(yaml_path), "image", f"{path} is not a readable image ({exc.__class__.__name__})"
