@@ -34,3 +34,12 @@ def shared_map_yamls() -> list[Path]:
     if d is None:
         return []
     return sorted(p for p in (d / "maps").glob("*/*.yaml"))
+
+
+# Property tests run the same examples on every run (CI must not turn red by chance on a 2-core machine);
+# `pytest --hypothesis-profile=explore` draws fresh examples to hunt for new failures.
+from hypothesis import settings  # noqa: E402
+
+settings.register_profile("default", derandomize=True, deadline=None, print_blob=True)
+settings.register_profile("explore", derandomize=False, deadline=None, max_examples=500)
+settings.load_profile("default")
