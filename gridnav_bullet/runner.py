@@ -620,17 +620,18 @@ class _Runner:
             return "stuck", f"more than {MAX_REPLANS} replans"
         est = localizer.estimate()
         scan = self.last_scan if self.last_scan is not None else self.lidar.scan(self.t)
-        cleared = self._clear_seen_through(scan, est.pose)
+        # a wall seen through a poor estimate lands off the wall by about the estimate's error
+        tol = min(REOBSERVED_DISTANCE + REOBSERVED_STD_FACTOR * est.position_std, REOBSERVED_MAX)
+        cleared = self._clear_seen_through(scan, est.pose, short=tol)
         pts = scan.points_in_map(est.pose)
         if len(pts):
-            # a wall seen through a poor estimate lands off the wall by about the estimate's error
-            tol = min(REOBSERVED_DISTANCE + REOBSERVED_STD_FACTOR * est.position_std, REOBSERVED_MAX)
             clear = self.map_prob.clearance_at(pts)
             pts = pts[clear > tol]
         self.map_prob = self.map_prob.mark_points(pts, 1.0)
         rc = self.map_prob.world_to_cell(pts)
         rc = rc[self.map_prob.in_bounds(rc)]
         self.added[rc[:, 0], rc[:, 1]] = True
+        cleared += self._clear_footprint(est.pose)
         self.refined = refiner.refine(self.map_prob)
         self._emit(
             Event(
@@ -655,16 +656,45 @@ class _Runner:
             std=(est.position_std, est.heading_std),
         )
 
-    def _clear_seen_through(self, scan: Scan, pose: Pose2) -> int:
+    def _clear_footprint(self, pose: Pose2) -> int:
+        """Free the ADDED cells under the robot's body (the disc of its half width plus a cell) at the
+        estimated pose: the robot cannot stand inside an obstacle, so such cells are points placed there by
+        the estimate's error. Without this, a robot stopped beside a new obstacle may find its own start
+        blocked. Returns the cells freed."""
+        grid = self.map_prob
+        r = self.geometry.inradius + grid.resolution
+        rc = grid.world_to_cell(np.array([pose.x, pose.y]))
+        k = int(np.ceil(r / grid.resolution))
+        rows = np.arange(rc[0] - k, rc[0] + k + 1)
+        cols = np.arange(rc[1] - k, rc[1] + k + 1)
+        rr, cc = np.meshgrid(rows, cols, indexing="ij")
+        inside = grid.in_bounds(np.stack([rr, cc], axis=-1))
+        rr, cc = rr[inside], cc[inside]
+        centres = grid.cell_to_world(np.stack([rr, cc], axis=-1))
+        near = np.hypot(centres[:, 0] - pose.x, centres[:, 1] - pose.y) <= r
+        rr, cc = rr[near], cc[near]
+        hit = self.added[rr, cc]
+        if not hit.any():
+            return 0
+        rr, cc = rr[hit], cc[hit]
+        prob = grid.prob.copy()
+        prob[rr, cc] = self.prior_prob[rr, cc]
+        self.map_prob = grid.with_prob(prob)
+        self.added[rr, cc] = False
+        return int(hit.sum())
+
+    def _clear_seen_through(self, scan: Scan, pose: Pose2, short: float) -> int:
         """Free the cells that earlier replans ADDED to the map and that this scan's beams now pass through
         (an obstacle that moved away, a spurious return). The prior map's own obstacles are never cleared:
         through a poor estimate a beam may seem to cross a real wall. Beams are sampled every half cell up
-        to 1.5 cells short of their end point (or to range_max without a return). Returns the cells freed."""
+        to ``short`` (m, at least 1.5 cells) short of their end point, so a surface seen again through a
+        slightly different estimate is not eroded; no-return beams clear up to range_max. Returns the cells
+        freed."""
         if not self.added.any():
             return 0
         grid = self.map_prob
         res = grid.resolution
-        ranges = np.where(np.isfinite(scan.ranges), scan.ranges, scan.range_max) - 1.5 * res
+        ranges = np.where(np.isfinite(scan.ranges), scan.ranges, scan.range_max) - max(1.5 * res, short)
         keep = ranges > 0
         if not keep.any():
             return 0
