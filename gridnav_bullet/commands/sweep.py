@@ -14,7 +14,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         description=(
             "Run every combination of a sweep spec (scenes x grid values x variants x seeds; format in "
             "docs/sweeps.md) in parallel processes, one MCAP log per run in DIR/logs. Writes "
-            "DIR/results.csv and DIR/results.md (every run and a grouped summary with Wilson 95%% "
+            "DIR/results.csv and DIR/results.md (every run and a grouped summary with Wilson 95 % "
             "intervals). A run whose DIR/runs/<id>.json exists is finished: --resume skips it."
         ),
         epilog="examples:\n  gridnav sweep sweeps/headline.yaml -o out/headline --workers 2 --plot out/headline.png\n"
