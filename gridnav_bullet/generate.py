@@ -67,9 +67,7 @@ class OfficeParams:
     resolution: float = 0.05
     time_limit_base: float = 60.0  # s
     time_limit_per_metre: float = 5.0  # s per metre of Manhattan distance start -> goal
-    prior_noise: dict[str, Any] = field(
-        default_factory=lambda: {"prob_sigma": 0.02, "holes": 0.01}
-    )
+    prior_noise: dict[str, Any] = field(default_factory=lambda: {"prob_sigma": 0.02, "holes": 0.01})
     max_attempts: int = 100
 
     def __post_init__(self) -> None:
