@@ -11,8 +11,6 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from .geometry import Pose2
 from .interfaces import Event
 from .scene import EventSpec
@@ -43,7 +41,6 @@ class EventScheduler:
     """Fires the scene's events. ``apply`` callbacks are the simulation hooks (see runner)."""
 
     specs: tuple[EventSpec, ...]
-    robot_radius: float
     spawn: Callable[[EventSpec, float], int]
     start_fault: Callable[[EventSpec, float], None]
     end_fault: Callable[[EventSpec, float], None]
@@ -122,7 +119,3 @@ class EventScheduler:
 
 def keep_clear_circle(truth: Pose2, radius: float) -> tuple[float, float, float]:
     return (truth.x, truth.y, radius + SPAWN_CLEARANCE)
-
-
-def rect_center(rect: tuple[float, float, float, float]) -> np.ndarray:
-    return np.array([(rect[0] + rect[2]) / 2, (rect[1] + rect[3]) / 2])

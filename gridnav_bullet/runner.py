@@ -361,7 +361,6 @@ class _Runner:
 
         scheduler = EventScheduler(
             body.events,
-            self.geometry.circumradius,
             spawn=self._spawn,
             start_fault=self._start_fault,
             end_fault=self._end_fault,
