@@ -298,10 +298,7 @@ class Scene:
     def with_overrides(self, overrides: Sequence[str] | Mapping[str, Any]) -> Scene:
         """A new scene with ``--set``-style overrides ("a.b=value" strings or a {dotted: value} mapping)."""
         raw = copy.deepcopy(self.data)
-        raw.pop("_resolved", None)
-        return build_scene(
-            raw, source=self.source, base_dir=self.base_dir, overrides=overrides, resolved=True
-        )
+        return build_scene(raw, source=self.source, base_dir=self.base_dir, overrides=overrides)
 
     # --- derived maps --------------------------------------------------------------------------------
     def map_path(self) -> Path | None:
@@ -483,7 +480,6 @@ def build_scene(
     source: str,
     base_dir: Path,
     overrides: Sequence[str] | Mapping[str, Any] = (),
-    resolved: bool = False,
 ) -> Scene:
     if not isinstance(raw, dict):
         raise BadInput(source, None, "a scene must be a YAML mapping (name, world, start, goal, ...)")
