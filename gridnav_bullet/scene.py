@@ -434,6 +434,20 @@ def scene_from_dict(
     )
 
 
+def _plain(value: Any) -> Any:
+    """The same data with numpy scalars and arrays turned into Python numbers and lists (scenes built in
+    code often carry them; the log stores the scene as YAML)."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
 def parse_override(text: str) -> tuple[str, Any]:
     """ "a.b.c=value" -> ("a.b.c", value parsed as YAML)."""
     key, sep, value = text.partition("=")
@@ -486,7 +500,7 @@ def build_scene(
     for k in raw:
         if not isinstance(k, str):
             raise BadInput(source, str(k), "keys must be strings")
-    doc = copy.deepcopy(raw)
+    doc = _plain(copy.deepcopy(raw))
     items = (
         list(overrides.items()) if isinstance(overrides, Mapping) else [parse_override(o) for o in overrides]
     )

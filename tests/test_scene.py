@@ -135,3 +135,9 @@ def test_unknown_override_path_names_set(tmp_path):
     with pytest.raises(BadInput) as info:
         load_scene(p, ["planner.nosuch=1"])
     assert info.value.source == "--set"
+
+
+def test_scenes_built_in_code_may_carry_numpy_numbers():
+    doc = {**BASE, "start": np.array([1.0, 1.0, 0.0]), "goal": [np.float64(5.0), np.float32(3.0)]}
+    s = scene_from_dict(doc)
+    assert s.goal.x == 5.0 and "numpy" not in s.to_yaml()
