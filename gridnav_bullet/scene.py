@@ -516,7 +516,7 @@ def build_scene(
             and doc[kind].get("type") != value
         ):
             doc[kind] = {}  # another component type: the old type's parameters mean nothing to it
-        _apply_override(doc, key, value)
+        _apply_override(doc, key, _plain(value))
         set_keys.append(key)
     try:
         return _validate(doc, source, base_dir)
