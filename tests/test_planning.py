@@ -186,9 +186,8 @@ def test_lattice_plans_out_of_a_squeezed_start() -> None:
         make_planner("lattice").plan(grid, Pose2(0.1 + 0.2, 1.5), Pose2(3.5, 3.5))  # the body touches
 
 
-@pytest.mark.parametrize("name", PLANNERS)
-def test_unreachable_goal_fails_quickly(name: str) -> None:
-    # a closed room: the goal is free but walled off
+def walled_off_goal_map() -> OccupancyGrid:
+    """A 10 m room whose corner (x, y > 6 m) is closed: a goal there is free but unreachable."""
     rects = [
         (0, 0, 10, 0.1),
         (0, 9.9, 10, 10),
@@ -197,7 +196,12 @@ def test_unreachable_goal_fails_quickly(name: str) -> None:
         (6, 6, 10, 6.1),
         (6, 6, 6.1, 10),
     ]
-    grid = rasterize_rects(rects, 0.05, (0.0, 0.0, 10.0, 10.0))
+    return rasterize_rects(rects, 0.05, (0.0, 0.0, 10.0, 10.0))
+
+
+@pytest.mark.parametrize("name", PLANNERS)
+def test_unreachable_goal_fails_quickly(name: str) -> None:
+    grid = walled_off_goal_map()
     with pytest.raises(NoPathFound) as info:
         make_planner(name).plan(grid, Pose2(2.0, 2.0), Pose2(8.0, 8.0))
     assert info.value.expansions <= grid.height * grid.width

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from test_planning import ROBOT, assert_valid, make_planner, rooms_map
+from test_planning import ROBOT, assert_valid, make_planner, rooms_map, walled_off_goal_map
 
 from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.grid import OccupancyGrid, rasterize_rects
@@ -148,15 +148,7 @@ def test_goal_distance_is_a_lower_bound_of_the_geodesic() -> None:
 
 
 def test_paper_cost_exhausts_its_budget_on_unreachable_goals() -> None:
-    rects = [
-        (0, 0, 10, 0.1),
-        (0, 9.9, 10, 10),
-        (0, 0, 0.1, 10),
-        (9.9, 0, 10, 10),
-        (6, 6, 10, 6.1),
-        (6, 6, 6.1, 10),
-    ]
-    grid = rasterize_rects(rects, 0.05, (0.0, 0.0, 10.0, 10.0))
+    grid = walled_off_goal_map()
     from gridnav_bullet.interfaces import NoPathFound
 
     with pytest.raises(NoPathFound) as info:

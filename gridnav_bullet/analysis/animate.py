@@ -26,7 +26,15 @@ from ..errors import BadInput
 from ..geometry import Pose2
 from ..interfaces import RobotGeometry
 from ..recording.reader import PoseSeries, RunLog
-from .plots import CIRCLE_COLOR, ESTIMATE_COLOR, OBSTACLE_COLOR, TRUE_COLOR, background_map, obstacle_rects
+from .plots import (
+    CIRCLE_COLOR,
+    ESTIMATE_COLOR,
+    OBSTACLE_COLOR,
+    TRUE_COLOR,
+    background_map,
+    draw_map,
+    obstacle_rects,
+)
 
 #: defaults of the CLI and the API
 DEFAULT_FPS = 10.0
@@ -96,15 +104,7 @@ class ReplayScene:
         bg = background_map(log)
         if bg is not None:
             grid = bg[1]
-            ax.imshow(
-                grid.prob,
-                origin="lower",
-                extent=grid.extent,
-                cmap="gray_r",
-                vmin=0,
-                vmax=1,
-                interpolation="nearest",
-            )
+            draw_map(ax, grid)
             ax.set_xlim(grid.extent[0], grid.extent[1])
             ax.set_ylim(grid.extent[2], grid.extent[3])
         else:

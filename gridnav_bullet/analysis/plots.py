@@ -54,7 +54,7 @@ def obstacle_rects(log: RunLog) -> list[tuple[float, tuple[float, float, float, 
     return out  # type: ignore[return-value]
 
 
-def draw_map(ax: Axes, grid: OccupancyGrid, label: str) -> None:
+def draw_map(ax: Axes, grid: OccupancyGrid, label: str | None = None) -> None:
     """The occupancy probabilities, 0 white .. 1 black, in metres."""
     ax.imshow(
         grid.prob,
