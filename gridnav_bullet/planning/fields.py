@@ -40,13 +40,15 @@ def guaranteed_clearance(grid: OccupancyGrid, required: float) -> float:
 class ClearanceLookup:
     """Fast nearest-cell lookup of a grid's distance field. Points off the map look up 0."""
 
-    field: np.ndarray  # (H, W) float64, metres
+    field: np.ndarray  # (H, W) float64, metres, C-contiguous (so ravel() is a view, not a copy)
     resolution: float
     origin: tuple[float, float]
 
     @staticmethod
     def of(grid: OccupancyGrid) -> ClearanceLookup:
-        return ClearanceLookup(grid.distance_field(), grid.resolution, grid.origin)
+        """The lookup of ``grid``'s distance field. The grid caches its field as a slice of a padded array;
+        one contiguous copy per lookup saves a copy of the whole field in every call."""
+        return ClearanceLookup(np.ascontiguousarray(grid.distance_field()), grid.resolution, grid.origin)
 
     def __call__(self, xy: np.ndarray) -> np.ndarray:
         """xy: (..., 2) world points (m) -> (...,) clearance (m)."""
