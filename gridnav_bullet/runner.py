@@ -193,7 +193,10 @@ class _Runner:
         lidar_p = parse_params(LidarParams, body.robot.lidar, prefix="robot.lidar")
         self.lidar_params = lidar_p
         world_params = WorldParams(
-            timestep=1.0 / self.rates.physics, wall_height=body.world.wall_height, gui=self.gui
+            timestep=1.0 / self.rates.physics,
+            wall_height=body.world.wall_height,
+            gui=self.gui,
+            solver_iterations=body.world.solver_iterations,
         )
         self.world = World(
             scene.world_rects(known_only=False),

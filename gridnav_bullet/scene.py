@@ -93,7 +93,9 @@ class Obstacle:
 class WorldSpec:
     """bounds: (x_min, y_min, x_max, y_max) m of the scene; optional when a map is given. walls: rectangles
     (all known). obstacles: furniture, possibly unknown to the robot. map: a ROS map_server YAML whose
-    occupied cells become walls ("shared:maps/..." resolves to the shared folder)."""
+    occupied cells become walls ("shared:maps/..." resolves to the shared folder). solver_iterations:
+    pybullet's constraint-solver iterations per physics step (its default, 50; fewer are cheaper but let
+    the wheels slip more, see docs/simulation.md)."""
 
     bounds: tuple[float, float, float, float] | None = None
     walls: tuple[tuple[float, float, float, float], ...] = ()
@@ -101,6 +103,7 @@ class WorldSpec:
     map: str | None = None
     map_occupied: float = 0.65
     wall_height: float = 0.6
+    solver_iterations: int = 50
 
     def __post_init__(self) -> None:
         if self.bounds is not None:
@@ -108,6 +111,11 @@ class WorldSpec:
         for i, w in enumerate(self.walls):
             _check_rect(w, f"walls[{i}]")
         require(self.wall_height > 0, "wall_height", "must be positive")
+        require(
+            isinstance(self.solver_iterations, int) and self.solver_iterations >= 1,
+            "solver_iterations",
+            "must be an integer >= 1",
+        )
         require(0 < self.map_occupied <= 1, "map_occupied", "must be within (0, 1]")
         require(self.bounds is not None or self.map is not None, "bounds", "give bounds or a map")
 

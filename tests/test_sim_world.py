@@ -161,6 +161,12 @@ def test_clock_counts_steps() -> None:
         assert w.time == 4 * 0.01
 
 
+@pytest.mark.parametrize("iterations", [50, 7])
+def test_solver_iterations_reach_pybullet(iterations: int) -> None:
+    with World(params=WorldParams(solver_iterations=iterations)) as w:
+        assert w.client.getPhysicsEngineParameters()["numSolverIterations"] == iterations
+
+
 def test_gui_without_display_is_bad_input(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.delenv("DISPLAY", raising=False)
     with pytest.raises(BadInput) as exc:
@@ -169,7 +175,15 @@ def test_gui_without_display_is_bad_input(monkeypatch: pytest.MonkeyPatch) -> No
 
 
 @pytest.mark.parametrize(
-    ("key", "value"), [("timestep", 0.0), ("timestep", 1.0), ("wall_height", -0.1), ("floor_friction", -1.0)]
+    ("key", "value"),
+    [
+        ("timestep", 0.0),
+        ("timestep", 1.0),
+        ("wall_height", -0.1),
+        ("floor_friction", -1.0),
+        ("solver_iterations", 0),
+        ("solver_iterations", 2.5),
+    ],
 )
 def test_bad_world_params_name_the_field(key: str, value: float) -> None:
     with pytest.raises(BadInput) as exc:

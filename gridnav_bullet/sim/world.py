@@ -67,18 +67,25 @@ class WorldParams:
 
     timestep: physics step (s). wall_height: height of walls and of obstacles without one (m).
     floor_friction: lateral friction of the floor (pybullet multiplies it with the wheel's). gui: open a
-    pybullet GUI window (needs a display).
+    pybullet GUI window (needs a display). solver_iterations: constraint-solver iterations per step
+    (pybullet's numSolverIterations; its own default is 50).
     """
 
     timestep: float = 1.0 / 240.0
     wall_height: float = 0.6
     floor_friction: float = 1.0
     gui: bool = False
+    solver_iterations: int = 50
 
     def __post_init__(self) -> None:
         require(0.0 < self.timestep <= 0.1, "timestep", f"must be within (0, 0.1] s, got {self.timestep}")
         require(self.wall_height > 0.0, "wall_height", f"must be positive, got {self.wall_height}")
         require(self.floor_friction >= 0.0, "floor_friction", f"must be >= 0, got {self.floor_friction}")
+        require(
+            isinstance(self.solver_iterations, int) and self.solver_iterations >= 1,
+            "solver_iterations",
+            f"must be an integer >= 1, got {self.solver_iterations!r}",
+        )
 
 
 class ObstacleOverlap(Exception):
@@ -173,6 +180,7 @@ class World:
         self._step_simulation = self.client.stepSimulation  # bound once: the hottest call of a run
         self.client.setGravity(0.0, 0.0, -GRAVITY)
         self.client.setTimeStep(params.timestep)
+        self.client.setPhysicsEngineParameter(numSolverIterations=params.solver_iterations)
         self.floor_id = self._build_floor()
         all_rects = self._wall_rects(rects, truth_grid, grid_threshold)
         self.wall_rects: np.ndarray = all_rects
