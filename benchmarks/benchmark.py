@@ -425,7 +425,7 @@ def sweep_spec(seeds: int, quick: bool) -> object:
 def section_sweep(quick: bool) -> None:
     from gridnav_bullet.sweep import run_sweep
 
-    seeds = 2 if quick else 8
+    seeds = 2 if quick else 16
     spec = sweep_spec(seeds, quick)
     what = "baseline stack, noisy localizer, 3 s" if quick else "paper stack, particle filter"
     print(f"## Sweep throughput: scene1, {what}, {seeds} runs, no logs\n")

@@ -255,13 +255,18 @@ def execute_task(task: RunTask) -> dict[str, Any]:
     return row
 
 
+#: runs per worker process before the pool replaces it (bounds any slow leak of a long sweep; a new worker
+#: costs about a second of imports, so it should be rare)
+WORKER_RUNS = 64
+
+
 def _run_processes(tasks: Sequence[RunTask], workers: int) -> Iterator[dict[str, Any]]:
     if workers == 1:
         for t in tasks:
             yield execute_task(t)
         return
     ctx = multiprocessing.get_context("spawn")
-    with ctx.Pool(processes=workers, maxtasksperchild=8) as pool:
+    with ctx.Pool(processes=workers, maxtasksperchild=WORKER_RUNS) as pool:
         yield from pool.imap_unordered(execute_task, tasks, chunksize=1)
 
 
