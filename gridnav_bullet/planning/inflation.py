@@ -51,13 +51,44 @@ def tunnel_precisions(
     xy = np.asarray(xy, dtype=float).reshape(-1, 2)
     cands = precision_candidates(step)
     cap = robot_size + body_offset + grid.resolution
-    clear = obstacle_distance(grid, xy[:1], cap)
-    per_segment = [clear]
-    for a, b in zip(xy[:-1], xy[1:], strict=True):
-        n = max(2, int(np.ceil(np.hypot(*(b - a)) / spacing)) + 1)
-        pts = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
-        per_segment.append(np.array([obstacle_distance(grid, pts, cap).min()]))
-    seg_clear = np.concatenate(per_segment)  # (N,)
+    seg_clear = segment_obstacle_distance(grid, xy, spacing, cap)  # (N,)
     free = cands[None, :] * robot_size + body_offset <= seg_clear[:, None]
     n_free = np.sum(np.cumprod(free, axis=1), axis=1)
     return np.where(n_free > 0, cands[np.maximum(n_free - 1, 0)], cands[0])
+
+
+def segment_samples(xy: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """Samples of the polyline xy (N, 2), grouped by the node they end at: node 0 is its own group; group i
+    samples the segment xy[i-1] -> xy[i], both ends included, at most ``spacing`` m apart. Returns the
+    (T, 2) sample points (m) and the (N,) index of each group's first sample."""
+    a, b = xy[:-1], xy[1:]
+    n = np.maximum(2, np.ceil(np.hypot(*(b - a).T) / spacing).astype(np.int64) + 1)  # (N-1,)
+    counts = np.concatenate([[1], n])
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    seg = np.repeat(np.arange(len(n)), n)  # (T-1,) segment of each sample
+    k = np.arange(len(seg)) - np.repeat(first[1:] - 1, n)  # sample number within its segment
+    frac = k / (n[seg] - 1)
+    pts = a[seg] + frac[:, None] * (b[seg] - a[seg])
+    return np.concatenate([xy[:1], pts]), first
+
+
+def segment_obstacle_distance(grid: OccupancyGrid, xy: np.ndarray, spacing: float, cap: float) -> np.ndarray:
+    """(N,) smallest exact obstacle distance (m, capped at ``cap``) over the samples of each group of
+    :func:`segment_samples`: node 0's own point, then each segment ending at a node.
+
+    The exact distance (fields.obstacle_distance, a window of cells per point) is computed only where it can
+    be the minimum: a point whose distance-field lookup is f lies between f - res sqrt(2) and f + res / sqrt(2)
+    from the nearest occupied cell square (cell centre to nearest occupied centre, plus or minus the point's
+    and the square's half diagonals), so a point whose lower bound exceeds the smallest upper bound of its
+    group (or the cap) cannot be its group's minimum."""
+    pts, first = segment_samples(xy, spacing)
+    res = grid.resolution
+    f = grid.clearance_at(pts)
+    lower, upper = f - res * np.sqrt(2.0), f + res / np.sqrt(2.0)
+    group = np.repeat(np.arange(len(first)), np.diff(np.append(first, len(pts))))
+    best_upper = np.minimum(np.minimum.reduceat(upper, first), cap)
+    cand = lower <= best_upper[group]
+    exact = np.full(len(pts), np.inf)
+    if cand.any():
+        exact[cand] = obstacle_distance(grid, pts[cand], cap)
+    return np.minimum(np.minimum.reduceat(exact, first), cap)

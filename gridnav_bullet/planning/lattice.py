@@ -33,6 +33,7 @@ from ..interfaces import (
     StartBlocked,
 )
 from ..registry import parse_params, require
+from .children import ChildTable, Fan, PaddedField
 from .fields import (
     ClearanceLookup,
     GoalDistance,
@@ -368,7 +369,11 @@ def densify(xy: np.ndarray, max_segment: float, grid: OccupancyGrid, node_cleara
 
 
 class LatticeSearch:
-    """One A* search over the lattice at one precision factor."""
+    """One A* search over the lattice at one precision factor.
+
+    Nodes are kept in flat lists (x, y m; heading index k; g; parent) and the heap holds (priority, node).
+    A node's heading is start heading + k * angle_spacing; the children's offsets are computed once per k
+    (:class:`~.children.ChildTable`)."""
 
     def __init__(
         self,
@@ -382,6 +387,7 @@ class LatticeSearch:
         budget: int,
         *,
         start_need: float | None = None,
+        padded: PaddedField | None = None,
     ) -> None:
         self.p = params
         self.spec = spec
@@ -398,67 +404,113 @@ class LatticeSearch:
         self.start_need = self.relaxed_node if start_need is None else start_need
         self.relax_radius = relax_radius(params, grid)
         self.spacing = sample_spacing(grid)
-        self.fractions = segment_fractions(float(spec.radius.max()), self.spacing)
+        self.max_step = float(spec.radius.max())
+        self.goal_fractions = segment_fractions(self.max_step, self.spacing)
+        self.padded = PaddedField.of(lookup, self.max_step) if padded is None else padded
+        radii = np.unique(spec.radius)
+        self.table = ChildTable.build(np.unique(spec.delta), radii, spec.angle_spacing, self.spacing)
         # the start may turn to any heading (the robot twists in place before its first step)
         full = np.arange(-math.pi, math.pi - 1e-9, spec.angle_spacing)
-        radii = np.unique(spec.radius)
-        dd, rr = np.meshgrid(full, radii)
-        self.start_delta, self.start_radius = dd.ravel(), rr.ravel()
+        self.start_table = ChildTable.build(full, radii, spec.angle_spacing, self.spacing)
+        n_headings = round(2.0 * math.pi / spec.angle_spacing)
+        periodic = abs(n_headings * spec.angle_spacing - 2.0 * math.pi) < 1e-9
+        self.n_headings = n_headings if periodic else 0
+        self.fans: dict[int, Fan] = {}
         self.paper = params.cost == "paper"
-        self.max_step = float(spec.radius.max())
         self.q_heading = math.radians(params.closed_heading)
+        self.n_sectors = max(1, round(2 * math.pi / self.q_heading))
 
     # --- the steps of the search ------------------------------------------------------------------------
+    def heading(self, k: int) -> float:
+        """Heading (rad) of heading index k."""
+        return float(wrap_angle(self.start_heading + k * self.spec.angle_spacing))
+
     def key(self, x: float, y: float, h: float) -> tuple[int, int, int]:
         """The closed set's cell of a node: (x, y) in closed_xy squares, heading in closed_heading sectors."""
         q = self.p.closed_xy
-        return (
-            round(x / q),
-            round(y / q),
-            round(h / self.q_heading) % max(1, round(2 * math.pi / self.q_heading)),
-        )
+        return (round(x / q), round(y / q), round(h / self.q_heading) % self.n_sectors)
 
-    def children(self, x: float, y: float, h: float, first: bool) -> tuple[np.ndarray, ...]:
-        """Valid children of (x, y, h): (M, 2) positions, (M,) headings, (M,) turn, (M,) length, (M,) child
-        clearance. Candidates on both circles plus the goal itself when it is within the outer circle."""
-        delta, radius = (
-            (self.start_delta, self.start_radius) if first else (self.spec.delta, self.spec.radius)
-        )
-        ang = h + delta
-        pos = np.stack([x + radius * np.cos(ang), y + radius * np.sin(ang)], axis=-1)
-        parent = np.array([x, y])
-        to_goal = self.goal - parent
-        d_goal = math.hypot(to_goal[0], to_goal[1])
-        if 0.0 < d_goal <= float(radius.max()):
-            pos = np.vstack([pos, self.goal])
-            g_ang = math.atan2(to_goal[1], to_goal[0])
-            ang = np.append(ang, g_ang)
-            radius = np.append(radius, d_goal)
-        pts = parent + self.fractions[None, :, None] * (pos - parent)[:, None, :]  # (K, S, 2)
-        vals = self.lookup(pts)  # (K, S)
-        seg_ok = vals >= self.spec.segment_clearance
-        node_ok = vals[:, -1] >= self.spec.node_clearance
-        near = d_goal <= float(radius.max()) + self.relax_radius or first
-        if near and not (seg_ok.all() and node_ok.all()):
-            seg_ok, node_ok = self.relaxed_checks(pts, vals, seg_ok, node_ok)
-        ok = node_ok & np.all(seg_ok, axis=1)
-        turn = wrap_angle(ang - h)
-        return pos[ok], wrap_angle(ang[ok]), turn[ok], radius[ok], vals[ok, -1]
+    def fan(self, k: int) -> Fan:
+        """The children's offsets at heading index k (memoized: a search visits few headings)."""
+        fan = self.fans.get(k)
+        if fan is None:
+            fan = self.fans[k] = self.table.fan(self.heading(k), self.grid.resolution)
+        return fan
 
-    def relaxed_checks(
-        self, pts: np.ndarray, vals: np.ndarray, seg_ok: np.ndarray, node_ok: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Within relax_radius of start or goal the requirements drop by start_tolerance."""
+    def sample_clearances(self, x: float, y: float, fan: Fan) -> np.ndarray:
+        """(D, S) clearance lookups (m) of the samples along the fan's directions from (x, y)."""
+        cell = self.padded.cell_of(x, y)
+        if cell is None:  # a start off the map (only with zero clearance requirements)
+            return self.lookup(fan.sample_xy + (x, y))
+        return self.padded.at(fan.sample_cells + cell)
+
+    def children(self, x: float, y: float, k: int, first: bool) -> tuple[np.ndarray, ...]:
+        """Valid children of node (x, y, heading index k): (M, 2) positions (m), (M,) heading indices
+        (-1 for the goal), (M,) turn (rad), (M,) length (m), (M,) child clearance (m). Candidates on every
+        circle, plus the goal itself when it is within the outer circle."""
+        table = self.start_table if first else self.table
+        fan = self.start_table.fan(self.heading(k), self.grid.resolution) if first else self.fan(k)
+        vals = self.sample_clearances(x, y, fan)
+        d_goal = math.hypot(self.goal[0] - x, self.goal[1] - y)
+        if first or d_goal <= self.max_step + self.relax_radius:
+            ok = self.relaxed_validity(table, fan.sample_xy + (x, y), vals)
+        else:
+            ok = table.valid(vals, self.spec.segment_clearance, self.spec.node_clearance)
+        idx = np.flatnonzero(ok)
+        pos = fan.child_xy[idx] + (x, y)
+        heads = k + table.steps[idx]
+        if self.n_headings:
+            heads %= self.n_headings
+        out = (
+            pos,
+            heads,
+            table.turn[idx],
+            table.dist[idx],
+            vals[table.child_dir[idx], table.child_sample[idx]],
+        )
+        if 0.0 < d_goal <= self.max_step:
+            goal = self.goal_child(x, y, k, d_goal)
+            if goal is not None:
+                out = tuple(np.concatenate([a, b]) for a, b in zip(out, goal, strict=True))
+        return out
+
+    def relaxed_validity(self, table: ChildTable, pts: np.ndarray, vals: np.ndarray) -> np.ndarray:
+        """(K,) bool validity where, within relax_radius of start or goal, the requirements drop by
+        start_tolerance. pts, vals: (D, S, 2) samples (m) and their (D, S) clearances (m)."""
+        near = self.near_anchor(pts)
+        seg_ok = (vals >= self.spec.segment_clearance) | (near & (vals >= self.relaxed_segment))
+        node_ok = (vals >= self.spec.node_clearance) | (near & (vals >= self.relaxed_node))
+        return table.valid_per_sample(seg_ok, node_ok)
+
+    def near_anchor(self, pts: np.ndarray) -> np.ndarray:
+        """(...,) bool: points (..., 2) within relax_radius of the start or the goal."""
         d2 = np.min(np.sum((pts[..., None, :] - self.anchors) ** 2, axis=-1), axis=-1)
-        near = d2 <= self.relax_radius**2
-        seg_ok = seg_ok | (near & (vals >= self.relaxed_segment))
-        node_ok = node_ok | (near[:, -1] & (vals[:, -1] >= self.relaxed_node))
-        return seg_ok, node_ok
+        return d2 <= self.relax_radius**2
+
+    def goal_child(self, x: float, y: float, k: int, d_goal: float) -> tuple[np.ndarray, ...] | None:
+        """The goal as a child of (x, y, heading index k) when the segment to it is valid (the relaxed
+        requirements apply: the goal is an anchor), in the layout of :meth:`children`; else None."""
+        pts = (x, y) + self.goal_fractions[:, None] * (self.goal - (x, y))  # (S, 2)
+        vals = self.lookup(pts)
+        near = self.near_anchor(pts)
+        seg_ok = (vals >= self.spec.segment_clearance) | (near & (vals >= self.relaxed_segment))
+        end_ok = vals[-1] >= self.spec.node_clearance or (near[-1] and vals[-1] >= self.relaxed_node)
+        if not (seg_ok.all() and end_ok):
+            return None
+        ang = math.atan2(self.goal[1] - y, self.goal[0] - x)
+        turn = float(wrap_angle(ang - self.heading(k)))
+        return (
+            self.goal[None].copy(),
+            np.array([-1], dtype=np.intp),
+            np.array([turn]),
+            np.array([d_goal]),
+            vals[-1:],
+        )
 
     def priorities(
         self,
         g_parent: float,
-        parent: np.ndarray,
+        parent: tuple[float, float],
         pos: np.ndarray,
         turn: np.ndarray,
         dist: np.ndarray,
@@ -475,67 +527,62 @@ class LatticeSearch:
         h = (self.p.k_d + self.p.step_cost / self.max_step) * remaining
         return g, g + self.p.heuristic_weight * h
 
+    def failure(self, t0: float, reason: str, expansions: int = 0) -> SearchResult:
+        return SearchResult(self.spec.precision, None, expansions, time.process_time() - t0, reason)
+
     def run(self) -> SearchResult:
         t0 = time.process_time()
         spec = self.spec
         if self.lookup(self.start[None])[0] < self.start_need:
-            return SearchResult(
-                spec.precision, None, 0, time.process_time() - t0, "start too close to an obstacle"
-            )
+            return self.failure(t0, "start too close to an obstacle")
         if self.lookup(self.goal[None])[0] < self.relaxed_node:
-            return SearchResult(
-                spec.precision, None, 0, time.process_time() - t0, "goal too close to an obstacle"
-            )
+            return self.failure(t0, "goal too close to an obstacle")
         # a start squeezed next to an obstacle may lie outside the bound's free cells: its surroundings count
         ring = self.start + self.relax_radius * np.stack([np.cos(RING), np.sin(RING)], axis=-1)
         if not np.isfinite(self.lower_bound(np.vstack([self.start[None], ring]))).any():
-            return SearchResult(spec.precision, None, 0, time.process_time() - t0, "goal not connected")
-        xs, ys, hs, gs, parents = [self.start[0]], [self.start[1]], [self.start_heading], [0.0], [-1]
+            return self.failure(t0, "goal not connected")
+        xs, ys, gs, parents = [float(self.start[0])], [float(self.start[1])], [0.0], [-1]
+        ks, hs = [0], [self.heading(0)]
         heap: list[tuple[float, int]] = [(0.0, 0)]
         closed: set[tuple[int, int, int]] = set()
         expansions = 0
+        gx, gy = float(self.goal[0]), float(self.goal[1])
         goal_r2 = spec.goal_radius**2
         while heap:
             _, i = heapq.heappop(heap)
-            x, y, h = xs[i], ys[i], hs[i]
-            k = self.key(x, y, h)
-            if k in closed:
+            x, y = xs[i], ys[i]
+            key = self.key(x, y, hs[i])
+            if key in closed:
                 continue
-            if (x - self.goal[0]) ** 2 + (y - self.goal[1]) ** 2 <= goal_r2:
-                return SearchResult(
-                    spec.precision, self.finish(i, xs, ys, parents), expansions, time.process_time() - t0
-                )
-            closed.add(k)
+            if (x - gx) ** 2 + (y - gy) ** 2 <= goal_r2:
+                xy = self.finish(i, xs, ys, parents)
+                return SearchResult(spec.precision, xy, expansions, time.process_time() - t0)
+            closed.add(key)
             expansions += 1
             if expansions > self.budget:
-                return SearchResult(
-                    spec.precision,
-                    None,
-                    expansions,
-                    time.process_time() - t0,
-                    f"budget of {self.budget} expansions exhausted",
-                )
-            pos, head, turn, dist, clr = self.children(x, y, h, i == 0)
+                return self.failure(t0, f"budget of {self.budget} expansions exhausted", expansions)
+            pos, heads, turn, dist, clr = self.children(x, y, ks[i], i == 0)
             if len(pos) == 0:
                 continue
-            g, prio = self.priorities(gs[i], np.array([x, y]), pos, turn, dist, clr)
+            g, prio = self.priorities(gs[i], (x, y), pos, turn, dist, clr)
             finite = np.isfinite(prio)
-            for (cx, cy), ch, cg, cp in zip(
+            child_heading = wrap_angle(hs[i] + turn[finite])
+            for (cx, cy), ck, ch, cg, cp in zip(
                 pos[finite].tolist(),
-                head[finite].tolist(),
+                heads[finite].tolist(),
+                child_heading.tolist(),
                 g[finite].tolist(),
                 prio[finite].tolist(),
                 strict=True,
             ):
                 xs.append(cx)
                 ys.append(cy)
+                ks.append(ck)
                 hs.append(ch)
                 gs.append(cg)
                 parents.append(i)
                 heapq.heappush(heap, (cp, len(xs) - 1))
-        return SearchResult(
-            spec.precision, None, expansions, time.process_time() - t0, "search space exhausted"
-        )
+        return self.failure(t0, "search space exhausted", expansions)
 
     def finish(self, i: int, xs: list[float], ys: list[float], parents: list[int]) -> np.ndarray:
         """The node chain start -> i, plus the goal itself when the last segment to it is valid, shortcut."""

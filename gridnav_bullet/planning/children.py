@@ -1,0 +1,127 @@
+"""The lattice's children, precomputed once per search: the geometry of a parent's children depends only on the
+parent's heading, and every heading of one search is ``start heading + k * angle_spacing`` (k an integer), so
+the offsets of the children and of the samples along their segments are computed once per heading index k.
+
+Children sharing a direction share a segment: the inner circle's segment is a prefix of the outer one's. Only
+the outer segments are sampled (at distances that include every circle's radius), and an inner child's segment
+validity is the running minimum of the outer samples up to its radius.
+
+Frames and units: offsets are relative to the parent in the ``map`` frame, metres, or grid cells (col, row) for
+the distance-field lookups of :class:`PaddedField`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .fields import ClearanceLookup
+
+
+def sample_distances(radii: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """Distances (m) at which to sample a direction so that every circle's child is a sample and consecutive
+    samples are at most ``spacing`` m apart. radii: (m,) increasing (m). Returns ((S,) distances from 0 to
+    radii[-1], (m,) int index of each radius among them)."""
+    pieces, index, lo = [np.zeros(1)], [], 0.0
+    for r in radii:
+        n = max(1, int(math.ceil((r - lo) / spacing - 1e-9)))
+        pieces.append(np.linspace(lo, r, n + 1)[1:])
+        index.append(sum(len(p) for p in pieces) - 1)
+        lo = r
+    return np.concatenate(pieces), np.asarray(index, dtype=np.intp)
+
+
+@dataclass(frozen=True, eq=False)
+class PaddedField:
+    """A distance field (m) with a border of ``pad`` cells that look up 0 (as points off the map do), so the
+    samples within ``pad`` cells of a point on the map need no bounds checks: their cell is one truncation of
+    their non-negative continuous cell coordinates."""
+
+    field: np.ndarray  # (H + 2 pad, W + 2 pad) float64, metres
+    resolution: float  # m per cell
+    origin: tuple[float, float]  # map-frame (x, y) of the lower-left corner of cell (0, 0)
+    pad: int  # cells
+
+    @staticmethod
+    def of(lookup: ClearanceLookup, reach: float) -> PaddedField:
+        """The lookup's field, padded for samples up to ``reach`` m from a point on the map."""
+        pad = int(math.ceil(reach / lookup.resolution)) + 2
+        return PaddedField(np.pad(lookup.field, pad), lookup.resolution, lookup.origin, pad)
+
+    def cell_of(self, x: float, y: float) -> np.ndarray | None:
+        """(2,) continuous (col, row) of a map point in the padded array; None when the point is off the map."""
+        h, w = self.field.shape
+        c = (x - self.origin[0]) / self.resolution + self.pad
+        r = (y - self.origin[1]) / self.resolution + self.pad
+        if not (self.pad <= c < w - self.pad and self.pad <= r < h - self.pad):
+            return None
+        return np.array([c, r])
+
+    def at(self, cells: np.ndarray) -> np.ndarray:
+        """cells: (..., 2) continuous (col, row) within the padding's reach -> (...,) clearance (m)."""
+        ij = cells.astype(np.intp)
+        return self.field[ij[..., 1], ij[..., 0]]
+
+
+@dataclass(frozen=True, eq=False)
+class Fan:
+    """A parent's children at one heading index: D directions sampled along their outer segment."""
+
+    sample_xy: np.ndarray  # (D, S, 2) sample offsets (m) from the parent
+    sample_cells: np.ndarray  # (D, S, 2) the same in cells (col, row)
+    child_xy: np.ndarray  # (K,) x 2 child offsets (m) from the parent, in ChildTable order
+
+
+@dataclass(frozen=True, eq=False)
+class ChildTable:
+    """The K = m * D children of one search relative to their parent: D heading changes ``delta`` (each a
+    multiple of the search's angle spacing) on m circles. Children are ordered radius-major (all directions
+    of the inner circle first), as ``np.meshgrid(delta, radii)`` ravels them."""
+
+    delta: np.ndarray  # (D,) heading change (rad)
+    sample_dist: np.ndarray  # (S,) distances (m) sampled along each direction, 0 and every radius included
+    child_dir: np.ndarray  # (K,) int index into delta
+    child_sample: np.ndarray  # (K,) int index into sample_dist: where the child sits
+    turn: np.ndarray  # (K,) heading change (rad)
+    dist: np.ndarray  # (K,) step length (m)
+    steps: np.ndarray  # (K,) int change of the heading index
+    angle_spacing: float  # rad between neighbouring heading indices
+
+    @staticmethod
+    def build(delta: np.ndarray, radii: np.ndarray, angle_spacing: float, spacing: float) -> ChildTable:
+        """delta: (D,) heading changes (rad, multiples of angle_spacing); radii: (m,) increasing circle radii
+        (m); spacing: the largest distance (m) between consecutive samples of a segment."""
+        dist, index = sample_distances(np.asarray(radii, dtype=float), spacing)
+        dd, ss = np.meshgrid(np.arange(len(delta)), index)
+        child_dir, child_sample = dd.ravel(), ss.ravel()
+        return ChildTable(
+            delta=np.asarray(delta, dtype=float),
+            sample_dist=dist,
+            child_dir=child_dir,
+            child_sample=child_sample,
+            turn=np.asarray(delta, dtype=float)[child_dir],
+            dist=dist[child_sample],
+            steps=np.rint(np.asarray(delta) / angle_spacing).astype(np.intp)[child_dir],
+            angle_spacing=angle_spacing,
+        )
+
+    def fan(self, heading: float, resolution: float) -> Fan:
+        """The offsets of the children of a parent heading ``heading`` (rad); resolution: m per cell."""
+        ang = heading + self.delta
+        unit = np.stack([np.cos(ang), np.sin(ang)], axis=-1)  # (D, 2)
+        xy = self.sample_dist[None, :, None] * unit[:, None, :]  # (D, S, 2)
+        return Fan(xy, xy / resolution, xy[self.child_dir, self.child_sample])
+
+    def valid(self, vals: np.ndarray, segment_need: float, node_need: float) -> np.ndarray:
+        """(K,) bool from the (D, S) sample clearances (m): every sample up to the child keeps segment_need
+        and the child keeps node_need."""
+        lowest = np.minimum.accumulate(vals, axis=1)[self.child_dir, self.child_sample]
+        return (lowest >= segment_need) & (vals[self.child_dir, self.child_sample] >= node_need)
+
+    def valid_per_sample(self, seg_ok: np.ndarray, node_ok: np.ndarray) -> np.ndarray:
+        """(K,) bool from per-sample (D, S) bool verdicts: all segment samples up to the child pass and the
+        child's own sample passes the node test."""
+        prefix = np.logical_and.accumulate(seg_ok, axis=1)[self.child_dir, self.child_sample]
+        return prefix & node_ok[self.child_dir, self.child_sample]
