@@ -361,8 +361,8 @@ def test_particles_are_a_deterministic_weighted_subsample(log, synthetic: Synthe
         assert t_got == t_want
         keep = subsample_indices(weights, 200)
         assert len(got) == len(keep) <= 200
-        np.testing.assert_array_equal(got[:, :2], poses[keep, :2])
-        np.testing.assert_allclose(np.cos(got[:, 2] - poses[keep, 2]), 1.0)
+        np.testing.assert_allclose(got[:, :2], poses[keep, :2], rtol=0, atol=5e-4)  # written to 1 mm
+        np.testing.assert_allclose(np.cos(got[:, 2] - poses[keep, 2]), 1.0, atol=1e-9)
 
 
 def test_subsample_keeps_heavy_particles_and_everything_when_small() -> None:
@@ -581,11 +581,15 @@ def test_hot_message_texts_equal_json_dumps_of_their_dicts() -> None:
         assert w.metrics_text(ns, f[0], 3, f[1]) == _dumps(
             {"timestamp": st, "clearance": f[0], "contacts": 3, "speed": f[1]}
         )
-        xyt = _awkward_floats(rng, 3 * int(rng.integers(0, 30))).reshape(-1, 3)
-        poses = [_pose_dict(x, y, th, np.sin, np.cos) for x, y, th in xyt]
-        assert w.particles_text(ns, xyt) == _dumps(
-            {"timestamp": st, "frame_id": "map", "poses": [json.loads(_dumps(p)) for p in poses]}
-        )
+        xyt = rng.uniform(-1e3, 1e3, (int(rng.integers(0, 30)), 3))
+        got = json.loads(w.particles_text(ns, xyt))
+        assert got["timestamp"] == st and got["frame_id"] == "map" and len(got["poses"]) == len(xyt)
+        for p, (x, y, th) in zip(got["poses"], xyt, strict=True):
+            want = _pose_dict(x, y, th, np.sin, np.cos)
+            assert p.keys() == want.keys() and p["position"].keys() == want["position"].keys()
+            for part, tol in (("position", 5e-4), ("orientation", 5e-6)):
+                for k, v in want[part].items():
+                    assert p[part][k] == pytest.approx(v, abs=tol)
 
 
 def test_scan_texts_equal_json_dumps_of_their_dicts() -> None:

@@ -13,6 +13,7 @@ Speed: the messages written every control step or every scan (/tf, /pose/*, /odo
 /localization/error, /scan, /scan/info, /particles) are built as JSON text directly by the ``*_text``
 functions below, byte for byte what ``json.dumps(message, allow_nan=False, separators=(",", ":"))`` makes of
 the equivalent dict (floats by ``float.__repr__``, the same key order; tests/test_recording.py checks it).
+The one exception to exact floats is /particles, a display subsample written to 1 mm (see particles_text).
 Rare messages (grids, plans, tunnels, events) go through ``json.dumps``.
 """
 
@@ -342,9 +343,21 @@ def scan_info_text(ns: int, scan: Scan, angles: np.ndarray | None) -> str:
     )
 
 
+#: a particle's pose in /particles: position to 1 mm, quaternion to 1e-5 (a display subsample, not replayed)
+_PARTICLE_POSE = '{"position":{"x":%.3f,"y":%.3f,"z":0.0},"orientation":{"x":0.0,"y":0.0,"z":%.5f,"w":%.5f}}'
+
+
 def particles_text(ns: int, poses: np.ndarray) -> str:
-    """foxglove.PosesInFrame in map of (N, 3) poses."""
-    return f'{{"timestamp":{_stamp_text(ns)},"frame_id":{_MAP_J},"poses":{poses_text(poses)}}}'
+    """foxglove.PosesInFrame in map of (N, 3) poses [x, y, theta], rounded as :data:`_PARTICLE_POSE` says:
+    the particle cloud is for display (offline re-localization re-runs the filter from /odom and /scan), and
+    fixed-point text costs a third of exact float text (ValueError if a value is not finite)."""
+    xyt = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
+    half = 0.5 * xyt[:, 2]
+    values = np.column_stack([xyt[:, 0], xyt[:, 1], np.sin(half), np.cos(half)])
+    if not np.isfinite(values).all():
+        raise ValueError(f"{_NOT_FINITE}: a particle pose")
+    cloud = ",".join([_PARTICLE_POSE] * len(xyt)) % tuple(values.ravel().tolist())
+    return f'{{"timestamp":{_stamp_text(ns)},"frame_id":{_MAP_J},"poses":[{cloud}]}}'
 
 
 # ----------------------------------------------------------------------------------------------------------
