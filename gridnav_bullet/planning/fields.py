@@ -13,9 +13,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
+from scipy import ndimage
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
@@ -96,11 +97,40 @@ def segments_clear(
     anchors: np.ndarray | None = None,
     relax_radius: float = 0.0,
 ) -> np.ndarray:
-    """(K,) bool: every sample of segment k (both ends included) looks up at least the requirement."""
-    starts = np.atleast_2d(starts)
-    ends = np.atleast_2d(ends)
+    """(K,) bool: every sample of segment k (both ends included) looks up at least the requirement.
+
+    starts, ends: (K, 2) or (2,) (broadcast). Two stages with the same verdict: every COARSE_STRIDE-th sample
+    against the lowest requirement rejects most long segments cheaply; the survivors get every sample."""
+    starts, ends = np.broadcast_arrays(np.atleast_2d(starts), np.atleast_2d(ends))
     longest = float(np.max(np.linalg.norm(ends - starts, axis=-1), initial=0.0))
-    pts = segment_points(starts, ends, segment_fractions(longest, spacing))
+    fractions = segment_fractions(longest, spacing)
+    floor = required if relaxed is None or anchors is None else min(required, relaxed)
+    coarse = lookup(segment_points(starts, ends, fractions[::COARSE_STRIDE]))
+    out = np.all(coarse >= floor, axis=-1)
+    if out.any():
+        out[out] = _all_samples_clear(
+            lookup, starts[out], ends[out], fractions, required, relaxed, anchors, relax_radius
+        )
+    return out
+
+
+#: Every how many samples the first stage of :func:`segments_clear` looks.
+COARSE_STRIDE = 8
+
+
+def _all_samples_clear(
+    lookup: ClearanceLookup,
+    starts: np.ndarray,
+    ends: np.ndarray,
+    fractions: np.ndarray,
+    required: float,
+    relaxed: float | None,
+    anchors: np.ndarray | None,
+    relax_radius: float,
+) -> np.ndarray:
+    """(K,) bool: every sample at ``fractions`` of segment k keeps ``required`` (``relaxed`` within
+    relax_radius of an anchor)."""
+    pts = segment_points(starts, ends, fractions)
     vals = lookup(pts)
     ok = vals >= required
     if relaxed is not None and anchors is not None and not ok.all():
@@ -207,6 +237,58 @@ def grid_graph(free: np.ndarray, moves: np.ndarray, cell: float) -> csr_matrix:
     )
 
 
+def coarse_cell_of(
+    xy: tuple[float, float], origin: tuple[float, float], coarse: float, shape: tuple[int, int]
+) -> tuple[int, int]:
+    """(row, col) of the coarse cell (edge ``coarse`` m, grid of ``shape``) holding xy, clipped into it."""
+    r = int((xy[1] - origin[1]) // coarse)
+    c = int((xy[0] - origin[0]) // coarse)
+    return min(max(r, 0), shape[0] - 1), min(max(c, 0), shape[1] - 1)
+
+
+def coarse_cell(
+    grid: OccupancyGrid, xy: tuple[float, float], coarse: float, shape: tuple[int, int]
+) -> tuple[int, int]:
+    """(row, col) of the coarse cell of ``grid`` holding the world point xy (m)."""
+    return coarse_cell_of(xy, grid.origin, coarse, shape)
+
+
+def coarse_free(
+    grid: OccupancyGrid,
+    goal_xy: tuple[float, float],
+    clearance: float,
+    cell: float,
+    *,
+    relaxed: float | None = None,
+    anchors: np.ndarray | None = None,
+    relax_radius: float = 0.0,
+) -> tuple[np.ndarray, float]:
+    """The coarse free cells of :class:`GoalDistance`: (h, w) bool, a coarse cell (``cell`` m, rounded to
+    whole fine cells) is free when one of its fine cells has a lookup >= clearance - resolution (relaxed -
+    resolution within relax_radius m of the (A, 2) anchors); the goal's cell is always free. Returns the mask
+    and the coarse cell edge (m)."""
+    factor = max(1, int(round(cell / grid.resolution)))
+    field = grid.distance_field()
+    h, w = field.shape
+    hc, wc = -(-h // factor), -(-w // factor)
+    fine = np.zeros((hc * factor, wc * factor), bool)
+    res = grid.resolution
+    if relaxed is None or anchors is None:
+        fine[:h, :w] = field >= clearance - res
+    else:
+        fine[:h, :w] = passable_mask(
+            field,
+            clearance - res,
+            relaxed=relaxed - res,
+            anchors_rc=grid.world_to_cell(anchors),
+            radius_cells=relax_radius / res + 1.0,
+        )
+    free = fine.reshape(hc, factor, wc, factor).any(axis=(1, 3))
+    coarse = factor * grid.resolution
+    free[coarse_cell(grid, goal_xy, coarse, free.shape)] = True
+    return free, coarse
+
+
 @dataclass(frozen=True, eq=False)
 class GoalDistance:
     """A lower bound (m) of the length of any path from a point to the goal that keeps a clearance lookup
@@ -237,30 +319,27 @@ class GoalDistance:
     ) -> GoalDistance:
         """clearance: the segment requirement (m); within relax_radius (m) of the anchors ((A, 2) world
         points: start and goal) the requirement is ``relaxed`` instead. cell: coarse cell edge (m)."""
-        factor = max(1, int(round(cell / grid.resolution)))
-        field = grid.distance_field()
-        h, w = field.shape
-        hc, wc = -(-h // factor), -(-w // factor)
-        fine = np.zeros((hc * factor, wc * factor), bool)
-        res = grid.resolution
-        if relaxed is None or anchors is None:
-            fine[:h, :w] = field >= clearance - res
-        else:
-            fine[:h, :w] = passable_mask(
-                field,
-                clearance - res,
-                relaxed=relaxed - res,
-                anchors_rc=grid.world_to_cell(anchors),
-                radius_cells=relax_radius / res + 1.0,
-            )
-        free = fine.reshape(hc, factor, wc, factor).any(axis=(1, 3))
-        coarse = factor * grid.resolution
-        gr = int((goal_xy[1] - grid.origin[1]) // coarse)
-        gc = int((goal_xy[0] - grid.origin[0]) // coarse)
-        gr, gc = min(max(gr, 0), hc - 1), min(max(gc, 0), wc - 1)
-        free[gr, gc] = True
+        free, coarse = coarse_free(
+            grid, goal_xy, clearance, cell, relaxed=relaxed, anchors=anchors, relax_radius=relax_radius
+        )
+        hc, wc = free.shape
+        gr, gc = coarse_cell(grid, goal_xy, coarse, free.shape)
         d = dijkstra(grid_graph(free, _MOVES16, coarse), indices=gr * wc + gc)
         return GoalDistance(d.reshape(hc, wc), coarse, grid.origin, (float(goal_xy[0]), float(goal_xy[1])))
+
+    def restricted(self, free: np.ndarray) -> GoalDistance:
+        """This bound, +inf on the coarse cells that ``free`` ((h, w) bool, a subset of the cells it was built
+        on, e.g. :func:`coarse_free` at a larger clearance) does not connect to the goal's cell.
+
+        It stays a lower bound for paths through ``free``: those are paths through the larger free set too.
+        Connection: 8-connected components of ``free`` dilated by one cell, which joins any two free cells
+        within a 5 x 5 neighbourhood (a superset of the 16-connected moves), so no cell that a 16-connected
+        path reaches is cut off."""
+        gr, gc = coarse_cell_of(self.goal, self.origin, self.cell, free.shape)
+        eight = np.ones((3, 3), dtype=bool)
+        labels, _ = ndimage.label(ndimage.binary_dilation(free, structure=eight), structure=eight)
+        reached = free & (labels == labels[gr, gc])
+        return replace(self, dist=np.where(reached, self.dist, np.inf))
 
     def __call__(self, xy: np.ndarray) -> np.ndarray:
         """xy: (..., 2) world points -> (...,) lower bound (m) of the path length to the goal."""

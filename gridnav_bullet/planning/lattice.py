@@ -37,6 +37,7 @@ from .children import ChildTable, Fan, PaddedField
 from .fields import (
     ClearanceLookup,
     GoalDistance,
+    coarse_free,
     headings_of,
     polyline_length,
     prune_line_of_sight,
@@ -289,20 +290,27 @@ class LatticePlanner:
         return self.to_path(grid, best, spec, start, results, expansions, time.process_time() - t0)
 
     def goal_distances(self, grid: OccupancyGrid, start: Pose2, goal: Pose2) -> dict[float, GoalDistance]:
-        """One goal-distance lower bound per distinct segment clearance of the searches."""
+        """One goal-distance lower bound per distinct segment clearance of the searches: one Dijkstra at the
+        smallest clearance, and for the larger ones the same distances restricted to the cells their own
+        free set connects to the goal (a lower bound for them too, and +inf where they cannot pass)."""
         p = self.params
         anchors = np.array([[start.x, start.y], [goal.x, goal.y]])
-        out: dict[float, GoalDistance] = {}
-        for c in sorted({s.segment_clearance for s in self.specs}):
-            out[c] = GoalDistance.build(
-                grid,
-                (goal.x, goal.y),
-                c,
-                p.heuristic_cell,
-                relaxed=c - p.start_tolerance,
-                anchors=anchors,
-                relax_radius=relax_radius(p, grid),
+        relax = {"anchors": anchors, "relax_radius": relax_radius(p, grid)}
+        clearances = sorted({s.segment_clearance for s in self.specs})
+        loosest = GoalDistance.build(
+            grid,
+            (goal.x, goal.y),
+            clearances[0],
+            p.heuristic_cell,
+            relaxed=clearances[0] - p.start_tolerance,
+            **relax,
+        )
+        out = {clearances[0]: loosest}
+        for c in clearances[1:]:
+            free, _ = coarse_free(
+                grid, (goal.x, goal.y), c, p.heuristic_cell, relaxed=c - p.start_tolerance, **relax
             )
+            out[c] = loosest.restricted(free)
         return out
 
     def to_path(
