@@ -12,6 +12,18 @@ the particles injected.
 Run:  /work/venv/bin/python benchmarks/localization_table.py [--scenes scene1 scene2 scene3 house]
           [--seeds 0 1 2] [--particles 500 1000 5000] [--models paper likelihood_field] [--stack paper]
 
+With ``--costs`` it prints instead, per (scene, filter variant): outcomes, the position error (mean, p95,
+max), the time to goal, the filter's CPU per call of correct / estimate / predict (time.process_time
+around every call the runner makes, in us) and the filter's CPU per simulated second (ms, all its calls:
+predict, correct, estimate, health). The variants run interleaved per seed in one process:
+``--baseline REF`` adds the filter of git revision REF (its ``gridnav_bullet`` package exported to a
+temporary directory under another name, built with the same parameters and RNG stream), and every
+``--variant LABEL:key=value,key=value`` the current filter with those ``localizer.*`` overrides (LABEL
+``new`` with no overrides is always run).
+
+    /work/venv/bin/python benchmarks/localization_table.py --costs --baseline aafcd0b \
+        --scenes scene1 scene2 scene3 house warehouse --seeds 0 1 2 --particles 1000 --models paper
+
 Wall time: about 10-40 s per run on the project's 2-core machine (5000 particles and the house the
 slowest).
 """
@@ -19,8 +31,11 @@ slowest).
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
+import subprocess
 import sys
+import tempfile
 import time
 from collections import Counter
 from dataclasses import dataclass, field
@@ -37,7 +52,7 @@ from gridnav_bullet.grid import OccupancyGrid  # noqa: E402
 from gridnav_bullet.interfaces import Estimate, Odometry, Scan  # noqa: E402
 from gridnav_bullet.localization.particle_filter import ParticleFilter  # noqa: E402
 from gridnav_bullet.runner import run  # noqa: E402
-from gridnav_bullet.scene import load_scene  # noqa: E402
+from gridnav_bullet.scene import Scene, load_scene  # noqa: E402
 
 
 @dataclass
@@ -48,18 +63,28 @@ class ErrorProbe:
     inner: ParticleFilter
     truth: list[Pose2] = field(default_factory=list)
     estimates: list[Estimate] = field(default_factory=list)
+    #: CPU seconds (time.process_time) and number of calls per method, reset excluded
+    cpu: Counter = field(default_factory=Counter)
+    calls: Counter = field(default_factory=Counter)
+
+    def _timed(self, name: str, fn: Any, *args: Any) -> Any:
+        t0 = time.process_time()
+        out = fn(*args)
+        self.cpu[name] += time.process_time() - t0
+        self.calls[name] += 1
+        return out
 
     def reset(self, initial: Pose2, grid: OccupancyGrid, stamp: float = 0.0) -> None:
         self.inner.reset(initial, grid, stamp)
 
     def predict(self, odom: Odometry) -> None:
-        self.inner.predict(odom)
+        self._timed("predict", self.inner.predict, odom)
 
     def correct(self, scan: Scan) -> None:
-        self.inner.correct(scan)
+        self._timed("correct", self.inner.correct, scan)
 
     def estimate(self) -> Estimate:
-        est = self.inner.estimate()
+        est = self._timed("estimate", self.inner.estimate)
         if len(self.estimates) < len(self.truth):  # the step's estimate (a replan asks again)
             self.estimates.append(est)
         return est
@@ -77,7 +102,7 @@ class ErrorProbe:
         return self.inner.particles()
 
     def health(self) -> dict[str, Any]:
-        return self.inner.health()
+        return self._timed("health", self.inner.health)
 
     def errors(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(T,) position error (m), |heading error| (rad), claimed position std (m), lost flags."""
@@ -126,7 +151,16 @@ HEADER = (
 )
 
 
-def run_one(scene_name: str, stack: str, model: str, particles: int, seed: int) -> tuple[Any, ErrorProbe]:
+def run_one(
+    scene_name: str,
+    stack: str,
+    model: str,
+    particles: int,
+    seed: int,
+    overrides: tuple[str, ...] = (),
+    factory: Any = None,
+) -> tuple[Any, ErrorProbe]:
+    """One closed-loop run; ``factory`` (params, ctx) -> filter replaces the registry's (a baseline)."""
     scene = load_scene(
         scene_name,
         [
@@ -134,9 +168,10 @@ def run_one(scene_name: str, stack: str, model: str, particles: int, seed: int) 
             "localizer.type=particle_filter",
             f"localizer.model={model}",
             f"localizer.particles={particles}",
+            *overrides,
         ],
     )
-    probe = ErrorProbe(scene.build("localizer", seed=seed))
+    probe = ErrorProbe(build_filter(scene, seed, factory))
     result = run(scene, seed=seed, record=False, components={"localizer": probe})
     pos, *_ = probe.errors()
     if not math.isclose(float(pos.max()), result.metrics.loc_error_max, rel_tol=1e-9, abs_tol=1e-12):
@@ -146,6 +181,102 @@ def run_one(scene_name: str, stack: str, model: str, particles: int, seed: int) 
     return result, probe
 
 
+def build_filter(scene: Scene, seed: int, factory: Any) -> Any:
+    if factory is None:
+        return scene.build("localizer", seed=seed)
+    params = {k: v for k, v in scene.component("localizer").items() if k != "type"}
+    return factory(params, scene.context("localizer", seed=seed))
+
+
+def baseline_factory(ref: str, workdir: Path) -> Any:
+    """make_particle_filter of git revision ``ref``: its gridnav_bullet package exported into ``workdir``
+    as the package ``gridnav_bullet_<ref>``, with the contracts (geometry, grid, interfaces, registry,
+    errors) aliased to the current ones so its Pose2 and Estimate are the runner's classes (the
+    localization modules import them relatively)."""
+    name = "gridnav_bullet_" + "".join(c if c.isalnum() else "_" for c in ref)
+    archive = subprocess.run(
+        ["git", "-C", str(REPO), "archive", ref, "gridnav_bullet"], check=True, capture_output=True
+    ).stdout
+    subprocess.run(["tar", "-x", "-C", str(workdir)], input=archive, check=True)
+    (workdir / "gridnav_bullet").rename(workdir / name)
+    sys.path.insert(0, str(workdir))
+    importlib.import_module(name)
+    for contract in ("errors", "geometry", "grid", "interfaces", "registry"):
+        sys.modules[f"{name}.{contract}"] = importlib.import_module(f"gridnav_bullet.{contract}")
+    return importlib.import_module(f"{name}.localization.particle_filter").make_particle_filter
+
+
+@dataclass
+class CostRow:
+    """One (scene, filter variant) over its seeds: accuracy and the filter's CPU."""
+
+    scene: str
+    label: str
+    outcomes: Counter = field(default_factory=Counter)
+    pos: list[np.ndarray] = field(default_factory=list)
+    goal_times: list[float] = field(default_factory=list)
+    sim_time: float = 0.0
+    cpu: Counter = field(default_factory=Counter)
+    calls: Counter = field(default_factory=Counter)
+
+    def add(self, result: Any, probe: ErrorProbe) -> None:
+        self.outcomes[result.outcome] += 1
+        self.pos.append(probe.errors()[0])
+        if result.reached:
+            self.goal_times.append(result.metrics.sim_time)
+        self.sim_time += result.metrics.sim_time
+        self.cpu.update(probe.cpu)
+        self.calls.update(probe.calls)
+
+    def per_call_us(self, name: str) -> str:
+        n = self.calls[name]
+        return f"{1e6 * self.cpu[name] / n:.0f} ({n})" if n else "-"
+
+    def line(self) -> str:
+        pos = np.concatenate(self.pos)
+        outcomes = ", ".join(f"{k} {v}" for k, v in sorted(self.outcomes.items()))
+        goal = f"{np.mean(self.goal_times):.1f}" if self.goal_times else "-"
+        per_sim_s = 1e3 * sum(self.cpu.values()) / self.sim_time
+        return (
+            f"| {self.scene} | {self.label} | {outcomes} | {pos.mean():.3f} | {np.percentile(pos, 95):.3f} | "
+            f"{pos.max():.3f} | {goal} | {self.per_call_us('correct')} | {self.per_call_us('estimate')} | "
+            f"{self.per_call_us('predict')} | {per_sim_s:.2f} |"
+        )
+
+
+COST_HEADER = (
+    "| scene | filter | outcomes | pos mean (m) | pos p95 (m) | pos max (m) | time to goal (s) | "
+    "correct us (calls) | estimate us (calls) | predict us (calls) | PF CPU ms / sim s |\n"
+    "|---|---|---|---|---|---|---|---|---|---|---|"
+)
+
+
+def costs(args: argparse.Namespace) -> None:
+    """The --costs table: every variant interleaved per seed, in one process."""
+    variants: list[tuple[str, tuple[str, ...], Any]] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        if args.baseline:
+            variants.append((args.baseline, (), baseline_factory(args.baseline, Path(tmp))))
+        variants.append(("new", (), None))
+        for spec in args.variant:
+            label, _, sets = spec.partition(":")
+            variants.append((label, tuple(f"localizer.{kv}" for kv in sets.split(",") if kv), None))
+        print(f"stack {args.stack}, seeds {args.seeds}; errors pooled over all control steps (20 Hz)")
+        print(COST_HEADER, flush=True)
+        for scene_name in args.scenes:
+            for model in args.models:
+                for n in args.particles:
+                    rows = {label: CostRow(scene_name, f"{label} {model} {n}") for label, _, _ in variants}
+                    for seed in args.seeds:
+                        for label, overrides, factory in variants:
+                            result, probe = run_one(
+                                scene_name, args.stack, model, n, seed, overrides, factory
+                            )
+                            rows[label].add(result, probe)
+                    for row in rows.values():
+                        print(row.line(), flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scenes", nargs="+", default=["scene1", "scene2", "scene3", "house"])
@@ -153,7 +284,15 @@ def main() -> None:
     ap.add_argument("--particles", nargs="+", type=int, default=[500, 1000, 5000])
     ap.add_argument("--models", nargs="+", default=["paper", "likelihood_field"])
     ap.add_argument("--stack", default="paper")
+    ap.add_argument("--costs", action="store_true", help="accuracy and CPU per call, variants interleaved")
+    ap.add_argument("--baseline", help="git revision whose filter runs as a baseline (with --costs)")
+    ap.add_argument(
+        "--variant", action="append", default=[], help="LABEL:key=value,... localizer overrides (--costs)"
+    )
     args = ap.parse_args()
+    if args.costs:
+        costs(args)
+        return
     print(
         f"stack {args.stack}, seeds {args.seeds}; errors pooled over all control steps (20 Hz) of all seeds"
     )

@@ -89,22 +89,94 @@ def test_unmapped_obstacles_do_not_lose_the_robot(model: str) -> None:
     assert pf.health()["injected_total"] == 0
 
 
-def test_static_robot_converges_and_shrinks_its_covariance() -> None:
+def static_robot(pf: ParticleFilter, scans: int = 30) -> tuple[float, list]:
+    """The robot standing at (6, 2.2, 2.5), the filter told (6.2, 2.0, 2.6). Returns the initial position
+    std and the estimates after each scan."""
     grid = room()
-    truth = Pose2(6.0, 2.2, 2.5)
     rng = np.random.default_rng(5)
-    pf = make(1, particles=1000)
     pf.reset(Pose2(6.2, 2.0, 2.6), grid)
     odom = Odometry(0.0, Pose2(0.0, 0.0, 0.0), 0.0, 0.0)
     initial_std = pf.estimate().position_std
-    for k in range(30):
+    out = []
+    for k in range(scans):
         pf.predict(odom)
-        pf.correct(lidar(grid, truth, 0.1 * k, rng))
-    e = pf.estimate()
-    position, heading = errors(e.pose, truth)
+        pf.correct(lidar(grid, STATIC_TRUTH, 0.1 * k, rng))
+        out.append(pf.estimate())
+    return initial_std, out
+
+
+STATIC_TRUTH = Pose2(6.0, 2.2, 2.5)
+
+
+def test_static_robot_converges_and_shrinks_its_covariance() -> None:
+    # every scan updates (the gate off): the cloud keeps narrowing
+    pf = make(1, particles=1000, update_min_d=0.0)
+    initial_std, estimates = static_robot(pf)
+    position, heading = errors(estimates[-1].pose, STATIC_TRUTH)
     assert initial_std > 0.25
     assert position < 0.08 and heading < math.radians(3.0)
-    assert e.position_std < 0.1 * initial_std
+    assert estimates[-1].position_std < 0.1 * initial_std
+    assert pf.health()["skipped"] == 0 and pf.health()["corrections"] == 30
+
+
+def test_static_robot_behind_the_gate_converges_then_keeps_a_steady_estimate() -> None:
+    # defaults: the odometry never moves, so scans update the filter for settle_updates scans and then
+    # until it claims at most update_max_std; after that the estimate stays as it is, scan after scan
+    pf = make(1, particles=1000)
+    _, estimates = static_robot(pf, scans=40)
+    position, heading = errors(estimates[-1].pose, STATIC_TRUTH)
+    assert position < 0.08 and heading < math.radians(3.0)
+    h = pf.health()
+    assert pf.params.settle_updates <= h["corrections"] < 40 and h["skipped"] == 40 - h["corrections"]
+    last = h["corrections"] - 1  # the index of the last update's estimate
+    assert estimates[last].position_std <= pf.params.update_max_std
+    for e in estimates[last + 1 :]:
+        assert e.pose == estimates[last].pose
+        np.testing.assert_array_equal(e.covariance, estimates[last].covariance)
+
+
+def test_between_updates_the_estimate_follows_the_odometry_and_the_particles_move_without_noise() -> None:
+    grid = room()
+    pf = make(4, particles=500, update_min_d=0.5, update_min_a=0.5, update_max_std=1.0, settle_updates=1)
+    pf.reset(Pose2(2.0, 1.0, 0.3), grid)
+    rng = np.random.default_rng(1)
+    start = Odometry(0.0, Pose2(5.0, -2.0, 1.0), 0.0, 0.0)
+    pf.predict(start)
+    pf.correct(lidar(grid, Pose2(2.0, 1.0, 0.3), 0.0, rng))  # the first scan always updates
+    before, weights = pf.particles()
+    held = pf.estimate()
+    state = pf._rng.bit_generator.state
+    # 0.2 m and 0.2 rad in the odom frame: below both thresholds
+    moved = Pose2(0.15, 0.13, 0.2)
+    pf.predict(Odometry(0.05, start.pose.compose(moved), 0.0, 0.0))
+    pf.correct(lidar(grid, Pose2(2.0, 1.0, 0.3).compose(moved), 0.1, rng))
+    assert pf.health()["skipped"] == 1 and pf.health()["corrections"] == 1
+    e = pf.estimate()
+    expected = held.pose.compose(moved)
+    assert e.pose.distance_to(expected) < 1e-12 and abs(e.pose.theta - expected.theta) < 1e-12
+    np.testing.assert_array_equal(e.covariance, held.covariance)
+    after, w = pf.particles()
+    np.testing.assert_array_equal(w, weights)
+    oracle = np.array([Pose2.from_array(q).compose(moved).as_array() for q in before])
+    np.testing.assert_allclose(after, oracle, atol=1e-12)
+    assert pf._rng.bit_generator.state == state  # nothing drawn while skipping
+
+
+@pytest.mark.parametrize(
+    ("sets", "gated"), [({}, True), ({"update_min_d": 0.0}, False), ({"update_min_a": 0.0}, False)]
+)
+def test_the_update_gate_skips_scans_on_the_route_and_zero_means_every_scan(sets: dict, gated: bool) -> None:
+    pf = make(7, particles=300, **sets)
+    run_route(pf, seed=3, start_error=Pose2(0.0, 0.0, 0.0))
+    h = pf.health()
+    scans = h["corrections"] + h["skipped"]
+    assert scans == len(drive(ROUTE)[::2])
+    if gated:
+        # measured: 175 of 245 scans update (the route turns much and drifts; the gate reopens on
+        # update_max_std); the rest are skipped
+        assert 0.1 * scans < h["skipped"] < 0.9 * scans
+    else:
+        assert h["skipped"] == 0
 
 
 @pytest.mark.parametrize(("model", "scans_to_recover"), [("paper", 50), ("likelihood_field", 30)])
@@ -248,6 +320,10 @@ def test_registry_builds_it_by_name() -> None:
         ({"injection_ratio": 1.5}, "localizer.injection_ratio"),
         ({"mode_cell": 0.0}, "localizer.mode_cell"),
         ({"mode_radius": -1.0}, "localizer.mode_radius"),
+        ({"update_min_d": -0.1}, "localizer.update_min_d"),
+        ({"update_min_a": -0.1}, "localizer.update_min_a"),
+        ({"update_max_std": -0.1}, "localizer.update_max_std"),
+        ({"settle_updates": -1}, "localizer.settle_updates"),
     ],
 )
 def test_bad_parameters_raise_bad_input_naming_the_field(params: dict, field: str) -> None:

@@ -70,13 +70,42 @@ def _rotation_size(rot: float) -> float:
     return min(abs(rot), math.pi - abs(rot))
 
 
+def _wrap_in_place(a: np.ndarray) -> np.ndarray:
+    """Wrap angles (rad) to [-pi, pi] in place: a - 2 pi floor((a + pi) / 2 pi), which equals
+    geometry.wrap_angle up to round-off (exactly pi may come out as pi instead of -pi) and costs a quarter
+    of its float remainder (5 vs 22 us for 1000 angles). Returns ``a``."""
+    turns = np.add(a, math.pi)
+    turns *= 1.0 / (2.0 * math.pi)
+    np.floor(turns, out=turns)
+    turns *= 2.0 * math.pi
+    a -= turns
+    return a
+
+
+def apply_odometry_delta(poses: np.ndarray, delta: OdometryDelta) -> np.ndarray:
+    """The noiseless motion: every pose turns by rot1, drives trans and turns by rot2 in its own frame.
+
+    poses: (N, 3) float64 [x (m), y (m), theta (rad)]. Returns a new (N, 3) array, theta wrapped to
+    [-pi, pi]. Draws nothing.
+    """
+    heading = poses[:, 2] + delta.rot1
+    out = np.empty_like(poses)
+    np.multiply(np.cos(heading), delta.trans, out=out[:, 0])
+    out[:, 0] += poses[:, 0]
+    np.multiply(np.sin(heading), delta.trans, out=out[:, 1])
+    out[:, 1] += poses[:, 1]
+    np.add(heading, delta.rot2, out=out[:, 2])
+    _wrap_in_place(out[:, 2])
+    return out
+
+
 def sample_motion_model_odometry(
     particles: np.ndarray, delta: OdometryDelta, noise: OdometryNoise, rng: np.random.Generator
 ) -> np.ndarray:
     """Move every particle by a noisy copy of ``delta``.
 
     particles: (N, 3) float64 [x (m), y (m), theta (rad)] in the map frame. Returns a new (N, 3) array with
-    theta wrapped to [-pi, pi). Draws exactly 3 * N standard normals from ``rng`` (always, so the stream of
+    theta wrapped to [-pi, pi]. Draws exactly 3 * N standard normals from ``rng`` (always, so the stream of
     random numbers does not depend on the data).
     """
     n = particles.shape[0]
@@ -86,12 +115,17 @@ def sample_motion_model_odometry(
     std_rot1 = math.sqrt(noise.alpha1 * r1 * r1 + noise.alpha2 * t * t)
     std_trans = math.sqrt(noise.alpha3 * t * t + noise.alpha4 * (r1 * r1 + r2 * r2))
     std_rot2 = math.sqrt(noise.alpha1 * r2 * r2 + noise.alpha2 * t * t)
-    rot1 = delta.rot1 - std_rot1 * eps[0]
-    trans = delta.trans - std_trans * eps[1]
-    rot2 = delta.rot2 - std_rot2 * eps[2]
-    heading = particles[:, 2] + rot1
+    # eps becomes the noisy rot1, trans, rot2 in place: rot1 = delta.rot1 - std_rot1 * eps[0], ...
+    for row, std, mean in ((0, std_rot1, delta.rot1), (1, std_trans, delta.trans), (2, std_rot2, delta.rot2)):
+        eps[row] *= -std
+        eps[row] += mean
+    heading, trans, rot2 = eps
+    heading += particles[:, 2]
     out = np.empty_like(particles)
-    out[:, 0] = particles[:, 0] + trans * np.cos(heading)
-    out[:, 1] = particles[:, 1] + trans * np.sin(heading)
-    out[:, 2] = wrap_angle(heading + rot2)
+    np.multiply(np.cos(heading), trans, out=out[:, 0])
+    out[:, 0] += particles[:, 0]
+    np.multiply(np.sin(heading), trans, out=out[:, 1])
+    out[:, 1] += particles[:, 1]
+    np.add(heading, rot2, out=out[:, 2])
+    _wrap_in_place(out[:, 2])
     return out

@@ -2,9 +2,16 @@
 
 One step, all particles at once:
 
-1. predict -- :func:`~gridnav_bullet.localization.motion.sample_motion_model_odometry` between consecutive
-   wheel-odometry poses (alpha1..alpha4).
-2. correct -- the scan's end points are scored against the robot's map by the selected sensor model
+0. gate -- as ROS amcl does, a scan updates the filter only once the odometry has moved update_min_d (m) or
+   turned update_min_a (rad) since the last update (0 = every scan); never while lost, before the first
+   update, within settle_updates updates of reset or of being lost, while the estimate's position std exceeds
+   update_max_std (m: the cloud has not converged), with an injection pending, or when the scan does not fit the current estimate (its median
+   end-point distance at the estimate exceeds lost_distance: a kidnapped robot standing still is noticed).
+   Between updates the estimate is the last update's composed with the odometry since then.
+1. predict -- :func:`~gridnav_bullet.localization.motion.sample_motion_model_odometry` with the odometry
+   accumulated since the last update (alpha1..alpha4), applied when a scan passes the gate (amcl's order:
+   the motion model runs only with the sensor update).
+2. correct -- the scan's end points (at most max_beams, evenly spaced) are scored against the robot's map by the selected sensor model
    (``paper``: eq. 8 as a chamfer score; ``likelihood_field``), in log space; particles whose centre lies in
    an occupied cell or off the map are multiplied by ``occupied_weight``.
 3. monitor -- augmented MCL's short- and long-term averages (w_fast, w_slow) of the per-beam scan
@@ -34,7 +41,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -44,7 +51,13 @@ from ..geometry import Pose2, circular_mean, wrap_angle
 from ..grid import OccupancyGrid
 from ..interfaces import ComponentContext, Estimate, Odometry, RobotGeometry, Scan
 from ..registry import parse_params, require
-from .motion import OdometryNoise, odometry_delta, sample_motion_model_odometry
+from .motion import (
+    OdometryDelta,
+    OdometryNoise,
+    apply_odometry_delta,
+    odometry_delta,
+    sample_motion_model_odometry,
+)
 from .sensor_models import (
     EndPointField,
     EndPoints,
@@ -52,6 +65,7 @@ from .sensor_models import (
     PaperChamferModel,
     SensorModel,
     capped_distance_field,
+    select_beams,
 )
 
 ModelName = Literal["paper", "likelihood_field"]
@@ -64,7 +78,8 @@ class ParticleFilterParams:
 
     particles: N. init_std: std of the initial spread around the start (m, m, rad). motion: alpha1..alpha4
     of the odometry motion model. model: the sensor model. paper_floor: eq. 8's division guard, added to
-    the mean end-point distance (m). z_hit, z_rand, sigma_hit (m), max_beams (0 = all): the likelihood field.
+    the mean end-point distance (m). max_beams: both models use at most this many evenly spaced beams of
+    a scan (0 = all). z_hit, z_rand, sigma_hit (m): the likelihood field.
     max_distance: distances are capped here; also the distance of an end point off the map (m).
     occupied_weight: the factor applied to particles whose centre cell is occupied or off the map.
     resampler, resample_threshold (fraction of N for N_eff). roughening: std of the Gaussian jitter added
@@ -75,7 +90,12 @@ class ParticleFilterParams:
     w_fast < injection_ratio * w_slow (or when lost). lost_injection, max_injection: bounds on the
     fraction of particles injected per correction (the lower one only while lost). mode_cell, mode_radius:
     the main mode of the estimate is found on a weighted histogram of mode_cell cells (m) and holds the
-    particles within mode_radius (m) of the heaviest 3 x 3 cell block's weighted mean.
+    particles within mode_radius (m) of the heaviest 3 x 3 cell block's weighted mean. update_min_d (m),
+    update_min_a (rad): a scan updates the filter only when the odometry moved at least this far or turned
+    at least this much since the last update (either 0 = every scan; see the module docstring for when the
+    gate is open regardless); update_max_std (m): and only while the estimate's claimed position std is at
+    most this (a cloud that has not converged takes every scan); settle_updates: and only after this many
+    updates since reset and since the filter was last lost (eq. 8 narrows a cloud over tens of scans).
     """
 
     particles: int = 1000
@@ -100,6 +120,10 @@ class ParticleFilterParams:
     max_injection: float = 0.5
     mode_cell: float = 0.5
     mode_radius: float = 1.0
+    update_min_d: float = 0.1
+    update_min_a: float = 0.1
+    update_max_std: float = 0.05
+    settle_updates: int = 20
 
     def __post_init__(self) -> None:
         require(self.particles >= 1, "particles", "must be at least 1")
@@ -124,6 +148,10 @@ class ParticleFilterParams:
         require(0 <= self.injection_ratio <= 1, "injection_ratio", "must be within [0, 1]")
         require(self.mode_cell > 0, "mode_cell", "must be > 0")
         require(self.mode_radius > 0, "mode_radius", "must be > 0")
+        require(self.update_min_d >= 0, "update_min_d", "must be >= 0 (0 = every scan)")
+        require(self.update_min_a >= 0, "update_min_a", "must be >= 0 (0 = every scan)")
+        require(self.update_max_std >= 0, "update_max_std", "must be >= 0 (0 = every scan)")
+        require(self.settle_updates >= 0, "settle_updates", "must be >= 0")
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -206,7 +234,8 @@ def main_mode(xy: np.ndarray, weights: np.ndarray, cell: float, radius: float) -
     heaviest block's weighted mean position is the mode's centre; the mode is every particle within
     ``radius`` m of it. A single heavy particle cannot be the mode unless it carries more weight than any
     neighbourhood. A cloud too wide for _MODE_MAX_CELLS cells is binned coarser first and the heaviest
-    block binned again, until the cells are ``cell`` wide.
+    block binned again, until the cells are ``cell`` wide. A cloud narrower than one cell skips the
+    histogram (it would put every particle in cell (0, 0): the centre is their weighted mean either way).
     """
     x, y = np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1])
     members = np.flatnonzero(weights > 0)
@@ -214,6 +243,8 @@ def main_mode(xy: np.ndarray, weights: np.ndarray, cell: float, radius: float) -
     while True:
         x0, y0 = mx.min(), my.min()
         extent = max(mx.max() - x0, my.max() - y0)
+        if extent < cell:  # one cell holds them all (the usual tracked cloud): every block keeps all
+            break
         size = max(cell, float(extent) / (math.sqrt(_MODE_MAX_CELLS) - 1.0))
         col = ((mx - x0) / size).astype(np.intp)  # >= 0: truncation is floor
         row = ((my - y0) / size).astype(np.intp)
@@ -241,7 +272,9 @@ class FilterHealth:
     correction will inject.
     n_eff: effective sample size before resampling. resampled: the last correction resampled.
     w_fast, w_slow: the averages of the per-beam likelihood. best_median_distance: the best particle's
-    median end-point distance to the map (m; nan before any scan). (:meth:`ParticleFilter.health` adds
+    median end-point distance to the map (m; nan before any scan). corrections: scans that updated the
+    filter; skipped: scans the update gate (update_min_d, update_min_a) let pass without an update, both
+    since reset; settled: updates since reset or since the filter was last lost. (:meth:`ParticleFilter.health` adds
     mode_weight: the share of the weight the estimate uses -- 1 = unimodal, low = a competing hypothesis
     elsewhere, 0 = the previous estimate is held.)
     """
@@ -257,6 +290,8 @@ class FilterHealth:
     w_slow: float = math.nan
     best_median_distance: float = math.nan
     corrections: int = 0
+    skipped: int = 0
+    settled: int = 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -295,7 +330,8 @@ class ParticleFilter:
         self._held: tuple[Pose2, np.ndarray] | None = None  # the last estimate (pose, covariance)
         self._current = False  # _held is the estimate of the particles as they are
         self._mode_share = 1.0
-        self._last_odom: Pose2 | None = None
+        self._odom_at_update: Pose2 | None = None  # the odometry the particles were last moved to
+        self._odom: Pose2 | None = None  # the latest odometry
         self._moved = False  # motion was applied since the last resampling
         self._stamp = 0.0
         self._health = FilterHealth()
@@ -315,7 +351,8 @@ class ParticleFilter:
         self._fresh = np.zeros(n, dtype=bool)
         self._held = None
         self._current = False
-        self._last_odom = None
+        self._odom_at_update = None
+        self._odom = None
         self._moved = False
         self._stamp = stamp
         self._health = FilterHealth()
@@ -330,7 +367,7 @@ class ParticleFilter:
         p = self.params
         self._map = MapLookups.build(grid, p.max_distance, self._robot)
         if p.model == "paper":
-            self._model = PaperChamferModel(self._map.distance, p.paper_floor)
+            self._model = PaperChamferModel(self._map.distance, p.paper_floor, p.max_beams)
         else:
             self._model = LikelihoodFieldModel(
                 grid,
@@ -342,22 +379,59 @@ class ParticleFilter:
             )
 
     def predict(self, odom: Odometry) -> None:
-        """Move the particles by the wheel-odometry motion since the previous call."""
+        """Take the wheel odometry (odom frame). The particles are moved by the odometry accumulated since
+        the last update when the next scan passes the update gate (:meth:`correct`); until then
+        :meth:`estimate` composes the last update's estimate with it. O(1)."""
         self._require_reset()
-        if self._last_odom is not None:
-            delta = odometry_delta(self._last_odom, odom.pose)
-            if not delta.is_zero:
-                self._particles = sample_motion_model_odometry(
-                    self._particles, delta, self.params.motion, self._rng
-                )
-                self._moved = True
-                self._current = False
-        self._last_odom = odom.pose
+        if self._odom_at_update is None:
+            self._odom_at_update = odom.pose
+        self._odom = odom.pose
         self._stamp = odom.stamp
 
+    def _pending_motion(self) -> OdometryDelta | None:
+        """The odometry increment since the particles were last moved; None when there is none."""
+        if self._odom is None or self._odom_at_update is None or self._odom is self._odom_at_update:
+            return None
+        delta = odometry_delta(self._odom_at_update, self._odom)
+        return None if delta.is_zero else delta
+
+    def _apply_motion(self) -> None:
+        """Move the particles by the pending odometry increment through the noisy motion model."""
+        delta = self._pending_motion()
+        self._odom_at_update = self._odom
+        if delta is not None:
+            self._particles = sample_motion_model_odometry(
+                self._particles, delta, self.params.motion, self._rng
+            )
+            self._moved = True
+            self._current = False
+
+    def _gate_open(self, end_points: EndPoints) -> bool:
+        """Whether this scan updates the filter: the odometry moved update_min_d or turned update_min_a
+        since the last update (either 0: always), or the filter is lost, has had fewer than
+        settle_updates updates since reset or since it was last lost, has an injection pending, claims a position std above update_max_std, or the scan does not fit the
+        current estimate (median end-point distance of at most max_beams end points at the estimate above
+        lost_distance: one pose, a few % of a correction's cost)."""
+        h, p = self._health, self.params
+        if h.lost or h.pending_injection > 0 or h.settled < p.settle_updates:
+            return True
+        assert self._odom is not None and self._odom_at_update is not None and self._map is not None
+        dx, dy = self._odom.x - self._odom_at_update.x, self._odom.y - self._odom_at_update.y
+        turned = abs(float(wrap_angle(self._odom.theta - self._odom_at_update.theta)))
+        if math.hypot(dx, dy) >= p.update_min_d or turned >= p.update_min_a:
+            return True
+        now = self.estimate()
+        if now.position_std > p.update_max_std:
+            return True
+        points = select_beams(end_points.points, p.max_beams).astype(np.float64)
+        c, s = math.cos(now.pose.theta), math.sin(now.pose.theta)
+        xy = points @ np.array([[c, s], [-s, c]]) + (now.pose.x, now.pose.y)
+        return float(np.median(self._map.distance.at_points(xy))) > p.lost_distance
+
     def correct(self, scan: Scan) -> None:
-        """Inject the particles the last correction asked for, weight by the scan, watch for divergence,
-        resample when N_eff is low."""
+        """Unless the update gate is closed (:meth:`_gate_open`; then only ``skipped`` counts): move the
+        particles by the odometry since the last update, inject the particles the last correction asked
+        for, weight by the scan, watch for divergence, resample when N_eff is low."""
         self._require_reset()
         end_points = EndPoints.from_scan(scan)
         self._stamp = scan.stamp
@@ -365,6 +439,10 @@ class ParticleFilter:
             return  # no return: nothing to compare with the map
         assert self._model is not None and self._map is not None
         h, p = self._health, self.params
+        if self._odom is not None and not self._gate_open(end_points):
+            self._health = replace(h, skipped=h.skipped + 1)
+            return
+        self._apply_motion()
         injected = h.pending_injection
         carried = self._inject(injected)
         score = self._model.score(self._particles, end_points)
@@ -395,18 +473,29 @@ class ParticleFilter:
             w_slow=w_slow,
             best_median_distance=best_distance,
             corrections=h.corrections + 1,
+            skipped=h.skipped,
+            settled=0 if lost else h.settled + 1,
         )
 
     def estimate(self) -> Estimate:
         """The weighted mean pose with its weighted covariance over the main mode of the particles not
-        injected at the last correction (:meth:`estimate_weights`); ``lost`` as in :meth:`health`. When
-        resampling kept only particles injected at the last correction (a scan from an unexpected place
-        made N_eff about 1), the previous estimate is held for that one correction: a single scan of a
-        random particle is not evidence enough to move the estimate."""
+        injected at the last correction (:meth:`estimate_weights`), composed with the odometry since the
+        last update (noiselessly, as amcl's map -> odom transform does; the covariance is the update's);
+        ``lost`` as in :meth:`health`. When resampling kept only particles injected at the last correction
+        (a scan from an unexpected place made N_eff about 1), the previous estimate is held for that one
+        correction: a single scan of a random particle is not evidence enough to move the estimate."""
         self._require_reset()
         self._refresh_estimate()
         assert self._held is not None
         pose, cov = self._held
+        delta = self._pending_motion()
+        if delta is not None:
+            heading = pose.theta + delta.rot1
+            pose = Pose2(
+                pose.x + delta.trans * math.cos(heading),
+                pose.y + delta.trans * math.sin(heading),
+                float(wrap_angle(heading + delta.rot2)),
+            )
         return Estimate(self._stamp, pose, cov, self._health.lost)
 
     def _refresh_estimate(self) -> None:
@@ -434,8 +523,12 @@ class ParticleFilter:
 
     # --- ParticleSource and health ------------------------------------------------------------------
     def particles(self) -> tuple[np.ndarray, np.ndarray]:
-        """Copies of the (N, 3) particle poses [x, y, theta] (map frame) and their (N,) normalized weights."""
-        return self._particles.copy(), self._weights.copy()
+        """Copies of the (N, 3) particle poses [x, y, theta] (map frame) and their (N,) normalized weights.
+        The poses are moved by the odometry since the last update without noise (draws nothing): where the
+        cloud is now, as :meth:`estimate` sees it."""
+        delta = self._pending_motion()
+        poses = self._particles.copy() if delta is None else apply_odometry_delta(self._particles, delta)
+        return poses, self._weights.copy()
 
     def health(self) -> dict[str, Any]:
         """The state of the divergence monitor after the last correction (keys: see :class:`FilterHealth`)."""

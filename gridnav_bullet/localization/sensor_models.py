@@ -21,6 +21,7 @@ from every mapped wall (a new obstacle, a person) then costs a bounded amount.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Protocol
@@ -174,12 +175,15 @@ class SensorModel(Protocol):
 class PaperChamferModel:
     """Eq. 8 as a chamfer score: log W = log |S| - log(sum_S M + |S| floor) = -log(mean M + floor).
 
-    distance: the capped distance field; floor: the guard added to the mean distance (m, > 0).
+    distance: the capped distance field; floor: the guard added to the mean distance (m, > 0); S: at most
+    ``max_beams`` evenly spaced end points of the scan (0 = all). W depends on S only through the MEAN
+    end-point distance, which an evenly spaced subset estimates without bias.
     """
 
-    def __init__(self, distance: EndPointField, floor: float) -> None:
+    def __init__(self, distance: EndPointField, floor: float, max_beams: int = 0) -> None:
         self.distance = distance
         self.floor = floor
+        self.max_beams = max_beams
 
     def mean_distance(self, poses: np.ndarray, points: np.ndarray) -> np.ndarray:
         """(N,) float64 mean end-point distance to the nearest obstacle (m); points (K, 2), K >= 1."""
@@ -187,7 +191,8 @@ class PaperChamferModel:
         return d.sum(axis=1).astype(np.float64) / points.shape[0]
 
     def score(self, poses: np.ndarray, end_points: EndPoints) -> ScanScore:
-        log_w = -np.log(self.mean_distance(poses, end_points.points) + self.floor)
+        points = select_beams(end_points.points, self.max_beams)
+        log_w = -np.log(self.mean_distance(poses, points) + self.floor)
         return ScanScore(log_w, log_w)  # W is already a per-end-point quantity
 
 
@@ -239,4 +244,13 @@ def select_beams(points: np.ndarray, max_beams: int) -> np.ndarray:
     k = points.shape[0]
     if max_beams <= 0 or k <= max_beams:
         return points
-    return points[np.linspace(0, k - 1, max_beams).round().astype(np.intp)]
+    return points[_beam_indices(k, max_beams)]
+
+
+@functools.lru_cache(maxsize=64)
+def _beam_indices(k: int, count: int) -> np.ndarray:
+    """(count,) indices of ``count`` evenly spaced beams out of k, first and last included (cached: the
+    scans of one lidar have a few valid-beam counts, and linspace costs more than the selection)."""
+    indices = np.linspace(0, k - 1, count).round().astype(np.intp)
+    indices.flags.writeable = False
+    return indices
