@@ -3,8 +3,8 @@
 Sections (all by default, or one with --only):
   run       full run of scene1 (paper stack, particle filter 1000) against bare physics stepping of the same
             World and Robot for the same simulated time; stack overhead / physics; recording on and off
-  log       the run log: a simulated second of the run's messages (20 Hz state, 10 Hz scans and 1000
-            particles) against physics, and the hand-built JSON text against json.dumps of the same dicts
+  log       the run log: simulated seconds of the run's messages (20 Hz state, 10 Hz scans, 2 Hz clouds of
+            1000 particles) against physics, and the hand-built JSON text against json.dumps of the same dicts
   lidar     Lidar.scan against a bare rayTestBatch of the same rays (benchmarks/bench_sim.py)
   pf        particle filter step, 1000 and 5000 particles x 140 beams, against a per-particle loop
             (benchmarks/bench_localization.py)
@@ -90,19 +90,43 @@ def timed_run(scene: Scene, record: bool, log_dir: Path) -> tuple[runner.RunResu
     return result, time.process_time() - t0
 
 
-def bare_physics(scene: Scene, sim_time: float) -> float:
-    """CPU seconds of stepSimulation alone in the same World and Robot (built by the runner's own set-up
-    code), for ``sim_time`` simulated seconds with the robot driving a constant arc."""
+def captured_commands(scene: Scene) -> tuple[list[tuple[Command, float]], runner.RunResult]:
+    """Run ``scene`` once (untimed; it also warms the caches) and return every (command, dt) the runner
+    gave Robot.apply, in order, with the result."""
+    from gridnav_bullet.sim.robot import Robot
+
+    commands: list[tuple[Command, float]] = []
+    apply = Robot.apply
+
+    def recording_apply(self: Robot, cmd: Command, dt: float) -> None:
+        commands.append((cmd, dt))
+        apply(self, cmd, dt)
+
+    Robot.apply = recording_apply  # type: ignore[method-assign]
+    try:
+        result = runner.run(scene, record=False)
+    finally:
+        Robot.apply = apply  # type: ignore[method-assign]
+    return commands, result
+
+
+def bare_physics(scene: Scene, commands: list[tuple[Command, float]]) -> tuple[float, float]:
+    """CPU seconds of the run's own physics without the stack: the same World and Robot (built by the
+    runner's own set-up code) given the run's commands open loop, each followed by one control period of
+    stepSimulation calls. Physics is deterministic, so this replays the run's trajectory (a run whose
+    scene spawns obstacles differs after the spawn). Returns (CPU s, final distance to the goal in m)."""
     r = runner._Runner(scene, seed=scene.seed, gui=False, components={})
     r._build_sim()
     try:
-        r.robot.apply(Command(0.3, 0.2), 1.0)
-        step = r.world.client.stepSimulation
-        n = int(round(sim_time * scene.body.rates.physics))
+        step, apply = r.world.client.stepSimulation, r.robot.apply
+        per_control = round(scene.body.rates.physics / scene.body.rates.control)
         t0 = time.process_time()
-        for _ in range(n):
-            step()
-        return time.process_time() - t0
+        for cmd, dt in commands:
+            apply(cmd, dt)
+            for _ in range(per_control):
+                step()
+        cpu = time.process_time() - t0
+        return cpu, r.robot.true_pose().distance_to(scene.goal)
     finally:
         r.world.close()
 
@@ -113,6 +137,7 @@ def section_run(quick: bool) -> None:
     print(f"## Full run: {scene.name}, stack {scene.body.stack}, localizer {loc.get('type')} ", end="")
     print(f"({loc.get('particles', 'default')} particles)\n")
     repeats = 1 if quick else 3
+    commands, _ = captured_commands(scene)
     setups, ons, offs, bares = [], [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(repeats):  # interleaved, the least disturbed (smallest) of each kept
@@ -121,13 +146,17 @@ def section_run(quick: bool) -> None:
             result, cpu = timed_run(scene, True, Path(tmp))
             ons.append(cpu)
             offs.append(timed_run(scene, False, Path(tmp))[1])
-            bares.append(bare_physics(scene, result.metrics.sim_time))
+            physics_cpu, replay_miss = bare_physics(scene, commands)
+            bares.append(physics_cpu)
     setup, cpu, cpu_off, physics = min(setups), min(ons), min(offs), min(bares)
     sim = result.metrics.sim_time
     print(f"smallest CPU time of {repeats} interleaved repetitions of each\n")
     loop, loop_off = cpu - setup, cpu_off - setup
     print(f"outcome {result.outcome}, {sim:.1f} s simulated, wall real-time factor ", end="")
-    print(f"{result.metrics.real_time_factor:.1f}x; set-up (a 1-step run) {setup:.3f} CPU s\n")
+    print(f"{result.metrics.real_time_factor:.1f}x; set-up (a 1-step run) {setup:.3f} CPU s; ", end="")
+    print(
+        f"bare physics replays the run's {len(commands)} commands and ends {replay_miss:.3f} m from the goal\n"
+    )
     print("| what | CPU s | real-time factor (sim / CPU) | / bare physics |")
     print("|---|---|---|---|")
     rows = (
@@ -141,61 +170,95 @@ def section_run(quick: bool) -> None:
         print(f"| {name} | {t:.3f} | {sim / t:.1f}x | {t / physics:.2f} |")
     print()
     print(
-        f"stack overhead / physics (loop, log on): {(loop - physics) / physics:.2f} (target <= 1.00); ",
+        f"stack overhead / physics (whole run, log on): {(cpu - physics) / physics:.2f} (target <= 1.00); ",
         end="",
     )
-    print(f"of which the log: {(cpu - cpu_off) / physics:.2f}")
+    print(f"loop only {(loop - physics) / physics:.2f}; of which the log: {(cpu - cpu_off) / physics:.2f}")
     print(f"real-time factor of the whole run {sim / cpu:.1f}x (target >= {RTF_TARGET:.0f}x)\n")
     if not quick:
         breakdown(scene)
 
 
-#: (label, file suffix, function names) of the pieces a profiled run is broken into
-PIECES = (
-    ("physics (World.step)", "sim/world.py", ("step",)),
-    ("contacts, clearance, true velocity", "sim/robot.py", ("contacts", "min_clearance", "true_velocity")),
-    ("odometry", "sim/robot.py", ("read_odometry",)),
-    ("lidar scan", "sim/lidar.py", ("scan",)),
-    ("localizer predict", "localization/particle_filter.py", ("predict",)),
-    ("localizer correct", "localization/particle_filter.py", ("correct",)),
-    ("localizer estimate", "localization/particle_filter.py", ("estimate",)),
-    ("controller step", "control/tunnel.py", ("step",)),
-    ("log: per-step messages", "recording/writer.py", ("transforms", "pose_true", "pose_estimate", "odom",
-                                                       "localization_error", "cmd_vel", "metrics")),
-    ("log: /scan and /scan/info", "recording/writer.py", ("scan",)),
-    ("log: /particles", "recording/writer.py", ("particles",)),
-)  # fmt: skip
+def _piece_methods() -> tuple[tuple[str, type, tuple[str, ...]], ...]:
+    """(label, class, method names) of the pieces a run is broken into."""
+    from gridnav_bullet.control.tunnel import TunnelController
+    from gridnav_bullet.localization.particle_filter import ParticleFilter
+    from gridnav_bullet.planning.lattice import LatticePlanner
+    from gridnav_bullet.recording.writer import RunRecorder
+    from gridnav_bullet.safety import SafetyMonitor
+    from gridnav_bullet.sim.lidar import Lidar
+    from gridnav_bullet.sim.robot import Robot
+    from gridnav_bullet.sim.world import World
+
+    return (
+        ("physics (World.step)", World, ("step",)),
+        ("contacts, clearance, true pose and velocity", Robot,
+         ("contacts", "min_clearance", "true_velocity", "true_pose")),
+        ("odometry, wheel commands", Robot, ("read_odometry", "apply")),
+        ("lidar scan (rayTestBatch, noise)", Lidar, ("scan",)),
+        ("localizer predict", ParticleFilter, ("predict",)),
+        ("localizer correct", ParticleFilter, ("correct",)),
+        ("localizer estimate", ParticleFilter, ("estimate",)),
+        ("planning", LatticePlanner, ("plan",)),
+        ("controller step", TunnelController, ("step",)),
+        ("safety monitor", SafetyMonitor, ("check",)),
+        ("log: per-step messages", RunRecorder,
+         ("state", "transforms", "pose_true", "pose_estimate", "odom", "localization_error", "cmd_vel",
+          "metrics")),
+        ("log: /scan and /scan/info", RunRecorder, ("scan",)),
+        ("log: /particles", RunRecorder, ("particles",)),
+        ("log: maps, plans, tunnels, events, finish", RunRecorder, ("grid", "plan", "tunnel", "event", "finish")),
+    )  # fmt: skip
 
 
 def breakdown(scene: Scene) -> None:
-    """cProfile one run and print the cumulative time of each piece against the profiled World.step.
-    (The profiler inflates Python-heavy pieces more than C calls: read the shares as indicative.)"""
-    import cProfile
-    import pstats
+    """Time one run with a CPU timer around each piece (the methods of _piece_methods, patched for the run
+    and restored after it; a timer adds about 1 us a call, about 30000 calls) and print each piece against
+    physics. The pieces do not nest, so their sum and the rest add up to the run."""
+    totals: dict[str, float] = {}
+    calls: dict[str, int] = {}
+    originals: list[tuple[type, str, Callable[..., object]]] = []
 
-    with tempfile.TemporaryDirectory() as tmp:
-        prof = cProfile.Profile()
-        prof.enable()
-        runner.run(scene, log_path=Path(tmp) / "profiled.mcap", overwrite=True)
-        prof.disable()
-    stats = pstats.Stats(prof).stats  # type: ignore[attr-defined]
-    cumulative: dict[str, float] = {}
-    total = 0.0
-    for (file, _, func), (_, _, _, cum, _) in stats.items():
-        if file.endswith("gridnav_bullet/runner.py") and func == "run":
-            total = cum
-        for label, suffix, names in PIECES:
-            if file.endswith(suffix) and func in names:
-                cumulative[label] = cumulative.get(label, 0.0) + cum
-    physics = cumulative.get(PIECES[0][0], math.nan)
-    print(f"Profiled breakdown of the same run (cProfile; whole run {total:.2f} s):\n")
-    print("| piece | profiled s | share of the run | / physics |\n|---|---|---|---|")
-    for label, _, _ in PIECES:
-        t = cumulative.get(label, 0.0)
-        print(f"| {label} | {t:.3f} | {t / total:.0%} | {t / physics:.2f} |")
-    rest = total - sum(cumulative.values())
-    print(f"| everything else (planning, refinement, set-up, runner) | {rest:.3f} | {rest / total:.0%} | "
-          f"{rest / physics:.2f} |\n")  # fmt: skip
+    def timed(label: str, fn: Callable[..., object]) -> Callable[..., object]:
+        clock = time.process_time
+
+        def wrapper(*args: object, **kwargs: object) -> object:
+            t0 = clock()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                totals[label] = totals.get(label, 0.0) + clock() - t0
+                calls[label] = calls.get(label, 0) + 1
+
+        return wrapper
+
+    pieces = _piece_methods()
+    for label, cls, names in pieces:
+        for name in names:
+            fn = getattr(cls, name)
+            originals.append((cls, name, fn))
+            setattr(cls, name, timed(label, fn))
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.process_time()
+            runner.run(scene, log_path=Path(tmp) / "timed.mcap", overwrite=True)
+            total = time.process_time() - t0
+    finally:
+        for cls, name, fn in originals:
+            setattr(cls, name, fn)
+    physics = totals.get(pieces[0][0], math.nan)
+    print(
+        f"Where the time goes: the same run (log on) with a CPU timer around each piece (whole run {total:.2f} s):\n"
+    )
+    print("| piece | CPU s | calls | us / call | share of the run | / physics |\n|---|---|---|---|---|---|")
+    for label, _, _ in pieces:
+        t, n = totals.get(label, 0.0), calls.get(label, 0)
+        print(
+            f"| {label} | {t:.3f} | {n} | {1e6 * t / max(n, 1):.0f} | {t / total:.0%} | {t / physics:.2f} |"
+        )
+    rest = total - sum(totals.values())
+    print(f"| everything else (runner loop, refinement, world build, events) | {rest:.3f} | | | "
+          f"{rest / total:.0%} | {rest / physics:.2f} |\n")  # fmt: skip
 
 
 # --- the run log ---------------------------------------------------------------------------------------------
@@ -229,13 +292,10 @@ def record_seconds(path: Path, seconds: float, inputs: tuple) -> float:
     with RunRecorder(path, metadata={}, scene_text="", overwrite=True) as rec:
         for k in range(int(round(seconds * 20))):
             t = 0.05 * k
-            rec.transforms(t, est.pose, pose, laser)
-            rec.pose_true(t, pose)
-            rec.pose_estimate(t, est)
-            rec.odom(t, odom)
-            rec.localization_error(t, 0.01, 0.002)
+            rec.state(t, pose, est, odom, laser, 0.01, 0.002)
             if k % 2 == 0:
                 rec.scan(t, scan)
+            if k % 10 == 0:  # runner.PARTICLE_LOG_PERIOD
                 rec.particles(t, particles, weights)
             rec.cmd_vel(t, cmd, False)
             rec.metrics(t + 0.05, 0.5, 0, 0.3)
@@ -316,17 +376,23 @@ def section_log(quick: bool) -> None:
     print("## Run log\n")
     with tempfile.TemporaryDirectory() as tmp:
         logs = [record_seconds(Path(tmp) / "log.mcap", seconds, inputs) for _ in range(1 if quick else 3)]
-    physics = min(bare_physics(scene, seconds) for _ in range(1 if quick else 3))
+    drive = [(Command(0.3, 0.2), 1.0 / scene.body.rates.control)] * round(seconds * scene.body.rates.control)
+    physics = min(bare_physics(scene, drive)[0] for _ in range(1 if quick else 3))
     t_log = min(logs)
     print(
         f"{seconds:g} simulated s of the run's messages: {t_log:.3f} CPU s, physics of the same time ", end=""
     )
     print(f"{physics:.3f} s: log / physics {t_log / physics:.2f}\n")
     repeats = 30 if quick else 300
-    names = ("/tf", "/pose/*", "covariance", "/odom", "/cmd_vel", "/scan", "/particles (200)")
+    names = ("/tf", "/pose/*", "covariance", "/odom", "/cmd_vel", "/scan", "/particles (200, to 1 mm)")
     dumps = json.JSONEncoder(allow_nan=False, separators=(",", ":")).encode
     plain, hand = dict_builders(10**9, inputs), text_builders(10**9, inputs)
-    assert [dumps(b()) for b in plain] == [b() for b in hand]  # the same bytes
+    # the same bytes, except /particles: written to 1 mm (the same JSON structure, values within 5e-4)
+    assert [dumps(b()) for b in plain[:-1]] == [b() for b in hand[:-1]]
+    exact, rounded = json.loads(dumps(plain[-1]())), json.loads(hand[-1]())
+    flat = [[p["position"]["x"], p["position"]["y"], p["orientation"]["z"]] for p in exact["poses"]]
+    assert np.allclose(flat, [[p["position"]["x"], p["position"]["y"], p["orientation"]["z"]]
+                              for p in rounded["poses"]], rtol=0.0, atol=5e-4)  # fmt: skip
     print("| message | dict + json.dumps us | hand-built text us | speed-up |\n|---|---|---|---|")
     for name, make_dict, make_text in zip(names, plain, hand, strict=True):
         t_dict = cpu_per_call(lambda make_dict=make_dict: dumps(make_dict()), repeats)

@@ -523,12 +523,7 @@ class _Runner:
         rec = self.rec
         if rec is None:
             return
-        rec.transforms(t, est.pose, truth, self.lidar_params_pose())
-        rec.pose_true(t, truth)
-        rec.pose_estimate(t, est)
-        rec.odom(t, odom)
-        if hasattr(rec, "localization_error"):
-            rec.localization_error(t, err, self.heading_errors[-1])
+        rec.state(t, truth, est, odom, self.laser_offset, err, self.heading_errors[-1])
         if scan is not None:
             rec.scan(t, scan)
             if self.particle_source and t >= self._next_particles:
@@ -555,8 +550,10 @@ class _Runner:
             self._emit(Event(t, "localizer_recovered", "the localizer has found the robot again", "info"))
             self._lost_reported = False
 
-    def lidar_params_pose(self) -> Pose2:
-        return Pose2(*self.lidar_params.frame_offset)
+    @property
+    def laser_offset(self) -> Pose2:
+        """The laser frame in base_link (the lidar's frame_offset)."""
+        return self.lidar.sensor_offset
 
     def _plan(
         self,

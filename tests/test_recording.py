@@ -625,3 +625,33 @@ def test_hot_message_texts_refuse_what_json_cannot_carry(bad: float) -> None:
         w.particles_text(0, np.array([[0.0, bad, 0.0]]))
     with pytest.raises(ValueError):
         w.odom_text(0, Odometry(0.0, Pose2(0.0, 0.0, 0.0), bad, 0.0))
+
+
+def test_state_writes_the_same_messages_as_the_single_topic_calls(tmp_path) -> None:
+    laser = Pose2(0.1, 0.0, 0.0)
+
+    def write(path, fused: bool) -> list[tuple[str, int, int, bytes]]:
+        with RunRecorder(path, metadata={}, scene_text="") as rec:
+            for k in range(60):  # 3 s: the per-second flushes happen in both
+                t = 0.05 * k
+                truth, est_pose = Pose2(*rng_values[k, :3]), Pose2(*rng_values[k, 3:6])
+                est = Estimate(t, est_pose, np.diag(rng_values[k, 6:9] ** 2), lost=k == 7)
+                odom = Odometry(t, Pose2(*rng_values[k, 9:12]), 0.3, -0.1)
+                err, err_th = float(rng_values[k, 12]), float(rng_values[k, 13])
+                if fused:
+                    rec.state(t, truth, est, odom, laser, err, err_th)
+                else:
+                    rec.transforms(t, est_pose, truth, laser)
+                    rec.pose_true(t, truth)
+                    rec.pose_estimate(t, est)
+                    rec.odom(t, odom)
+                    rec.localization_error(t, err, err_th)
+            rec.finish({"outcome": "reached"})
+        with open(path, "rb") as f:
+            messages = make_reader(f).iter_messages(log_time_order=False)
+            return [(c.topic, m.log_time, m.sequence, m.data) for _, c, m in messages]
+
+    rng_values = np.random.default_rng(5).normal(0.0, 3.0, (60, 14))
+    separate, fused = write(tmp_path / "a.mcap", False), write(tmp_path / "b.mcap", True)
+    assert len(fused) == 60 * 6
+    assert fused == separate

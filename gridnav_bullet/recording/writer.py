@@ -445,6 +445,16 @@ class RunRecorder:
         self._sequence[topic] = seq + 1
         self._writer.add_message(self._channels[topic], log_time=ns, data=data, publish_time=ns, sequence=seq)
 
+    def _publish_texts(self, ns: int, messages: tuple[tuple[str, str], ...]) -> None:
+        """Several (topic, JSON text) messages of one instant (the per-step state: one call, not six)."""
+        if self._closed:
+            raise RecorderClosed(f"{self.path}: the log is closed; nothing more can be written")
+        add, channels, sequence = self._writer.add_message, self._channels, self._sequence
+        for topic, text in messages:
+            seq = sequence[topic]
+            sequence[topic] = seq + 1
+            add(channels[topic], log_time=ns, data=text.encode("utf-8"), publish_time=ns, sequence=seq)
+
     def _maybe_flush(self, t: float) -> None:
         """Close the chunk and flush the file once per flush_period simulated seconds."""
         if t >= self._next_flush:
@@ -457,6 +467,35 @@ class RunRecorder:
         """/tf: map->base_link (estimate), map->base_link_true (truth), base_link->laser (laser in base_link)."""
         ns = to_nanoseconds(t)
         self._publish_text("/tf", ns, tf_text(ns, estimate, truth, laser))
+        self._maybe_flush(t)
+
+    def state(
+        self,
+        t: float,
+        truth: Pose2,
+        est: Estimate,
+        odom: Odometry,
+        laser: Pose2,
+        err_xy: float,
+        err_theta: float,
+    ) -> None:
+        """One control step's state at once: the messages of :meth:`transforms`, :meth:`pose_true`,
+        :meth:`pose_estimate`, :meth:`odom` and :meth:`localization_error`, byte for byte, in that order."""
+        ns = to_nanoseconds(t)
+        self._publish_texts(
+            ns,
+            (
+                ("/tf", tf_text(ns, est.pose, truth, laser)),
+                ("/pose/true", pose_in_frame_text(ns, truth)),
+                ("/pose/estimate", pose_in_frame_text(ns, est.pose)),
+                (
+                    "/pose/estimate/covariance",
+                    covariance_text(ns, est.covariance, bool(est.lost), est.position_std, est.heading_std),
+                ),
+                ("/odom", odom_text(ns, odom)),
+                ("/localization/error", error_text(ns, err_xy, err_theta)),
+            ),
+        )
         self._maybe_flush(t)
 
     def scan(self, t: float, scan: Scan) -> None:

@@ -107,6 +107,11 @@ class Lidar:
         ranges = self._corrupt(true_ranges)
         return Scan(stamp, angles, ranges, p.range_min, p.range_max, self._offset)
 
+    @property
+    def sensor_offset(self) -> Pose2:
+        """The laser frame in base_link (frame_offset)."""
+        return self._offset
+
     def laser_pose(self) -> Pose2:
         """The laser frame in map, from the robot's true pose."""
         return self.robot.true_pose().compose(self._offset)
