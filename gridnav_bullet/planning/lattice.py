@@ -205,6 +205,9 @@ def paper_step_cost(
     return -p.k_d * dist / r + p.k_r * np.abs(turn) / math.radians(p.theta_m) - p.k_o * clearance / r
 
 
+#: span of the packed closed-set key's y part (cells of closed_xy): |y| / closed_xy must stay below half of it
+KEY_SPAN = 1 << 32
+
 #: directions (rad) sampled around a start to test its connection to the goal
 RING = np.linspace(-math.pi, math.pi, 16, endpoint=False)
 
@@ -266,7 +269,8 @@ class LatticePlanner:
         if not any(np.isfinite(lb(near)).any() for lb in lower_bounds.values()):
             raise NoPathFound("lattice: the goal is not connected to the start at any precision's clearance")
         budget = max(1, int(p.budget_per_m2 * grid.height * grid.width * grid.resolution**2))
-        results = [
+        padded = PaddedField.of(lookup, max(float(s.radius.max()) for s in self.specs))
+        searches = [
             LatticeSearch(
                 p,
                 spec,
@@ -277,9 +281,11 @@ class LatticePlanner:
                 goal,
                 budget,
                 start_need=start_requirement(p, self.robot, spec.node_clearance - p.start_tolerance),
-            ).run()
+                padded=padded,
+            )
             for spec in self.specs
         ]
+        results = [search.run() for search in searches]
         expansions = sum(r.expansions for r in results)
         found = [r for r in results if r.xy is not None]
         if not found:
@@ -433,11 +439,6 @@ class LatticeSearch:
         """Heading (rad) of heading index k."""
         return float(wrap_angle(self.start_heading + k * self.spec.angle_spacing))
 
-    def key(self, x: float, y: float, h: float) -> tuple[int, int, int]:
-        """The closed set's cell of a node: (x, y) in closed_xy squares, heading in closed_heading sectors."""
-        q = self.p.closed_xy
-        return (round(x / q), round(y / q), round(h / self.q_heading) % self.n_sectors)
-
     def fan(self, k: int) -> Fan:
         """The children's offsets at heading index k (memoized: a search visits few headings)."""
         fan = self.fans.get(k)
@@ -538,7 +539,18 @@ class LatticeSearch:
     def failure(self, t0: float, reason: str, expansions: int = 0) -> SearchResult:
         return SearchResult(self.spec.precision, None, expansions, time.process_time() - t0, reason)
 
+    def keys(self, pos: np.ndarray, heading: np.ndarray) -> list[int]:
+        """Closed-set keys of nodes (M, 2) m, (M,) rad: the (x, y) closed_xy square and the closed_heading
+        sector (round half to even, as Python's round), packed into one int each."""
+        q = self.p.closed_xy
+        kx = np.rint(pos[:, 0] / q).astype(np.int64)
+        ky = np.rint(pos[:, 1] / q).astype(np.int64)
+        sector = np.rint(heading / self.q_heading).astype(np.int64) % self.n_sectors
+        return ((kx * KEY_SPAN + ky) * self.n_sectors + sector).tolist()
+
     def run(self) -> SearchResult:
+        """A* from the start until a node within the goal radius is popped (then :meth:`finish`), the
+        budget is spent or the open list is empty."""
         t0 = time.process_time()
         spec = self.spec
         if self.lookup(self.start[None])[0] < self.start_need:
@@ -549,23 +561,24 @@ class LatticeSearch:
         ring = self.start + self.relax_radius * np.stack([np.cos(RING), np.sin(RING)], axis=-1)
         if not np.isfinite(self.lower_bound(np.vstack([self.start[None], ring]))).any():
             return self.failure(t0, "goal not connected")
+        # the nodes, in flat lists: position (m), heading index and heading (rad), g, parent, closed-set key
         xs, ys, gs, parents = [float(self.start[0])], [float(self.start[1])], [0.0], [-1]
         ks, hs = [0], [self.heading(0)]
+        keys = self.keys(self.start[None], np.array(hs))
         heap: list[tuple[float, int]] = [(0.0, 0)]
-        closed: set[tuple[int, int, int]] = set()
+        closed: set[int] = set()
         expansions = 0
         gx, gy = float(self.goal[0]), float(self.goal[1])
         goal_r2 = spec.goal_radius**2
         while heap:
             _, i = heapq.heappop(heap)
-            x, y = xs[i], ys[i]
-            key = self.key(x, y, hs[i])
-            if key in closed:
+            if keys[i] in closed:
                 continue
+            x, y = xs[i], ys[i]
             if (x - gx) ** 2 + (y - gy) ** 2 <= goal_r2:
                 xy = self.finish(i, xs, ys, parents)
                 return SearchResult(spec.precision, xy, expansions, time.process_time() - t0)
-            closed.add(key)
+            closed.add(keys[i])
             expansions += 1
             if expansions > self.budget:
                 return self.failure(t0, f"budget of {self.budget} expansions exhausted", expansions)
@@ -573,23 +586,27 @@ class LatticeSearch:
             if len(pos) == 0:
                 continue
             g, prio = self.priorities(gs[i], (x, y), pos, turn, dist, clr)
-            finite = np.isfinite(prio)
-            child_heading = wrap_angle(hs[i] + turn[finite])
-            for (cx, cy), ck, ch, cg, cp in zip(
-                pos[finite].tolist(),
-                heads[finite].tolist(),
-                child_heading.tolist(),
-                g[finite].tolist(),
-                prio[finite].tolist(),
+            keep = np.isfinite(prio)
+            heading = wrap_angle(hs[i] + turn[keep])
+            for key, (cx, cy), ck, ch, cg, cp in zip(
+                self.keys(pos[keep], heading),
+                pos[keep].tolist(),
+                heads[keep].tolist(),
+                heading.tolist(),
+                g[keep].tolist(),
+                prio[keep].tolist(),
                 strict=True,
             ):
+                if key in closed:
+                    continue
+                heapq.heappush(heap, (cp, len(xs)))
                 xs.append(cx)
                 ys.append(cy)
                 ks.append(ck)
                 hs.append(ch)
                 gs.append(cg)
                 parents.append(i)
-                heapq.heappush(heap, (cp, len(xs) - 1))
+                keys.append(key)
         return self.failure(t0, "search space exhausted", expansions)
 
     def finish(self, i: int, xs: list[float], ys: list[float], parents: list[int]) -> np.ndarray:
