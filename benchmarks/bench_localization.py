@@ -66,8 +66,9 @@ def scene() -> tuple[OccupancyGrid, Pose2, Scan]:
 
 
 def vectorized(n: int, model: str, grid: OccupancyGrid, pose: Pose2) -> ParticleFilter:
-    # resample_threshold 1.0: every step resamples, so resampling is always in the timing
-    params = {"particles": n, "model": model, "resample_threshold": 1.0, "max_beams": 0}
+    # resample_threshold 1.0: every step resamples, so resampling is always in the timing; update_min_d 0:
+    # every scan updates (the update gate would skip these 1 cm steps); max_beams 0: all B beams
+    params = {"particles": n, "model": model, "resample_threshold": 1.0, "max_beams": 0, "update_min_d": 0.0}
     pf = make_particle_filter(params, ComponentContext(rng=np.random.default_rng(0)))
     pf.reset(pose, grid)
     return pf

@@ -218,6 +218,7 @@ class CostRow:
     sim_time: float = 0.0
     cpu: Counter = field(default_factory=Counter)
     calls: Counter = field(default_factory=Counter)
+    updates: int = 0  # corrections that updated the filter (health()["corrections"]; all, for a baseline)
 
     def add(self, result: Any, probe: ErrorProbe) -> None:
         self.outcomes[result.outcome] += 1
@@ -227,6 +228,7 @@ class CostRow:
         self.sim_time += result.metrics.sim_time
         self.cpu.update(probe.cpu)
         self.calls.update(probe.calls)
+        self.updates += int(probe.inner.health()["corrections"])
 
     def per_call_us(self, name: str) -> str:
         n = self.calls[name]
@@ -239,15 +241,15 @@ class CostRow:
         per_sim_s = 1e3 * sum(self.cpu.values()) / self.sim_time
         return (
             f"| {self.scene} | {self.label} | {outcomes} | {pos.mean():.3f} | {np.percentile(pos, 95):.3f} | "
-            f"{pos.max():.3f} | {goal} | {self.per_call_us('correct')} | {self.per_call_us('estimate')} | "
+            f"{pos.max():.3f} | {goal} | {self.updates} / {self.calls['correct']} | {self.per_call_us('correct')} | {self.per_call_us('estimate')} | "
             f"{self.per_call_us('predict')} | {per_sim_s:.2f} |"
         )
 
 
 COST_HEADER = (
     "| scene | filter | outcomes | pos mean (m) | pos p95 (m) | pos max (m) | time to goal (s) | "
-    "correct us (calls) | estimate us (calls) | predict us (calls) | PF CPU ms / sim s |\n"
-    "|---|---|---|---|---|---|---|---|---|---|---|"
+    "updates / scans | correct us (calls) | estimate us (calls) | predict us (calls) | PF CPU ms / sim s |\n"
+    "|---|---|---|---|---|---|---|---|---|---|---|---|"
 )
 
 

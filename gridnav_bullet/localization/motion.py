@@ -99,22 +99,37 @@ def apply_odometry_delta(poses: np.ndarray, delta: OdometryDelta) -> np.ndarray:
     return out
 
 
+def motion_variances(delta: OdometryDelta, noise: OdometryNoise) -> tuple[float, float, float]:
+    """The model's noise variances of (rot1 (rad^2), trans (m^2), rot2 (rad^2)) for one increment."""
+    r1, r2 = _rotation_size(delta.rot1), _rotation_size(delta.rot2)
+    t = delta.trans
+    return (
+        noise.alpha1 * r1 * r1 + noise.alpha2 * t * t,
+        noise.alpha3 * t * t + noise.alpha4 * (r1 * r1 + r2 * r2),
+        noise.alpha1 * r2 * r2 + noise.alpha2 * t * t,
+    )
+
+
 def sample_motion_model_odometry(
-    particles: np.ndarray, delta: OdometryDelta, noise: OdometryNoise, rng: np.random.Generator
+    particles: np.ndarray,
+    delta: OdometryDelta,
+    noise: OdometryNoise,
+    rng: np.random.Generator,
+    variances: tuple[float, float, float] | None = None,
 ) -> np.ndarray:
     """Move every particle by a noisy copy of ``delta``.
 
-    particles: (N, 3) float64 [x (m), y (m), theta (rad)] in the map frame. Returns a new (N, 3) array with
-    theta wrapped to [-pi, pi]. Draws exactly 3 * N standard normals from ``rng`` (always, so the stream of
-    random numbers does not depend on the data).
+    particles: (N, 3) float64 [x (m), y (m), theta (rad)] in the map frame. variances: the noise variances
+    of (rot1, trans, rot2) (rad^2, m^2, rad^2); default :func:`motion_variances` of ``delta``. (The
+    particle filter passes the sum over the increments it accumulated between updates, so its noise per
+    metre does not depend on how often it updates.) Returns a new (N, 3) array with theta wrapped to
+    [-pi, pi]. Draws exactly 3 * N standard normals from ``rng`` (always, so the stream of random numbers
+    does not depend on the data).
     """
     n = particles.shape[0]
     eps = rng.standard_normal((3, n))
-    r1, r2 = _rotation_size(delta.rot1), _rotation_size(delta.rot2)
-    t = delta.trans
-    std_rot1 = math.sqrt(noise.alpha1 * r1 * r1 + noise.alpha2 * t * t)
-    std_trans = math.sqrt(noise.alpha3 * t * t + noise.alpha4 * (r1 * r1 + r2 * r2))
-    std_rot2 = math.sqrt(noise.alpha1 * r2 * r2 + noise.alpha2 * t * t)
+    var = motion_variances(delta, noise) if variances is None else variances
+    std_rot1, std_trans, std_rot2 = (math.sqrt(v) for v in var)
     # eps becomes the noisy rot1, trans, rot2 in place: rot1 = delta.rot1 - std_rot1 * eps[0], ...
     for row, std, mean in ((0, std_rot1, delta.rot1), (1, std_trans, delta.trans), (2, std_rot2, delta.rot2)):
         eps[row] *= -std

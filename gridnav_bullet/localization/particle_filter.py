@@ -10,7 +10,8 @@ One step, all particles at once:
    Between updates the estimate is the last update's composed with the odometry since then.
 1. predict -- :func:`~gridnav_bullet.localization.motion.sample_motion_model_odometry` with the odometry
    accumulated since the last update (alpha1..alpha4), applied when a scan passes the gate (amcl's order:
-   the motion model runs only with the sensor update).
+   the motion model runs only with the sensor update), with the noise variances of every predict step
+   summed (unlike amcl's: the noise per metre does not depend on how often the filter updates).
 2. correct -- the scan's end points (at most max_beams, evenly spaced) are scored against the robot's map by the selected sensor model
    (``paper``: eq. 8 as a chamfer score; ``likelihood_field``), in log space; particles whose centre lies in
    an occupied cell or off the map are multiplied by ``occupied_weight``.
@@ -55,6 +56,7 @@ from .motion import (
     OdometryDelta,
     OdometryNoise,
     apply_odometry_delta,
+    motion_variances,
     odometry_delta,
     sample_motion_model_odometry,
 )
@@ -332,6 +334,7 @@ class ParticleFilter:
         self._mode_share = 1.0
         self._odom_at_update: Pose2 | None = None  # the odometry the particles were last moved to
         self._odom: Pose2 | None = None  # the latest odometry
+        self._variances = (0.0, 0.0, 0.0)  # motion noise of the increments since the last update, summed
         self._moved = False  # motion was applied since the last resampling
         self._stamp = 0.0
         self._health = FilterHealth()
@@ -353,6 +356,7 @@ class ParticleFilter:
         self._current = False
         self._odom_at_update = None
         self._odom = None
+        self._variances = (0.0, 0.0, 0.0)
         self._moved = False
         self._stamp = stamp
         self._health = FilterHealth()
@@ -385,6 +389,10 @@ class ParticleFilter:
         self._require_reset()
         if self._odom_at_update is None:
             self._odom_at_update = odom.pose
+        elif self._odom is not None and odom.pose != self._odom:
+            r1, t, r2 = motion_variances(odometry_delta(self._odom, odom.pose), self.params.motion)
+            v1, vt, v2 = self._variances
+            self._variances = (v1 + r1, vt + t, v2 + r2)
         self._odom = odom.pose
         self._stamp = odom.stamp
 
@@ -396,15 +404,18 @@ class ParticleFilter:
         return None if delta.is_zero else delta
 
     def _apply_motion(self) -> None:
-        """Move the particles by the pending odometry increment through the noisy motion model."""
+        """Move the particles by the pending odometry increment through the noisy motion model, with the
+        noise variances summed over the increments of every predict since the last update (the model's
+        noise per step, as if each had been applied: updating less often does not add noise)."""
         delta = self._pending_motion()
         self._odom_at_update = self._odom
         if delta is not None:
             self._particles = sample_motion_model_odometry(
-                self._particles, delta, self.params.motion, self._rng
+                self._particles, delta, self.params.motion, self._rng, self._variances
             )
             self._moved = True
             self._current = False
+        self._variances = (0.0, 0.0, 0.0)
 
     def _gate_open(self, end_points: EndPoints) -> bool:
         """Whether this scan updates the filter: the odometry moved update_min_d or turned update_min_a
@@ -423,10 +434,15 @@ class ParticleFilter:
         now = self.estimate()
         if now.position_std > p.update_max_std:
             return True
-        points = select_beams(end_points.points, p.max_beams).astype(np.float64)
-        c, s = math.cos(now.pose.theta), math.sin(now.pose.theta)
-        xy = points @ np.array([[c, s], [-s, c]]) + (now.pose.x, now.pose.y)
-        return float(np.median(self._map.distance.at_points(xy))) > p.lost_distance
+        return self._median_distance(now.pose, select_beams(end_points.points, p.max_beams)) > p.lost_distance
+
+    def _median_distance(self, pose: Pose2, points: np.ndarray) -> float:
+        """The median distance (m, capped) from the end points (K, 2) in base_link, seen from ``pose``
+        (map frame), to the map: one pose, in float64 through the point lookup."""
+        assert self._map is not None
+        c, s = math.cos(pose.theta), math.sin(pose.theta)
+        xy = points.astype(np.float64) @ np.array([[c, s], [-s, c]]) + (pose.x, pose.y)
+        return float(np.median(self._map.distance.at_points(xy)))
 
     def correct(self, scan: Scan) -> None:
         """Unless the update gate is closed (:meth:`_gate_open`; then only ``skipped`` counts): move the
@@ -450,8 +466,8 @@ class ParticleFilter:
         quality = self._scan_quality(prior[:carried], score.log_per_beam[:carried])
         w_slow, w_fast = self._update_averages(quality)
         self._weights = self._posterior(prior, score.log_likelihood + self._blocked_log_factor())
-        best = self._particles[int(np.argmax(self._weights))][None, :]
-        best_distance = float(np.median(self._map.distance.at_end_points(best, end_points.points)))
+        best = Pose2.from_array(self._particles[int(np.argmax(self._weights))])
+        best_distance = self._median_distance(best, end_points.points)
         lost = best_distance > p.lost_distance
         n_eff = effective_sample_size(self._weights)
         resample = n_eff < p.resample_threshold * p.particles
