@@ -241,7 +241,8 @@ class CostRow:
         per_sim_s = 1e3 * sum(self.cpu.values()) / self.sim_time
         return (
             f"| {self.scene} | {self.label} | {outcomes} | {pos.mean():.3f} | {np.percentile(pos, 95):.3f} | "
-            f"{pos.max():.3f} | {goal} | {self.updates} / {self.calls['correct']} | {self.per_call_us('correct')} | {self.per_call_us('estimate')} | "
+            f"{pos.max():.3f} | {goal} | {self.updates} / {self.calls['correct']} | "
+            f"{self.per_call_us('correct')} | {self.per_call_us('estimate')} | "
             f"{self.per_call_us('predict')} | {per_sim_s:.2f} |"
         )
 

@@ -2,18 +2,19 @@
 
 One step, all particles at once:
 
-0. gate -- as ROS amcl does, a scan updates the filter only once the odometry has moved update_min_d (m) or
-   turned update_min_a (rad) since the last update (0 = every scan); never while lost, before the first
-   update, within settle_updates updates of reset or of being lost, while the estimate's position std exceeds
-   update_max_std (m: the cloud has not converged), with an injection pending, or when the scan does not fit the current estimate (its median
-   end-point distance at the estimate exceeds lost_distance: a kidnapped robot standing still is noticed).
-   Between updates the estimate is the last update's composed with the odometry since then.
+0. gate -- as ROS amcl does, a scan updates the filter only once the odometry has moved update_min_d (m)
+   or turned update_min_a (rad) since the last update (0 = every scan); always while lost, within
+   settle_updates updates of reset or of being lost, while the estimate's position std exceeds
+   update_max_std (m: the cloud has not converged), with an injection pending, or when the scan does not
+   fit the current estimate (its median end-point distance at the estimate exceeds lost_distance: a
+   kidnapped robot standing still is noticed). Between updates the estimate is the last update's
+   composed with the odometry since then.
 1. predict -- :func:`~gridnav_bullet.localization.motion.sample_motion_model_odometry` with the odometry
    accumulated since the last update (alpha1..alpha4), applied when a scan passes the gate (amcl's order:
    the motion model runs only with the sensor update), with the noise variances of every predict step
    summed (unlike amcl's: the noise per metre does not depend on how often the filter updates).
-2. correct -- the scan's end points (at most max_beams, evenly spaced) are scored against the robot's map by the selected sensor model
-   (``paper``: eq. 8 as a chamfer score; ``likelihood_field``), in log space; particles whose centre lies in
+2. correct -- the scan's end points (at most max_beams, evenly spaced) are scored against the robot's map
+   by the selected sensor model (``paper``: eq. 8 as a chamfer score; ``likelihood_field``), in log space; particles whose centre lies in
    an occupied cell or off the map are multiplied by ``occupied_weight``.
 3. monitor -- augmented MCL's short- and long-term averages (w_fast, w_slow) of the per-beam scan
    likelihood, and the best particle's MEDIAN end-point distance to the map (m): above ``lost_distance``
@@ -276,7 +277,8 @@ class FilterHealth:
     w_fast, w_slow: the averages of the per-beam likelihood. best_median_distance: the best particle's
     median end-point distance to the map (m; nan before any scan). corrections: scans that updated the
     filter; skipped: scans the update gate (update_min_d, update_min_a) let pass without an update, both
-    since reset; settled: updates since reset or since the filter was last lost. (:meth:`ParticleFilter.health` adds
+    since reset; settled: updates since reset or since the filter was last lost.
+    (:meth:`ParticleFilter.health` adds
     mode_weight: the share of the weight the estimate uses -- 1 = unimodal, low = a competing hypothesis
     elsewhere, 0 = the previous estimate is held.)
     """
@@ -420,9 +422,10 @@ class ParticleFilter:
     def _gate_open(self, end_points: EndPoints) -> bool:
         """Whether this scan updates the filter: the odometry moved update_min_d or turned update_min_a
         since the last update (either 0: always), or the filter is lost, has had fewer than
-        settle_updates updates since reset or since it was last lost, has an injection pending, claims a position std above update_max_std, or the scan does not fit the
-        current estimate (median end-point distance of at most max_beams end points at the estimate above
-        lost_distance: one pose, a few % of a correction's cost)."""
+        settle_updates updates since reset or since it was last lost, has an injection pending, claims a
+        position std above update_max_std, or the scan does not fit the current estimate (median
+        end-point distance of at most max_beams end points at the estimate above lost_distance: one
+        pose, a few % of a correction's cost)."""
         h, p = self._health, self.params
         if h.lost or h.pending_injection > 0 or h.settled < p.settle_updates:
             return True
