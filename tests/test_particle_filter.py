@@ -151,6 +151,8 @@ def test_between_updates_the_estimate_follows_the_odometry_and_the_particles_mov
     pf.predict(Odometry(0.05, start.pose.compose(moved), 0.0, 0.0))
     pf.correct(lidar(grid, Pose2(2.0, 1.0, 0.3).compose(moved), 0.1, rng))
     assert pf.health()["skipped"] == 1 and pf.health()["corrections"] == 1
+    # the per-scan flags describe the skipped scan
+    assert pf.health()["injected"] == 0 and not pf.health()["resampled"] and not pf.health()["diverged"]
     e = pf.estimate()
     expected = held.pose.compose(moved)
     assert e.pose.distance_to(expected) < 1e-12 and abs(e.pose.theta - expected.theta) < 1e-12

@@ -277,7 +277,8 @@ class FilterHealth:
     w_fast, w_slow: the averages of the per-beam likelihood. best_median_distance: the best particle's
     median end-point distance to the map (m; nan before any scan). corrections: scans that updated the
     filter; skipped: scans the update gate (update_min_d, update_min_a) let pass without an update, both
-    since reset; settled: updates since reset or since the filter was last lost.
+    since reset; settled: updates since reset or since the filter was last lost. A skipped scan keeps
+    the rest but sets diverged, injected and resampled to False / 0 (they describe the last scan).
     (:meth:`ParticleFilter.health` adds
     mode_weight: the share of the weight the estimate uses -- 1 = unimodal, low = a competing hypothesis
     elsewhere, 0 = the previous estimate is held.)
@@ -459,7 +460,8 @@ class ParticleFilter:
         assert self._model is not None and self._map is not None
         h, p = self._health, self.params
         if self._odom is not None and not self._gate_open(end_points):
-            self._health = replace(h, skipped=h.skipped + 1)
+            # per-scan flags describe this scan (the runner emits an event per scan that injected)
+            self._health = replace(h, skipped=h.skipped + 1, injected=0, diverged=False, resampled=False)
             return
         self._apply_motion()
         injected = h.pending_injection
