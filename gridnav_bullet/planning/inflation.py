@@ -87,8 +87,20 @@ def segment_obstacle_distance(grid: OccupancyGrid, xy: np.ndarray, spacing: floa
     lower, upper = f - res * np.sqrt(2.0), f + res / np.sqrt(2.0)
     group = np.repeat(np.arange(len(first)), np.diff(np.append(first, len(pts))))
     best_upper = np.minimum(np.minimum.reduceat(upper, first), cap)
-    cand = lower <= best_upper[group]
+    cand = np.flatnonzero(lower <= best_upper[group])
     exact = np.full(len(pts), np.inf)
-    if cand.any():
-        exact[cand] = obstacle_distance(grid, pts[cand], cap)
+    # the nearest square lies within a candidate's upper bound: a smaller window of cells suffices (off the
+    # map, where obstacle_distance clips its window into the border, the full one)
+    on_map = grid.in_bounds(grid.world_to_cell(pts[cand]))
+    reach = np.where(on_map, np.minimum(upper[cand], cap), cap)
+    lo = 0.0
+    for radius in cap * WINDOW_FRACTIONS:
+        sel = cand[(reach > lo) & (reach <= radius)] if lo > 0.0 else cand[reach <= radius]
+        if len(sel):
+            exact[sel] = obstacle_distance(grid, pts[sel], radius)
+        lo = radius
     return np.minimum(np.minimum.reduceat(exact, first), cap)
+
+
+#: Window radii (fractions of the cap) into which segment_obstacle_distance bins its exact distances.
+WINDOW_FRACTIONS = np.array([0.25, 0.5, 0.75, 1.0])
