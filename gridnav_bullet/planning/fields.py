@@ -221,20 +221,22 @@ _OVERESTIMATE16 = 1.0 / math.cos(0.5 * math.atan(0.5))
 
 
 def grid_graph(free: np.ndarray, moves: np.ndarray, cell: float) -> csr_matrix:
-    """Sparse (H*W, H*W) graph of moves between free cells; edge weight = move length (m)."""
+    """Sparse (H*W, H*W) graph of moves (M, 2) (drow, dcol) between free cells (H, W) bool; edge weight =
+    move length (m, ``cell`` m per cell). Built in CSR order directly: the edges of each free cell in turn."""
     h, w = free.shape
-    idx = np.arange(h * w).reshape(h, w)
-    rows, cols, weights = [], [], []
-    for dr, dc in moves:
-        a = (slice(max(0, -dr), h - max(0, dr)), slice(max(0, -dc), w - max(0, dc)))
-        b = (slice(max(0, dr), h - max(0, -dr)), slice(max(0, dc), w - max(0, -dc)))
-        ok = free[a] & free[b]
-        rows.append(idx[a][ok])
-        cols.append(idx[b][ok])
-        weights.append(np.full(int(ok.sum()), cell * math.hypot(dr, dc)))
-    return csr_matrix(
-        (np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w)
-    )
+    cells = np.flatnonzero(free)  # (F,) sources, increasing: CSR row order
+    r, c = np.divmod(cells, w)
+    rr = r[:, None] + moves[None, :, 0]  # (F, M)
+    cc = c[:, None] + moves[None, :, 1]
+    ok = (rr >= 0) & (rr < h) & (cc >= 0) & (cc < w)
+    target = np.where(ok, rr * w + cc, 0)
+    ok &= free.ravel()[target]
+    counts = np.zeros(h * w, dtype=np.int64)
+    counts[cells] = ok.sum(axis=1)
+    indptr = np.concatenate([[0], np.cumsum(counts)])
+    lengths = cell * np.hypot(moves[:, 0], moves[:, 1])
+    data = np.broadcast_to(lengths, ok.shape)[ok]
+    return csr_matrix((data, target[ok], indptr), shape=(h * w, h * w))
 
 
 def coarse_cell_of(
@@ -253,6 +255,15 @@ def coarse_cell(
     return coarse_cell_of(xy, grid.origin, coarse, shape)
 
 
+def block_max(field: np.ndarray, factor: int) -> np.ndarray:
+    """(ceil(H / factor), ceil(W / factor)) largest value of the (H, W) field in each factor x factor block."""
+    h, w = field.shape
+    hc, wc = -(-h // factor), -(-w // factor)
+    padded = np.full((hc * factor, wc * factor), -np.inf)
+    padded[:h, :w] = field
+    return padded.reshape(hc, factor, wc, factor).max(axis=(1, 3))
+
+
 def coarse_free(
     grid: OccupancyGrid,
     goal_xy: tuple[float, float],
@@ -262,29 +273,28 @@ def coarse_free(
     relaxed: float | None = None,
     anchors: np.ndarray | None = None,
     relax_radius: float = 0.0,
+    block: np.ndarray | None = None,
 ) -> tuple[np.ndarray, float]:
     """The coarse free cells of :class:`GoalDistance`: (h, w) bool, a coarse cell (``cell`` m, rounded to
     whole fine cells) is free when one of its fine cells has a lookup >= clearance - resolution (relaxed -
-    resolution within relax_radius m of the (A, 2) anchors); the goal's cell is always free. Returns the mask
-    and the coarse cell edge (m)."""
+    resolution within relax_radius m of the (A, 2) anchors); the goal's cell is always free. block: the
+    field's :func:`block_max` at this cell size, when the caller has it. Returns the mask and the coarse cell
+    edge (m)."""
     factor = max(1, int(round(cell / grid.resolution)))
     field = grid.distance_field()
-    h, w = field.shape
-    hc, wc = -(-h // factor), -(-w // factor)
-    fine = np.zeros((hc * factor, wc * factor), bool)
     res = grid.resolution
-    if relaxed is None or anchors is None:
-        fine[:h, :w] = field >= clearance - res
-    else:
-        fine[:h, :w] = passable_mask(
-            field,
-            clearance - res,
-            relaxed=relaxed - res,
-            anchors_rc=grid.world_to_cell(anchors),
-            radius_cells=relax_radius / res + 1.0,
+    free = (block_max(field, factor) if block is None else block) >= clearance - res
+    if relaxed is not None and anchors is not None:
+        # the fine cells near an anchor that pass the relaxed requirement (as passable_mask)
+        h, w = field.shape
+        offs = disk_offsets(relax_radius / res + 1.0)
+        near = (np.asarray(grid.world_to_cell(anchors), dtype=np.int64)[:, None, :] + offs[None]).reshape(
+            -1, 2
         )
-    free = fine.reshape(hc, factor, wc, factor).any(axis=(1, 3))
-    coarse = factor * grid.resolution
+        near = near[(near[:, 0] >= 0) & (near[:, 0] < h) & (near[:, 1] >= 0) & (near[:, 1] < w)]
+        near = near[field[near[:, 0], near[:, 1]] >= relaxed - res]
+        free[near[:, 0] // factor, near[:, 1] // factor] = True
+    coarse = factor * res
     free[coarse_cell(grid, goal_xy, coarse, free.shape)] = True
     return free, coarse
 
@@ -316,11 +326,20 @@ class GoalDistance:
         relaxed: float | None = None,
         anchors: np.ndarray | None = None,
         relax_radius: float = 0.0,
+        block: np.ndarray | None = None,
     ) -> GoalDistance:
         """clearance: the segment requirement (m); within relax_radius (m) of the anchors ((A, 2) world
-        points: start and goal) the requirement is ``relaxed`` instead. cell: coarse cell edge (m)."""
+        points: start and goal) the requirement is ``relaxed`` instead. cell: coarse cell edge (m). block:
+        see :func:`coarse_free`."""
         free, coarse = coarse_free(
-            grid, goal_xy, clearance, cell, relaxed=relaxed, anchors=anchors, relax_radius=relax_radius
+            grid,
+            goal_xy,
+            clearance,
+            cell,
+            relaxed=relaxed,
+            anchors=anchors,
+            relax_radius=relax_radius,
+            block=block,
         )
         hc, wc = free.shape
         gr, gc = coarse_cell(grid, goal_xy, coarse, free.shape)

@@ -37,6 +37,7 @@ from .children import ChildTable, Fan, PaddedField
 from .fields import (
     ClearanceLookup,
     GoalDistance,
+    block_max,
     coarse_free,
     headings_of,
     polyline_length,
@@ -301,7 +302,12 @@ class LatticePlanner:
         free set connects to the goal (a lower bound for them too, and +inf where they cannot pass)."""
         p = self.params
         anchors = np.array([[start.x, start.y], [goal.x, goal.y]])
-        relax = {"anchors": anchors, "relax_radius": relax_radius(p, grid)}
+        factor = max(1, int(round(p.heuristic_cell / grid.resolution)))
+        relax = {
+            "anchors": anchors,
+            "relax_radius": relax_radius(p, grid),
+            "block": block_max(grid.distance_field(), factor),
+        }
         clearances = sorted({s.segment_clearance for s in self.specs})
         loosest = GoalDistance.build(
             grid,
