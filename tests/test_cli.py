@@ -74,3 +74,11 @@ def test_malformed_scene_files(tmp_path, text):
     p = tmp_path / "bad.yaml"
     p.write_bytes(text.encode("latin-1"))
     _assert_one_line_error(gridnav("run", str(p), "--no-log"), str(p))
+
+
+def test_run_takes_a_generated_office(tmp_path):
+    r = gridnav("run", "office:3", "--set", "time_limit=2", "--out", str(tmp_path))
+    assert r.returncode in (0, 1), r.stderr
+    assert "scene office3" in r.stdout and "seed" in r.stdout
+    assert len(list(tmp_path.rglob("*.mcap"))) == 1
+    _assert_one_line_error(gridnav("run", "office:x", "--no-log"), "office:x", "integer seed")

@@ -20,7 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:
             "line with the outcome and the key metrics. Exit 0 when the goal was reached, 1 when not, 2 on "
             "bad input."
         ),
-        epilog="examples:\n  gridnav run\n  gridnav run scene2 --set stack=paper --seed 3\n"
+        epilog="examples:\n  gridnav run\n  gridnav run scene2 --set stack=paper --seed 3\n  gridnav run office:7\n"
         "  gridnav run scenes/scene1.yaml --set planner.type=grid_astar --set localizer.type=noisy "
         "--set localizer.level=0.1",
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -29,7 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "scene",
         nargs="?",
         default=str(paths.DEFAULT_SCENE),
-        help="scene YAML, or a name from scenes/ (default: scene1)",
+        help="scene YAML, a name from scenes/, or office:<seed> for a generated office (default: scene1)",
     )
     p.add_argument(
         "--seed",
@@ -58,8 +58,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..errors import BadInput
+    from ..generate import load_scene_ref
     from ..runner import run as run_scene
-    from ..scene import load_scene
 
     if args.seed is not None and args.seed < 0:
         raise BadInput("--seed", None, "must be >= 0")
@@ -67,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
         raise BadInput(
             "--gui", None, "no display found (DISPLAY is unset); run without --gui, or under xvfb-run"
         )
-    scene = load_scene(args.scene, args.overrides)
+    scene = load_scene_ref(args.scene, args.overrides)
     log_path = out_dir = None
     if args.out is not None:
         if args.out.suffix == ".mcap":
