@@ -50,19 +50,28 @@ class PaddedField:
         pad = int(math.ceil(reach / lookup.resolution)) + 2
         return PaddedField(np.pad(lookup.field, pad), lookup.resolution, lookup.origin, pad)
 
-    def cell_of(self, x: float, y: float) -> np.ndarray | None:
-        """(2,) continuous (col, row) of a map point in the padded array; None when the point is off the map."""
+    def cell_of(self, x: float, y: float) -> tuple[float, float] | None:
+        """Continuous (col, row) of a map point in the padded array; None when the point is off the map."""
         h, w = self.field.shape
         c = (x - self.origin[0]) / self.resolution + self.pad
         r = (y - self.origin[1]) / self.resolution + self.pad
         if not (self.pad <= c < w - self.pad and self.pad <= r < h - self.pad):
             return None
-        return np.array([c, r])
+        return c, r
 
-    def at(self, cells: np.ndarray) -> np.ndarray:
-        """cells: (..., 2) continuous (col, row) within the padding's reach -> (...,) clearance (m)."""
-        ij = cells.astype(np.intp)
-        return self.field[ij[..., 1], ij[..., 0]]
+    def at(self, cell: tuple[float, float], offsets: np.ndarray) -> np.ndarray:
+        """Clearance (m) at ``cell`` (continuous col, row) plus offsets (2, ...) (cells: cols, then rows)
+        within the padding's reach -> (...,). Cells by truncation (the coordinates are non-negative)."""
+        col = (offsets[0] + cell[0]).astype(np.intp)
+        row = (offsets[1] + cell[1]).astype(np.intp)
+        row *= self.field.shape[1]
+        row += col
+        return self.flat.take(row)
+
+    @property
+    def flat(self) -> np.ndarray:
+        """The padded field, flattened (a view)."""
+        return self.field.reshape(-1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,7 +79,7 @@ class Fan:
     """A parent's children at one heading index: D directions sampled along their outer segment."""
 
     sample_xy: np.ndarray  # (D, S, 2) sample offsets (m) from the parent
-    sample_cells: np.ndarray  # (D, S, 2) the same in cells (col, row)
+    sample_cells: np.ndarray  # (2, D, S) the same in cells: cols, then rows
     child_xy: np.ndarray  # (K,) x 2 child offsets (m) from the parent, in ChildTable order
 
 
@@ -112,7 +121,8 @@ class ChildTable:
         ang = heading + self.delta
         unit = np.stack([np.cos(ang), np.sin(ang)], axis=-1)  # (D, 2)
         xy = self.sample_dist[None, :, None] * unit[:, None, :]  # (D, S, 2)
-        return Fan(xy, xy / resolution, xy[self.child_dir, self.child_sample])
+        cells = np.ascontiguousarray(np.moveaxis(xy / resolution, -1, 0))
+        return Fan(xy, cells, xy[self.child_dir, self.child_sample])
 
     def valid(self, vals: np.ndarray, segment_need: float, node_need: float) -> np.ndarray:
         """(K,) bool from the (D, S) sample clearances (m): every sample up to the child keeps segment_need

@@ -363,11 +363,11 @@ class GoalDistance:
     def __call__(self, xy: np.ndarray) -> np.ndarray:
         """xy: (..., 2) world points -> (...,) lower bound (m) of the path length to the goal."""
         h, w = self.dist.shape
-        col = np.minimum(np.maximum(((xy[..., 0] - self.origin[0]) // self.cell).astype(np.int64), 0), w - 1)
-        row = np.minimum(np.maximum(((xy[..., 1] - self.origin[1]) // self.cell).astype(np.int64), 0), h - 1)
-        coarse = self.dist.ravel()[row * w + col] / _OVERESTIMATE16 - self.cell * math.sqrt(2.0)
-        straight = np.hypot(xy[..., 0] - self.goal[0], xy[..., 1] - self.goal[1])
-        return np.maximum(coarse, straight)
+        # (..., 2) col, row clipped into the grid (np.minimum/np.maximum: np.clip costs 10 us more per call)
+        cr = np.minimum(np.maximum(((xy - self.origin) // self.cell).astype(np.intp), 0), (w - 1, h - 1))
+        coarse = self.dist[cr[..., 1], cr[..., 0]] / _OVERESTIMATE16 - self.cell * math.sqrt(2.0)
+        d = xy - self.goal
+        return np.maximum(coarse, np.hypot(d[..., 0], d[..., 1]))
 
 
 # ----------------------------------------------------------------------------------------------------------

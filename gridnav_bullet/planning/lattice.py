@@ -188,13 +188,17 @@ def default_step_cost(
     Long steps win through the fixed step cost, little rotation through the second term, clearance through
     the last (a step ending close to an obstacle costs up to (1 + k_o) times its length). Every step costs at
     least k_d D, so k_d times a lower bound of the remaining path length is an admissible heuristic."""
-    r = p.robot_size
-    return (
-        p.k_d * dist
-        + p.k_r * r * np.abs(turn) / math.radians(p.theta_m)
-        + p.step_cost
-        + p.k_o * dist * np.maximum(0.0, 1.0 - clearance / r)
-    )
+    return default_motion_cost(p, dist, turn) + default_clearance_cost(p, dist, clearance)
+
+
+def default_motion_cost(p: LatticeParams, dist: np.ndarray, turn: np.ndarray) -> np.ndarray:
+    """The part of :func:`default_step_cost` fixed by the step's geometry (D m, dtheta rad)."""
+    return p.k_d * dist + p.k_r * p.robot_size * np.abs(turn) / math.radians(p.theta_m) + p.step_cost
+
+
+def default_clearance_cost(p: LatticeParams, dist: np.ndarray, clearance: np.ndarray) -> np.ndarray:
+    """The clearance part of :func:`default_step_cost`: k_o D max(0, 1 - O(c) / R)."""
+    return p.k_o * dist * np.maximum(0.0, 1.0 - clearance / p.robot_size)
 
 
 def paper_step_cost(
@@ -202,8 +206,17 @@ def paper_step_cost(
 ) -> np.ndarray:
     """Eq. 2's increment f(c) - f(p) = -K_d D / R + K_r dtheta / theta_m - K_o O(c) / R (negative terms and
     all, as printed)."""
-    r = p.robot_size
-    return -p.k_d * dist / r + p.k_r * np.abs(turn) / math.radians(p.theta_m) - p.k_o * clearance / r
+    return paper_motion_cost(p, dist, turn) + paper_clearance_cost(p, dist, clearance)
+
+
+def paper_motion_cost(p: LatticeParams, dist: np.ndarray, turn: np.ndarray) -> np.ndarray:
+    """The part of :func:`paper_step_cost` fixed by the step's geometry: -K_d D / R + K_r dtheta / theta_m."""
+    return -p.k_d * dist / p.robot_size + p.k_r * np.abs(turn) / math.radians(p.theta_m)
+
+
+def paper_clearance_cost(p: LatticeParams, dist: np.ndarray, clearance: np.ndarray) -> np.ndarray:
+    """The clearance part of :func:`paper_step_cost`: -K_o O(c) / R."""
+    return -p.k_o * clearance / p.robot_size
 
 
 #: span of the packed closed-set key's y part (cells of closed_xy): |y| / closed_xy must stay below half of it
@@ -437,6 +450,10 @@ class LatticeSearch:
         self.n_headings = n_headings if periodic else 0
         self.fans: dict[int, Fan] = {}
         self.paper = params.cost == "paper"
+        # default cost: every step costs at least (k_d + step_cost / max_step) times its length
+        self.weighted_h = params.heuristic_weight * (params.k_d + params.step_cost / self.max_step)
+        self.motion = self.motion_cost(self.table.dist, self.table.turn)
+        self.start_motion = self.motion_cost(self.start_table.dist, self.start_table.turn)
         self.q_heading = math.radians(params.closed_heading)
         self.n_sectors = max(1, round(2 * math.pi / self.q_heading))
 
@@ -457,11 +474,11 @@ class LatticeSearch:
         cell = self.padded.cell_of(x, y)
         if cell is None:  # a start off the map (only with zero clearance requirements)
             return self.lookup(fan.sample_xy + (x, y))
-        return self.padded.at(fan.sample_cells + cell)
+        return self.padded.at(cell, fan.sample_cells)
 
     def children(self, x: float, y: float, k: int, first: bool) -> tuple[np.ndarray, ...]:
         """Valid children of node (x, y, heading index k): (M, 2) positions (m), (M,) heading indices
-        (-1 for the goal), (M,) turn (rad), (M,) length (m), (M,) child clearance (m). Candidates on every
+        (-1 for the goal), (M,) turn (rad), (M,) motion cost, (M,) length (m), (M,) child clearance (m). Candidates on every
         circle, plus the goal itself when it is within the outer circle."""
         table = self.start_table if first else self.table
         fan = self.start_table.fan(self.heading(k), self.grid.resolution) if first else self.fan(k)
@@ -476,13 +493,9 @@ class LatticeSearch:
         heads = k + table.steps[idx]
         if self.n_headings:
             heads %= self.n_headings
-        out = (
-            pos,
-            heads,
-            table.turn[idx],
-            table.dist[idx],
-            vals[table.child_dir[idx], table.child_sample[idx]],
-        )
+        clr = vals[table.child_dir[idx], table.child_sample[idx]]
+        motion = self.start_motion[idx] if first else self.motion[idx]
+        out = (pos, heads, table.turn[idx], motion, table.dist[idx], clr)
         if 0.0 < d_goal <= self.max_step:
             goal = self.goal_child(x, y, k, d_goal)
             if goal is not None:
@@ -518,6 +531,7 @@ class LatticeSearch:
             self.goal[None].copy(),
             np.array([-1], dtype=np.intp),
             np.array([turn]),
+            self.motion_cost(np.array([d_goal]), np.array([turn])),
             np.array([d_goal]),
             vals[-1:],
         )
@@ -527,20 +541,24 @@ class LatticeSearch:
         g_parent: float,
         parent: tuple[float, float],
         pos: np.ndarray,
-        turn: np.ndarray,
+        motion: np.ndarray,
         dist: np.ndarray,
         clr: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """(g, priority) of the children. Paper: eq. 2 for g, eq. 4 = g + eq. 3. Default: g + k_d lower bound."""
+        """(g, priority) of the children (M, 2) m given their motion cost (M,), lengths (M,) m and clearances
+        (M,) m. Paper: eq. 2 for g, eq. 4 = g + eq. 3. Default: g + weighted lower bound of the rest."""
         if self.paper:
-            g = g_parent + paper_step_cost(self.p, dist, turn, clr)
+            g = g_parent + motion + paper_clearance_cost(self.p, dist, clr)
             d_c = np.hypot(pos[:, 0] - self.goal[0], pos[:, 1] - self.goal[1])
             d_p = math.hypot(parent[0] - self.goal[0], parent[1] - self.goal[1])
             return g, g + self.p.k_h * (d_c - d_p) / self.p.robot_size
-        g = g_parent + default_step_cost(self.p, dist, turn, clr)
+        g = g_parent + motion + default_clearance_cost(self.p, dist, clr)
         remaining = np.maximum(0.0, self.lower_bound(pos) - self.spec.goal_radius)
-        h = (self.p.k_d + self.p.step_cost / self.max_step) * remaining
-        return g, g + self.p.heuristic_weight * h
+        return g, g + self.weighted_h * remaining
+
+    def motion_cost(self, dist: np.ndarray, turn: np.ndarray) -> np.ndarray:
+        """The cost's geometric part of steps of length dist (m) turning by turn (rad)."""
+        return (paper_motion_cost if self.paper else default_motion_cost)(self.p, dist, turn)
 
     def failure(self, t0: float, reason: str, expansions: int = 0) -> SearchResult:
         return SearchResult(self.spec.precision, None, expansions, time.process_time() - t0, reason)
@@ -567,10 +585,11 @@ class LatticeSearch:
         ring = self.start + self.relax_radius * np.stack([np.cos(RING), np.sin(RING)], axis=-1)
         if not np.isfinite(self.lower_bound(np.vstack([self.start[None], ring]))).any():
             return self.failure(t0, "goal not connected")
-        # the nodes, in flat lists: position (m), heading index and heading (rad), g, parent, closed-set key
-        xs, ys, gs, parents = [float(self.start[0])], [float(self.start[1])], [0.0], [-1]
-        ks, hs = [0], [self.heading(0)]
-        keys = self.keys(self.start[None], np.array(hs))
+        # the nodes: (x m, y m, heading index, heading rad, g, parent, closed-set key)
+        start_key = self.keys(self.start[None], np.array([self.heading(0)]))[0]
+        nodes: list[tuple[float, float, int, float, float, int, int]] = [
+            (float(self.start[0]), float(self.start[1]), 0, self.heading(0), 0.0, -1, start_key)
+        ]
         heap: list[tuple[float, int]] = [(0.0, 0)]
         closed: set[int] = set()
         expansions = 0
@@ -578,23 +597,23 @@ class LatticeSearch:
         goal_r2 = spec.goal_radius**2
         while heap:
             _, i = heapq.heappop(heap)
-            if keys[i] in closed:
+            x, y, k, h, g_parent, _, key = nodes[i]
+            if key in closed:
                 continue
-            x, y = xs[i], ys[i]
             if (x - gx) ** 2 + (y - gy) ** 2 <= goal_r2:
-                xy = self.finish(i, xs, ys, parents)
+                xy = self.finish(i, nodes)
                 return SearchResult(spec.precision, xy, expansions, time.process_time() - t0)
-            closed.add(keys[i])
+            closed.add(key)
             expansions += 1
             if expansions > self.budget:
                 return self.failure(t0, f"budget of {self.budget} expansions exhausted", expansions)
-            pos, heads, turn, dist, clr = self.children(x, y, ks[i], i == 0)
+            pos, heads, turn, motion, dist, clr = self.children(x, y, k, i == 0)
             if len(pos) == 0:
                 continue
-            g, prio = self.priorities(gs[i], (x, y), pos, turn, dist, clr)
+            g, prio = self.priorities(g_parent, (x, y), pos, motion, dist, clr)
             keep = np.isfinite(prio)
-            heading = wrap_angle(hs[i] + turn[keep])
-            for key, (cx, cy), ck, ch, cg, cp in zip(
+            heading = wrap_angle(h + turn[keep])
+            for ckey, (cx, cy), ck, ch, cg, cp in zip(
                 self.keys(pos[keep], heading),
                 pos[keep].tolist(),
                 heads[keep].tolist(),
@@ -603,24 +622,18 @@ class LatticeSearch:
                 prio[keep].tolist(),
                 strict=True,
             ):
-                if key in closed:
-                    continue
-                heapq.heappush(heap, (cp, len(xs)))
-                xs.append(cx)
-                ys.append(cy)
-                ks.append(ck)
-                hs.append(ch)
-                gs.append(cg)
-                parents.append(i)
-                keys.append(key)
+                if ckey not in closed:
+                    heapq.heappush(heap, (cp, len(nodes)))
+                    nodes.append((cx, cy, ck, ch, cg, i, ckey))
         return self.failure(t0, "search space exhausted", expansions)
 
-    def finish(self, i: int, xs: list[float], ys: list[float], parents: list[int]) -> np.ndarray:
-        """The node chain start -> i, plus the goal itself when the last segment to it is valid, shortcut."""
+    def finish(self, i: int, nodes: list[tuple]) -> np.ndarray:
+        """The node chain start -> i (nodes as in :meth:`run`: x, y first, parent sixth), plus the goal itself
+        when the last segment to it is valid, shortcut."""
         chain = [i]
-        while parents[chain[-1]] >= 0:
-            chain.append(parents[chain[-1]])
-        xy = np.array([[xs[j], ys[j]] for j in reversed(chain)])
+        while nodes[chain[-1]][5] >= 0:
+            chain.append(nodes[chain[-1]][5])
+        xy = np.array([nodes[j][:2] for j in reversed(chain)])
         if np.hypot(*(xy[-1] - self.goal)) > 1e-9 and self.segments_ok(xy[-1], self.goal[None])[0]:
             xy = np.vstack([xy, self.goal])
         if len(xy) == 1:  # the start lies in the goal region and cannot see the goal itself
