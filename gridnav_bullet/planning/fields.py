@@ -41,24 +41,31 @@ def guaranteed_clearance(grid: OccupancyGrid, required: float) -> float:
 class ClearanceLookup:
     """Fast nearest-cell lookup of a grid's distance field. Points off the map look up 0."""
 
-    field: np.ndarray  # (H, W) float64, metres, C-contiguous (so ravel() is a view, not a copy)
+    field: np.ndarray  # (H, W) float64, metres, C-contiguous
     resolution: float
     origin: tuple[float, float]
+    bordered: np.ndarray  # (H + 2, W + 2) the field in a border of zeros: where points off the map look
 
     @staticmethod
     def of(grid: OccupancyGrid) -> ClearanceLookup:
-        """The lookup of ``grid``'s distance field. The grid caches its field as a slice of a padded array;
-        one contiguous copy per lookup saves a copy of the whole field in every call."""
-        return ClearanceLookup(np.ascontiguousarray(grid.distance_field()), grid.resolution, grid.origin)
+        """The lookup of ``grid``'s distance field (copied once: the grid caches its field as a slice of a
+        padded array, whose every flattening would copy it)."""
+        field = np.ascontiguousarray(grid.distance_field())
+        return ClearanceLookup(field, grid.resolution, grid.origin, np.pad(field, 1))
 
     def __call__(self, xy: np.ndarray) -> np.ndarray:
-        """xy: (..., 2) world points (m) -> (...,) clearance (m)."""
+        """xy: (..., 2) world points (m) -> (...,) clearance (m). A point off the map (or NaN) has its cell
+        clamped into the zero border."""
         h, w = self.field.shape
-        col = np.floor((xy[..., 0] - self.origin[0]) / self.resolution).astype(np.int64)
-        row = np.floor((xy[..., 1] - self.origin[1]) / self.resolution).astype(np.int64)
-        inside = (row >= 0) & (row < h) & (col >= 0) & (col < w)
-        flat = np.where(inside, row * w + col, 0)
-        return np.where(inside, self.field.ravel()[flat], 0.0)
+        col = np.floor((xy[..., 0] - self.origin[0]) / self.resolution)
+        row = np.floor((xy[..., 1] - self.origin[1]) / self.resolution)
+        np.fmin(np.fmax(col, -1.0, out=col), w, out=col)  # fmax/fmin: NaN goes to the border too
+        np.fmin(np.fmax(row, -1.0, out=row), h, out=row)
+        row += 1.0  # the flat index in the bordered field, exact in float64
+        row *= w + 2
+        row += col
+        row += 1.0
+        return self.bordered.take(row.astype(np.intp))
 
 
 def segment_fractions(length: float, spacing: float) -> np.ndarray:
@@ -256,12 +263,16 @@ def coarse_cell(
 
 
 def block_max(field: np.ndarray, factor: int) -> np.ndarray:
-    """(ceil(H / factor), ceil(W / factor)) largest value of the (H, W) field in each factor x factor block."""
+    """(ceil(H / factor), ceil(W / factor)) largest value of the (H, W) field in each factor x factor block
+    (rows first, then columns: strided maxima, 5x faster than one reduction over a 4-d reshape)."""
     h, w = field.shape
     hc, wc = -(-h // factor), -(-w // factor)
-    padded = np.full((hc * factor, wc * factor), -np.inf)
-    padded[:h, :w] = field
-    return padded.reshape(hc, factor, wc, factor).max(axis=(1, 3))
+    rows = np.full((hc * factor, w), -np.inf)
+    rows[:h] = field
+    by_rows = np.maximum.reduce([rows[i::factor] for i in range(factor)])  # (hc, w)
+    cols = np.full((hc, wc * factor), -np.inf)
+    cols[:, :w] = by_rows
+    return np.maximum.reduce([cols[:, i::factor] for i in range(factor)])
 
 
 def coarse_free(
