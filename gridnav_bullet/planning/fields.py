@@ -409,5 +409,5 @@ def obstacle_distance(grid: OccupancyGrid, xy: np.ndarray, max_radius: float) ->
     cy = grid.origin[1] + (rows - (k + 1) + 0.5) * res
     dx = np.maximum(np.abs(xy[:, 0, None, None] - cx) - 0.5 * res, 0.0)
     dy = np.maximum(np.abs(xy[:, 1, None, None] - cy) - 0.5 * res, 0.0)
-    dist = np.where(hit, np.hypot(dx, dy), np.inf)
-    return np.minimum(dist.reshape(len(xy), -1).min(axis=1), max_radius)
+    d2 = np.where(hit, dx * dx + dy * dy, np.inf)  # squared: one square root per point, not per cell
+    return np.minimum(np.sqrt(d2.reshape(len(xy), -1).min(axis=1)), max_radius)

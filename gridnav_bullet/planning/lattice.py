@@ -566,11 +566,9 @@ class LatticeSearch:
     def keys(self, pos: np.ndarray, heading: np.ndarray) -> list[int]:
         """Closed-set keys of nodes (M, 2) m, (M,) rad: the (x, y) closed_xy square and the closed_heading
         sector (round half to even, as Python's round), packed into one int each."""
-        q = self.p.closed_xy
-        kx = np.rint(pos[:, 0] / q).astype(np.int64)
-        ky = np.rint(pos[:, 1] / q).astype(np.int64)
+        kxy = np.rint(pos / self.p.closed_xy).astype(np.int64)
         sector = np.rint(heading / self.q_heading).astype(np.int64) % self.n_sectors
-        return ((kx * KEY_SPAN + ky) * self.n_sectors + sector).tolist()
+        return ((kxy[:, 0] * KEY_SPAN + kxy[:, 1]) * self.n_sectors + sector).tolist()
 
     def run(self) -> SearchResult:
         """A* from the start until a node within the goal radius is popped (then :meth:`finish`), the
@@ -611,15 +609,17 @@ class LatticeSearch:
             if len(pos) == 0:
                 continue
             g, prio = self.priorities(g_parent, (x, y), pos, motion, dist, clr)
-            keep = np.isfinite(prio)
-            heading = wrap_angle(h + turn[keep])
+            finite = np.isfinite(prio)
+            if not finite.all():  # children the lower bound cannot connect to the goal
+                pos, heads, turn, g, prio = (a[finite] for a in (pos, heads, turn, g, prio))
+            heading = wrap_angle(h + turn)
             for ckey, (cx, cy), ck, ch, cg, cp in zip(
-                self.keys(pos[keep], heading),
-                pos[keep].tolist(),
-                heads[keep].tolist(),
+                self.keys(pos, heading),
+                pos.tolist(),
+                heads.tolist(),
                 heading.tolist(),
-                g[keep].tolist(),
-                prio[keep].tolist(),
+                g.tolist(),
+                prio.tolist(),
                 strict=True,
             ):
                 if ckey not in closed:
