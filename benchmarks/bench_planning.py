@@ -1,21 +1,32 @@
 """Planning benchmark: lattice (all P together) and grid_astar on office maps, against scikit-image baselines.
 
-Usage: /work/venv/bin/python benchmarks/bench_planning.py [--queries N] [--costs]
+Usage: /work/venv/bin/python benchmarks/bench_planning.py [--queries N] [--repeat K] [--baseline REV] [--costs]
 
 Prints, per office map (20 x 20 m and 40 x 40 m at 0.05 m, 5 m rooms with 1.0 m doorways): median CPU time of
 each planner and of skimage.graph.route_through_array on the same queries, the ratios between them, and the
 path length over the geodesic limit (skimage.graph.MCP_Geometric on the cells free for a disk of the path's
-clearance radius). With --costs: the paper cost against the default cost on every packaged scene and shared map.
+clearance radius). With --repeat K each planner runs K times per query and keeps its fastest (the machine is
+shared: the minimum is the steadiest figure). With --baseline REV the lattice of git revision REV (extracted
+into a temporary directory and imported as a separate package) plans every query too, interleaved with the
+current one: the before/after ratio comes from the same process and the same moments of machine load.
+With --costs: the paper cost against the default cost on every packaged scene and shared map.
 Times are process CPU seconds on whatever machine runs this; the ratios are the portable part.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
+import io
 import math
+import os
 import statistics
+import subprocess
 import sys
+import tarfile
+import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -101,39 +112,75 @@ def planner(name: str, **params: object):
     )
 
 
-def bench_office(size: float, n: int) -> None:
+def baseline_lattice(rev: str, into: Path) -> object:
+    """The ``lattice`` planner (default parameters) of git revision ``rev``: its gridnav_bullet package is
+    extracted under ``into`` as ``gridnav_baseline`` (relative imports keep it apart from the current one)."""
+    blob = subprocess.run(
+        ["git", "-C", str(REPO), "archive", rev, "gridnav_bullet"], capture_output=True, check=True
+    ).stdout
+    with tarfile.open(fileobj=io.BytesIO(blob)) as tar:
+        tar.extractall(into, filter="data")
+    os.rename(into / "gridnav_bullet", into / "gridnav_baseline")
+    sys.path.insert(0, str(into))
+    lattice = importlib.import_module("gridnav_baseline.planning.lattice")
+    robot = importlib.import_module("gridnav_baseline.interfaces").RobotGeometry()
+    return lattice.LatticePlanner(lattice.LatticeParams(), robot)
+
+
+def fastest(plan: Callable[[], object], repeat: int) -> tuple[object, float]:
+    """plan() run ``repeat`` times: (its last result, its smallest CPU time in s)."""
+    best, out = math.inf, None
+    for _ in range(repeat):
+        t0 = time.process_time()
+        out = plan()
+        best = min(best, time.process_time() - t0)
+    return out, best
+
+
+def bench_office(size: float, n: int, repeat: int = 1, baseline: object | None = None) -> None:
+    """One office map: the table of median times, time ratios and length ratios (Markdown on stdout)."""
     grid = office(size)
     grid.distance_field()  # the runner's refined map arrives with its field cached the same way
     qs = queries(grid, n, np.random.default_rng(7), min_dist=size / 2)
     lat, ga = planner("lattice"), planner("grid_astar")
     t_lat, t_ga, t_rta, ratio_lat, ratio_ga, exp_lat, fails = [], [], [], [], [], [], 0
+    t_base, speedup, same = [], [], 0
     for a, b in qs:
         try:
-            t0 = time.process_time()
-            p = lat.plan(grid, a, b)
-            t_lat.append(time.process_time() - t0)
+            if baseline is not None:
+                old, dt_old = fastest(lambda: baseline.plan(grid, a, b), repeat)  # noqa: B023
+            p, dt = fastest(lambda: lat.plan(grid, a, b), repeat)  # noqa: B023
+            t_lat.append(dt)
             exp_lat.append(p.expansions)
             ratio_lat.append(p.length / geodesic(grid, p.clearance_radius, a, b))
+            if baseline is not None:
+                t_base.append(dt_old)
+                speedup.append(dt / dt_old)
+                same += old.xy().shape == p.xy().shape and bool(np.allclose(old.xy(), p.xy()))
         except PlanningError:
             fails += 1
         try:
-            t0 = time.process_time()
-            q = ga.plan(grid, a, b)
-            t_ga.append(time.process_time() - t0)
+            q, dt = fastest(lambda: ga.plan(grid, a, b), repeat)  # noqa: B023
+            t_ga.append(dt)
             ratio_ga.append(q.length / geodesic(grid, q.clearance_radius, a, b))
-            t_rta.append(route_baseline(grid, q.clearance_radius, a, b))
+            t_rta.append(min(route_baseline(grid, q.clearance_radius, a, b) for _ in range(repeat)))
         except PlanningError:
             pass
     med = statistics.median
     print(
         f"## office {size:g} x {size:g} m ({grid.width} x {grid.height} cells), {n} queries, lattice failures {fails}"
     )
+    print(f"load average {' / '.join(f'{v:.2f}' for v in os.getloadavg())}, fastest of {repeat} per query")
     print("| planner | median time (ms) | time / route_through_array | median length / geodesic | max |")
     print("|---|---|---|---|---|")
     rta = med(t_rta)
     print(
         f"| lattice (all P) | {1e3 * med(t_lat):.1f} | {med(t_lat) / rta:.2f} | {med(ratio_lat):.3f} | {max(ratio_lat):.3f} |"
     )
+    if baseline is not None:
+        print(
+            f"| lattice at the baseline revision | {1e3 * med(t_base):.1f} | {med(t_base) / rta:.2f} | - | - |"
+        )
     print(
         f"| grid_astar | {1e3 * med(t_ga):.1f} | {med(t_ga) / rta:.2f} | {med(ratio_ga):.3f} | {max(ratio_ga):.3f} |"
     )
@@ -141,6 +188,11 @@ def bench_office(size: float, n: int) -> None:
     print(
         f"lattice median expansions (all P): {med(exp_lat):.0f}; lattice / grid_astar time: {med(t_lat) / med(t_ga):.2f}"
     )
+    if baseline is not None:
+        print(
+            f"lattice / baseline lattice, median over queries: {med(speedup):.3f} "
+            f"(range {min(speedup):.3f} to {max(speedup):.3f}); identical paths: {same} of {len(speedup)}"
+        )
     print()
 
 
@@ -189,10 +241,16 @@ def bench_costs() -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--queries", type=int, default=15)
+    ap.add_argument("--repeat", type=int, default=1, help="runs per query and planner; the fastest counts")
+    ap.add_argument(
+        "--baseline", metavar="REV", help="also time the lattice of this git revision, interleaved"
+    )
     ap.add_argument("--costs", action="store_true", help="also compare the paper cost and the default cost")
     args = ap.parse_args()
-    for size in (20.0, 40.0):
-        bench_office(size, args.queries)
+    with tempfile.TemporaryDirectory() as tmp:
+        baseline = baseline_lattice(args.baseline, Path(tmp)) if args.baseline else None
+        for size in (20.0, 40.0):
+            bench_office(size, args.queries, args.repeat, baseline)
     if args.costs:
         bench_costs()
 
