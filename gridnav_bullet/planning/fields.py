@@ -56,9 +56,13 @@ class ClearanceLookup:
     def __call__(self, xy: np.ndarray) -> np.ndarray:
         """xy: (..., 2) world points (m) -> (...,) clearance (m). A point off the map (or NaN) has its cell
         clamped into the zero border."""
+        return self.at(xy[..., 0], xy[..., 1])
+
+    def at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Clearance (m) at the points with coordinates x, y (m, same shape), as :meth:`__call__`."""
         h, w = self.field.shape
-        col = np.floor((xy[..., 0] - self.origin[0]) / self.resolution)
-        row = np.floor((xy[..., 1] - self.origin[1]) / self.resolution)
+        col = np.floor((x - self.origin[0]) / self.resolution)
+        row = np.floor((y - self.origin[1]) / self.resolution)
         np.fmin(np.fmax(col, -1.0, out=col), w, out=col)  # fmax/fmin: NaN goes to the border too
         np.fmin(np.fmax(row, -1.0, out=row), h, out=row)
         row += 1.0  # the flat index in the bordered field, exact in float64
@@ -82,6 +86,18 @@ def segment_points(starts: np.ndarray, ends: np.ndarray, fractions: np.ndarray) 
     starts = np.atleast_2d(starts)
     ends = np.atleast_2d(ends)
     return starts[:, None, :] + fractions[None, :, None] * (ends - starts)[:, None, :]
+
+
+def segment_planes(
+    starts: np.ndarray, ends: np.ndarray, fractions: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The samples of :func:`segment_points` as two (K, S) arrays, x then y (m): the same arithmetic without
+    the interleaved (K, S, 2) array. starts, ends: (K, 2); fractions: (S,)."""
+    d = ends - starts
+    return (
+        starts[:, 0, None] + fractions[None, :] * d[:, 0, None],
+        starts[:, 1, None] + fractions[None, :] * d[:, 1, None],
+    )
 
 
 def relaxed_requirement(
@@ -112,7 +128,7 @@ def segments_clear(
     longest = float(np.max(np.linalg.norm(ends - starts, axis=-1), initial=0.0))
     fractions = segment_fractions(longest, spacing)
     floor = required if relaxed is None or anchors is None else min(required, relaxed)
-    coarse = lookup(segment_points(starts, ends, fractions[::COARSE_STRIDE]))
+    coarse = lookup.at(*segment_planes(starts, ends, fractions[::COARSE_STRIDE]))
     out = np.all(coarse >= floor, axis=-1)
     if out.any():
         out[out] = _all_samples_clear(
@@ -137,13 +153,13 @@ def _all_samples_clear(
 ) -> np.ndarray:
     """(K,) bool: every sample at ``fractions`` of segment k keeps ``required`` (``relaxed`` within
     relax_radius of an anchor)."""
-    pts = segment_points(starts, ends, fractions)
-    vals = lookup(pts)
+    x, y = segment_planes(starts, ends, fractions)
+    vals = lookup.at(x, y)
     ok = vals >= required
     if relaxed is not None and anchors is not None and not ok.all():
         bad = ~ok
-        need = relaxed_requirement(pts[bad], required, relaxed, anchors, relax_radius)
-        ok[bad] = vals[bad] >= need
+        pts = np.stack([x[bad], y[bad]], axis=-1)
+        ok[bad] = vals[bad] >= relaxed_requirement(pts, required, relaxed, anchors, relax_radius)
     return np.all(ok, axis=-1)
 
 
@@ -228,18 +244,17 @@ _OVERESTIMATE16 = 1.0 / math.cos(0.5 * math.atan(0.5))
 
 
 def grid_graph(free: np.ndarray, moves: np.ndarray, cell: float) -> csr_matrix:
-    """Sparse (H*W, H*W) graph of moves (M, 2) (drow, dcol) between free cells (H, W) bool; edge weight =
-    move length (m, ``cell`` m per cell). Built in CSR order directly: the edges of each free cell in turn."""
+    """Sparse (H*W, H*W) graph of moves (M, 2) (drow, dcol), |drow|, |dcol| <= 2, between free cells (H, W)
+    bool; edge weight = move length (m, ``cell`` m per cell). Built in CSR order directly (the edges of each
+    free cell in turn); a border of two blocked cells replaces the bounds checks."""
     h, w = free.shape
-    cells = np.flatnonzero(free)  # (F,) sources, increasing: CSR row order
-    r, c = np.divmod(cells, w)
-    rr = r[:, None] + moves[None, :, 0]  # (F, M)
-    cc = c[:, None] + moves[None, :, 1]
-    ok = (rr >= 0) & (rr < h) & (cc >= 0) & (cc < w)
-    target = np.where(ok, rr * w + cc, 0)
-    ok &= free.ravel()[target]
+    padded = np.pad(free, 2)
+    source_p = np.flatnonzero(padded)  # (F,) in the padded grid; increasing: CSR row order
+    ok = padded.ravel()[source_p[:, None] + (moves[:, 0] * (w + 4) + moves[:, 1])]  # (F, M)
+    source = np.flatnonzero(free)  # the same cells, same order, in the grid
+    target = source[:, None] + (moves[:, 0] * w + moves[:, 1])
     counts = np.zeros(h * w, dtype=np.int64)
-    counts[cells] = ok.sum(axis=1)
+    counts[source] = ok.sum(axis=1)
     indptr = np.concatenate([[0], np.cumsum(counts)])
     lengths = cell * np.hypot(moves[:, 0], moves[:, 1])
     data = np.broadcast_to(lengths, ok.shape)[ok]
