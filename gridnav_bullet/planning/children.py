@@ -33,6 +33,11 @@ def sample_distances(radii: np.ndarray, spacing: float) -> tuple[np.ndarray, np.
     return np.concatenate(pieces), np.asarray(index, dtype=np.intp)
 
 
+def padding_for(reach: float, resolution: float) -> int:
+    """Cells of zero border that keep every sample within ``reach`` m of a point on the map inside."""
+    return int(math.ceil(reach / resolution)) + 2
+
+
 @dataclass(frozen=True, eq=False)
 class PaddedField:
     """A distance field (m) with a border of ``pad`` cells that look up 0 (as points off the map do), so the
@@ -46,8 +51,11 @@ class PaddedField:
 
     @staticmethod
     def of(lookup: ClearanceLookup, reach: float) -> PaddedField:
-        """The lookup's field, padded for samples up to ``reach`` m from a point on the map."""
-        pad = int(math.ceil(reach / lookup.resolution)) + 2
+        """The lookup's field, padded for samples up to ``reach`` m from a point on the map (the lookup's own
+        bordered array when its border is wide enough, see :func:`padding_for`)."""
+        pad = padding_for(reach, lookup.resolution)
+        if lookup.border >= pad:
+            return PaddedField(lookup.bordered, lookup.resolution, lookup.origin, lookup.border)
         return PaddedField(np.pad(lookup.field, pad), lookup.resolution, lookup.origin, pad)
 
     def cell_of(self, x: float, y: float) -> tuple[float, float] | None:

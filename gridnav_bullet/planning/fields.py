@@ -41,17 +41,22 @@ def guaranteed_clearance(grid: OccupancyGrid, required: float) -> float:
 class ClearanceLookup:
     """Fast nearest-cell lookup of a grid's distance field. Points off the map look up 0."""
 
-    field: np.ndarray  # (H, W) float64, metres, C-contiguous
+    bordered: np.ndarray  # (H + 2 border, W + 2 border) float64 m: the field in a border of zeros, contiguous
+    border: int  # cells, >= 1
     resolution: float
     origin: tuple[float, float]
-    bordered: np.ndarray  # (H + 2, W + 2) the field in a border of zeros: where points off the map look
 
     @staticmethod
-    def of(grid: OccupancyGrid) -> ClearanceLookup:
-        """The lookup of ``grid``'s distance field (copied once: the grid caches its field as a slice of a
-        padded array, whose every flattening would copy it)."""
-        field = np.ascontiguousarray(grid.distance_field())
-        return ClearanceLookup(field, grid.resolution, grid.origin, np.pad(field, 1))
+    def of(grid: OccupancyGrid, border: int = 1) -> ClearanceLookup:
+        """The lookup of ``grid``'s distance field, copied once into a border of ``border`` zero cells
+        (points off the map look there; a wider border lets :class:`~.children.PaddedField` share it)."""
+        return ClearanceLookup(np.pad(grid.distance_field(), border), border, grid.resolution, grid.origin)
+
+    @property
+    def field(self) -> np.ndarray:
+        """(H, W) the distance field (m), a view."""
+        b = self.border
+        return self.bordered[b:-b, b:-b]
 
     def __call__(self, xy: np.ndarray) -> np.ndarray:
         """xy: (..., 2) world points (m) -> (...,) clearance (m). A point off the map (or NaN) has its cell
@@ -60,15 +65,16 @@ class ClearanceLookup:
 
     def at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Clearance (m) at the points with coordinates x, y (m, same shape), as :meth:`__call__`."""
-        h, w = self.field.shape
+        b = self.border
+        h, w = self.bordered.shape[0] - 2 * b, self.bordered.shape[1] - 2 * b
         col = np.floor((x - self.origin[0]) / self.resolution)
         row = np.floor((y - self.origin[1]) / self.resolution)
         np.fmin(np.fmax(col, -1.0, out=col), w, out=col)  # fmax/fmin: NaN goes to the border too
         np.fmin(np.fmax(row, -1.0, out=row), h, out=row)
-        row += 1.0  # the flat index in the bordered field, exact in float64
-        row *= w + 2
+        row += b  # the flat index in the bordered field, exact in float64
+        row *= w + 2 * b
         row += col
-        row += 1.0
+        row += b
         return self.bordered.take(row.astype(np.intp))
 
 

@@ -33,7 +33,7 @@ from ..interfaces import (
     StartBlocked,
 )
 from ..registry import parse_params, require
-from .children import ChildTable, Fan, PaddedField
+from .children import ChildTable, Fan, PaddedField, padding_for
 from .fields import (
     ClearanceLookup,
     GoalDistance,
@@ -263,7 +263,8 @@ class LatticePlanner:
     def plan(self, grid: OccupancyGrid, start: Pose2, goal: Pose2) -> Path:
         t0 = time.process_time()
         p = self.params
-        lookup = ClearanceLookup.of(grid)
+        reach = max(float(s.radius.max()) for s in self.specs)
+        lookup = ClearanceLookup.of(grid, border=padding_for(reach, grid.resolution))
         s_xy, g_xy = np.array([start.x, start.y]), np.array([goal.x, goal.y])
         loosest = min(s.node_clearance for s in self.specs) - p.start_tolerance
         c_start, c_goal = lookup(np.stack([s_xy, g_xy]))
@@ -283,7 +284,7 @@ class LatticePlanner:
         if not any(np.isfinite(lb(near)).any() for lb in lower_bounds.values()):
             raise NoPathFound("lattice: the goal is not connected to the start at any precision's clearance")
         budget = max(1, int(p.budget_per_m2 * grid.height * grid.width * grid.resolution**2))
-        padded = PaddedField.of(lookup, max(float(s.radius.max()) for s in self.specs))
+        padded = PaddedField.of(lookup, reach)
         searches = [
             LatticeSearch(
                 p,
