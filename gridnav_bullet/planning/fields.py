@@ -18,7 +18,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
+from scipy.sparse.csgraph import connected_components, dijkstra
 
 from ..grid import OccupancyGrid
 
@@ -331,6 +331,27 @@ def coarse_free(
     return free, coarse
 
 
+def components16(free: np.ndarray) -> np.ndarray:
+    """(H, W) int component labels of the free cells (H, W) bool under the 16-connected moves of
+    :func:`grid_graph` (0 on blocked cells): the 8-connected components (ndimage.label) merged wherever a
+    knight move joins two of them (a small graph over the labels)."""
+    eight = np.ones((3, 3), dtype=bool)
+    labels, n = ndimage.label(free, structure=eight)
+    h, w = free.shape
+    pairs = []
+    for dr, dc in ((1, 2), (2, 1), (1, -2), (2, -1)):  # the other four are these reversed
+        a = labels[: h - dr, max(0, -dc) : w - max(0, dc)]
+        b = labels[dr:, max(0, dc) : w - max(0, -dc)]
+        join = (a > 0) & (b > 0) & (a != b)
+        pairs.append(np.stack([a[join], b[join]]))
+    edges = np.concatenate(pairs, axis=1)
+    if edges.shape[1] == 0:
+        return labels
+    graph = csr_matrix((np.ones(edges.shape[1]), (edges[0], edges[1])), shape=(n + 1, n + 1))
+    _, merged = connected_components(graph, directed=False)
+    return np.where(labels > 0, merged[labels] + 1, 0)
+
+
 @dataclass(frozen=True, eq=False)
 class GoalDistance:
     """A lower bound (m) of the length of any path from a point to the goal that keeps a clearance lookup
@@ -383,12 +404,11 @@ class GoalDistance:
         on, e.g. :func:`coarse_free` at a larger clearance) does not connect to the goal's cell.
 
         It stays a lower bound for paths through ``free``: those are paths through the larger free set too.
-        Connection: 8-connected components of ``free`` dilated by one cell, which joins any two free cells
-        within a 5 x 5 neighbourhood (a superset of the 16-connected moves), so no cell that a 16-connected
-        path reaches is cut off."""
+        Connection is exactly that of the 16-connected graph the bound's Dijkstra uses
+        (:func:`components16`), so the cells cut off are exactly those a Dijkstra on ``free`` would not
+        reach."""
         gr, gc = coarse_cell_of(self.goal, self.origin, self.cell, free.shape)
-        eight = np.ones((3, 3), dtype=bool)
-        labels, _ = ndimage.label(ndimage.binary_dilation(free, structure=eight), structure=eight)
+        labels = components16(free)
         reached = free & (labels == labels[gr, gc])
         return replace(self, dist=np.where(reached, self.dist, np.inf))
 
