@@ -101,6 +101,7 @@ class ChildTable:
     sample_dist: np.ndarray  # (S,) distances (m) sampled along each direction, 0 and every radius included
     child_dir: np.ndarray  # (K,) int index into delta
     child_sample: np.ndarray  # (K,) int index into sample_dist: where the child sits
+    child_flat: np.ndarray  # (K,) int index of the child's sample in a flattened (D, S) array
     turn: np.ndarray  # (K,) heading change (rad)
     dist: np.ndarray  # (K,) step length (m)
     steps: np.ndarray  # (K,) int change of the heading index
@@ -118,6 +119,7 @@ class ChildTable:
             sample_dist=dist,
             child_dir=child_dir,
             child_sample=child_sample,
+            child_flat=child_dir * len(dist) + child_sample,
             turn=np.asarray(delta, dtype=float)[child_dir],
             dist=dist[child_sample],
             steps=np.rint(np.asarray(delta) / angle_spacing).astype(np.intp)[child_dir],
@@ -135,11 +137,15 @@ class ChildTable:
     def valid(self, vals: np.ndarray, segment_need: float, node_need: float) -> np.ndarray:
         """(K,) bool from the (D, S) sample clearances (m): every sample up to the child keeps segment_need
         and the child keeps node_need."""
-        lowest = np.minimum.accumulate(vals, axis=1)[self.child_dir, self.child_sample]
-        return (lowest >= segment_need) & (vals[self.child_dir, self.child_sample] >= node_need)
+        lowest = np.minimum.accumulate(vals, axis=1).reshape(-1).take(self.child_flat)
+        return (lowest >= segment_need) & (self.at_children(vals) >= node_need)
+
+    def at_children(self, vals: np.ndarray, which: np.ndarray | None = None) -> np.ndarray:
+        """The (K,) values of the (D, S) per-sample array ``vals`` at the children (or at children ``which``)."""
+        flat = self.child_flat if which is None else self.child_flat[which]
+        return vals.reshape(-1).take(flat)
 
     def valid_per_sample(self, seg_ok: np.ndarray, node_ok: np.ndarray) -> np.ndarray:
         """(K,) bool from per-sample (D, S) bool verdicts: all segment samples up to the child pass and the
         child's own sample passes the node test."""
-        prefix = np.logical_and.accumulate(seg_ok, axis=1)[self.child_dir, self.child_sample]
-        return prefix & node_ok[self.child_dir, self.child_sample]
+        return self.at_children(np.logical_and.accumulate(seg_ok, axis=1)) & self.at_children(node_ok)

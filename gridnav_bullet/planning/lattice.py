@@ -479,8 +479,8 @@ class LatticeSearch:
 
     def children(self, x: float, y: float, k: int, first: bool) -> tuple[np.ndarray, ...]:
         """Valid children of node (x, y, heading index k): (M, 2) positions (m), (M,) heading indices
-        (-1 for the goal), (M,) turn (rad), (M,) motion cost, (M,) length (m), (M,) child clearance (m). Candidates on every
-        circle, plus the goal itself when it is within the outer circle."""
+        (-1 for the goal), (M,) turn (rad), (M,) motion cost, (M,) length (m), (M,) child clearance (m).
+        Candidates on every circle, plus the goal itself when it is within the outer circle."""
         table = self.start_table if first else self.table
         fan = self.start_table.fan(self.heading(k), self.grid.resolution) if first else self.fan(k)
         vals = self.sample_clearances(x, y, fan)
@@ -494,7 +494,7 @@ class LatticeSearch:
         heads = k + table.steps[idx]
         if self.n_headings:
             heads %= self.n_headings
-        clr = vals[table.child_dir[idx], table.child_sample[idx]]
+        clr = table.at_children(vals, idx)
         motion = self.start_motion[idx] if first else self.motion[idx]
         out = (pos, heads, table.turn[idx], motion, table.dist[idx], clr)
         if 0.0 < d_goal <= self.max_step:
