@@ -88,7 +88,7 @@ class Fan:
 
     sample_xy: np.ndarray  # (D, S, 2) sample offsets (m) from the parent
     sample_cells: np.ndarray  # (2, D, S) the same in cells: cols, then rows
-    child_xy: np.ndarray  # (K,) x 2 child offsets (m) from the parent, in ChildTable order
+    child_xy: np.ndarray  # (K, 2) child offsets (m) from the parent, in ChildTable order
 
 
 @dataclass(frozen=True, eq=False)

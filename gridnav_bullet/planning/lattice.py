@@ -405,7 +405,8 @@ def densify(xy: np.ndarray, max_segment: float, grid: OccupancyGrid, node_cleara
 class LatticeSearch:
     """One A* search over the lattice at one precision factor.
 
-    Nodes are kept in flat lists (x, y m; heading index k; g; parent) and the heap holds (priority, node).
+    Nodes are tuples in one list (x, y m; heading index k; heading rad; g; parent; closed-set key) and the
+    heap holds (priority, node index).
     A node's heading is start heading + k * angle_spacing; the children's offsets are computed once per k
     (:class:`~.children.ChildTable`)."""
 
