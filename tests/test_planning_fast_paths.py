@@ -9,8 +9,9 @@ import math
 import numpy as np
 import pytest
 from scipy.sparse.csgraph import connected_components
-from test_planning import rooms_map
+from test_planning import assert_valid, make_planner, rooms_map
 
+from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.grid import rasterize_rects
 from gridnav_bullet.planning.children import ChildTable, PaddedField, sample_distances
 from gridnav_bullet.planning.fields import (
@@ -138,3 +139,12 @@ def test_pruned_obstacle_distances_equal_the_full_window() -> None:
             n = max(2, int(np.ceil(np.hypot(*(b - a)) / spacing)) + 1)
             expect.append(obstacle_distance(grid, a + np.linspace(0, 1, n)[:, None] * (b - a), cap).min())
         np.testing.assert_allclose(got, expect, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize(("theta_m", "precisions"), [(50.0, (1.0, 0.6)), (45.0, (0.3,))])
+def test_lattices_whose_headings_do_not_close_the_circle_keep_the_invariants(theta_m, precisions) -> None:
+    # theta_m 50 deg at P = 1 gives 12.5 deg steps (28.8 per turn): heading indices are not taken modulo
+    grid = rooms_map(1.2)
+    start, goal = Pose2(1.5, 1.5, 0.4), Pose2(8.5, 8.3)
+    path = make_planner("lattice", theta_m=theta_m, precisions=list(precisions)).plan(grid, start, goal)
+    assert_valid(grid, path, start, goal)
