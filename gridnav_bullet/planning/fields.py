@@ -130,8 +130,13 @@ def segments_clear(
 
     starts, ends: (K, 2) or (2,) (broadcast). Two stages with the same verdict: every COARSE_STRIDE-th sample
     against the lowest requirement rejects most long segments cheaply; the survivors get every sample."""
-    starts, ends = np.broadcast_arrays(np.atleast_2d(starts), np.atleast_2d(ends))
-    longest = float(np.max(np.linalg.norm(ends - starts, axis=-1), initial=0.0))
+    starts, ends = np.atleast_2d(starts), np.atleast_2d(ends)
+    if starts.shape != ends.shape:
+        starts, ends = np.broadcast_arrays(starts, ends)
+    if len(starts) == 0:
+        return np.zeros(0, dtype=bool)
+    d = ends - starts
+    longest = float(np.sqrt(np.max(d[:, 0] ** 2 + d[:, 1] ** 2)))
     fractions = segment_fractions(longest, spacing)
     floor = required if relaxed is None or anchors is None else min(required, relaxed)
     coarse = lookup.at(*segment_planes(starts, ends, fractions[::COARSE_STRIDE]))
