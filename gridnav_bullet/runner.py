@@ -606,6 +606,17 @@ class _Runner:
                 },
             )
         )
+        fallback = path.info.get("fallback")
+        if fallback:
+            self._emit(
+                Event(
+                    self.t,
+                    "plan_margin_fallback",
+                    "no path at the localizer's margin; planned at the configured one",
+                    "warning",
+                    {"reason": str(fallback)},
+                )
+            )
         if self.rec is not None:
             self.rec.plan(self.t, path)
         controller.follow(path, grid)

@@ -11,6 +11,7 @@ from test_planning import ROBOT, assert_valid, make_planner, rooms_map, walled_o
 
 from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.grid import OccupancyGrid, rasterize_rects
+from gridnav_bullet.interfaces import NoPathFound
 from gridnav_bullet.planning.fields import GoalDistance
 from gridnav_bullet.planning.inflation import inflate_precisions, precision_candidates
 
@@ -154,3 +155,31 @@ def test_paper_cost_exhausts_its_budget_on_unreachable_goals() -> None:
     with pytest.raises(NoPathFound) as info:
         make_planner("lattice", cost="paper").plan(grid, Pose2(2.0, 2.0), Pose2(8.0, 8.0))
     assert info.value.expansions == 0  # the connectivity check answers before any search
+
+
+def test_uncertainty_widens_the_margin_where_the_doors_allow_it() -> None:
+    planner = make_planner("lattice", std_factor=2.0)
+    planner.set_uncertainty(0.12, 0.05)  # 2 sigma = 0.24 m > the configured 0.1 m
+    grid, start, goal = rooms_map(1.6), Pose2(1.5, 1.5), Pose2(8.5, 8.3)
+    path = planner.plan(grid, start, goal)
+    assert path.info["margin"] == pytest.approx(0.24) and "fallback" not in path.info
+    assert path.clearance_radius == pytest.approx(max(0.5 * path.precision, ROBOT.inradius + 0.24))
+    assert_valid(grid, path, start, goal)
+
+
+def test_a_door_closed_by_the_widened_margin_falls_back_to_the_configured_one() -> None:
+    planner = make_planner("lattice", std_factor=2.0)
+    planner.set_uncertainty(0.12, 0.05)
+    grid, start, goal = rooms_map(0.9), Pose2(1.5, 1.5), Pose2(8.5, 8.3)  # 0.45 m half door < 0.25 + 0.24
+    path = planner.plan(grid, start, goal)
+    assert path.info["margin"] == pytest.approx(0.1)
+    assert "margin 0.240 m: NoPathFound" in path.info["fallback"]
+    assert_valid(grid, path, start, goal)
+    assert planner.params.margin == pytest.approx(0.24)  # the widened margin stays for the next plan
+
+
+def test_the_fallback_still_fails_where_no_margin_has_a_path() -> None:
+    planner = make_planner("lattice", std_factor=2.0)
+    planner.set_uncertainty(0.12, 0.05)
+    with pytest.raises(NoPathFound):
+        planner.plan(walled_off_goal_map(), Pose2(2.0, 2.0), Pose2(8.0, 8.0))

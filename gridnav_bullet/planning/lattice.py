@@ -29,6 +29,7 @@ from ..interfaces import (
     NoPathFound,
     Path,
     PathNode,
+    PlanningError,
     RobotGeometry,
     StartBlocked,
 )
@@ -248,7 +249,8 @@ class LatticePlanner:
         self.params = params
         self.robot = robot
         self.s_max = robot.max_speed if params.s_max is None else params.s_max
-        self.specs = tuple(search_spec(params, robot, pr) for pr in params.precisions)
+        self.base_specs = tuple(search_spec(params, robot, pr) for pr in params.precisions)
+        self.specs = self.base_specs
 
     def set_uncertainty(self, position_std: float, heading_std: float) -> None:
         """interfaces.UncertaintyAware: the localizer's current position std (m) widens both margins to
@@ -261,6 +263,28 @@ class LatticePlanner:
 
     # --- the plan: one search per P, the shortest wins, then inflation ----------------------------------
     def plan(self, grid: OccupancyGrid, start: Pose2, goal: Pose2) -> Path:
+        """The path at the margins the localizer's uncertainty asks for; when those leave no path (a door
+        narrower than the body plus twice a large std, a start or goal squeezed by them), the path at the
+        configured margins, with ``info["fallback"]`` saying why. The tunnel controller and the safety layer
+        still guard the robot; refusing to move would strand it wherever the filter has not yet converged."""
+        t0 = time.process_time()
+        try:
+            return self.plan_at_margins(grid, start, goal)
+        except PlanningError as exc:
+            if self.params == self.base_params:
+                raise
+            widened, widened_error = (self.params, self.specs), exc
+        self.params, self.specs = self.base_params, self.base_specs
+        try:
+            path = self.plan_at_margins(grid, start, goal)
+        finally:
+            self.params, self.specs = widened
+        note = f"margin {widened[0].margin:.3f} m: {type(widened_error).__name__}: {widened_error}"
+        return replace(path, plan_time=time.process_time() - t0, info={**path.info, "fallback": note})
+
+    def plan_at_margins(self, grid: OccupancyGrid, start: Pose2, goal: Pose2) -> Path:
+        """One plan at the current margins (self.params): the start and goal checks, one search per P, the
+        shortest path (eq. 5), node inflation."""
         t0 = time.process_time()
         p = self.params
         reach = max(float(s.radius.max()) for s in self.specs)
@@ -381,6 +405,7 @@ class LatticePlanner:
             plan_time=seconds,
             info={
                 "cost": self.params.cost,
+                "margin": self.params.margin,
                 "goal_radius": spec.goal_radius,
                 "node_clearance": spec.node_clearance,
                 "per_precision": per_p,
