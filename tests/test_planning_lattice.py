@@ -183,3 +183,16 @@ def test_the_fallback_still_fails_where_no_margin_has_a_path() -> None:
     planner.set_uncertainty(0.12, 0.05)
     with pytest.raises(NoPathFound):
         planner.plan(walled_off_goal_map(), Pose2(2.0, 2.0), Pose2(8.0, 8.0))
+
+
+def test_a_lattice_node_near_the_goal_still_lets_the_body_twist() -> None:
+    # found by hypothesis (test_planning.test_random_maps_keep_the_invariants): on a 0.1 m grid the relaxed
+    # requirement near the goal let a node 0.45 m (by the nearest-cell lookup) from a box corner, where the
+    # twisting body touched the box; intermediate nodes now keep circumradius + the lookup's error
+    grid = rasterize_rects(
+        [(5.2, 0.0, 6.8, 0.6), (2.1, 1.1, 4.3, 1.3), (1.4, 2.0, 2.0, 3.0), (0.0, 2.9, 1.0, 4.0)],
+        0.1,
+        (0, 0, 8, 8),
+    )
+    start, goal = Pose2(4.25, 3.15), Pose2(1.55, 1.35)
+    assert_valid(grid, make_planner("lattice").plan(grid, start, goal), start, goal)

@@ -75,7 +75,7 @@ class LatticeParams:
 
     robot_size: float = 0.5
     theta_m: float = 45.0
-    precisions: tuple[float, ...] = (1.0, 0.75, 0.5)
+    precisions: tuple[float, ...] = (1.0, 0.5)
     cost: Literal["default", "paper"] = "default"
     k_d: float = 1.0
     k_r: float = 0.05
@@ -320,6 +320,7 @@ class LatticePlanner:
                 goal,
                 budget,
                 start_need=start_requirement(p, self.robot, spec.node_clearance - p.start_tolerance),
+                twist_floor=self.robot.circumradius + math.sqrt(2.0) * grid.resolution,
                 padded=padded,
             )
             for spec in self.specs
@@ -448,6 +449,7 @@ class LatticeSearch:
         *,
         start_need: float | None = None,
         padded: PaddedField | None = None,
+        twist_floor: float = 0.0,
     ) -> None:
         self.p = params
         self.spec = spec
@@ -461,6 +463,9 @@ class LatticeSearch:
         self.anchors = np.stack([self.start, self.goal])
         self.relaxed_node = spec.node_clearance - params.start_tolerance
         self.relaxed_segment = spec.segment_clearance - params.start_tolerance
+        # a lattice node the search picks near start or goal (not the goal itself, which the user chose) must
+        # still let the body twist: twist_floor is the body's circumradius plus the nearest-cell lookup's error
+        self.relaxed_lattice_node = max(self.relaxed_node, twist_floor)
         self.start_need = self.relaxed_node if start_need is None else start_need
         self.relax_radius = relax_radius(params, grid)
         self.spacing = sample_spacing(grid)
@@ -534,7 +539,7 @@ class LatticeSearch:
         start_tolerance. pts, vals: (D, S, 2) samples (m) and their (D, S) clearances (m)."""
         near = self.near_anchor(pts)
         seg_ok = (vals >= self.spec.segment_clearance) | (near & (vals >= self.relaxed_segment))
-        node_ok = (vals >= self.spec.node_clearance) | (near & (vals >= self.relaxed_node))
+        node_ok = (vals >= self.spec.node_clearance) | (near & (vals >= self.relaxed_lattice_node))
         return table.valid_per_sample(seg_ok, node_ok)
 
     def near_anchor(self, pts: np.ndarray) -> np.ndarray:
