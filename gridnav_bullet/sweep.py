@@ -615,6 +615,8 @@ def plot_headline(
         ax_c.plot(xs, [g.mean_contacts for g in groups], marker="o", label=f"{line} {label}")
     ax_s.set(xlabel=f"{x} (m)", ylabel="success rate (%)", ylim=(-5, 105), title="goal reached")
     ax_c.set(xlabel=f"{x} (m)", ylabel="contact steps per run", title="contacts (mean)")
+    top = max(1.0, ax_c.get_ylim()[1])
+    ax_c.set_ylim(-0.05 * top, top)  # zero stays visible, and no negative scale when no run had a contact
     for ax in (ax_s, ax_c):
         ax.grid(alpha=0.3)
         ax.legend()
