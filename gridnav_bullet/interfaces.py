@@ -42,14 +42,21 @@ class Scan:
         return np.isfinite(self.ranges) & (self.ranges >= self.range_min)
 
     def points_in_base(self) -> np.ndarray:
-        """(K, 2) end points of the valid beams in base_link (m)."""
+        """(K, 2) end points of the valid beams in base_link (m). Computed once per scan (the controller, the
+        safety layer and the localizer each ask) and returned read-only."""
+        cached = self.__dict__.get("_points_in_base")
+        if cached is not None:
+            return cached
         v = self.valid
         a = self.angles[v] + self.sensor_pose.theta
         r = self.ranges[v]
-        return np.stack(
+        points = np.stack(
             [self.sensor_pose.x + r * np.cos(a), self.sensor_pose.y + r * np.sin(a)],
             axis=-1,
         )
+        points.flags.writeable = False
+        object.__setattr__(self, "_points_in_base", points)  # a cache, not a field: the Scan stays frozen
+        return points
 
     def points_in_map(self, pose: Pose2) -> np.ndarray:
         """(K, 2) end points of the valid beams in the map frame, seen from base pose ``pose``."""

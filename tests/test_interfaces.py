@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.interfaces import Estimate, Scan
@@ -32,3 +33,16 @@ def test_scan_points_in_map_through_a_mounted_sensor():
     )
     pts = scan.points_in_map(Pose2(1.0, 1.0, math.pi / 2))  # robot faces +y
     np.testing.assert_allclose(pts, [[1.0, 3.1], [0.0, 1.1]], atol=1e-12)  # the no-return beam is left out
+
+
+def test_scan_points_in_base_are_computed_once_and_read_only() -> None:
+    angles = np.linspace(-np.pi, np.pi, 8, endpoint=False)
+    ranges = np.array([1.0, np.inf, 2.0, 0.01, 3.0, 1.5, np.inf, 0.5])
+    scan = Scan(0.0, angles, ranges, 0.05, 8.0, Pose2(0.1, 0.0, 0.2))
+    first = scan.points_in_base()
+    assert scan.points_in_base() is first
+    v = np.isfinite(ranges) & (ranges >= 0.05)
+    a = angles[v] + 0.2
+    np.testing.assert_allclose(first, np.stack([0.1 + ranges[v] * np.cos(a), ranges[v] * np.sin(a)], -1))
+    with pytest.raises(ValueError):
+        first[0, 0] = 5.0

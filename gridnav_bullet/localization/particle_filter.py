@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, fields, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -555,7 +555,8 @@ class ParticleFilter:
         """The state of the divergence monitor after the last correction (keys: see :class:`FilterHealth`)."""
         if self._model is not None:
             self._refresh_estimate()
-        return {**asdict(self._health), "mode_weight": self._mode_share}
+        h = self._health  # flat fields only: a shallow copy (dataclasses.asdict deep-copies, ~0.1 ms a scan)
+        return {**{f.name: getattr(h, f.name) for f in fields(h)}, "mode_weight": self._mode_share}
 
     # --- steps -------------------------------------------------------------------------------------
     def _blocked_log_factor(self) -> np.ndarray:
