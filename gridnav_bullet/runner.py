@@ -523,7 +523,7 @@ class _Runner:
         rec = self.rec
         if rec is None:
             return
-        rec.state(t, truth, est, odom, self.laser_offset, err, self.heading_errors[-1])
+        rec.state(t, truth, est, odom, self.lidar.sensor_offset, err, self.heading_errors[-1])
         if scan is not None:
             rec.scan(t, scan)
             if self.particle_source and t >= self._next_particles:
@@ -549,11 +549,6 @@ class _Runner:
         elif not est.lost and getattr(self, "_lost_reported", False):
             self._emit(Event(t, "localizer_recovered", "the localizer has found the robot again", "info"))
             self._lost_reported = False
-
-    @property
-    def laser_offset(self) -> Pose2:
-        """The laser frame in base_link (the lidar's frame_offset)."""
-        return self.lidar.sensor_offset
 
     def _plan(
         self,

@@ -269,28 +269,25 @@ class LatticePlanner:
         still guard the robot; refusing to move would strand it wherever the filter has not yet converged."""
         t0 = time.process_time()
         try:
-            return self.plan_at_margins(grid, start, goal)
+            return self.plan_at_margins(grid, start, goal, self.params, self.specs)
         except PlanningError as exc:
             if self.params == self.base_params:
                 raise
-            widened, widened_error = (self.params, self.specs), exc
-        self.params, self.specs = self.base_params, self.base_specs
-        try:
-            path = self.plan_at_margins(grid, start, goal)
-        finally:
-            self.params, self.specs = widened
-        note = f"margin {widened[0].margin:.3f} m: {type(widened_error).__name__}: {widened_error}"
+            widened_error = exc
+        path = self.plan_at_margins(grid, start, goal, self.base_params, self.base_specs)
+        note = f"margin {self.params.margin:.3f} m: {type(widened_error).__name__}: {widened_error}"
         return replace(path, plan_time=time.process_time() - t0, info={**path.info, "fallback": note})
 
-    def plan_at_margins(self, grid: OccupancyGrid, start: Pose2, goal: Pose2) -> Path:
-        """One plan at the current margins (self.params): the start and goal checks, one search per P, the
-        shortest path (eq. 5), node inflation."""
+    def plan_at_margins(
+        self, grid: OccupancyGrid, start: Pose2, goal: Pose2, p: LatticeParams, specs: tuple[SearchSpec, ...]
+    ) -> Path:
+        """One plan with the parameters ``p`` (margins included) and their searches ``specs``: the start and
+        goal checks, one search per P, the shortest path (eq. 5), node inflation."""
         t0 = time.process_time()
-        p = self.params
-        reach = max(float(s.radius.max()) for s in self.specs)
+        reach = max(float(s.radius.max()) for s in specs)
         lookup = ClearanceLookup.of(grid, border=padding_for(reach, grid.resolution))
         s_xy, g_xy = np.array([start.x, start.y]), np.array([goal.x, goal.y])
-        loosest = min(s.node_clearance for s in self.specs) - p.start_tolerance
+        loosest = min(s.node_clearance for s in specs) - p.start_tolerance
         c_start, c_goal = lookup(np.stack([s_xy, g_xy]))
         start_need = start_requirement(p, self.robot, loosest)
         if c_start < start_need:
@@ -301,7 +298,7 @@ class LatticePlanner:
             raise GoalBlocked(
                 f"lattice: goal ({goal.x:.2f}, {goal.y:.2f}) has clearance {c_goal:.3f} m < {loosest:.3f} m"
             )
-        lower_bounds = self.goal_distances(grid, start, goal)
+        lower_bounds = self.goal_distances(grid, start, goal, p, specs)
         near = np.vstack(
             [s_xy[None], s_xy + relax_radius(p, grid) * np.stack([np.cos(RING), np.sin(RING)], -1)]
         )
@@ -323,7 +320,7 @@ class LatticePlanner:
                 twist_floor=self.robot.circumradius + math.sqrt(2.0) * grid.resolution,
                 padded=padded,
             )
-            for spec in self.specs
+            for spec in specs
         ]
         results = [search.run() for search in searches]
         expansions = sum(r.expansions for r in results)
@@ -332,14 +329,15 @@ class LatticePlanner:
             reasons = "; ".join(f"P={r.precision:g}: {r.reason}" for r in results)
             raise NoPathFound(f"lattice: no path ({reasons})", expansions=expansions)
         best = min(found, key=lambda r: polyline_length(r.xy))
-        spec = next(s for s in self.specs if s.precision == best.precision)
-        return self.to_path(grid, best, spec, start, results, expansions, time.process_time() - t0)
+        spec = next(s for s in specs if s.precision == best.precision)
+        return self.to_path(grid, p, best, spec, start, results, expansions, time.process_time() - t0)
 
-    def goal_distances(self, grid: OccupancyGrid, start: Pose2, goal: Pose2) -> dict[float, GoalDistance]:
+    def goal_distances(
+        self, grid: OccupancyGrid, start: Pose2, goal: Pose2, p: LatticeParams, specs: tuple[SearchSpec, ...]
+    ) -> dict[float, GoalDistance]:
         """One goal-distance lower bound per distinct segment clearance of the searches: one Dijkstra at the
         smallest clearance, and for the larger ones the same distances restricted to the cells their own
         free set connects to the goal (a lower bound for them too, and +inf where they cannot pass)."""
-        p = self.params
         anchors = np.array([[start.x, start.y], [goal.x, goal.y]])
         factor = max(1, int(round(p.heuristic_cell / grid.resolution)))
         relax = {
@@ -347,7 +345,7 @@ class LatticePlanner:
             "relax_radius": relax_radius(p, grid),
             "block": block_max(grid.distance_field(), factor),
         }
-        clearances = sorted({s.segment_clearance for s in self.specs})
+        clearances = sorted({s.segment_clearance for s in specs})
         loosest = GoalDistance.build(
             grid,
             (goal.x, goal.y),
@@ -367,6 +365,7 @@ class LatticePlanner:
     def to_path(
         self,
         grid: OccupancyGrid,
+        p: LatticeParams,
         best: SearchResult,
         spec: SearchSpec,
         start: Pose2,
@@ -374,7 +373,6 @@ class LatticePlanner:
         expansions: int,
         seconds: float,
     ) -> Path:
-        p = self.params
         xy = densify(best.xy, p.max_segment, grid, spec.node_clearance)
         if p.inflation == "paper":
             pn = inflate_precisions(grid, xy, p.robot_size, p.inflation_step)
@@ -405,8 +403,8 @@ class LatticePlanner:
             expansions=expansions,
             plan_time=seconds,
             info={
-                "cost": self.params.cost,
-                "margin": self.params.margin,
+                "cost": p.cost,
+                "margin": p.margin,
                 "goal_radius": spec.goal_radius,
                 "node_clearance": spec.node_clearance,
                 "per_precision": per_p,

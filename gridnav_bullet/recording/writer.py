@@ -438,12 +438,7 @@ class RunRecorder:
         self._publish_text(topic, ns, json.dumps(message, allow_nan=False, separators=(",", ":")))
 
     def _publish_text(self, topic: str, ns: int, text: str) -> None:
-        if self._closed:
-            raise RecorderClosed(f"{self.path}: the log is closed; nothing more can be written")
-        data = text.encode("utf-8")
-        seq = self._sequence[topic]
-        self._sequence[topic] = seq + 1
-        self._writer.add_message(self._channels[topic], log_time=ns, data=data, publish_time=ns, sequence=seq)
+        self._publish_texts(ns, ((topic, text),))
 
     def _publish_texts(self, ns: int, messages: tuple[tuple[str, str], ...]) -> None:
         """Several (topic, JSON text) messages of one instant (the per-step state: one call, not six)."""
