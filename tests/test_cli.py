@@ -82,3 +82,9 @@ def test_run_takes_a_generated_office(tmp_path):
     assert "scene office3" in r.stdout and "seed" in r.stdout
     assert len(list(tmp_path.rglob("*.mcap"))) == 1
     _assert_one_line_error(gridnav("run", "office:x", "--no-log"), "office:x", "integer seed")
+
+
+def test_bad_solver_iterations_is_one_line(tmp_path):
+    r = gridnav("run", "scene1", "--set", "world.solver_iterations=0", "--out", str(tmp_path))
+    _assert_one_line_error(r, "world.solver_iterations", ">= 1")
+    assert not list(tmp_path.rglob("*.mcap"))
