@@ -342,6 +342,8 @@ class _Runner:
         self.plan_time = 0.0
         self.planned_length = 0.0
         self.faults = FaultState()
+        self._raw_odom: Pose2 | None = None  # the robot's odometry pose at the last control step
+        self._biased_odom: Pose2 | None = None  # the reported pose once an odometry_bias fault began
 
         prior = scene.prior_map(component_rng(self.seed, "prior"))
         self.map_prob = prior
@@ -473,21 +475,20 @@ class _Runner:
 
     # --- pieces of the loop ---------------------------------------------------------------------------
     def _odometry(self, t: float) -> Odometry:
+        """The odometry the localizer is given: the robot's, or under an odometry_bias fault the robot's
+        increments dead-reckoned with a heading that drifts by the bias (rad/s). The drifted heading also
+        bends the integrated position, as a gyro bias does, and the drift stays after the fault ends."""
         odom = self.robot.read_odometry(t)
-        if self.faults.odometry_bias != 0.0:
-            # a heading-rate bias integrated into the reported odometry pose
-            self._odom_bias_angle = (
-                getattr(self, "_odom_bias_angle", 0.0) + self.faults.odometry_bias * self.dt_control
-            )
-        a = getattr(self, "_odom_bias_angle", 0.0)
-        if a != 0.0:
-            odom = Odometry(
-                odom.stamp,
-                Pose2(odom.pose.x, odom.pose.y, float(wrap_angle(odom.pose.theta + a))),
-                odom.v,
-                odom.omega + self.faults.odometry_bias,
-            )
-        return odom
+        prev_raw, self._raw_odom = self._raw_odom, odom.pose
+        bias = self.faults.odometry_bias
+        if self._biased_odom is None:
+            if bias == 0.0:
+                return odom
+            self._biased_odom = prev_raw if prev_raw is not None else odom.pose
+        step = odom.pose.relative_to(prev_raw) if prev_raw is not None else Pose2(0.0, 0.0, 0.0)
+        moved = self._biased_odom.compose(step)
+        self._biased_odom = Pose2(moved.x, moved.y, float(wrap_angle(moved.theta + bias * self.dt_control)))
+        return Odometry(odom.stamp, self._biased_odom, odom.v, odom.omega + bias)
 
     def _apply(self, cmd: Command, t: float, *, issued: bool) -> None:
         self.robot.apply(cmd, self.dt_control)

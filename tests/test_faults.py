@@ -125,6 +125,16 @@ def test_odometry_bias_integrates_into_the_reported_heading(tmp_path: Path) -> N
     assert abs(drift(0.0, t0)) < 0.02
     assert drift(t0 - 0.05, t0 + dur + 0.5) == pytest.approx(bias * dur, abs=0.06)
 
+    # dead reckoning with the drifted heading: a robot driving forward moves along its reported heading
+    # (a pose with only its heading turned would move sideways, up to 0.6 rad off by the fault's end)
+    xyt, v = log.odom.xyt, log.odom.v
+    moving = (v[1:] > 0.1) & (np.hypot(*np.diff(xyt[:, :2], axis=0).T) > 1e-3)
+    direction = np.arctan2(np.diff(xyt[:, 1]), np.diff(xyt[:, 0]))
+    off = np.abs(np.remainder(direction - xyt[1:, 2] + np.pi, 2 * np.pi) - np.pi)
+    late = moving & (log.odom.t[1:] > t0 + 0.5)
+    assert late.sum() >= 10
+    assert np.median(off[late]) < 0.05
+
 
 def test_kidnap_moves_the_truth_not_the_estimate(tmp_path: Path) -> None:
     target = (3.0, 3.0, 0.5)
