@@ -60,6 +60,8 @@ REOBSERVED_MAX = 0.3
 PARTICLE_LOG_PERIOD = 0.5
 #: hard bound on replans per run, whatever the controller's own bounds
 MAX_REPLANS = 60
+#: while a blocked start is retried (planner_patience), one plan attempt every this many simulated seconds
+PLAN_RETRY_PERIOD = 0.25
 
 
 @dataclass(frozen=True)
@@ -159,6 +161,22 @@ def run(
             else default_log_path(scene, runner.seed, out_dir and Path(out_dir))
         )
     return runner.execute(path, overwrite=overwrite)
+
+
+#: what _plan returns while a blocked start is retried: the run goes on, standing still
+WAITING: tuple[str, str] = ("waiting", "")
+
+
+@dataclass
+class _PlanRetry:
+    """A blocked start being retried: the attempt that failed first (first plan or a replan), when, the
+    deadline (planner_patience later), the next attempt and how many were made."""
+
+    first: bool
+    since: float
+    deadline: float
+    next_try: float = 0.0
+    attempts: int = 0
 
 
 class _Runner:
@@ -342,6 +360,8 @@ class _Runner:
         self.plan_time = 0.0
         self.planned_length = 0.0
         self.faults = FaultState()
+        self._retry: _PlanRetry | None = None  # a blocked start being retried (planner_patience)
+        self._gave_up_after: float | None = None  # s waited on a start that stayed blocked
         self._raw_odom: Pose2 | None = None  # the robot's odometry pose at the last control step
         self._biased_odom: Pose2 | None = None  # the reported pose once an odometry_bias fault began
 
@@ -392,18 +412,29 @@ class _Runner:
                 self.last_scan = scan
             est = localizer.estimate()
             self._record_state(t, truth, est, odom, scan, localizer)
-            if k == 0:  # the first plan starts from the estimate after the first scan's correction
+            retry = self._retry
+            if k == 0 or (retry is not None and t >= retry.next_try - 1e-9):
+                # the first plan starts from the estimate after the first scan's correction; a retry from
+                # the estimate of now
                 status = self._plan(
                     planner,
                     controller,
-                    refined,
+                    self.refined,
                     est.pose,
                     goal,
-                    first=True,
+                    first=retry.first if retry is not None else True,
                     std=(est.position_std, est.heading_std),
                 )
-                if status is not None:
+                if status is not None and status is not WAITING:
                     return status
+            if self._retry is not None:  # the start is blocked: stand still and keep localizing
+                stop = Command.stop()
+                self._apply(stop, t, issued=last_cmd != stop)
+                last_cmd = stop
+                if self._physics():
+                    truth = self.robot.true_pose()
+                    return "collision", f"contact while waiting to plan at ({truth.x:.2f}, {truth.y:.2f})"
+                continue
 
             out = controller.step(est, scan, t)
             for ev in out.events:
@@ -460,7 +491,7 @@ class _Runner:
                     truth = self.robot.true_pose()
                     return "collision", f"contact while stopping at ({truth.x:.2f}, {truth.y:.2f})"
                 result = self._replan(planner, controller, refiner, localizer, goal, out.reason)
-                if result is not None:
+                if result is not None and result is not WAITING:
                     return result
                 continue
             self._apply(cmd, t, issued=out.issued)
@@ -562,6 +593,8 @@ class _Runner:
         first: bool,
         std: tuple[float, float] | None = None,
     ) -> tuple[str, str] | None:
+        """Plan from ``start`` and hand the path to the controller: None on success, WAITING while a
+        blocked start is being retried (:meth:`_wait_for_start`), else the run's (outcome, reason)."""
         if isinstance(planner, UncertaintyAware) and std is not None:
             planner.set_uncertainty(*std)
         t0 = time.perf_counter()
@@ -569,6 +602,8 @@ class _Runner:
             path: PlanPath = planner.plan(grid, start, goal)
         except PlanningError as exc:
             self.plan_time += time.perf_counter() - t0
+            if self._wait_for_start(exc, first):
+                return WAITING
             what = (
                 "start"
                 if isinstance(exc, StartBlocked)
@@ -585,8 +620,22 @@ class _Runner:
                     {"error": type(exc).__name__, "expansions": exc.expansions},
                 )
             )
-            return exc.outcome, f"{type(exc).__name__}: {exc}"
+            waited = self._gave_up_after
+            after = f" (still blocked after {waited:.2f} s of waiting)" if waited is not None else ""
+            return exc.outcome, f"{type(exc).__name__}: {exc}{after}"
         self.plan_time += time.perf_counter() - t0
+        if self._retry is not None:
+            waited = self.t - self._retry.since
+            self._emit(
+                Event(
+                    self.t,
+                    "plan_retry_done",
+                    f"the start is free after {waited:.2f} s and {self._retry.attempts} attempts",
+                    "info",
+                    {"waited": waited, "attempts": self._retry.attempts},
+                )
+            )
+            self._retry = None
         self.planned_length += path.length if first else 0.0
         self._emit(
             Event(
@@ -617,6 +666,35 @@ class _Runner:
             self.rec.plan(self.t, path)
         controller.follow(path, grid)
         return None
+
+    def _wait_for_start(self, exc: PlanningError, first: bool) -> bool:
+        """Whether to hold still and plan again later instead of ending the run on ``exc``: only for a
+        blocked start, within planner_patience seconds of the first blocked attempt. A robot cannot stand
+        inside an obstacle, so a start inside the planner's margin is most often the estimate's error,
+        and a later estimate (more scans, the next sample of a noisy one) may be outside it; a blocked goal
+        or a failed search does not change by waiting. move_base's planner_patience, for the start only."""
+        patience = self.scene.body.planner_patience
+        if not isinstance(exc, StartBlocked) or patience <= 0:
+            return False
+        retry = self._retry
+        if retry is None:
+            retry = self._retry = _PlanRetry(first=first, since=self.t, deadline=self.t + patience)
+            self._emit(
+                Event(
+                    self.t,
+                    "plan_retry",
+                    f"the start is blocked ({exc}); holding still and planning again for up to {patience:g} s",
+                    "warning",
+                    {"patience": patience},
+                )
+            )
+        retry.attempts += 1
+        if self.t >= retry.deadline - 1e-9:
+            self._retry = None
+            self._gave_up_after = self.t - retry.since
+            return False
+        retry.next_try = self.t + PLAN_RETRY_PERIOD
+        return True
 
     def _replan(
         self, planner: Any, controller: Any, refiner: Any, localizer: Any, goal: Pose2, reason: str

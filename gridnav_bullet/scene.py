@@ -244,6 +244,7 @@ class SceneBody:
     goal_tolerance: float = 0.3
     time_limit: float = 120.0
     stop_on_collision: bool = True
+    planner_patience: float = 5.0
     prior: PriorSpec = PriorSpec()
     robot: RobotSpec = RobotSpec()
     rates: RatesSpec = RatesSpec()
@@ -262,6 +263,11 @@ class SceneBody:
         )
         require(self.goal_tolerance > 0, "goal_tolerance", "must be positive")
         require(self.time_limit > 0, "time_limit", "must be positive")
+        require(
+            math.isfinite(self.planner_patience) and self.planner_patience >= 0,
+            "planner_patience",
+            "must be a number of seconds >= 0 (0 = give up at the first blocked start)",
+        )
         require(len(self.goal) in (2, 3), "goal", "is [x, y] or [x, y, theta]")
         require(
             self.expect in ("reached", "no_path", "stuck", "any"), "expect", "reached, no_path, stuck or any"
