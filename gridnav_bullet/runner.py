@@ -29,6 +29,7 @@ from .geometry import Pose2, wrap_angle
 from .grid import OccupancyGrid
 from .interfaces import (
     Command,
+    Estimate,
     Event,
     GoalBlocked,
     Holdable,
@@ -43,6 +44,7 @@ from .interfaces import (
     UncertaintyAware,
 )
 from .interfaces import Path as PlanPath
+from .localization.scan_match import register_scan
 from .registry import KINDS, parse_params
 from .safety import apply_verdict, monitor_for
 from .scene import EventSpec, Scene, component_rng, resolve_path
@@ -368,6 +370,7 @@ class _Runner:
         prior = scene.prior_map(component_rng(self.seed, "prior"))
         self.map_prob = prior
         self.prior_prob = prior.prob
+        self.prior_grid = prior  # what map updates register their scans against (the known obstacles)
         self.added = np.zeros(prior.shape, dtype=bool)  # cells that replans marked (and may clear again)
         refined = refiner.refine(prior)
         self.refined = refined
@@ -704,10 +707,11 @@ class _Runner:
             return "stuck", f"more than {MAX_REPLANS} replans"
         est = localizer.estimate()
         scan = self.last_scan if self.last_scan is not None else self.lidar.scan(self.t)
+        pose = self._registered(scan, est)
         # a wall seen through a poor estimate lands off the wall by about the estimate's error
         tol = min(REOBSERVED_DISTANCE + REOBSERVED_STD_FACTOR * est.position_std, REOBSERVED_MAX)
-        cleared = self._clear_seen_through(scan, est.pose, short=tol)
-        pts = scan.points_in_map(est.pose)
+        cleared = self._clear_seen_through(scan, pose, short=tol)
+        pts = scan.points_in_map(pose)
         if len(pts):
             clear = self.map_prob.clearance_at(pts)
             pts = pts[clear > tol]
@@ -715,7 +719,7 @@ class _Runner:
         rc = self.map_prob.world_to_cell(pts)
         rc = rc[self.map_prob.in_bounds(rc)]
         self.added[rc[:, 0], rc[:, 1]] = True
-        cleared += self._clear_footprint(est.pose)
+        cleared += self._clear_footprint(pose)
         self.refined = refiner.refine(self.map_prob)
         self._emit(
             Event(
@@ -739,6 +743,35 @@ class _Runner:
             first=False,
             std=(est.position_std, est.heading_std),
         )
+
+    def _registered(self, scan: Scan, est: Estimate) -> Pose2:
+        """The pose a map update adds the scan from: the estimate, or with ``register_map_updates`` the pose
+        near it at which the scan fits the prior map's obstacles (localization/scan_match.py), so known
+        walls seen through a poor estimate do not come back as phantom walls beside themselves. The
+        controller and the planner still use the estimate."""
+        if not self.scene.body.register_map_updates:
+            return est.pose
+        match = register_scan(
+            self.prior_grid, scan.points_in_base(), est.pose, est.position_std, est.heading_std
+        )
+        if match.accepted:
+            dx, dy, dth = match.shift
+            self._emit(
+                Event(
+                    self.t,
+                    "scan_registered",
+                    f"map update: the scan fits the map {math.hypot(dx, dy):.2f} m and {dth:+.3f} rad from the "
+                    f"estimate (mean end-point distance {match.fit_before:.3f} -> {match.fit_after:.3f} m)",
+                    "info",
+                    {
+                        "shift": [dx, dy, dth],
+                        "fit_before": match.fit_before,
+                        "fit_after": match.fit_after,
+                        "points": match.points,
+                    },
+                )
+            )
+        return match.pose
 
     def _clear_footprint(self, pose: Pose2) -> int:
         """Free the ADDED cells under the robot's body (the disc of its half width plus a cell) at the

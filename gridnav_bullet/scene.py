@@ -245,6 +245,7 @@ class SceneBody:
     time_limit: float = 120.0
     stop_on_collision: bool = True
     planner_patience: float = 5.0
+    register_map_updates: bool = True
     prior: PriorSpec = PriorSpec()
     robot: RobotSpec = RobotSpec()
     rates: RatesSpec = RatesSpec()
