@@ -82,6 +82,12 @@ def test_too_few_points_keep_the_estimate() -> None:
     assert not m.accepted and m.pose == wrong and m.points == 5
 
 
+@pytest.mark.filterwarnings("error")
+def test_a_scan_without_returns_keeps_the_estimate() -> None:
+    m = register_scan(GRID, np.zeros((0, 2)), TRUE, position_std=0.2, heading_std=0.05)
+    assert not m.accepted and m.pose == TRUE and m.points == 0
+
+
 @settings(max_examples=25, deadline=None)
 @given(
     x=st.floats(1.0, 5.0),

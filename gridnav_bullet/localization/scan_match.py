@@ -123,7 +123,8 @@ def register_scan(
     if len(pts) > p.max_points:
         pts = pts[np.linspace(0, len(pts) - 1, p.max_points).round().astype(np.intp)]
     here = np.array([[estimate.x, estimate.y]])
-    before = float(_fits(grid, pts, here, np.array([estimate.theta]), p.cap)[0, 0])
+    # no end point (a blackout): no evidence, as poor a fit as can be
+    before = float(_fits(grid, pts, here, np.array([estimate.theta]), p.cap)[0, 0]) if len(pts) else p.cap
     if len(pts) < p.min_points:
         return Match(estimate, estimate, estimate, False, before, before, len(pts))
     reach = min(max(p.reach_factor * max(position_std, 0.0), p.reach_min), p.reach_max)
