@@ -195,7 +195,8 @@ def _piece_methods() -> tuple[tuple[str, type, tuple[str, ...]], ...]:
         ("contacts, clearance, true pose and velocity", Robot,
          ("contacts", "min_clearance", "true_velocity", "true_pose")),
         ("odometry, wheel commands", Robot, ("read_odometry", "apply")),
-        ("lidar scan (rayTestBatch, noise)", Lidar, ("scan",)),
+        ("lidar scan: beam angles, noise, Scan (minus its rays)", Lidar, ("scan",)),
+        ("lidar rays (one rayTestBatch a scan)", Lidar, ("cast",)),
         ("localizer predict", ParticleFilter, ("predict",)),
         ("localizer correct", ParticleFilter, ("correct",)),
         ("localizer estimate", ParticleFilter, ("estimate",)),
@@ -209,6 +210,17 @@ def _piece_methods() -> tuple[tuple[str, type, tuple[str, ...]], ...]:
         ("log: /particles", RunRecorder, ("particles",)),
         ("log: maps, plans, tunnels, events, finish", RunRecorder, ("grid", "plan", "tunnel", "event", "finish")),
     )  # fmt: skip
+
+
+#: pieces timed inside another piece: (outer, inner); the outer one is shown without the inner one
+NESTED = (("lidar scan: beam angles, noise, Scan (minus its rays)", "lidar rays (one rayTestBatch a scan)"),)
+#: the pieces that are pybullet's own work (with the thin wrappers that call it)
+SIMULATOR = (
+    "physics (World.step)",
+    "contacts, clearance, true pose and velocity",
+    "odometry, wheel commands",
+    "lidar rays (one rayTestBatch a scan)",
+)
 
 
 def breakdown(scene: Scene) -> None:
@@ -246,6 +258,8 @@ def breakdown(scene: Scene) -> None:
     finally:
         for cls, name, fn in originals:
             setattr(cls, name, fn)
+    for outer, inner in NESTED:
+        totals[outer] = totals.get(outer, 0.0) - totals.get(inner, 0.0)
     physics = totals.get(pieces[0][0], math.nan)
     print(
         f"Where the time goes: the same run (log on) with a CPU timer around each piece (whole run {total:.2f} s):\n"
@@ -259,6 +273,16 @@ def breakdown(scene: Scene) -> None:
     rest = total - sum(totals.values())
     print(f"| everything else (runner loop, refinement, world build, events) | {rest:.3f} | | | "
           f"{rest / total:.0%} | {rest / physics:.2f} |\n")  # fmt: skip
+    simulator = sum(totals.get(label, 0.0) for label in SIMULATOR)
+    ours = total - simulator
+    log = sum(t for label, t in totals.items() if label.startswith("log:"))
+    print(
+        f"pybullet's own work (physics, rays, contact, clearance and pose queries, joint reads and motor "
+        f"commands): {simulator:.3f} s, {simulator / physics:.2f} x physics. Everything else (localizer, "
+        f"planner, controller, safety, log, runner): {ours:.3f} s, {ours / physics:.2f} x physics, "
+        f"{ours / simulator:.2f} x pybullet's work; without the log's pieces {(ours - log) / physics:.2f} x "
+        "physics.\n"
+    )
 
 
 # --- the run log ---------------------------------------------------------------------------------------------
