@@ -33,3 +33,28 @@ def test_an_unknown_section_is_refused() -> None:
     )
     assert proc.returncode == 2
     assert "invalid choice" in proc.stderr
+
+
+def test_the_breakdown_splits_the_run_into_pybullets_work_and_ours(capsys) -> None:
+    import importlib.util
+
+    from gridnav_bullet.scene import load_scene
+
+    spec = importlib.util.spec_from_file_location("gridnav_benchmark", SCRIPT)
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    bench.breakdown(load_scene("scene1", {"time_limit": 2.0}))
+    out = capsys.readouterr().out
+    total = float(re.search(r"whole run (\d+\.\d+) s", out).group(1))
+    rows = {m.group(1): float(m.group(2)) for m in re.finditer(r"^\| ([^|]+?) \| (\d+\.\d+) \|", out, re.M)}
+    for label, _, _ in bench._piece_methods():
+        assert label in rows
+    assert rows["lidar rays (one rayTestBatch a scan)"] > 0
+    assert (
+        rows["lidar scan: beam angles, noise, Scan (minus its rays)"] >= 0
+    )  # the rays are not counted twice
+    m = re.search(r"pybullet's own work .*?: (\d+\.\d+) s, .*? Everything else .*?: (\d+\.\d+) s,", out)
+    simulator, ours = float(m.group(1)), float(m.group(2))
+    assert abs(simulator - sum(rows[label] for label in bench.SIMULATOR)) < 0.005  # rows are rounded
+    assert abs(simulator + ours - total) < 0.01
