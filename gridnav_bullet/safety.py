@@ -19,6 +19,14 @@ reactions, and optionally an end of the run ``("stuck", reason)``. It reacts to 
 
 A stop is released (``safety_resume``) once no hazard has been seen for ``resume_delay`` s. Times are
 simulated seconds; lengths metres; speeds m/s.
+
+Backing up: a robot that stopped with a wall inside its zone may be unable to go on at all (the wall ahead
+blocks forward, the disc its corners sweep blocks a twist), and neither controller has a reverse. When an
+obstacle stop (and nothing else) has held ``backup_after`` s and the strip behind the body is clear for
+``backup_distance`` (by the same scan), the monitor itself backs the robot up that far at ``backup_speed``
+(event ``safety_backup``), at most ``max_backups`` times per stop; it stops backing at once if the strip's
+stopping zone fills, the scans stop or the localizer is lost. The runner's replans during the stop (see
+``replan_after``) then start from the new place.
 """
 
 from __future__ import annotations
@@ -52,7 +60,8 @@ class SafetyParams:
     nonzero turn rate is a twist in place (its zone is the disc the corners sweep). replan_after (s): when a
     stop has held this long with a usable scan and a localized robot, the runner adds what the lidar sees to
     the map and plans again (a static obstacle is gone around instead of waited for; a moving one has
-    usually passed before then).
+    usually passed before then). backup_after (s; 0 = never), backup_speed (m/s), backup_distance (m),
+    max_backups: backing up out of an obstacle stop (see the module docstring).
     """
 
     enabled: bool = True
@@ -67,18 +76,26 @@ class SafetyParams:
     obstacle_give_up: float = 20.0
     twist_speed: float = 0.05
     replan_after: float = 3.0
+    backup_after: float = 5.0
+    backup_speed: float = 0.1
+    backup_distance: float = 0.25
+    max_backups: int = 3
 
     def __post_init__(self) -> None:
         require(math.isfinite(self.margin) and self.margin >= 0.0, "margin", "must be >= 0 (m)")
         require(self.min_points >= 1, "min_points", "must be >= 1")
         require(math.isfinite(self.latency) and self.latency >= 0.0, "latency", "must be >= 0 (s)")
         require(0.0 <= self.min_valid_share <= 1.0, "min_valid_share", "must be within [0, 1]")
-        for name in ("blind_timeout", "resume_delay", "twist_speed", "replan_after"):
+        for name in ("blind_timeout", "resume_delay", "twist_speed", "replan_after", "backup_after"):
             value = getattr(self, name)
             require(math.isfinite(value) and value >= 0.0, name, "must be >= 0")
         for name in ("blind_give_up", "lost_give_up", "obstacle_give_up"):
             value = getattr(self, name)
             require(value > 0.0 and not math.isnan(value), name, "must be positive (s)")
+        for name in ("backup_speed", "backup_distance"):
+            value = getattr(self, name)
+            require(math.isfinite(value) and value > 0.0, name, "must be positive")
+        require(self.max_backups >= 0, "max_backups", "must be >= 0")
         require(
             self.blind_give_up > self.blind_timeout,
             "blind_give_up",
@@ -159,6 +176,9 @@ class SafetyMonitor:
     _since: dict[str, float] = field(default_factory=dict, init=False)  # hazard -> first seen in this stop
     _stopped_at: float | None = field(default=None, init=False)
     _clear_since: float | None = field(default=None, init=False)
+    _held_since: float | None = field(default=None, init=False)  # s: the stop began or the last backup ended
+    _backup_end: float | None = field(default=None, init=False)  # s: when the current backup ends
+    _backups: int = field(default=0, init=False)  # backups during the current stop
 
     def __post_init__(self) -> None:
         require(self.decel > 0.0, "decel", "must be positive (m/s^2)")
@@ -174,6 +194,10 @@ class SafetyMonitor:
         if not self.params.enabled:
             return Verdict(command)
         self._take_scan(t, scan)
+        if self._backup_end is not None:
+            backing = self._backing(t, estimate)
+            if backing is not None:
+                return backing
         found = self._hazards(t, estimate, command)
         events: list[Event] = []
         self._track_hazards(t, found, events)
@@ -184,7 +208,9 @@ class SafetyMonitor:
         if found:
             self._clear_since = None
             if self._stopped_at is None:
-                self._stopped_at = t
+                self._stopped_at = self._held_since = t
+            if self._may_back_up(t, found):
+                return self._start_backup(t, events)
             return self._verdict(Command.stop(), True, events)
         if self._stopped_at is not None and not self._release(t, events):
             return self._verdict(Command.stop(), True, events)
@@ -253,6 +279,56 @@ class SafetyMonitor:
         causes = " and ".join(what[h] for h in HAZARDS if h in self._since)
         return "stuck", f"safety: stopped for more than {bound:g} s ({causes})"
 
+    # --- backing up out of an obstacle stop -----------------------------------------------------------------
+    def _behind(self, length: float) -> StopZone:
+        """The strip behind the body's rear face, ``length`` m long (plus the margin), as wide as the zone."""
+        hl, hw = self.geometry.half_extent
+        m = self.params.margin
+        return StopZone(-hl - m - length, -hl, hw + m)
+
+    def _may_back_up(self, t: float, found: Mapping[str, Any]) -> bool:
+        """An obstacle stop (nothing else) has held backup_after s since it began or since the last backup,
+        backups are left, and the strip behind is clear for the whole backup and its braking."""
+        p = self.params
+        if p.backup_after <= 0.0 or self._backups >= p.max_backups or set(found) != {"obstacle"}:
+            return False
+        assert self._held_since is not None
+        if t - self._held_since < p.backup_after - 1e-9:
+            return False
+        reach = stopping_distance(p.backup_speed, p.latency, self.decel)
+        return self._behind(p.backup_distance + reach).count(self._points) < p.min_points
+
+    def _start_backup(self, t: float, events: list[Event]) -> Verdict:
+        p = self.params
+        self._backups += 1
+        self._backup_end = t + p.backup_distance / p.backup_speed
+        events.append(
+            Event(
+                t,
+                "safety_backup",
+                f"safety: stuck in front of an obstacle; backing up {p.backup_distance:g} m "
+                f"({self._backups} of {p.max_backups})",
+                "warning",
+                {"distance": p.backup_distance, "speed": p.backup_speed, "backup": self._backups},
+            )
+        )
+        return self._verdict(Command(-p.backup_speed, 0.0), True, events)
+
+    def _backing(self, t: float, estimate: Estimate) -> Verdict | None:
+        """Go on backing up, or end the backup (None: the step is judged as usual, the stop still holds)
+        when its time is up, something is in the strip's stopping zone, the scans stopped or the robot is
+        lost."""
+        p = self.params
+        assert self._backup_end is not None and self._last_usable is not None
+        reach = stopping_distance(p.backup_speed, p.latency, self.decel)
+        blocked = self._behind(reach).count(self._points) >= p.min_points
+        blind = t - self._last_usable > p.blind_timeout
+        if t >= self._backup_end - 1e-9 or blocked or blind or estimate.lost:
+            self._backup_end = None
+            self._held_since = t
+            return None
+        return self._verdict(Command(-p.backup_speed, 0.0), True, [])
+
     def _release(self, t: float, events: list[Event]) -> bool:
         """True once every hazard has been absent for resume_delay (emits safety_resume)."""
         if self._clear_since is None:
@@ -266,6 +342,8 @@ class SafetyMonitor:
         )
         self._stopped_at = None
         self._clear_since = None
+        self._held_since = None
+        self._backups = 0
         self._since.clear()
         return True
 

@@ -185,9 +185,65 @@ def test_disabled_monitor_is_a_pass_through() -> None:
         ({"lost_give_up": float("nan")}, "safety.lost_give_up"),
         ({"stop_margin": 0.1}, "safety.stop_margin"),
         ({"margin": "wide"}, "safety.margin"),
+        ({"backup_speed": 0.0}, "safety.backup_speed"),
+        ({"backup_distance": -0.2}, "safety.backup_distance"),
+        ({"backup_after": -1.0}, "safety.backup_after"),
+        ({"max_backups": -1}, "safety.max_backups"),
     ],
 )
 def test_bad_safety_sections_name_the_field(section: dict, field: str) -> None:
     with pytest.raises(BadInput) as exc:
         parse_safety(section)
     assert exc.value.field == field
+
+
+# --- backing up out of an obstacle stop ----------------------------------------------------------------------
+BACK = Command(-0.1, 0.0)
+
+
+def wall_ahead(t: float) -> Scan:
+    return with_object(ring_scan(t), 0.0, 0.4)
+
+
+def commands(verdicts) -> list[tuple[float, Command]]:
+    return [(t, v.command) for t, v in verdicts]
+
+
+def test_a_stop_that_holds_backs_up_once_the_strip_behind_is_clear() -> None:
+    m = monitor()
+    verdicts = drive(m, 0.0, 8.0, wall_ahead)
+    backing = [t for t, c in commands(verdicts) if c == BACK]
+    # 5 s of stop, then 0.25 m at 0.1 m/s, then stopped again in front of the same wall
+    assert backing[0] == pytest.approx(5.0) and backing[-1] == pytest.approx(7.45)
+    assert len(backing) == 50
+    assert all(v.overridden for _, v in verdicts)
+    assert all(c == Command.stop() for t, c in commands(verdicts) if t < 5.0 - 1e-9 or t > 7.5 - 1e-9)
+    (event,) = [e for _, v in verdicts for e in v.events if e.kind == "safety_backup"]
+    assert event.stamp == pytest.approx(5.0) and event.data["backup"] == 1
+
+
+def test_no_backup_into_something_behind() -> None:
+    m = monitor()
+    behind = lambda t: with_object(wall_ahead(t), math.pi - 1e-3, 0.55)  # noqa: E731
+    verdicts = drive(m, 0.0, 12.0, behind)
+    assert not [c for _, c in commands(verdicts) if c.v < 0.0]
+
+
+def test_a_backup_stops_at_once_when_the_strip_fills() -> None:
+    m = monitor()
+    appears = lambda t: with_object(wall_ahead(t), math.pi - 1e-3, 0.30) if t >= 6.0 else wall_ahead(t)  # noqa: E731
+    verdicts = drive(m, 0.0, 8.0, appears)
+    backing = [t for t, c in commands(verdicts) if c == BACK]
+    assert backing and backing[0] == pytest.approx(5.0) and backing[-1] < 6.0 + 1e-9
+
+
+def test_backups_are_bounded_and_can_be_turned_off() -> None:
+    one = drive(monitor(max_backups=1, obstacle_give_up=40.0), 0.0, 30.0, wall_ahead)
+    assert sum(e.kind == "safety_backup" for _, v in one for e in v.events) == 1
+    never = drive(monitor(backup_after=0.0), 0.0, 19.0, wall_ahead)
+    assert not [c for _, c in commands(never) if c.v < 0.0]
+
+
+def test_no_backup_while_lost() -> None:
+    verdicts = drive(monitor(), 0.0, 8.0, wall_ahead, estimate=LOST)
+    assert not [c for _, c in commands(verdicts) if c.v < 0.0]
