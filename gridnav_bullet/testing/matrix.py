@@ -137,9 +137,6 @@ FAST: tuple[Matrix, ...] = (
     ),
 )
 
-#: Everything: the paper's scenes, the three real-map scenes (need ../shared), four generated offices; both
-#: stacks; five localizers; three seeds; and the fault scenes (360 runs: hours on 2 cores; use
-#: ``gridnav sweep`` for statistics).
 #: The fault scenes (scenes/faults/, one per fault type), each with its expected outcome in the file.
 FAULT_SCENES: tuple[str, ...] = tuple(
     f"scenes/faults/{name}.yaml"
@@ -157,6 +154,9 @@ FAULT_SCENES: tuple[str, ...] = tuple(
     )
 )
 
+#: Everything: the paper's scenes, the three real-map scenes (need ../shared), four generated offices; both
+#: stacks; five localizers; three seeds; and the fault scenes with the particle filter (360 runs, about 10
+#: minutes with ``-n 2`` on 2 cores; docs/sweeps.md has the results; use ``gridnav sweep`` for statistics).
 FULL: tuple[Matrix, ...] = (
     Matrix(
         (
