@@ -4,6 +4,7 @@ through a poor estimate do not come back as phantom walls, the new obstacle does
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +12,8 @@ import pytest
 
 from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.grid import OccupancyGrid
-from gridnav_bullet.interfaces import Estimate, Odometry, Scan
+from gridnav_bullet.interfaces import Estimate
+from gridnav_bullet.localization.baselines import TruthLocalizer
 from gridnav_bullet.recording import read
 from gridnav_bullet.runner import run
 from gridnav_bullet.scene import load_scene
@@ -23,32 +25,23 @@ TRIGGER = (7.3, 4.75)
 OFFSET = (0.2, -0.2, 0.04)
 
 
-class OffsetNearTheBox:
+class OffsetNearTheBox(TruthLocalizer):
     """The true pose until the robot is within 1.2 m of the box's trigger point, then off by OFFSET."""
 
     def __init__(self) -> None:
-        self.truth = Pose2(0.0, 0.0, 0.0)
-        self.stamp = 0.0
+        super().__init__()
         self.off = False
 
-    def reset(self, initial: Pose2, grid: OccupancyGrid, stamp: float = 0.0) -> None:
-        self.truth, self.stamp = initial, stamp
-
-    def predict(self, odom: Odometry) -> None:
-        self.stamp = odom.stamp
-
-    def correct(self, scan: Scan) -> None:
-        pass
-
     def observe_truth(self, pose: Pose2, stamp: float) -> None:
-        self.truth, self.stamp = pose, stamp
+        super().observe_truth(pose, stamp)
         self.off = self.off or pose.distance_to(TRIGGER) < 1.2
 
     def estimate(self) -> Estimate:
-        p = self.truth
-        if self.off:
-            p = Pose2(p.x + OFFSET[0], p.y + OFFSET[1], p.theta + OFFSET[2])
-        return Estimate(self.stamp, p, np.diag([0.02, 0.02, 0.002]))
+        est = replace(super().estimate(), covariance=np.diag([0.02, 0.02, 0.002]))  # 0.14 m, 0.045 rad
+        if not self.off:
+            return est
+        p = est.pose
+        return replace(est, pose=Pose2(p.x + OFFSET[0], p.y + OFFSET[1], p.theta + OFFSET[2]))
 
 
 def first_update(tmp: Path, register: bool):

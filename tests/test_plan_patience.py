@@ -4,6 +4,7 @@ instead of ending the run at once (runner._wait_for_start)."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -11,8 +12,8 @@ import pytest
 
 from gridnav_bullet.errors import BadInput
 from gridnav_bullet.geometry import Pose2
-from gridnav_bullet.grid import OccupancyGrid
-from gridnav_bullet.interfaces import Estimate, Odometry, Scan
+from gridnav_bullet.interfaces import Estimate
+from gridnav_bullet.localization.baselines import TruthLocalizer
 from gridnav_bullet.recording import read
 from gridnav_bullet.runner import PLAN_RETRY_PERIOD, run
 from gridnav_bullet.scene import load_scene
@@ -21,31 +22,19 @@ from gridnav_bullet.scene import load_scene
 OFFSET = (-0.9, 0.0)
 
 
-class OffsetUntil:
+class OffsetUntil(TruthLocalizer):
     """The true pose, shifted by OFFSET until ``free_at`` (s; math.inf: for ever)."""
 
     def __init__(self, free_at: float) -> None:
+        super().__init__()
         self.free_at = free_at
-        self.truth = Pose2(0.0, 0.0, 0.0)
-        self.stamp = 0.0
-
-    def reset(self, initial: Pose2, grid: OccupancyGrid, stamp: float = 0.0) -> None:
-        self.truth, self.stamp = initial, stamp
-
-    def predict(self, odom: Odometry) -> None:
-        self.stamp = odom.stamp
-
-    def correct(self, scan: Scan) -> None:
-        pass
-
-    def observe_truth(self, pose: Pose2, stamp: float) -> None:
-        self.truth, self.stamp = pose, stamp
 
     def estimate(self) -> Estimate:
-        p = self.truth
-        if self.stamp < self.free_at - 1e-9:
-            p = Pose2(p.x + OFFSET[0], p.y + OFFSET[1], p.theta)
-        return Estimate(self.stamp, p, np.diag([1e-4, 1e-4, 1e-4]))
+        est = replace(super().estimate(), covariance=np.diag([1e-4, 1e-4, 1e-4]))
+        if est.stamp >= self.free_at - 1e-9:
+            return est
+        p = est.pose
+        return replace(est, pose=Pose2(p.x + OFFSET[0], p.y + OFFSET[1], p.theta))
 
 
 def run_with(tmp: Path, free_at: float, **overrides: object):
