@@ -115,15 +115,26 @@ class Verdict:
     end: tuple[str, str] | None = None
 
 
+#: a curved stop is covered by body rectangles at poses along its arc, at most this much turn apart (rad) ...
+SWEEP_STEP = 0.05
+#: ... and at least 4, at most 32 of them, each grown by this much (m) to close the slivers between two
+SWEEP_SAMPLES = (4, 32)
+SWEEP_SLACK = 0.005
+
+
 @dataclass(frozen=True)
 class StopZone:
     """The stop zone in base_link (x forward, y left), m: the rectangle x in [x_min, x_max], |y| <= half_y,
-    united with the disc of radius ``disc`` around the origin (0 = none)."""
+    united with the disc of radius ``disc`` around the origin (0 = none) and, for a stop on a curve, with
+    rectangles of half size (swept_x, swept_y) at the base_link poses (x, y, theta) of ``swept``."""
 
     x_min: float
     x_max: float
     half_y: float
     disc: float = 0.0
+    swept: tuple[tuple[float, float, float], ...] = ()
+    swept_x: float = 0.0
+    swept_y: float = 0.0
 
     def count(self, points: np.ndarray) -> int:
         """Number of the (K, 2) points (base_link, m) inside the zone."""
@@ -133,7 +144,26 @@ class StopZone:
         inside = (x >= self.x_min) & (x <= self.x_max) & (np.abs(y) <= self.half_y)
         if self.disc > 0.0:
             inside |= x * x + y * y <= self.disc * self.disc
+        for px, py, th in self.swept:
+            c, s = math.cos(th), math.sin(th)
+            dx, dy = x - px, y - py
+            inside |= (np.abs(c * dx + s * dy) <= self.swept_x) & (np.abs(c * dy - s * dx) <= self.swept_y)
         return int(np.count_nonzero(inside))
+
+
+def arc_poses(speed: float, omega: float, reach: float) -> tuple[tuple[float, float, float], ...]:
+    """Poses (x, y, theta) in the start's frame along ``reach`` m of the arc of curvature omega / speed,
+    driven forward or backward as ``speed`` says: where the body goes while it stops on a curve."""
+    kappa = omega / speed
+    turn = abs(kappa) * reach
+    lo, hi = SWEEP_SAMPLES
+    n = min(max(math.ceil(turn / SWEEP_STEP), lo), hi)
+    poses = []
+    for i in range(1, n + 1):
+        arc = math.copysign(reach * i / n, speed)
+        th = kappa * arc
+        poses.append((math.sin(th) / kappa, (1.0 - math.cos(th)) / kappa, th))
+    return tuple(poses)
 
 
 def stopping_distance(speed: float, latency: float, decel: float) -> float:
@@ -147,13 +177,23 @@ def stop_zone(
 ) -> StopZone:
     """The zone for a base moving at ``speed`` (m/s, signed) and ``omega`` (rad/s): the body grown by
     ``margin``, lengthened by ``reach`` (m) on the side it moves toward; a twist in place adds the disc of
-    the circumradius + margin."""
+    the circumradius + margin; a stop on a curve adds the body, grown by margin, at poses along ``reach``
+    m of the curve (:func:`arc_poses`): a turning robot's corners sweep sideways out of the straight
+    rectangle."""
     hl, hw = geometry.half_extent
     ahead = reach if speed > 0.0 else 0.0
     behind = reach if speed < 0.0 else 0.0
     twisting = abs(speed) < twist_speed and omega != 0.0
     disc = geometry.circumradius + margin if twisting else 0.0
-    return StopZone(-hl - margin - behind, hl + margin + ahead, hw + margin, disc)
+    zone = StopZone(-hl - margin - behind, hl + margin + ahead, hw + margin, disc)
+    if twisting or omega == 0.0 or speed == 0.0 or reach <= 0.0:
+        return zone
+    return replace(
+        zone,
+        swept=arc_poses(speed, omega, reach),
+        swept_x=hl + margin + SWEEP_SLACK,
+        swept_y=hw + margin + SWEEP_SLACK,
+    )
 
 
 def _toward(current: float, target: float, max_change: float) -> float:

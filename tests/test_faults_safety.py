@@ -13,8 +13,10 @@ from gridnav_bullet.errors import BadInput
 from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.interfaces import Command, Estimate, RobotGeometry, Scan
 from gridnav_bullet.safety import (
+    SWEEP_SLACK,
     SafetyMonitor,
     SafetyParams,
+    StopZone,
     monitor_for,
     parse_safety,
     stop_zone,
@@ -84,7 +86,11 @@ def test_stop_zone_matches_a_pointwise_oracle(x: float, y: float, v: float, w: f
     in_rect = -back <= x <= front and abs(y) <= hw + p.margin
     twisting = abs(v) < p.twist_speed and w != 0.0
     in_disc = twisting and math.hypot(x, y) <= GEOM.circumradius + p.margin
-    assert zone.count(np.array([[x, y]])) == int(in_rect or in_disc)
+    counted = zone.count(np.array([[x, y]]))
+    if in_rect or in_disc:
+        assert counted == 1
+    elif w == 0.0 or twisting or v == 0.0:
+        assert counted == 0  # a curve adds the body along its arc: see the next test
 
 
 def test_an_obstacle_inside_the_zone_stops_at_once_whatever_the_map() -> None:
@@ -247,3 +253,41 @@ def test_backups_are_bounded_and_can_be_turned_off() -> None:
 def test_no_backup_while_lost() -> None:
     verdicts = drive(monitor(), 0.0, 8.0, wall_ahead, estimate=LOST)
     assert not [c for _, c in commands(verdicts) if c.v < 0.0]
+
+
+def _inside_body_along_the_stop(x: float, y: float, v: float, w: float, margin: float, reach: float) -> bool:
+    """Whether the point (base_link at the start) is inside the body grown by ``margin`` at some pose of the
+    stopping manoeuvre: ``reach`` m of arc at the commanded curvature w / v, finely sampled."""
+    hl, hw = GEOM.half_extent
+    kappa = w / v
+    for s in np.linspace(0.0, math.copysign(reach, v), 61):
+        th = kappa * s
+        if abs(kappa) > 1e-9:
+            px, py = math.sin(th) / kappa, (1.0 - math.cos(th)) / kappa
+        else:
+            px, py = s, 0.0
+        c, sn = math.cos(th), math.sin(th)
+        lx, ly = c * (x - px) + sn * (y - py), -sn * (x - px) + c * (y - py)
+        if abs(lx) <= hl + margin and abs(ly) <= hw + margin:
+            return True
+    return False
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    x=st.floats(-1.0, 1.0),
+    y=st.floats(-1.0, 1.0),
+    v=st.floats(0.05, 0.6) | st.floats(-0.6, -0.05),
+    w=st.floats(-2.5, 2.5),
+)
+def test_the_zone_holds_every_point_the_body_sweeps_while_stopping_on_a_curve(x, y, v, w) -> None:
+    p = SafetyParams()
+    reach = stopping_distance(v, p.latency, 1.0)
+    zone = stop_zone(GEOM, p.margin, v, w, reach, p.twist_speed)
+    counted = zone.count(np.array([[x, y]]))
+    if _inside_body_along_the_stop(x, y, v, w, p.margin, reach):
+        assert counted == 1
+    # and no more than that: the straight zone, or the body along the arc grown by the sampling slack
+    straight = StopZone(zone.x_min, zone.x_max, zone.half_y, zone.disc).count(np.array([[x, y]]))
+    if counted and not straight:
+        assert _inside_body_along_the_stop(x, y, v, w, p.margin + SWEEP_SLACK + 1e-9, reach)
