@@ -20,14 +20,18 @@ REPO = Path(__file__).resolve().parents[1]
 FLUSH_PERIOD = 1.0  # s of simulated time between the writer's flushes (recording.writer default)
 
 #: the child runs scene1 with a controller wrapper that prints the simulated time of every control step
-#: (flushed), and optionally raises once the clock passes RAISE_AT
+#: (flushed), optionally raises once the clock passes RAISE_AT, and optionally waits (wall time, up to
+#: 60 s) at the first step past PAUSE_AT, so that a signal sent after reading that step's line lands
+#: while the run is still going: without the wait a fast machine finished the whole 20 s run before the
+#: parent had read its way to the line (stdout is a pipe, the child never blocks on it)
 CHILD = textwrap.dedent(
     """
     import sys
+    import time
     from gridnav_bullet.runner import run
     from gridnav_bullet.scene import load_scene
 
-    log_path, raise_at = sys.argv[1], float(sys.argv[2])
+    log_path, raise_at, pause_at = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
     scene = load_scene("scene1", {"stack": "baseline", "time_limit": 60.0})
     inner = scene.build("controller")
 
@@ -36,7 +40,11 @@ CHILD = textwrap.dedent(
             inner.follow(path, grid)
 
         def step(self, estimate, scan, t):
+            global pause_at
             print(f"{t:.3f}", flush=True)
+            if t >= pause_at:
+                pause_at = float("inf")
+                time.sleep(60.0)  # the parent's signal arrives here
             if t >= raise_at:
                 raise RuntimeError(f"injected failure at t = {t:.2f} s")
             return inner.step(estimate, scan, t)
@@ -46,13 +54,15 @@ CHILD = textwrap.dedent(
 )
 
 
-def start_child(tmp_path: Path, raise_at: float = float("inf")) -> tuple[subprocess.Popen[str], Path]:
+def start_child(
+    tmp_path: Path, raise_at: float = float("inf"), pause_at: float = float("inf")
+) -> tuple[subprocess.Popen[str], Path]:
     script = tmp_path / "child.py"
     script.write_text(CHILD)
     log = tmp_path / "run.mcap"
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     proc = subprocess.Popen(
-        [sys.executable, str(script), str(log), str(raise_at)],
+        [sys.executable, str(script), str(log), str(raise_at), str(pause_at)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -80,7 +90,7 @@ def last_stamp(log) -> float:
 
 def test_sigkill_leaves_a_truncated_log_up_to_about_a_second_before(tmp_path: Path) -> None:
     kill_at = float(np.random.default_rng(9).uniform(2.5, 5.5))
-    proc, log_path = start_child(tmp_path)
+    proc, log_path = start_child(tmp_path, pause_at=kill_at)
     try:
         read_until(proc, kill_at)
         proc.send_signal(signal.SIGKILL)
@@ -109,7 +119,7 @@ def _assert_aborted(log_path: Path, what: str, raised: str) -> None:
 
 
 def test_sigint_finishes_the_log_with_outcome_aborted(tmp_path: Path) -> None:
-    proc, log_path = start_child(tmp_path)
+    proc, log_path = start_child(tmp_path, pause_at=2.0)
     try:
         read_until(proc, 2.0)
         proc.send_signal(signal.SIGINT)
