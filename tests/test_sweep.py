@@ -91,6 +91,27 @@ def test_resume_skips_finished_runs_and_reruns_missing_ones(tiny_sweep, capsys) 
     assert "1/1 100%" in capsys.readouterr().err  # the progress bar went to stderr
 
 
+def test_the_ray_executor_gives_the_process_executors_table(tiny_sweep, tmp_path: Path) -> None:
+    """Where ray is installed (the optional extra; CI does not install it), the same spec through ray's
+    remote calls gives the same rows as the process pool, but for the wall time and the log's folder."""
+    pytest.importorskip("ray")
+    spec, out = tiny_sweep
+    ray_out = tmp_path / "ray"
+    assert main(["sweep", str(spec), "-o", str(ray_out), "--workers", "2", "--executor", "ray"]) == 0
+
+    def rows(folder: Path) -> list[dict[str, str]]:
+        with open(folder / "results.csv", newline="") as f:
+            return sorted(
+                ({k: v for k, v in r.items() if k not in {"wall_time", "log"}} for r in csv.DictReader(f)),
+                key=lambda r: r["run_id"],
+            )
+
+    assert rows(ray_out) == rows(out) and len(rows(out)) == 2
+    assert {p.stem for p in (ray_out / "logs").glob("*.mcap")} == {
+        p.stem for p in (out / "logs").glob("*.mcap")
+    }
+
+
 def test_expand_is_the_full_product_with_variants() -> None:
     spec = spec_from_dict(
         {
