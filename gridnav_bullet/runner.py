@@ -45,18 +45,13 @@ from .interfaces import (
 )
 from .interfaces import Path as PlanPath
 from .localization.scan_match import register_scan
+from .map_update import WorkingMap
 from .registry import KINDS, parse_params
 from .safety import apply_verdict, monitor_for
 from .scene import EventSpec, Scene, component_rng, resolve_path
 
 OUTCOMES = ("reached", "collision", "timeout", "no_path", "stuck", "missed", "aborted")
 
-#: a scan point within this distance (m) of an obstacle already in the map re-observes it; only points
-#: farther away are added to the map on a replan (see docs/architecture.md, "Map updates")
-REOBSERVED_DISTANCE = 0.1
-#: ...widened by this many times the estimate's position std, up to REOBSERVED_MAX (m)
-REOBSERVED_STD_FACTOR = 2.0
-REOBSERVED_MAX = 0.3
 #: s between two /particles messages: the filter's particles are the largest message by far (about 8,000
 #: floats a second at the lidar rate), and 2 Hz is plenty to watch them (docs/performance.md)
 PARTICLE_LOG_PERIOD = 0.5
@@ -368,10 +363,7 @@ class _Runner:
         self._biased_odom: Pose2 | None = None  # the reported pose once an odometry_bias fault began
 
         prior = scene.prior_map(component_rng(self.seed, "prior"))
-        self.map_prob = prior
-        self.prior_prob = prior.prob
-        self.prior_grid = prior  # what map updates register their scans against (the known obstacles)
-        self.added = np.zeros(prior.shape, dtype=bool)  # cells that replans marked (and may clear again)
+        self.map = WorkingMap(prior, self.geometry.inradius)  # prior + what replans add (map_update.py)
         refined = refiner.refine(prior)
         self.refined = refined
         truth0 = self.robot.true_pose()
@@ -707,27 +699,16 @@ class _Runner:
             return "stuck", f"more than {MAX_REPLANS} replans"
         est = localizer.estimate()
         scan = self.last_scan if self.last_scan is not None else self.lidar.scan(self.t)
-        pose = self._registered(scan, est)
-        # a wall seen through a poor estimate lands off the wall by about the estimate's error
-        tol = min(REOBSERVED_DISTANCE + REOBSERVED_STD_FACTOR * est.position_std, REOBSERVED_MAX)
-        cleared = self._clear_seen_through(scan, pose, short=tol)
-        pts = scan.points_in_map(pose)
-        if len(pts):
-            clear = self.map_prob.clearance_at(pts)
-            pts = pts[clear > tol]
-        self.map_prob = self.map_prob.mark_points(pts, 1.0)
-        rc = self.map_prob.world_to_cell(pts)
-        rc = rc[self.map_prob.in_bounds(rc)]
-        self.added[rc[:, 0], rc[:, 1]] = True
-        cleared += self._clear_footprint(pose)
-        self.refined = refiner.refine(self.map_prob)
+        done = self.map.update(scan, self._registered(scan, est), est.position_std)
+        self.refined = refiner.refine(self.map.grid)
         self._emit(
             Event(
                 self.t,
                 "map_updated",
-                f"{len(pts)} new lidar points added to the map, {cleared} cells seen through cleared ({reason})",
+                f"{done.points} new lidar points added to the map, {done.cleared} cells seen through "
+                f"cleared ({reason})",
                 "info",
-                {"points": int(len(pts)), "cleared": cleared},
+                {"points": done.points, "cleared": done.cleared},
             )
         )
         if self.rec is not None:
@@ -752,7 +733,7 @@ class _Runner:
         if not self.scene.body.register_map_updates:
             return est.pose
         match = register_scan(
-            self.prior_grid, scan.points_in_base(), est.pose, est.position_std, est.heading_std
+            self.map.prior, scan.points_in_base(), est.pose, est.position_std, est.heading_std
         )
         if match.accepted:
             dx, dy, dth = match.shift
@@ -772,68 +753,6 @@ class _Runner:
                 )
             )
         return match.pose
-
-    def _clear_footprint(self, pose: Pose2) -> int:
-        """Free the ADDED cells under the robot's body (the disc of its half width plus a cell) at the
-        estimated pose: the robot cannot stand inside an obstacle, so such cells are points placed there by
-        the estimate's error. Without this, a robot stopped beside a new obstacle may find its own start
-        blocked. Returns the cells freed."""
-        grid = self.map_prob
-        r = self.geometry.inradius + grid.resolution
-        rc = grid.world_to_cell(np.array([pose.x, pose.y]))
-        k = int(np.ceil(r / grid.resolution))
-        rows = np.arange(rc[0] - k, rc[0] + k + 1)
-        cols = np.arange(rc[1] - k, rc[1] + k + 1)
-        rr, cc = np.meshgrid(rows, cols, indexing="ij")
-        inside = grid.in_bounds(np.stack([rr, cc], axis=-1))
-        rr, cc = rr[inside], cc[inside]
-        centres = grid.cell_to_world(np.stack([rr, cc], axis=-1))
-        near = np.hypot(centres[:, 0] - pose.x, centres[:, 1] - pose.y) <= r
-        rr, cc = rr[near], cc[near]
-        hit = self.added[rr, cc]
-        if not hit.any():
-            return 0
-        rr, cc = rr[hit], cc[hit]
-        prob = grid.prob.copy()
-        prob[rr, cc] = self.prior_prob[rr, cc]
-        self.map_prob = grid.with_prob(prob)
-        self.added[rr, cc] = False
-        return int(hit.sum())
-
-    def _clear_seen_through(self, scan: Scan, pose: Pose2, short: float) -> int:
-        """Free the cells that earlier replans ADDED to the map and that this scan's beams now pass through
-        (an obstacle that moved away, a spurious return). The prior map's own obstacles are never cleared:
-        through a poor estimate a beam may seem to cross a real wall. Beams are sampled every half cell up
-        to ``short`` (m, at least 1.5 cells) short of their end point, so a surface seen again through a
-        slightly different estimate is not eroded; no-return beams clear up to range_max. Returns the cells
-        freed."""
-        if not self.added.any():
-            return 0
-        grid = self.map_prob
-        res = grid.resolution
-        ranges = np.where(np.isfinite(scan.ranges), scan.ranges, scan.range_max) - max(1.5 * res, short)
-        keep = ranges > 0
-        if not keep.any():
-            return 0
-        sensor = pose.compose(scan.sensor_pose)
-        ang = scan.angles[keep] + sensor.theta
-        length = ranges[keep]
-        steps = np.arange(0.0, float(length.max()), 0.5 * res)  # (K,) m along each beam
-        inside = steps[None, :] <= length[:, None]  # (B, K)
-        xs = sensor.x + steps[None, :] * np.cos(ang)[:, None]
-        ys = sensor.y + steps[None, :] * np.sin(ang)[:, None]
-        rc = grid.world_to_cell(np.stack([xs[inside], ys[inside]], axis=-1))
-        rc = rc[grid.in_bounds(rc)]
-        hit = np.zeros_like(self.added)
-        hit[rc[:, 0], rc[:, 1]] = True
-        hit &= self.added
-        n = int(hit.sum())
-        if n:
-            prob = grid.prob.copy()
-            prob[hit] = self.prior_prob[hit]
-            self.map_prob = grid.with_prob(prob)
-            self.added &= ~hit
-        return n
 
     # --- faults and events ----------------------------------------------------------------------------
     def _spawn(self, spec: EventSpec, t: float) -> int:

@@ -1,0 +1,143 @@
+"""The robot's working map during a run: the prior map plus what the lidar added on replans, and the rules
+by which added cells are taken back (docs/architecture.md, decision 6).
+
+On every replan the runner hands :meth:`WorkingMap.update` the newest scan and the pose to place it from
+(the estimate, or the estimate registered on the prior map by ``localization/scan_match.py``):
+
+1. cells that earlier updates ADDED and that this scan's beams now pass through are freed (an obstacle
+   that moved away, spurious returns); the prior map's own obstacles are never freed, since through a poor
+   estimate a beam may seem to cross a real wall;
+2. scan end points farther than the re-observation tolerance from every obstacle already in the map are
+   marked occupied (a point nearer than that re-observes a known obstacle through the estimate's error);
+3. added cells under the robot's own body are freed: the robot cannot stand inside an obstacle, so those
+   are points the estimate's error put there (without it a robot stopped beside a new box found its own
+   start blocked).
+
+Frames: poses and points in ``map``; units m. Grids are :class:`~gridnav_bullet.grid.OccupancyGrid`
+(``prob[i, j]``, row 0 at the bottom).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .geometry import Pose2
+from .grid import OccupancyGrid
+from .interfaces import Scan
+
+#: a scan point within this distance (m) of an obstacle already in the map re-observes it; only points
+#: farther away are added to the map on a replan
+REOBSERVED_DISTANCE = 0.1
+#: ...widened by this many times the estimate's position std, up to REOBSERVED_MAX (m)
+REOBSERVED_STD_FACTOR = 2.0
+REOBSERVED_MAX = 0.3
+
+
+def reobserved_tolerance(position_std: float) -> float:
+    """The distance (m) within which a scan point re-observes an obstacle already in the map, for an
+    estimate of this position std (m): a wall seen through a poor estimate lands off the wall by about the
+    estimate's error."""
+    return min(REOBSERVED_DISTANCE + REOBSERVED_STD_FACTOR * position_std, REOBSERVED_MAX)
+
+
+@dataclass(frozen=True)
+class MapUpdate:
+    """What one update did: ``points`` scan end points added, ``cleared`` added cells freed again."""
+
+    points: int
+    cleared: int
+
+
+class WorkingMap:
+    """The prior map plus the cells replans added (and may free again).
+
+    prior: the robot's prior map (its obstacles are never freed). body_radius: m, the disc around the pose
+    whose added cells are freed (the robot's inradius; one cell is added)."""
+
+    def __init__(self, prior: OccupancyGrid, body_radius: float) -> None:
+        self.prior = prior
+        self.grid = prior  # the current map: prior + added cells
+        self.body_radius = float(body_radius)
+        self._added = np.zeros(prior.shape, dtype=bool)  # (rows, cols): cells an update marked
+
+    @property
+    def added(self) -> np.ndarray:
+        """(rows, cols) bool, read-only: the cells updates marked and have not freed."""
+        view = self._added.view()
+        view.flags.writeable = False
+        return view
+
+    def update(self, scan: Scan, pose: Pose2, position_std: float) -> MapUpdate:
+        """Free what the scan sees through, add its new end points (placed from ``pose``), free the body's
+        disc; ``position_std`` (m) is the estimate's, for the re-observation tolerance."""
+        tol = reobserved_tolerance(position_std)
+        cleared = self.clear_seen_through(scan, pose, short=tol)
+        pts = scan.points_in_map(pose)
+        if len(pts):
+            pts = pts[self.grid.clearance_at(pts) > tol]
+        self.grid = self.grid.mark_points(pts, 1.0)
+        rc = self.grid.world_to_cell(pts)
+        rc = rc[self.grid.in_bounds(rc)]
+        self._added[rc[:, 0], rc[:, 1]] = True
+        cleared += self.clear_footprint(pose)
+        return MapUpdate(int(len(pts)), cleared)
+
+    def clear_footprint(self, pose: Pose2) -> int:
+        """Free the ADDED cells whose centres lie within ``body_radius`` plus one cell of ``pose``; returns
+        the cells freed."""
+        grid = self.grid
+        r = self.body_radius + grid.resolution
+        rc = grid.world_to_cell(np.array([pose.x, pose.y]))
+        k = int(np.ceil(r / grid.resolution))
+        rows = np.arange(rc[0] - k, rc[0] + k + 1)
+        cols = np.arange(rc[1] - k, rc[1] + k + 1)
+        rr, cc = np.meshgrid(rows, cols, indexing="ij")
+        inside = grid.in_bounds(np.stack([rr, cc], axis=-1))
+        rr, cc = rr[inside], cc[inside]
+        centres = grid.cell_to_world(np.stack([rr, cc], axis=-1))
+        near = np.hypot(centres[:, 0] - pose.x, centres[:, 1] - pose.y) <= r
+        rr, cc = rr[near], cc[near]
+        hit = self._added[rr, cc]
+        if not hit.any():
+            return 0
+        rr, cc = rr[hit], cc[hit]
+        prob = grid.prob.copy()
+        prob[rr, cc] = self.prior.prob[rr, cc]
+        self.grid = grid.with_prob(prob)
+        self._added[rr, cc] = False
+        return int(hit.sum())
+
+    def clear_seen_through(self, scan: Scan, pose: Pose2, short: float) -> int:
+        """Free the ADDED cells this scan's beams (from ``pose``) pass through. Beams are sampled every half
+        cell up to ``short`` (m, at least 1.5 cells) short of their end point, so a surface seen again
+        through a slightly different estimate is not eroded; no-return beams clear up to range_max. Returns
+        the cells freed."""
+        if not self._added.any():
+            return 0
+        grid = self.grid
+        res = grid.resolution
+        ranges = np.where(np.isfinite(scan.ranges), scan.ranges, scan.range_max) - max(1.5 * res, short)
+        keep = ranges > 0
+        if not keep.any():
+            return 0
+        sensor = pose.compose(scan.sensor_pose)
+        ang = scan.angles[keep] + sensor.theta
+        length = ranges[keep]
+        steps = np.arange(0.0, float(length.max()), 0.5 * res)  # (K,) m along each beam
+        inside = steps[None, :] <= length[:, None]  # (B, K)
+        xs = sensor.x + steps[None, :] * np.cos(ang)[:, None]
+        ys = sensor.y + steps[None, :] * np.sin(ang)[:, None]
+        rc = grid.world_to_cell(np.stack([xs[inside], ys[inside]], axis=-1))
+        rc = rc[grid.in_bounds(rc)]
+        hit = np.zeros_like(self._added)
+        hit[rc[:, 0], rc[:, 1]] = True
+        hit &= self._added
+        n = int(hit.sum())
+        if n:
+            prob = grid.prob.copy()
+            prob[hit] = self.prior.prob[hit]
+            self.grid = grid.with_prob(prob)
+            self._added &= ~hit
+        return n
