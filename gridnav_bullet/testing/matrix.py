@@ -155,7 +155,7 @@ FAULT_SCENES: tuple[str, ...] = tuple(
 )
 
 #: Everything: the paper's scenes, the three real-map scenes (need ../shared), four generated offices; both
-#: stacks; five localizers; three seeds; and the fault scenes with the particle filter (360 runs, about 10
+#: stacks; five localizers; three seeds; and the fault scenes with the particle filter (360 runs, 6 to 10
 #: minutes with ``-n 2`` on 2 cores; docs/sweeps.md has the results; use ``gridnav sweep`` for statistics).
 FULL: tuple[Matrix, ...] = (
     Matrix(
