@@ -100,14 +100,7 @@ class WorkingMap:
         near = np.hypot(centres[:, 0] - pose.x, centres[:, 1] - pose.y) <= r
         rr, cc = rr[near], cc[near]
         hit = self._added[rr, cc]
-        if not hit.any():
-            return 0
-        rr, cc = rr[hit], cc[hit]
-        prob = grid.prob.copy()
-        prob[rr, cc] = self.prior.prob[rr, cc]
-        self.grid = grid.with_prob(prob)
-        self._added[rr, cc] = False
-        return int(hit.sum())
+        return self._free(rr[hit], cc[hit])
 
     def clear_seen_through(self, scan: Scan, pose: Pose2, short: float) -> int:
         """Free the ADDED cells this scan's beams (from ``pose``) pass through. Beams are sampled every half
@@ -133,11 +126,14 @@ class WorkingMap:
         rc = rc[grid.in_bounds(rc)]
         hit = np.zeros_like(self._added)
         hit[rc[:, 0], rc[:, 1]] = True
-        hit &= self._added
-        n = int(hit.sum())
-        if n:
-            prob = grid.prob.copy()
-            prob[hit] = self.prior.prob[hit]
-            self.grid = grid.with_prob(prob)
-            self._added &= ~hit
-        return n
+        return self._free(*np.nonzero(hit & self._added))
+
+    def _free(self, rows: np.ndarray, cols: np.ndarray) -> int:
+        """Give the added cells (rows, cols) back their prior probability; returns how many."""
+        if len(rows) == 0:
+            return 0
+        prob = self.grid.prob.copy()
+        prob[rows, cols] = self.prior.prob[rows, cols]
+        self.grid = self.grid.with_prob(prob)
+        self._added[rows, cols] = False
+        return int(len(rows))
