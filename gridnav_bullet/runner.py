@@ -18,7 +18,7 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, replace
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -49,6 +49,9 @@ from .map_update import WorkingMap
 from .registry import KINDS, parse_params
 from .safety import apply_verdict, monitor_for
 from .scene import EventSpec, Scene, component_rng, resolve_path
+
+if TYPE_CHECKING:
+    from .recording.writer import MessageSink
 
 OUTCOMES = ("reached", "collision", "timeout", "no_path", "stuck", "missed", "aborted")
 
@@ -140,12 +143,14 @@ def run(
     gui: bool = False,
     components: Mapping[str, Any] | None = None,
     overwrite: bool = False,
+    sink: MessageSink | None = None,
 ) -> RunResult:
     """Run a scene to its end and return the result.
 
     seed: overrides the scene's seed (every random stream derives from it). log_path / out_dir: where the
     MCAP log goes (default logs/<scene>/seed<N>-<stack>-<utc>.mcap). components: objects of your own that
     satisfy the protocols, by kind ("planner": MyPlanner(), ...), used instead of the scene's entries.
+    sink: gets every logged message too, also with record=False (a live viewer, :mod:`gridnav_bullet.live`).
     """
     runner = _Runner(
         scene, seed=scene.seed if seed is None else int(seed), gui=gui, components=components or {}
@@ -157,7 +162,7 @@ def run(
             if log_path is not None
             else default_log_path(scene, runner.seed, out_dir and Path(out_dir))
         )
-    return runner.execute(path, overwrite=overwrite)
+    return runner.execute(path, overwrite=overwrite, sink=sink)
 
 
 #: what _plan returns while a blocked start is retried: the run goes on, standing still
@@ -269,22 +274,26 @@ class _Runner:
         return str(self.scene.component(kind).get("type", "?"))
 
     # --- the loop -----------------------------------------------------------------------------------------
-    def execute(self, log_path: Path | None, *, overwrite: bool) -> RunResult:
+    def execute(
+        self, log_path: Path | None, *, overwrite: bool, sink: MessageSink | None = None
+    ) -> RunResult:
         wall0 = time.perf_counter()
         self._build_sim()
         try:
             comps = self._build_components()
             self.comps = comps
-            if log_path is not None:
+            if log_path is not None or sink is not None:
                 from .recording.writer import RunRecorder
 
-                log_path.parent.mkdir(parents=True, exist_ok=True)
+                if log_path is not None:
+                    log_path.parent.mkdir(parents=True, exist_ok=True)
                 try:
                     self.rec = RunRecorder(
                         log_path,
                         metadata=self._metadata(comps),
                         scene_text=self.scene.to_yaml(),
                         overwrite=overwrite,
+                        sink=sink,
                     )
                 except FileExistsError:
                     raise BadInput(str(log_path), None, "log file exists (use --overwrite)") from None

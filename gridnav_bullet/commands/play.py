@@ -1,4 +1,5 @@
-"""``gridnav play LOG [LOG ...] [--json]``: the figures of one or more run logs."""
+"""``gridnav play LOG [LOG ...] [--json]``: the figures of one or more run logs; ``gridnav play LOG --live
+[HOST:]PORT [--rate R]``: also stream the log to Foxglove."""
 
 from __future__ import annotations
 
@@ -8,6 +9,8 @@ import math
 import sys
 from pathlib import Path
 from typing import Any
+
+from .. import live
 
 #: (field, heading, format) of the one-row-per-run table
 _COLUMNS: tuple[tuple[str, str, str], ...] = (
@@ -71,7 +74,26 @@ def register(sub: argparse._SubParsersAction) -> None:
         "logs", nargs="+", type=Path, metavar="LOG", help="MCAP log file(s) written by gridnav run"
     )
     p.add_argument("--json", action="store_true", help="print a JSON list of per-run objects instead")
-    p.set_defaults(func=run)
+    live.add_arguments(p, "the log")
+    p.set_defaults(func=run_live)
+
+
+def run_live(args: argparse.Namespace) -> int:
+    """:func:`run`, then with --live: stream the one log to Foxglove, paced by its log times."""
+    from ..errors import BadInput
+
+    if args.live is None:
+        for flag, given in (("--rate", args.rate is not None), ("--wait-client", args.wait_client)):
+            if given:
+                raise BadInput(flag, None, "needs --live")
+        return run(args)
+    if len(args.logs) != 1:
+        raise BadInput("--live", None, f"streams one log at a time; got {len(args.logs)}")
+    with live.sink_from_args(args) as sink:
+        code = run(args)  # the figures first: they also check that the file is a gridnav log
+        sys.stdout.flush()
+        live.stream_log(args.logs[0], sink)
+    return code
 
 
 def _cell(fmt: str, value: Any) -> str:

@@ -1,4 +1,5 @@
-"""``gridnav run [SCENE] [--seed N] [--gui] [--out DIR] [--set key=value ...]``: run one scene."""
+"""``gridnav run [SCENE] [--seed N] [--gui] [--out DIR] [--set key=value ...] [--live [HOST:]PORT] [--rate R]``:
+run one scene."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import os
 import sys
 from pathlib import Path
 
-from .. import paths
+from .. import live, paths
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -53,7 +54,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         "e.g. --set planner.type=lattice --set localizer.noise.bias=0.1",
     )
     p.add_argument("--json", action="store_true", help="print the result as JSON instead of one line")
-    p.set_defaults(func=run)
+    live.add_arguments(p, "the run")
+    p.set_defaults(func=run_live)
+
+
+def run_live(args: argparse.Namespace) -> int:
+    """:func:`run` with the sink --live/--rate/--wait-client ask for, stopped when the run ends."""
+    with live.sink_from_args(args) as sink:
+        args.sink = sink
+        return run(args)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -82,6 +91,7 @@ def run(args: argparse.Namespace) -> int:
         record=not args.no_log,
         gui=args.gui,
         overwrite=args.overwrite,
+        sink=getattr(args, "sink", None),
     )
     if args.json:
         import json

@@ -26,7 +26,7 @@ import platform
 from collections.abc import Mapping
 from importlib import metadata as importlib_metadata
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, Protocol
 
 import numpy as np
 from mcap.writer import CompressionType, IndexType, Writer
@@ -62,6 +62,18 @@ _VERSIONED_PACKAGES = ("numpy", "scipy", "pybullet", "mcap")
 
 class RecorderClosed(RuntimeError):
     """A write after finish() or close_truncated()."""
+
+
+class MessageSink(Protocol):
+    """Where a :class:`RunRecorder` sends every message besides (or instead of) its file: a live viewer
+    (:mod:`gridnav_bullet.live`). It gets each topic's channel once, before any message, and then each
+    message's log time (simulated ns) and the very bytes the log gets, in the order they are written."""
+
+    def add_channel(
+        self, topic: str, message_encoding: str, schema_name: str, schema_encoding: str, schema: bytes
+    ) -> None: ...
+
+    def publish(self, topic: str, log_time_ns: int, payload: bytes) -> None: ...
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -373,25 +385,53 @@ class RunRecorder:
     and the schema and channel of every topic in :data:`~gridnav_bullet.recording.topics.TOPICS`. It refuses
     to overwrite an existing file unless ``overwrite=True`` (FileExistsError). Use it as a context manager or
     call :meth:`finish` (normal end) or :meth:`close_truncated` (fault) on every path.
+
+    ``sink``: a :class:`MessageSink` that gets every channel and message too (the file is byte for byte the
+    same with or without one). ``path=None`` writes no file: the messages go to the sink only.
     """
 
     def __init__(
         self,
-        path: Path,
+        path: Path | None,
         *,
         metadata: Mapping[str, str],
         scene_text: str,
         flush_period: float = 1.0,
         overwrite: bool = False,
         compression: CompressionType = CompressionType.ZSTD,
+        sink: MessageSink | None = None,
     ) -> None:
         if not (math.isfinite(flush_period) and flush_period > 0):
             raise ValueError(f"flush_period must be a positive number of seconds, got {flush_period!r}")
-        self.path = Path(path)
+        if path is None and sink is None:
+            raise ValueError("a recorder needs a file path, a sink or both")
+        self.path = None if path is None else Path(path)
+        self._sink = sink
         self._flush_period = float(flush_period)
         self._next_flush = self._flush_period
-        self._file: IO[bytes] = open(self.path, "wb" if overwrite else "xb")  # noqa: SIM115 (closed in finish)
+        self._channels: dict[str, int] = {}
+        self._sequence: dict[str, int] = {}
         self._closed = False
+        self._file: IO[bytes] | None = None
+        self._writer: Writer | None = None
+        if self.path is not None:
+            self._open(self.path, metadata, scene_text, overwrite, compression)
+        else:
+            self._sequence = dict.fromkeys((t.name for t in tp.TOPICS), 0)
+        if sink is not None:
+            self._register_sink_topics(sink)
+
+    # --- setup -------------------------------------------------------------------------------------------
+    def _open(
+        self,
+        path: Path,
+        metadata: Mapping[str, str],
+        scene_text: str,
+        overwrite: bool,
+        compression: CompressionType,
+    ) -> None:
+        """Open the file and write the header, the metadata, the scene and every topic's channel."""
+        self._file = open(path, "wb" if overwrite else "xb")  # noqa: SIM115 (closed in finish)
         try:
             self._writer = Writer(
                 self._file, compression=compression, index_types=IndexType.CHUNK | IndexType.MESSAGE
@@ -405,15 +445,12 @@ class RunRecorder:
                 media_type="application/yaml",
                 data=scene_text.encode("utf-8"),
             )
-            self._channels: dict[str, int] = {}
-            self._sequence: dict[str, int] = {}
             self._register_topics()
             self._writer.flush()
         except BaseException:
             self._file.close()
             raise
 
-    # --- setup -------------------------------------------------------------------------------------------
     @staticmethod
     def _run_metadata(metadata: Mapping[str, str]) -> dict[str, str]:
         record = {str(k): (v if isinstance(v, str) else json.dumps(jsonable(v))) for k, v in metadata.items()}
@@ -433,6 +470,17 @@ class RunRecorder:
             )
             self._sequence[topic.name] = 0
 
+    @staticmethod
+    def _register_sink_topics(sink: MessageSink) -> None:
+        for topic in tp.TOPICS:
+            sink.add_channel(
+                topic.name,
+                tp.MESSAGE_ENCODING,
+                topic.schema,
+                tp.SCHEMA_ENCODING,
+                tp.schema_bytes(topic.schema),
+            )
+
     # --- the one write path ------------------------------------------------------------------------------
     def _publish(self, topic: str, ns: int, message: dict[str, Any]) -> None:
         self._publish_text(topic, ns, json.dumps(message, allow_nan=False, separators=(",", ":")))
@@ -444,16 +492,32 @@ class RunRecorder:
         """Several (topic, JSON text) messages of one instant (the per-step state: one call, not six)."""
         if self._closed:
             raise RecorderClosed(f"{self.path}: the log is closed; nothing more can be written")
+        sink = self._sink
+        if sink is not None:
+            self._publish_to_sink(sink, ns, messages)
+            return
         add, channels, sequence = self._writer.add_message, self._channels, self._sequence
         for topic, text in messages:
             seq = sequence[topic]
             sequence[topic] = seq + 1
             add(channels[topic], log_time=ns, data=text.encode("utf-8"), publish_time=ns, sequence=seq)
 
+    def _publish_to_sink(self, sink: MessageSink, ns: int, messages: tuple[tuple[str, str], ...]) -> None:
+        """The write path with a sink: the file (if any) first, then the sink, message by message."""
+        writer, channels, sequence = self._writer, self._channels, self._sequence
+        for topic, text in messages:
+            seq = sequence[topic]
+            sequence[topic] = seq + 1
+            data = text.encode("utf-8")
+            if writer is not None:
+                writer.add_message(channels[topic], log_time=ns, data=data, publish_time=ns, sequence=seq)
+            sink.publish(topic, ns, data)
+
     def _maybe_flush(self, t: float) -> None:
         """Close the chunk and flush the file once per flush_period simulated seconds."""
         if t >= self._next_flush:
-            self._writer.flush()
+            if self._writer is not None:
+                self._writer.flush()
             # the next multiple of the period: flush times do not drift with the message times
             self._next_flush = (math.floor(t / self._flush_period) + 1) * self._flush_period
 
@@ -672,8 +736,9 @@ class RunRecorder:
         data record, then the summary and footer, and close the file. Idempotent."""
         if self._closed:
             return
-        self._writer.flush()
-        self._writer.add_metadata(tp.OUTCOME_METADATA, encode_record(outcome))
+        if self._writer is not None:
+            self._writer.flush()
+            self._writer.add_metadata(tp.OUTCOME_METADATA, encode_record(outcome))
         self._close()
 
     def close_truncated(self) -> None:
@@ -685,6 +750,8 @@ class RunRecorder:
 
     def _close(self) -> None:
         self._closed = True
+        if self._writer is None or self._file is None:
+            return
         try:
             self._writer.finish()
         finally:
