@@ -4,16 +4,16 @@
 topic's channel (the log's topic table, the same schema names and texts) and every message (the very bytes
 the log gets, log time = simulated ns), and the server sends them to the subscribed clients. The log times
 are simulated time, and the server broadcasts that clock too (Foxglove's "time" capability), so the app's
-clock is the simulation's. A message sent while nobody subscribes its topic costs one call into the SDK.
+clock is the simulation's. While no client subscribes to anything, nothing is handed to the SDK.
 
 Pacing is done here, not in the navigation loop: :class:`Pacer` sleeps before a message until the wall clock
 has caught up with the message's simulated time divided by the rate (1.0 = real time; inf = as fast as the
 simulation goes). A simulation slower than the rate is not slowed further. :class:`PacedSink` paces without
 a server (``gridnav run --gui --rate 1``).
 
-Late joiners: the maps, the plan and the tunnel are sent once or rarely, so the last message of each
-of those topics (:func:`latched_topics`) is sent again (with its own log time) when a client subscribes to that topic, before
-the next message goes out. Clients already subscribed then get it twice.
+Late joiners: the maps, the plan and the tunnel are sent once or rarely, so the last message of each of
+those topics (:func:`latched_topics`) is sent again (with its own log time) when a client subscribes to
+that topic, before the next message goes out. Clients already subscribed then get it twice.
 
 :func:`stream_log` sends a recorded log the same way (``gridnav play LOG --live``), read sequentially, so a
 truncated log streams up to its last complete chunk.
@@ -220,6 +220,7 @@ class LiveServer:
         self._listener = _Listener()
         self._channels: dict[str, Any] = {}
         self._latest: dict[str, tuple[int, bytes]] = {}
+        self._latched = latched_topics()
         self._started = False  # the first message went out
         self._clock_ns = -1  # the last simulated time broadcast
         self.sent = 0  # messages handed to the SDK
@@ -278,27 +279,24 @@ class LiveServer:
     ) -> None:
         if topic in self._channels:
             return
-        self._channels[topic] = self._fox.Channel(
+        channel = self._fox.Channel(
             topic,
             schema=self._fox.Schema(name=schema_name, encoding=schema_encoding, data=schema),
             message_encoding=message_encoding,
             context=self._context,
         )
+        self._channels[topic] = channel.base  # the SDK's channel itself: log(bytes, log_time) in one call
 
     def publish(self, topic: str, log_time_ns: int, payload: bytes) -> None:
         if not self._started:
             self._begin()
         if log_time_ns > self._clock_ns:
-            self.pacer.wait(log_time_ns)
-            self._clock_ns = log_time_ns
-            if self._server is not None:
-                self._server.broadcast_time(log_time_ns)
-        if self._listener.resend:
-            self._send_latched()
-        self._channels[topic].log(payload, log_time=log_time_ns)
-        self.sent += 1
-        if topic in self._listener.latched:
+            self._tick(log_time_ns)
+        if topic in self._latched:
             self._latest[topic] = (log_time_ns, payload)
+        if self._listener.active:  # with nobody subscribed, nothing goes to the SDK at all
+            self._channels[topic].log(payload, log_time_ns)
+            self.sent += 1
 
     # --- steps -----------------------------------------------------------------------------------------------
     def _begin(self) -> None:
@@ -311,6 +309,15 @@ class LiveServer:
             time.sleep(WAIT_GRACE)
             self._say("client subscribed; starting")
 
+    def _tick(self, log_time_ns: int) -> None:
+        """A new simulated instant: pace, tell the clients the time, send what late subscribers missed."""
+        self.pacer.wait(log_time_ns)
+        self._clock_ns = log_time_ns
+        if self._listener.active:
+            self._server.broadcast_time(log_time_ns)
+        if self._listener.resend:
+            self._send_latched()
+
     def _send_latched(self) -> None:
         """The last message of each latched topic a client subscribed to since the last message."""
         topics = set()
@@ -319,7 +326,7 @@ class LiveServer:
         for topic in sorted(topics):
             if topic in self._latest:
                 ns, payload = self._latest[topic]
-                self._channels[topic].log(payload, log_time=ns)
+                self._channels[topic].log(payload, ns)
                 self.sent += 1
 
 

@@ -9,6 +9,7 @@ import importlib.util
 import json
 import os
 import queue
+import re
 import struct
 import subprocess
 import sys
@@ -429,3 +430,19 @@ def test_play_live_streams_a_log_paced_by_its_log_times(tmp_path: Path) -> None:
         assert len(sent) >= ENOUGH
         assert client.messages[topic] == sent
     assert max(client.times) == max(ns for _, ns, _ in logged)
+
+
+def test_the_shipped_layout_names_only_topics_the_live_connection_advertises() -> None:
+    layout = json.loads((REPO / "foxglove" / "gridnav_layout.json").read_text())
+    panels = layout["configById"]
+    shown = set(panels["3D!gridnav"]["topics"])
+    plotted = {p["value"].split(".")[0] for cfg in panels.values() for p in cfg.get("paths", [])}
+    assert shown and plotted
+    assert shown | plotted <= set(TOPIC_SCHEMA)
+    # nothing else in it names a topic but the 3D panel's click-to-publish targets (a live server without
+    # the clientPublish capability ignores them, as a file does) and nothing names a file or data source
+    text = json.dumps(layout)
+    topics = set(re.findall(r'"(/[A-Za-z_/]+)', text))
+    publish = panels["3D!gridnav"]["publish"]
+    assert topics - set(TOPIC_SCHEMA) == {v for k, v in publish.items() if k.endswith("Topic")}
+    assert not re.search(r"\.mcap|dataSource|file://", text)
