@@ -4,8 +4,10 @@ WebSocket protocol on loopback)."""
 
 from __future__ import annotations
 
+import argparse
 import functools
 import importlib.util
+import io
 import json
 import os
 import queue
@@ -446,3 +448,27 @@ def test_the_shipped_layout_names_only_topics_the_live_connection_advertises() -
     publish = panels["3D!gridnav"]["publish"]
     assert topics - set(TOPIC_SCHEMA) == {v for k, v in publish.items() if k.endswith("Topic")}
     assert not re.search(r"\.mcap|dataSource|file://", text)
+
+
+@pytest.mark.parametrize(
+    ("argv", "kind"),
+    [([], type(None)), (["--rate", "inf"], type(None)), (["--rate", "3"], live.PacedSink)],
+)
+def test_without_live_a_rate_paces_without_a_server(argv: list[str], kind: type) -> None:
+    parser = argparse.ArgumentParser()
+    live.add_arguments(parser, "the run")
+    with live.sink_from_args(parser.parse_args(argv)) as sink:
+        assert type(sink) is kind
+        if sink is not None:
+            assert sink.pacer.rate == 3.0
+
+
+@needs_sdk
+def test_a_port_in_use_is_one_line_and_exit_2(capsys: pytest.CaptureFixture) -> None:
+    with live.LiveServer(live.Address("127.0.0.1", 0), stderr=io.StringIO()) as busy:
+        port = busy.port
+        assert main(["run", "scene1", "--no-log", "--live", f"127.0.0.1:{port}"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(
+        f"gridnav: error: --live: cannot listen on ws://127.0.0.1:{port}"
+    )
