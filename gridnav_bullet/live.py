@@ -335,24 +335,27 @@ class LiveServer:
 # ----------------------------------------------------------------------------------------------------------
 
 
-def add_arguments(parser: argparse.ArgumentParser, what: str) -> None:
-    """--live [HOST:]PORT, --rate R, --wait-client."""
+def add_arguments(parser: argparse.ArgumentParser, sends: str, *, rate_without_live: bool) -> None:
+    """--live [HOST:]PORT, --rate R, --wait-client. ``sends``: what --live does, for its help text;
+    ``rate_without_live``: whether --rate also paces without --live (gridnav run) or needs it (gridnav play)."""
     parser.add_argument(
         "--live",
         nargs="?",
         const=DEFAULT_ADDRESS,
         default=None,
         metavar="[HOST:]PORT",
-        help=f"send {what}'s messages to Foxglove as they are produced: a Foxglove WebSocket server on "
-        f"HOST:PORT (default {DEFAULT_ADDRESS}); needs the extra [live]",
+        help=f"{sends} on a Foxglove WebSocket server on HOST:PORT (default {DEFAULT_ADDRESS}); needs the "
+        "extra [live]",
     )
+    rates = "1 = real time, inf = as fast as it goes"
     parser.add_argument(
         "--rate",
         type=float,
         default=None,
         metavar="R",
-        help=f"pace to R x real time (1 = real time, inf = as fast as it goes; default {LIVE_RATE:g} with "
-        "--live, else as fast as it goes)",
+        help=f"pace to R x real time ({rates}; default {LIVE_RATE:g} with --live, else as fast as it goes)"
+        if rate_without_live
+        else f"with --live: pace to R x real time ({rates}; default {LIVE_RATE:g})",
     )
     parser.add_argument(
         "--wait-client",

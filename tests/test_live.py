@@ -456,7 +456,7 @@ def test_the_shipped_layout_names_only_topics_the_live_connection_advertises() -
 )
 def test_without_live_a_rate_paces_without_a_server(argv: list[str], kind: type) -> None:
     parser = argparse.ArgumentParser()
-    live.add_arguments(parser, "the run")
+    live.add_arguments(parser, "send", rate_without_live=True)
     with live.sink_from_args(parser.parse_args(argv)) as sink:
         assert type(sink) is kind
         if sink is not None:

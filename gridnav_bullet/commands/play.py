@@ -74,7 +74,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "logs", nargs="+", type=Path, metavar="LOG", help="MCAP log file(s) written by gridnav run"
     )
     p.add_argument("--json", action="store_true", help="print a JSON list of per-run objects instead")
-    live.add_arguments(p, "the log")
+    live.add_arguments(p, "stream the log to Foxglove, paced by its log times,", rate_without_live=False)
     p.set_defaults(func=run_live)
 
 

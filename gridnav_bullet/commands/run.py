@@ -54,7 +54,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "e.g. --set planner.type=lattice --set localizer.noise.bias=0.1",
     )
     p.add_argument("--json", action="store_true", help="print the result as JSON instead of one line")
-    live.add_arguments(p, "the run")
+    live.add_arguments(p, "send the run's messages to Foxglove as they are produced", rate_without_live=True)
     p.set_defaults(func=run_live)
 
 
