@@ -7,7 +7,8 @@ Needs the extra [live] (foxglove-sdk) and websockets (the test extra) for the cl
 1. Overhead: the same run (scene, seed 0) with and without a LiveServer (rate inf, no client), interleaved,
    in this process; medians of wall and CPU time (CPU counts the server's threads too) and their ratios, for
    a run that writes its log (``gridnav run`` vs ``gridnav run --live``) and for one that does not
-   (``--no-log`` vs ``--no-log --live``: the live run then builds every message, the plain one none).
+   (``--no-log`` vs ``--no-log --live``: the live run then builds every message, the plain one none); and
+   the time spent inside the server during one run with a log, as a share of the run.
 2. Drift: one run at rate 1 with a client subscribed to every topic; at each message the wall time since the
    first message against the message's simulated time since the first; prints the relative drift at the end
    of the run and the largest lag seen.
@@ -68,6 +69,58 @@ def overhead(scene_name: str, repeats: int, tmp: Path) -> None:
         pw, lw = (statistics.median(x[0] for x in r) for r in (plain, with_live))
         pc, lc = (statistics.median(x[1] for x in r) for r in (plain, with_live))
         print(f"| {label} | {pw:.2f} | {lw:.2f} | {lw / pw:.3f} | {pc:.2f} | {lc:.2f} | {lc / pc:.3f} |")
+
+
+class NullSink:
+    """A MessageSink that does nothing: what timing a call costs by itself."""
+
+    def add_channel(self, *args: Any) -> None:
+        pass
+
+    def publish(self, topic: str, log_time_ns: int, payload: bytes) -> None:
+        pass
+
+
+class TimedSink:
+    """A MessageSink around another that adds up the CPU time of this thread spent inside it."""
+
+    def __init__(self, inner: Any) -> None:
+        self.inner = inner
+        self.seconds = 0.0
+        self.calls = 0
+
+    def add_channel(self, *args: Any) -> None:
+        self.inner.add_channel(*args)
+
+    def publish(self, topic: str, log_time_ns: int, payload: bytes) -> None:
+        t0 = time.thread_time()
+        self.inner.publish(topic, log_time_ns, payload)
+        self.seconds += time.thread_time() - t0
+        self.calls += 1
+
+
+def timed_share(scene: Any, inner: Any, log: Path) -> tuple[TimedSink, float]:
+    """(the timed sink, the run's CPU s of this thread) of one run with a log."""
+    sink = TimedSink(inner)
+    c0 = time.thread_time()
+    run(scene, seed=0, log_path=log, overwrite=True, sink=sink)
+    return sink, time.thread_time() - c0
+
+
+def share(scene_name: str, tmp: Path) -> None:
+    """The CPU time a run with a log spends inside the live server (no client), less what the same timing
+    measures around a sink that does nothing, against the run's CPU time (all of the running thread): a
+    direct measure of the overhead that the noise of a shared machine does not drown."""
+    scene = load_scene(scene_name)
+    null, _ = timed_share(scene, NullSink(), tmp / "share.mcap")
+    with LiveServer(LOOPBACK_ANY_PORT, float("inf"), stderr=_Quiet()) as server:
+        timed, cpu = timed_share(scene, server, tmp / "share.mcap")
+    extra = timed.seconds - null.seconds
+    print(
+        f"\ninside the live server: {1e3 * timed.seconds:.1f} ms over {timed.calls} messages, "
+        f"{1e3 * null.seconds:.1f} ms inside a sink that does nothing: {1e6 * extra / timed.calls:.2f} us "
+        f"a message, {100 * extra / cpu:.2f} % of the run's {cpu:.2f} s of CPU"
+    )
 
 
 class DriftProbe:
@@ -144,6 +197,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         if not args.skip_overhead:
             overhead(args.scene, args.repeats, Path(tmp))
+            share(args.scene, Path(tmp))
     if not args.skip_drift:
         drift(args.drift_scene)
 
