@@ -15,6 +15,9 @@ functions below, byte for byte what ``json.dumps(message, allow_nan=False, separ
 the equivalent dict (floats by ``float.__repr__``, the same key order; tests/test_recording.py checks it).
 The one exception to exact floats is /particles, a display subsample written to 1 mm (see particles_text).
 Rare messages (grids, plans, tunnels, events) go through ``json.dumps``.
+
+Live viewing: a :class:`MessageSink` given to the recorder gets every channel and every message, the bytes
+the file gets (docs/live.md); without one the write path and the file are what they were.
 """
 
 from __future__ import annotations
