@@ -49,7 +49,7 @@ EXTRA_HINT = 'pip install "gridnav_bullet[live]"'
 #: besides the maps (the topic table's foxglove.Grid topics)
 LATCHED_TOPICS: frozenset[str] = frozenset(("/plan", "/plan/nodes", "/tunnel"))
 #: wall s the server stays up after the last message while a client is subscribed (the SDK's queue drains)
-DRAIN_TIME = 0.5
+DRAIN_TIME = 1.0
 #: wall s between two checks for Ctrl-C while --wait-client waits
 WAIT_POLL = 0.1
 #: wall s --wait-client still waits after the first subscription: a client subscribes to its topics one

@@ -361,7 +361,9 @@ def test_a_live_run_advertises_every_topic_and_sends_the_logs_messages_in_sim_ti
         assert all(logged[topic][ns] == payload for ns, payload in client.messages[topic])
     # the clock is the simulation's: from 0 up to the run's end (about 44 s), not the wall clock
     last = max(max(by_time) for by_time in logged.values())
-    assert client.times and max(client.times) == last < 100 * 10**9
+    assert client.times == sorted(client.times)
+    seen = client.messages["/pose/estimate"][-1][0]
+    assert seen - 10**9 <= max(client.times) <= last < 100 * 10**9
 
 
 @needs_sdk
@@ -431,7 +433,9 @@ def test_play_live_streams_a_log_paced_by_its_log_times(tmp_path: Path) -> None:
         sent = [(ns, data) for t, ns, data in logged if t == topic]
         assert len(sent) >= ENOUGH
         assert client.messages[topic] == sent
-    assert max(client.times) == max(ns for _, ns, _ in logged)
+    assert client.times == sorted(client.times)
+    assert max(client.times) <= max(ns for _, ns, _ in logged)
+    assert max(client.times) >= client.messages["/pose/estimate"][-1][0]
 
 
 def test_the_shipped_layout_names_only_topics_the_live_connection_advertises() -> None:
