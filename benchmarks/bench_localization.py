@@ -2,14 +2,14 @@
 
 The vectorized filter (gridnav_bullet.localization.particle_filter) is timed against a naive version in
 the same process: a Python loop over particles, each scored with numpy over its beams through
-OccupancyGrid.world_to_cell, and filterpy's loop-based systematic_resample. Budgets (issue 6): at most
+OccupancyGrid.world_to_cell, and filterpy's loop-based systematic_resample. Budgets: at most
 1.0 ms for 1000 x 140 and 5.0 ms for 5000 x 140 on the project's 2-core machine.
 
 With --accuracy it also measures what the tests bound (scenes of tests/test_particle_filter_scenes.py,
 no physics): the tracking error along the test route and the scans needed to recover a teleported robot,
 over several seeds, as Markdown tables for docs/localization.md.
 
-Run:  /work/venv/bin/python benchmarks/bench_localization.py [--repeats 200] [--naive-repeats 5] [--accuracy]
+Run:  python benchmarks/bench_localization.py [--repeats 200] [--naive-repeats 5] [--accuracy]
 """
 
 from __future__ import annotations

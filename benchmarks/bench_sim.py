@@ -1,7 +1,7 @@
 """Simulation benchmark: world build time, physics step cost, lidar scan cost against a bare rayTestBatch
 of the same rays, and the odometry track calibration of urdf/diffbot.urdf.
 
-Run: /work/venv/bin/python benchmarks/bench_sim.py [--repeats 5]
+Run: python benchmarks/bench_sim.py [--repeats 5]
 Needs ../shared/maps (the largest shared map is tiled to 1000 x 1700 cells). Prints medians and ratios
 against baselines run in the same process.
 """

@@ -16,7 +16,7 @@ Sections (all by default, or one with --only):
 Times are process CPU seconds (time.process_time: steadier than wall time while others load the machine)
 unless a column says wall; the ratios are the portable part. Results go to docs/performance.md.
 
-Run:  /work/venv/bin/python benchmarks/benchmark.py [--quick] [--only SECTION]
+Run:  python benchmarks/benchmark.py [--quick] [--only SECTION]
 """
 
 from __future__ import annotations
@@ -46,9 +46,9 @@ from gridnav_bullet.interfaces import Command  # noqa: E402
 from gridnav_bullet.scene import Scene, load_scene  # noqa: E402
 
 SECTIONS = ("run", "log", "lidar", "pf", "refine", "planning", "sweep")
-#: the sweep's speed-up target with 2 workers (issue 8)
+#: the sweep's speed-up target with 2 workers
 SWEEP_TARGET = 1.7
-#: the full run's real-time target (issue 8)
+#: the full run's real-time target
 RTF_TARGET = 30.0
 
 

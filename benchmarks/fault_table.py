@@ -6,7 +6,7 @@ contacts (physics steps), contacts at speed (true speed above 0.05 m/s at a cont
 /metrics), the least true clearance, and the time lost (fault run minus fault-free run, over the pairs that
 both reached the goal). Also the wall time per run and its ratio to the fault-free runs of this process.
 
-    /work/venv/bin/python benchmarks/fault_table.py --seeds 10 --workers 2 [--no-safety] [--faults a,b]
+    python benchmarks/fault_table.py --seeds 10 --workers 2 [--no-safety] [--faults a,b]
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Issue 6: the particle filter's position and heading error over whole pybullet runs, as a Markdown table.
+"""The particle filter's position and heading error over whole pybullet runs, as a Markdown table.
 
 Every (scene, weight model, particle count, seed) is one closed-loop run (``record=False``) of the scene
 with the given stack. The filter is the scene's own ``particle_filter`` built exactly as the runner builds
@@ -9,7 +9,7 @@ outcomes, then the error over all control steps of all seeds pooled (RMS, 95th p
 in m, heading in deg), the claimed 1-sigma position std (95th percentile, max), the steps flagged lost and
 the particles injected.
 
-Run:  /work/venv/bin/python benchmarks/localization_table.py [--scenes scene1 scene2 scene3 house]
+Run:  python benchmarks/localization_table.py [--scenes scene1 scene2 scene3 house]
           [--seeds 0 1 2] [--particles 500 1000 5000] [--models paper likelihood_field] [--stack paper]
 
 With ``--costs`` it prints instead, per (scene, filter variant): outcomes, the position error (mean, p95,
@@ -21,7 +21,7 @@ temporary directory under another name, built with the same parameters and RNG s
 ``--variant LABEL:key=value,key=value`` the current filter with those ``localizer.*`` overrides (LABEL
 ``new`` with no overrides is always run).
 
-    /work/venv/bin/python benchmarks/localization_table.py --costs --baseline aafcd0b \
+    python benchmarks/localization_table.py --costs --baseline aafcd0b \
         --scenes scene1 scene2 scene3 house warehouse --seeds 0 1 2 --particles 1000 --models paper
 
 Wall time: about 10-40 s per run on the project's 2-core machine (5000 particles and the house the
