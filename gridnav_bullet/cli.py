@@ -60,9 +60,10 @@ def main(argv: list[str] | None = None) -> int:
     except BadInput as exc:
         sys.stderr.write(f"gridnav: error: {exc.line()}\n")
         return 2
-    except KeyboardInterrupt:
-        sys.stderr.write("gridnav: interrupted\n")
-        return 130
+    except KeyboardInterrupt as exc:
+        terminated = type(exc).__name__ == "Terminated"  # the runner's SIGTERM
+        sys.stderr.write("gridnav: terminated\n" if terminated else "gridnav: interrupted\n")
+        return 143 if terminated else 130
     except BrokenPipeError:
         return 0
 

@@ -36,6 +36,8 @@ Rect = tuple[float, float, float, float]  # (x_min, y_min, x_max, y_max), m
 
 #: the prefix of a generated scene reference: "office:7" is office(7)
 OFFICE_PREFIX = "office:"
+#: the stack a generated office runs with unless overridden: the paper's, as in scenes 1-3
+OFFICE_STACK = "paper"
 
 
 @dataclass(frozen=True)
@@ -152,7 +154,8 @@ class OfficeLayout:
         return next((r.index for r in self.rooms if r.contains(x, y)), None)
 
     def scene_dict(self) -> dict[str, Any]:
-        """The scene for scene_from_dict (no stack: the package default or an override chooses it)."""
+        """The scene for scene_from_dict, with the paper's stack like the paper's scenes (an override may
+        choose another)."""
         p = self.params
         widths = ", ".join(f"{d.width:.2f}" for d in self.doors)
         manhattan = abs(self.goal[0] - self.start[0]) + abs(self.goal[1] - self.start[1])
@@ -164,6 +167,7 @@ class OfficeLayout:
                 f"goal in room {self.goal_room}"
             ),
             "seed": 0,
+            "stack": OFFICE_STACK,
             "world": {
                 "bounds": list(self.bounds),
                 "walls": [list(w) for w in self.walls],

@@ -12,9 +12,12 @@ from __future__ import annotations
 import json
 import math
 import platform
+import signal
+import threading
 import time
 import traceback
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field, replace
 from datetime import UTC, datetime
 from pathlib import Path
@@ -22,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from . import __version__, paths
+from . import __version__
 from .errors import BadInput
 from .events import EventScheduler, FaultState, keep_clear_circle
 from .geometry import Pose2, wrap_angle
@@ -106,6 +109,7 @@ class RunResult:
         parts = [
             f"{self.outcome}" + (f" ({self.reason})" if self.reason and not self.reached else ""),
             f"scene {self.scene}",
+            f"stack {self.stack}",
             f"seed {self.seed}",
             f"time {m.sim_time:.1f} s",
             f"path {m.path_length:.2f} m",
@@ -124,9 +128,30 @@ class RunAborted(Exception):
     """Raised out of :func:`run` after the log was finished with outcome ``aborted``."""
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM during a run: handled like Ctrl-C (the log is finished with outcome ``aborted``)."""
+
+
+def _raise_terminated(signum: int, frame: Any) -> None:
+    raise Terminated("terminated (SIGTERM)")
+
+
+@contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """While a run goes on in the main thread, SIGTERM raises :class:`Terminated`; elsewhere a no-op."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def default_log_path(scene: Scene, seed: int, out_dir: Path | None = None) -> Path:
     stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S-%f")
-    base = Path(out_dir) if out_dir is not None else paths.REPO_DIR / "logs"
+    base = Path(out_dir) if out_dir is not None else Path.cwd() / "logs"
     return base / scene.name / f"seed{seed}-{scene.body.stack}-{stamp}.mcap"
 
 
@@ -242,7 +267,7 @@ class _Runner:
             "scene": self.scene.name,
             "scene_file": self.scene.source,
             "seed": str(self.seed),
-            "stack": body.stack,
+            "stack": self._stack_label(),
             "localizer": self._type_name("localizer", comps),
             "planner": self._type_name("planner", comps),
             "controller": self._type_name("controller", comps),
@@ -262,6 +287,11 @@ class _Runner:
             "pybullet": _pybullet_version(),
             "started_utc": datetime.now(UTC).isoformat(timespec="seconds"),
         }
+
+    def _stack_label(self) -> str:
+        """The scene's stack, or "<stack> with own planner, ..." when the caller passed components."""
+        own = [kind for kind in KINDS if kind in self.user_components]
+        return f"{self.scene.body.stack} with own {', '.join(own)}" if own else self.scene.body.stack
 
     def _type_name(self, kind: str, comps: Mapping[str, Any]) -> str:
         if kind in self.user_components:
@@ -290,7 +320,11 @@ class _Runner:
                     raise BadInput(str(log_path), None, "log file exists (use --overwrite)") from None
             self.log_path = log_path
             try:
-                outcome, reason = self._loop(comps)
+                with _sigterm_as_interrupt():
+                    outcome, reason = self._loop(comps)
+            except Terminated:
+                self._abort("terminated (SIGTERM)", traceback.format_exc())
+                raise
             except KeyboardInterrupt:
                 self._abort("interrupted (Ctrl-C)", traceback.format_exc())
                 raise
@@ -301,7 +335,7 @@ class _Runner:
             result = RunResult(
                 self.scene.name,
                 self.seed,
-                self.scene.body.stack,
+                self._stack_label(),
                 outcome,
                 reason,
                 metrics,

@@ -204,12 +204,20 @@ def error_figure(log: RunLog) -> Figure:
     return fig
 
 
+#: the figures of plot_run: (file name part, function)
+RUN_FIGURES = (("trajectory", trajectory_figure), ("localization_error", error_figure))
+
+
+def run_figure_paths(log_path: Path, out_dir: Path) -> list[Path]:
+    """The files plot_run writes for the log at log_path: <stem>.trajectory.png, <stem>.localization_error.png."""
+    return [out_dir / f"{log_path.stem}.{name}.png" for name, _ in RUN_FIGURES]
+
+
 def plot_run(log: RunLog, out_dir: Path) -> list[Path]:
     """Write trajectory.png and localization_error.png (prefixed by the log's stem) to out_dir."""
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
-    for name, make in (("trajectory", trajectory_figure), ("localization_error", error_figure)):
-        path = out_dir / f"{log.path.stem}.{name}.png"
+    for path, (_, make) in zip(run_figure_paths(log.path, out_dir), RUN_FIGURES, strict=True):
         make(log).savefig(path)
         written.append(path)
     return written

@@ -40,11 +40,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..analysis.animate import animate_run, default_progress
-    from ..errors import BadInput
     from ..recording import read
+    from ._output import prepare_file
 
-    if args.out.exists() and not args.overwrite:
-        raise BadInput(str(args.out), None, "exists (use --overwrite)")
+    prepare_file(args.out, "-o", overwrite=args.overwrite)
     log = read(args.log)
     for warning in log.warnings:
         sys.stderr.write(f"gridnav: warning: {warning}\n")

@@ -105,11 +105,11 @@ def run(args: argparse.Namespace) -> int:
     from ..analysis.map_figure import render_refinement
     from ..errors import BadInput
     from ..refine import ThresholdRefiner
+    from ._output import prepare_file
 
-    if args.out.exists() and not args.overwrite:
-        raise BadInput(str(args.out), None, "exists (use --overwrite)")
     if args.out.suffix.lower() not in (".png", ".pdf", ".svg"):
-        raise BadInput(str(args.out), None, "output must end in .png, .pdf or .svg")
+        raise BadInput("-o", None, f"{args.out}: output must end in .png, .pdf or .svg")
+    prepare_file(args.out, "-o", overwrite=args.overwrite)
     path = paths.resolve_scene_name(args.source)
     if _is_ros_map(path):
         prior, refiners = _from_ros_map(path, args.refiners or [DEFAULT_REFINER], args.overrides)

@@ -70,7 +70,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "logs", nargs="+", type=Path, metavar="LOG", help="MCAP log file(s) written by gridnav run"
     )
-    p.add_argument("--json", action="store_true", help="print a JSON list of per-run objects instead")
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print a JSON list of per-run records instead (the same record as gridnav run --json)",
+    )
     p.set_defaults(func=run)
 
 
@@ -101,17 +105,19 @@ def runs_table(summaries: list[dict[str, Any]]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..analysis.report import report_dict, report_from_log
     from ..analysis.summary import summarize
     from ..recording import read
 
-    summaries = []
+    summaries, records = [], []
     for path in args.logs:
         log = read(path)
         for warning in log.warnings:
             sys.stderr.write(f"gridnav: warning: {warning}\n")
         summaries.append(summarize(log).as_dict())
+        records.append(report_dict(report_from_log(log)))
     if args.json:
-        print(json.dumps(summaries, indent=2, allow_nan=False))
+        print(json.dumps(records, indent=2, allow_nan=False))
     elif len(summaries) == 1:
         print(single_table(summaries[0]))
     else:

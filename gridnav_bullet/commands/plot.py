@@ -15,7 +15,7 @@ def register(sub: argparse._SubParsersAction) -> None:
             "Write two PNGs per log into DIR: <log>.trajectory.png (the map, the planned path(s) with their "
             "safe circles, the true and estimated trajectories and any new obstacle, like the paper's Fig. 7 "
             "and 8) and <log>.localization_error.png (position and heading error over time). Exit 2 when a "
-            "file is not a gridnav log."
+            "file is not a gridnav log or a figure exists (use --overwrite)."
         ),
         epilog="example:\n  gridnav plot logs/scene2-seed0.mcap -o figures/",
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -26,16 +26,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "-o", "--out", type=Path, default=Path("."), metavar="DIR", help="output folder (default: .)"
     )
+    p.add_argument("--overwrite", action="store_true", help="replace figures that exist")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..analysis.plots import plot_run
-    from ..errors import BadInput
+    from ..analysis.plots import plot_run, run_figure_paths
     from ..recording import read
+    from ._output import make_folder, prepare_file
 
-    if args.out.exists() and not args.out.is_dir():
-        raise BadInput("-o", None, f"{args.out} exists and is not a folder")
+    make_folder(args.out, "-o")
+    for path in args.logs:
+        for png in run_figure_paths(path, args.out):
+            prepare_file(png, "-o", overwrite=args.overwrite)
     for path in args.logs:
         log = read(path)
         for warning in log.warnings:

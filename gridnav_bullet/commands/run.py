@@ -39,7 +39,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--gui", action="store_true", help="open pybullet's window (needs a display)")
     p.add_argument(
-        "--out", type=Path, default=None, help="folder for the log (default: logs/), or a .mcap file path"
+        "--out",
+        type=Path,
+        default=None,
+        help="folder for the log (default: logs/ in the current folder), or a .mcap file path",
     )
     p.add_argument("--overwrite", action="store_true", help="replace an existing log file given with --out")
     p.add_argument("--no-log", action="store_true", help="do not write a log")
@@ -56,6 +59,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def _output(args: argparse.Namespace) -> tuple[Path | None, Path | None]:
+    """(log file, log folder) from --out, checked and its folders created before the run starts."""
+    from ._output import make_folder, prepare_file
+
+    if args.no_log:
+        return None, None
+    if args.out is None:
+        make_folder(Path.cwd() / "logs", "--out")
+        return None, None
+    if args.out.suffix == ".mcap":
+        return prepare_file(args.out, "--out", overwrite=args.overwrite), None
+    return None, make_folder(args.out, "--out")
+
+
 def run(args: argparse.Namespace) -> int:
     from ..errors import BadInput
     from ..generate import load_scene_ref
@@ -68,12 +85,7 @@ def run(args: argparse.Namespace) -> int:
             "--gui", None, "no display found (DISPLAY is unset); run without --gui, or under xvfb-run"
         )
     scene = load_scene_ref(args.scene, args.overrides)
-    log_path = out_dir = None
-    if args.out is not None:
-        if args.out.suffix == ".mcap":
-            log_path = args.out
-        else:
-            out_dir = args.out
+    log_path, out_dir = _output(args)
     result = run_scene(
         scene,
         seed=args.seed,
@@ -85,19 +97,10 @@ def run(args: argparse.Namespace) -> int:
     )
     if args.json:
         import json
-        from dataclasses import asdict
 
-        doc = {
-            "scene": result.scene,
-            "seed": result.seed,
-            "stack": result.stack,
-            "outcome": result.outcome,
-            "reason": result.reason,
-            "metrics": asdict(result.metrics),
-            "log": str(result.log_path) if result.log_path else None,
-            "components": result.components,
-        }
-        print(json.dumps(doc, indent=2, default=str))
+        from ..analysis.report import report_dict, report_from_result
+
+        print(json.dumps(report_dict(report_from_result(result)), indent=2, allow_nan=False))
     else:
         print(result.line())
     return 0 if result.reached else 1
