@@ -7,8 +7,13 @@ from pathlib import Path
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 REPO_DIR = PACKAGE_DIR.parent
-URDF_DIR = REPO_DIR / "urdf"
-SCENES_DIR = REPO_DIR / "scenes"
+#: where scenes/ and urdf/ are: inside the package when installed from a wheel (package data), else the
+#: repository's top level (a checkout or an editable install)
+DATA_DIR = PACKAGE_DIR if (PACKAGE_DIR / "scenes").is_dir() else REPO_DIR
+URDF_DIR = DATA_DIR / "urdf"
+SCENES_DIR = DATA_DIR / "scenes"
+#: the folder of the fault scenes inside scenes/, whose names also work without it ("kidnap")
+FAULTS_SUBDIR = "faults"
 DEFAULT_SCENE = SCENES_DIR / "scene1.yaml"
 DEFAULT_URDF = URDF_DIR / "diffbot.urdf"
 
@@ -23,9 +28,19 @@ def shared_dir() -> Path | None:
 
 
 def resolve_scene_name(name: str) -> Path:
-    """A scene argument: a path, or a bare name found in scenes/ ("scene2" -> scenes/scene2.yaml)."""
+    """A scene argument: a path, or a name found in scenes/ ("scene2" -> scenes/scene2.yaml,
+    "faults/kidnap" and "kidnap" -> scenes/faults/kidnap.yaml). A name found nowhere comes back as given."""
     p = Path(name)
-    if p.exists() or p.suffix in (".yaml", ".yml") or os.sep in name:
+    if p.exists() or p.suffix in (".yaml", ".yml"):
         return p
-    cand = SCENES_DIR / f"{name}.yaml"
-    return cand if cand.exists() else p
+    for cand in (SCENES_DIR / f"{name}.yaml", SCENES_DIR / FAULTS_SUBDIR / f"{name}.yaml"):
+        if cand.is_file():
+            return cand
+    return p
+
+
+def scene_names() -> list[str]:
+    """The names of the shipped scenes: "scene1", ..., then "faults/kidnap", ..., sorted within each."""
+    top = sorted(f.stem for f in SCENES_DIR.glob("*.yaml"))
+    faults = sorted(f"{FAULTS_SUBDIR}/{f.stem}" for f in (SCENES_DIR / FAULTS_SUBDIR).glob("*.yaml"))
+    return top + faults

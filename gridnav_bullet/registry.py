@@ -128,15 +128,12 @@ def _check_value(value: Any, tp: Any, where: str) -> Any:
     if tp is Any:
         return value
     if origin in (typing.Union, types.UnionType):
-        errors = []
         for alt in args:
             try:
                 return _check_value(value, alt, where)
-            except BadInput as exc:
-                errors.append(exc.message)
-        raise BadInput(
-            None, where, f"got {value!r}, expected one of: " + " | ".join(_type_name(a) for a in args)
-        )
+            except BadInput:
+                continue
+        raise BadInput(None, where, f"expected {_describe_union(args)}, got {value!r}")
     if tp is type(None):
         if value is None:
             return None
@@ -187,8 +184,50 @@ def _check_value(value: Any, tp: Any, where: str) -> Any:
     return value
 
 
-def _type_name(tp: Any) -> str:
-    return getattr(tp, "__name__", str(tp))
+def _describe(tp: Any) -> str:
+    """What a value of annotation ``tp`` looks like in a scene file, in the user's words (no Python types)."""
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if tp is type(None):
+        return "null"
+    if tp is bool:
+        return "true or false"
+    if tp is int:
+        return "an integer"
+    if tp is float:
+        return "a number"
+    if tp is str:
+        return "a string"
+    if origin is typing.Literal:
+        return "one of " + ", ".join(map(repr, args))
+    if origin is tuple:
+        if len(args) == 2 and args[1] is Ellipsis:
+            return f"a list of {_plural(args[0])}"
+        return f"a list of {len(args)} values"
+    if origin in (typing.Union, types.UnionType):
+        return _describe_union(args)
+    if dataclasses.is_dataclass(tp) or origin is dict or tp is dict:
+        return "a mapping"
+    return "a value"
+
+
+def _plural(tp: Any) -> str:
+    """ "numbers", "lists of 2 values", ... for the items of a list."""
+    words = {int: "integers", float: "numbers", str: "strings", bool: "true/false values"}
+    if tp in words:
+        return words[tp]
+    text = _describe(tp)
+    if not text.startswith(("a ", "an ")):
+        return text
+    first, _, rest = text.split(" ", 1)[1].partition(" ")
+    return f"{first}s {rest}".rstrip()
+
+
+def _describe_union(args: tuple[Any, ...]) -> str:
+    """ "a number or null": the alternatives' descriptions, each once, nulls last."""
+    texts = list(dict.fromkeys(_describe(a) for a in args if a is not type(None)))
+    if type(None) in args:
+        texts.append("null")
+    return " or ".join(texts)
 
 
 def parse_params(cls: type[P], mapping: Mapping[str, Any] | None, *, prefix: str = "") -> P:

@@ -12,6 +12,7 @@ always loaded with ``yaml.safe_load``.
 from __future__ import annotations
 
 import copy
+import difflib
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -284,7 +285,7 @@ class Scene:
     body: SceneBody
     data: dict[str, Any]
     source: str = "<code>"
-    base_dir: Path = paths.REPO_DIR
+    base_dir: Path = paths.DATA_DIR
 
     # convenient read-only views
     @property
@@ -432,10 +433,23 @@ def _load_yaml_file(path: Path) -> Any:
         raise BadInput(src, None, "YAML nested too deeply") from None
 
 
+def _unknown_scene(name: str) -> BadInput:
+    """A scene name found neither as a file nor in scenes/: the closest names and the list."""
+    names = paths.scene_names()
+    bare = {n.split("/")[-1]: n for n in names}
+    close = difflib.get_close_matches(name, names, n=1) or [
+        bare[c] for c in difflib.get_close_matches(name, list(bare), n=1)
+    ]
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    return BadInput(name, None, f"no such scene file or name{hint}; names: {', '.join(names)}, office:<seed>")
+
+
 def load_scene(path: str | Path, overrides: Sequence[str] | Mapping[str, Any] = ()) -> Scene:
     """Load and validate a scene file (a path, or a bare name from scenes/). ``overrides``: ``--set`` strings
     ("planner.type=lattice") or a {dotted.path: value} mapping."""
     p = paths.resolve_scene_name(str(path))
+    if not p.exists() and p.suffix not in (".yaml", ".yml"):
+        raise _unknown_scene(str(path))
     raw = _load_yaml_file(p)
     return build_scene(raw, source=str(p), base_dir=p.resolve().parent, overrides=overrides)
 
@@ -485,7 +499,7 @@ def _apply_override(doc: dict[str, Any], key: str, value: Any) -> None:
             nxt = {}
             node[part] = nxt
         elif not isinstance(nxt, dict):
-            raise BadInput("--set", ".".join(parts[: i + 1]), f"is a {type(nxt).__name__}, not a section")
+            raise BadInput("--set", ".".join(parts[: i + 1]), f"holds the value {nxt!r}, not a section")
         node = nxt
     node[parts[-1]] = value
 
@@ -597,7 +611,7 @@ def resolve_path(p: str, base_dir: Path) -> Path:
     path = Path(p)
     if path.is_absolute():
         return path
-    for base in (paths.REPO_DIR, base_dir):
+    for base in (paths.DATA_DIR, base_dir):
         if (base / path).exists():
             return base / path
     return base_dir / path

@@ -42,12 +42,15 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from .. import registry
     from ..errors import BadInput
     from ..recording import read
     from ..relocalize import relocalize
 
     if args.seed is not None and args.seed < 0:
         raise BadInput("--seed", None, "must be >= 0")
+    if args.localizer is not None:
+        registry.factory("localizer", args.localizer, source="--localizer")  # a typo blames --localizer
     log = read(args.log)
     for warning in log.warnings:
         sys.stderr.write(f"gridnav: warning: {warning}\n")
