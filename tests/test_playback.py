@@ -14,6 +14,7 @@ from test_recording import SyntheticRun, write_synthetic_run
 
 from gridnav_bullet.analysis.animate import animate_run, footprint, frame_times, latest
 from gridnav_bullet.analysis.plots import plot_run
+from gridnav_bullet.analysis.report import report_dict, report_from_log
 from gridnav_bullet.analysis.summary import contact_episodes, localization_errors, summarize
 from gridnav_bullet.cli import main
 from gridnav_bullet.errors import BadInput
@@ -125,8 +126,8 @@ def test_play_several_logs_one_row_each_and_json(
     assert "did not finish" in captured.err
     assert main(["play", str(synthetic.path), str(other.path), "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
-    assert [r["seed"] for r in rows] == ["3", "9"] and rows[1]["outcome"] == "unfinished"
-    assert rows[0] == summarize(read(synthetic.path)).as_dict()
+    assert [r["seed"] for r in rows] == [3, 9] and rows[1]["outcome"] == "unfinished"
+    assert rows[0] == report_dict(report_from_log(read(synthetic.path)))
 
 
 @pytest.mark.parametrize("content", [b"", b"not an mcap at all", b"\x89MCAP0\r\n" + b"\x00" * 3])
@@ -191,10 +192,18 @@ def test_animate_writes_a_gif_with_moving_frames(synthetic: SyntheticRun, tmp_pa
     assert first.std() > 10.0 and np.mean(np.abs(first - last) > 30) > 0.001  # the robot moved
 
 
-def test_animate_cli_progress_and_refusals(synthetic: SyntheticRun, tmp_path: Path, capsys) -> None:
+def test_animate_cli_progress_and_refusals(
+    synthetic: SyntheticRun, tmp_path: Path, capsys, monkeypatch: pytest.MonkeyPatch
+) -> None:
     out = tmp_path / "a.gif"
     assert main(["animate", str(synthetic.path), "-o", str(out), "--fps", "1", "--speed", "6"]) == 0
-    assert "rendering [" in capsys.readouterr().err and out.exists()
+    assert "rendering [" not in capsys.readouterr().err and out.exists()  # stderr is not a terminal here
+    monkeypatch.setattr("sys.stderr.isatty", lambda: True, raising=False)
+    assert (
+        main(["animate", str(synthetic.path), "-o", str(out), "--fps", "1", "--speed", "6", "--overwrite"])
+        == 0
+    )
+    assert "rendering [" in capsys.readouterr().err
     assert main(["animate", str(synthetic.path), "-o", str(out)]) == 2  # exists
     assert main(["animate", str(synthetic.path), "-o", str(tmp_path / "a.avi")]) == 2
     assert main(["animate", str(synthetic.path), "-o", str(tmp_path / "b.gif"), "--fps", "0"]) == 2

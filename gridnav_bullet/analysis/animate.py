@@ -2,8 +2,14 @@
 plan and tunnel, new obstacles, written as an animated GIF (pillow) or an MP4 (ffmpeg).
 
 Frames are taken every ``speed / fps`` simulated seconds; each frame shows the latest message of every
-topic at or before the frame's time. Lidar points are drawn from the ESTIMATED pose (as Foxglove does with
-laser under base_link), so a localization error shows as points off the walls.
+topic at or before the frame's time. A run that would need more than ``max_frames`` frames is sampled more
+sparsely (frame skipping: the video keeps its frame rate and plays faster). Lidar points are drawn from the
+ESTIMATED pose (as Foxglove does with laser under base_link), so a localization error shows as points off
+the walls. Start and goal are marked.
+
+Rendering blits: the map, axes, legend and markers are drawn once; each frame restores that background and
+draws only the moving artists (``ReplayScene(log, blit=False)`` redraws everything, for MP4 through
+matplotlib's writer and as the benchmark's baseline).
 """
 
 from __future__ import annotations
@@ -39,6 +45,8 @@ from .plots import (
 #: defaults of the CLI and the API
 DEFAULT_FPS = 10.0
 DEFAULT_SPEED = 1.0
+#: at most this many frames (a longer run is sampled more sparsely and plays faster)
+DEFAULT_MAX_FRAMES = 600
 #: frame size (inches) and resolution (dots per inch): 810 x 450 px
 FRAME_SIZE = (9.0, 5.0)
 FRAME_DPI = 90
@@ -50,9 +58,12 @@ PROGRESS_WIDTH = 30
 ProgressFn = Callable[[int, int], None]
 
 
-def frame_times(t0: float, t1: float, fps: float, speed: float) -> np.ndarray:
-    """(F,) simulated times of the frames: every speed / fps seconds from t0, and t1 as the last frame."""
+def frame_times(t0: float, t1: float, fps: float, speed: float, max_frames: int | None = None) -> np.ndarray:
+    """(F,) simulated times of the frames: every speed / fps seconds from t0, and t1 as the last frame;
+    with ``max_frames``, the step grows so that F <= max_frames (frame skipping)."""
     step = speed / fps
+    if max_frames is not None and (t1 - t0) / step + 2 > max_frames:
+        step = (t1 - t0) / max(max_frames - 2, 1)
     times = np.arange(t0, t1, step)
     return np.append(times, t1) if len(times) == 0 or times[-1] < t1 else times
 
@@ -92,11 +103,25 @@ def progress_bar(stream: TextIO) -> ProgressFn:
     return show
 
 
-class ReplayScene:
-    """The figure and its artists; :meth:`show` moves them to a simulated time."""
+def _point(log: RunLog, key: str) -> tuple[float, float] | None:
+    """(x, y) of the metadata entry "start" / "goal" (JSON lists), None when absent or unreadable."""
+    try:
+        values = json.loads(log.metadata[key])
+        return float(values[0]), float(values[1])
+    except (KeyError, ValueError, TypeError, IndexError):
+        return None
 
-    def __init__(self, log: RunLog) -> None:
+
+class ReplayScene:
+    """The figure and its artists; :meth:`show` moves them to a simulated time, :meth:`rgb` renders.
+
+    blit: draw the static part (map, axes, legend, start and goal) once and only the moving artists per
+    frame; False redraws the whole figure every frame."""
+
+    def __init__(self, log: RunLog, *, blit: bool = True) -> None:
         self.log = log
+        self.blit = blit
+        self.background = None
         self.half_extent = robot_half_extent(log)
         self.fig = Figure(figsize=FRAME_SIZE, dpi=FRAME_DPI)
         self.canvas = FigureCanvasAgg(self.fig)
@@ -142,6 +167,11 @@ class ReplayScene:
             )
         )
         ax.plot([], [], "o", mfc="none", mec=CIRCLE_COLOR, ls="none", label="tunnel")
+        start, goal = _point(log, "start"), _point(log, "goal")
+        if start is not None:
+            ax.plot(*start, "o", color=TRUE_COLOR, ms=7, mfc="white", ls="none", label="start")
+        if goal is not None:
+            ax.plot(*goal, "*", color="gold", mec="black", ms=14, ls="none", label="goal")
         self.tunnel: EllipseCollection | None = None
         self.tunnel_index = -2
         self.clock = ax.text(
@@ -156,6 +186,24 @@ class ReplayScene:
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, framealpha=0.85)
         ax.set_title(log.metadata.get("scene", log.path.stem), fontsize=10)
         self.fig.tight_layout()
+        for artist in self._moving():
+            artist.set_animated(blit)
+
+    def _moving(self) -> list:
+        """The artists that change between frames, in drawing order."""
+        moving = [patch for _, patch in self.rects]
+        if self.tunnel is not None:
+            moving.append(self.tunnel)
+        return [
+            *moving,
+            self.plan_line,
+            self.trail,
+            self.particles,
+            self.lidar,
+            self.true_body,
+            self.est_body,
+            self.clock,
+        ]
 
     def _pose(self, series: PoseSeries, t: float) -> np.ndarray | None:
         i = latest(series.t, t)
@@ -182,8 +230,9 @@ class ReplayScene:
                 facecolors="none",
                 edgecolors=CIRCLE_COLOR,
                 linewidths=0.8,
+                animated=self.blit,
             )
-            self.ax.add_collection(self.tunnel)
+            self.ax.add_collection(self.tunnel, autolim=False)
 
     def show(self, t: float) -> None:
         """Move every artist to simulated time t (s)."""
@@ -211,7 +260,16 @@ class ReplayScene:
 
     def rgb(self) -> np.ndarray:
         """(H, W, 3) uint8 of the current frame."""
-        self.canvas.draw()
+        if not self.blit:
+            self.canvas.draw()
+        else:
+            if self.background is None:  # the static part, drawn once
+                self.canvas.draw()
+                self.background = self.canvas.copy_from_bbox(self.fig.bbox)
+            self.canvas.restore_region(self.background)
+            for artist in self._moving():
+                if artist.get_visible():
+                    self.ax.draw_artist(artist)
         return np.asarray(self.canvas.buffer_rgba())[..., :3].copy()
 
 
@@ -252,16 +310,20 @@ def animate_run(
     *,
     fps: float = DEFAULT_FPS,
     speed: float = DEFAULT_SPEED,
+    max_frames: int | None = DEFAULT_MAX_FRAMES,
     progress: ProgressFn | None = None,
 ) -> int:
     """Render the replay to ``out`` (.gif, or .mp4 when ffmpeg is on PATH). Returns the number of frames.
 
-    fps: frames per second of the output; speed: simulated seconds per second of video (2 = twice as fast).
+    fps: frames per second of the output; speed: simulated seconds per second of video (2 = twice as fast);
+    max_frames: at most this many frames (a longer run plays faster; None: no limit).
     """
     if not (np.isfinite(fps) and fps > 0):
         raise BadInput("--fps", None, f"must be a positive number, got {fps}")
     if not (np.isfinite(speed) and speed > 0):
         raise BadInput("--speed", None, f"must be a positive number, got {speed}")
+    if max_frames is not None and max_frames < 2:
+        raise BadInput("--max-frames", None, f"must be at least 2, got {max_frames}")
     suffix = out.suffix.lower()
     if suffix not in (".gif", ".mp4"):
         raise BadInput(str(out), None, "the output must end in .gif or .mp4")
@@ -269,12 +331,12 @@ def animate_run(
         raise BadInput(str(out), None, "writing .mp4 needs ffmpeg on PATH; write a .gif instead")
     if len(log.pose_true) == 0:
         raise BadInput(str(log.path), None, "the log has no /pose/true messages: nothing to animate")
-    times = frame_times(float(log.pose_true.t[0]), float(log.pose_true.t[-1]), fps, speed)
-    scene = ReplayScene(log)
+    times = frame_times(float(log.pose_true.t[0]), float(log.pose_true.t[-1]), fps, speed, max_frames)
+    scene = ReplayScene(log, blit=suffix == ".gif")  # matplotlib's MP4 writer redraws the figure itself
     (_write_gif if suffix == ".gif" else _write_mp4)(scene, times, out, fps, progress)
     return len(times)
 
 
-def default_progress() -> ProgressFn:
-    """The progress bar on stderr."""
-    return progress_bar(sys.stderr)
+def default_progress() -> ProgressFn | None:
+    """The progress bar on stderr when stderr is a terminal; None (no bar) for pipes and files."""
+    return progress_bar(sys.stderr) if sys.stderr.isatty() else None

@@ -1,4 +1,5 @@
-"""``gridnav animate LOG -o FILE.gif [--fps N] [--speed X]``: a top-down replay of a run log."""
+"""``gridnav animate LOG -o FILE.gif [--fps N] [--speed X] [--max-frames N]``: a top-down replay of a run
+log."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..analysis.animate import DEFAULT_FPS, DEFAULT_SPEED
+from ..analysis.animate import DEFAULT_FPS, DEFAULT_MAX_FRAMES, DEFAULT_SPEED
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -16,8 +17,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         description=(
             "Replay a run from its log, seen from above: the robot's footprint (true and estimated), the "
             "lidar points (drawn from the estimate), the particles, the active plan and safe circles, and "
-            "new obstacles as they appear. Writes a GIF, or an MP4 when FILE ends in .mp4 and ffmpeg is on "
-            "PATH. A progress bar goes to stderr."
+            "new obstacles as they appear, with the start and the goal marked. Writes a GIF, or an MP4 when "
+            "FILE ends in .mp4 and ffmpeg is on PATH. The video runs at --fps frames per second (default "
+            f"{DEFAULT_FPS:g}), each frame --speed / --fps simulated seconds after the last (default "
+            f"{DEFAULT_SPEED / DEFAULT_FPS:g} s); a run that would need more than --max-frames frames "
+            f"(default {DEFAULT_MAX_FRAMES}) is sampled more sparsely and plays faster. A progress bar goes to "
+            "stderr when it is a terminal. The output path is checked before rendering."
         ),
         epilog="examples:\n  gridnav animate logs/scene2-seed0.mcap -o scene2.gif\n"
         "  gridnav animate logs/scene2-seed0.mcap -o scene2.gif --fps 15 --speed 4",
@@ -34,6 +39,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=DEFAULT_SPEED,
         help=f"simulated seconds per second of video (default {DEFAULT_SPEED:g})",
     )
+    p.add_argument(
+        "--max-frames",
+        type=int,
+        default=DEFAULT_MAX_FRAMES,
+        help=f"at most this many frames; longer runs skip frames (default {DEFAULT_MAX_FRAMES})",
+    )
     p.add_argument("--overwrite", action="store_true", help="replace FILE if it exists")
     p.set_defaults(func=run)
 
@@ -47,6 +58,13 @@ def run(args: argparse.Namespace) -> int:
     log = read(args.log)
     for warning in log.warnings:
         sys.stderr.write(f"gridnav: warning: {warning}\n")
-    frames = animate_run(log, args.out, fps=args.fps, speed=args.speed, progress=default_progress())
+    frames = animate_run(
+        log,
+        args.out,
+        fps=args.fps,
+        speed=args.speed,
+        max_frames=args.max_frames,
+        progress=default_progress(),
+    )
     print(f"{args.out}: {frames} frames")
     return 0
