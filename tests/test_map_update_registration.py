@@ -3,7 +3,6 @@ through a poor estimate do not come back as phantom walls, the new obstacle does
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 from pathlib import Path
 
@@ -90,4 +89,13 @@ def test_without_registration_the_same_update_adds_phantom_walls(runs) -> None:
     with_registration = new_cells(runs[True][2], runs[True][3])
     assert phantom.sum() >= 10
     assert phantom.sum() > 5 * max(1, int((distance_to_box(with_registration) >= 0.15).sum()))
-    assert math.isfinite(t)
+
+
+def test_both_updates_are_made_at_the_same_moment_under_the_offset(runs) -> None:
+    """The comparison is paired: the two runs are the same until their first update, which comes at the
+    same simulated time, after the localizer went off by OFFSET (else neither test measures registration)."""
+    log, t, _, _ = runs[False]
+    assert t == runs[True][1]
+    near = np.hypot(log.pose_true.xyt[:, 0] - TRIGGER[0], log.pose_true.xyt[:, 1] - TRIGGER[1]) < 1.2
+    assert near.any(), "the robot never came near the box: the offset never started"
+    assert t >= log.pose_true.t[np.argmax(near)]

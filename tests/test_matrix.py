@@ -255,3 +255,24 @@ def test_a_bad_option_is_a_usage_error(pytester: pytest.Pytester, monkeypatch: p
     result = pytester.runpytest_subprocess("--gridnav-seeds=4-1", "-p", "no:cacheprovider")
     assert result.ret == pytest.ExitCode.USAGE_ERROR
     result.stderr.fnmatch_lines(["*--gridnav-seeds*backwards*"])
+
+
+# --- a built-in component that cannot be imported fails; a user's unregistered one skips -----------------------
+
+
+def test_a_builtin_component_that_does_not_import_fails_the_case(monkeypatch: pytest.MonkeyPatch) -> None:
+    from gridnav_bullet import registry
+    from gridnav_bullet.testing.plugin import skip_reason
+
+    broken = dict(registry._BUILTIN["planner"], lattice="gridnav_bullet.planning.no_such_module:make")
+    monkeypatch.setitem(registry._BUILTIN, "planner", broken)
+    case = Case("scene1", "paper", "truth", 0)
+    with pytest.raises(pytest.fail.Exception, match="built-in planner 'lattice' cannot be imported"):
+        skip_reason(case, {})
+
+
+def test_a_users_unregistered_component_skips_the_case() -> None:
+    from gridnav_bullet.testing.plugin import skip_reason
+
+    reason = skip_reason(Case("scene1", "baseline", "truth", 0), {"planner": "not_registered_anywhere"})
+    assert reason is not None and "not_registered_anywhere" in reason and "not available" in reason

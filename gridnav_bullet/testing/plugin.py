@@ -12,7 +12,8 @@ Fixtures:
   gridnav_components  {} by default; override it in your conftest to inject your own components, by
                       registry name ("my_planner"), scene entry ({"type": "my_planner", ...}) or object
   gridnav_result      the RunResult of running gridnav_case with gridnav_components (log in tmp_path);
-                      skips when a component is not registered or the shared maps are absent
+                      skips when a user's component is not registered or the shared maps are absent;
+                      FAILS when one of the package's own components cannot be imported
 
 A complete matrix test::
 
@@ -100,7 +101,8 @@ def gridnav_result(gridnav_case: Case, gridnav_components: dict[str, Any], tmp_p
 
 def skip_reason(case: Case, components: dict[str, Any]) -> str | None:
     """Why ``case`` cannot run in this environment (None when it can): a component type that is not
-    registered yet, or a scene that needs the absent shared maps folder."""
+    registered, or a scene that needs the absent shared maps folder. A built-in component (one the package
+    itself names) that cannot be imported is a broken install, not a reason to skip: the test fails."""
     from ..paths import shared_dir
 
     if case.needs_shared() and shared_dir() is None:
@@ -109,6 +111,29 @@ def skip_reason(case: Case, components: dict[str, Any]) -> str | None:
         load_case_scene(case, components)
     except BadInput as exc:
         if missing_component(exc):
+            broken = broken_builtin(exc)
+            if broken:
+                pytest.fail(f"{case.id}: {broken}", pytrace=False)
             return f"{case.id}: {exc.message} (component not available)"
         raise
     return None
+
+
+def broken_builtin(error: BadInput) -> str | None:
+    """For an "unknown <kind> '<name>'" error about one of the package's built-in components, what is
+    broken (its module does not import); None for any other name."""
+    import importlib
+    import re
+
+    from .. import registry
+
+    m = re.match(r"unknown (\w+) '([^']+)'", error.message)
+    spec = registry._BUILTIN.get(m.group(1), {}).get(m.group(2)) if m else None
+    if spec is None:
+        return None
+    module = spec.split(":", 1)[0]
+    try:
+        importlib.import_module(module)
+    except Exception as exc:  # the reason it is not available
+        return f"the built-in {m.group(1)} {m.group(2)!r} cannot be imported from {module}: {exc}"
+    return f"the built-in {m.group(1)} {m.group(2)!r} is not available (module {module})"
