@@ -1,5 +1,6 @@
 """Shared fixtures. ``shared_dir`` is the project's ../shared folder (maps, schemas); tests that need it
-skip cleanly when it is absent. Set GRIDNAV_SHARED to point elsewhere."""
+skip with one reason when it is absent, and FAIL when it is absent under CI (the environment variable CI
+set): CI must not pass by skipping the real maps. Set GRIDNAV_SHARED to point elsewhere."""
 
 from __future__ import annotations
 
@@ -21,19 +22,43 @@ def find_shared() -> Path | None:
     return None
 
 
+#: the one reason every shared-map test gives when ../shared is absent
+SHARED_MISSING = "../shared is absent (set GRIDNAV_SHARED)"
+#: the id of the one parameter a shared-map parametrization gets when ../shared is absent
+SHARED_MISSING_ID = "no-shared-maps"
+
+
+def shared_missing() -> None:
+    """Skip (one reason) or, under CI, fail: the shared maps folder is absent."""
+    if os.environ.get("CI"):
+        pytest.fail(f"{SHARED_MISSING}: under CI the shared maps must be present", pytrace=False)
+    pytest.skip(SHARED_MISSING)
+
+
 @pytest.fixture(scope="session")
 def shared_dir() -> Path:
     d = find_shared()
     if d is None:
-        pytest.skip("../shared is absent (set GRIDNAV_SHARED)")
+        shared_missing()
     return d
 
 
-def shared_map_yamls() -> list[Path]:
+def shared_map_yamls() -> list:
+    """The shared ROS maps, for ``parametrize``; without ../shared one parameter that skips (or fails under
+    CI) with SHARED_MISSING, instead of pytest's "got empty parameter set"."""
     d = find_shared()
     if d is None:
-        return []
+        return [pytest.param(None, id=SHARED_MISSING_ID, marks=pytest.mark.shared_missing)]
     return sorted(p for p in (d / "maps").glob("*/*.yaml"))
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line("markers", "shared_missing: a shared-map case without ../shared (conftest)")
+
+
+def pytest_runtest_setup(item: pytest.Item) -> None:
+    if item.get_closest_marker("shared_missing") is not None:
+        shared_missing()
 
 
 # Property tests run the same examples on every run (CI must not turn red by chance on a 2-core machine);
