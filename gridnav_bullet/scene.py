@@ -423,7 +423,7 @@ def _load_yaml_file(path: Path) -> Any:
     except UnicodeDecodeError:
         raise BadInput(src, None, "scene file is not UTF-8 text") from None
     try:
-        return yaml.safe_load(text)
+        doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else None
@@ -431,6 +431,39 @@ def _load_yaml_file(path: Path) -> Any:
         raise BadInput(src, where, f"invalid YAML: {problem}") from None
     except RecursionError:
         raise BadInput(src, None, "YAML nested too deeply") from None
+    if _expanded_size(doc, MAX_SCENE_VALUES) > MAX_SCENE_VALUES:
+        raise BadInput(
+            src, None, f"expands to more than {MAX_SCENE_VALUES} values (YAML aliases repeat too much)"
+        )
+    return doc
+
+
+#: the most values (scalars, lists, mappings) a scene file may expand to once its YAML aliases are copied out
+MAX_SCENE_VALUES = 1_000_000
+
+
+def _expanded_size(doc: Any, limit: int) -> int:
+    """How many values ``doc`` holds with every shared (aliased) list or mapping counted each time it is
+    used; computed on the shared structure (each object once, iteratively), so an alias bomb costs nothing.
+    Stops counting past ``limit``."""
+    sizes: dict[int, int] = {}
+    entered: set[int] = set()
+    stack: list[tuple[Any, bool]] = [(doc, False)]
+    while stack:
+        node, children_done = stack.pop()
+        if not isinstance(node, (list, dict)) or (id(node) in sizes and not children_done):
+            continue
+        kids = list(node.values()) if isinstance(node, dict) else node
+        if not children_done:
+            if id(node) in entered:  # an alias inside itself: it expands forever
+                return limit + 1
+            entered.add(id(node))
+            stack.append((node, True))
+            stack.extend((k, False) for k in kids if isinstance(k, (list, dict)) and id(k) not in sizes)
+            continue
+        total = 1 + sum(sizes.get(id(k), 1) if isinstance(k, (list, dict)) else 1 for k in kids)
+        sizes[id(node)] = min(total, limit + 1)
+    return sizes.get(id(doc), 1) if isinstance(doc, (list, dict)) else 1
 
 
 def _unknown_scene(name: str) -> BadInput:

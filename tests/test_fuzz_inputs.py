@@ -123,6 +123,7 @@ RAW_SCENES = {
         for p, c in zip("abcdefg", "bcdefgh", strict=True)
     )
     + "name: *h\n",
+    "alias_cycle": "a: &a [1, *a]\nname: x\n",
     "tab_indent": "name: x\n\tworld: 1\n",
     "huge_world": "name: big\nworld: {bounds: [0, 0, 1.0e6, 1.0e6]}\nstart: [1, 1, 0]\ngoal: [4, 4]\n",
     "zero_world": "name: z\nworld: {bounds: [0, 0, 0, 0]}\nstart: [0, 0, 0]\ngoal: [0, 0]\n",
@@ -222,7 +223,7 @@ def test_raw_map_files_fail_cleanly(tmp_path: Path, doc: bytes) -> None:
 # --- real processes ---------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", ["python_object", "not_utf8", "deep", "nan_start"])
+@pytest.mark.parametrize("name", ["python_object", "not_utf8", "deep", "nan_start", "aliases"])
 def test_real_process_prints_one_line_and_exits_2(tmp_path: Path, name: str) -> None:
     text = RAW_SCENES[name]
     f = tmp_path / f"{name}.yaml"
