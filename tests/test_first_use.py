@@ -314,3 +314,18 @@ def test_sigterm_finishes_the_log_with_outcome_aborted(tmp_path: Path) -> None:
         proc.kill()
     assert proc.returncode != 0
     _assert_aborted(log_path, "terminated (SIGTERM)", "Terminated")
+
+
+def test_sweep_checks_its_folder_and_plot_before_any_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("name: t\nscenes: [scene1]\nseeds: [0]\nrecord: false\n")
+    (tmp_path / "f").touch()
+    assert main(["sweep", str(spec), "-o", str(tmp_path / "f" / "out")]) == 2
+    one_line_error(capsys, "-o", "is a file, not a folder")
+    assert (
+        main(["sweep", str(spec), "-o", str(tmp_path / "out"), "--plot", str(tmp_path / "f" / "p.png")]) == 2
+    )
+    one_line_error(capsys, "--plot", "is a file, not a folder")
+    assert not list((tmp_path / "out").glob("runs/*.json"))  # nothing ran

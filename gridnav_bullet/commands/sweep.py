@@ -39,8 +39,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..sweep import load_spec, plot_headline, run_sweep
+    from ._output import make_folder, prepare_file
 
     spec = load_spec(args.spec)
+    make_folder(args.out, "-o")
+    if args.plot is not None:  # checked before hours of runs, not after them
+        prepare_file(args.plot, "--plot", overwrite=True)
     report = run_sweep(
         spec,
         args.out,
