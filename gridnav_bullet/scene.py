@@ -12,6 +12,7 @@ always loaded with ``yaml.safe_load``.
 from __future__ import annotations
 
 import copy
+import difflib
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -284,7 +285,7 @@ class Scene:
     body: SceneBody
     data: dict[str, Any]
     source: str = "<code>"
-    base_dir: Path = paths.REPO_DIR
+    base_dir: Path = paths.DATA_DIR
 
     # convenient read-only views
     @property
@@ -422,7 +423,7 @@ def _load_yaml_file(path: Path) -> Any:
     except UnicodeDecodeError:
         raise BadInput(src, None, "scene file is not UTF-8 text") from None
     try:
-        return yaml.safe_load(text)
+        doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else None
@@ -430,12 +431,58 @@ def _load_yaml_file(path: Path) -> Any:
         raise BadInput(src, where, f"invalid YAML: {problem}") from None
     except RecursionError:
         raise BadInput(src, None, "YAML nested too deeply") from None
+    if _expanded_size(doc, MAX_SCENE_VALUES) > MAX_SCENE_VALUES:
+        raise BadInput(
+            src, None, f"expands to more than {MAX_SCENE_VALUES} values (YAML aliases repeat too much)"
+        )
+    return doc
+
+
+#: the most values (scalars, lists, mappings) a scene file may expand to once its YAML aliases are copied out
+MAX_SCENE_VALUES = 1_000_000
+
+
+def _expanded_size(doc: Any, limit: int) -> int:
+    """How many values ``doc`` holds with every shared (aliased) list or mapping counted each time it is
+    used; computed on the shared structure (each object once, iteratively), so an alias bomb costs nothing.
+    Stops counting past ``limit``."""
+    sizes: dict[int, int] = {}
+    entered: set[int] = set()
+    stack: list[tuple[Any, bool]] = [(doc, False)]
+    while stack:
+        node, children_done = stack.pop()
+        if not isinstance(node, (list, dict)) or (id(node) in sizes and not children_done):
+            continue
+        kids = list(node.values()) if isinstance(node, dict) else node
+        if not children_done:
+            if id(node) in entered:  # an alias inside itself: it expands forever
+                return limit + 1
+            entered.add(id(node))
+            stack.append((node, True))
+            stack.extend((k, False) for k in kids if isinstance(k, (list, dict)) and id(k) not in sizes)
+            continue
+        total = 1 + sum(sizes.get(id(k), 1) if isinstance(k, (list, dict)) else 1 for k in kids)
+        sizes[id(node)] = min(total, limit + 1)
+    return sizes.get(id(doc), 1) if isinstance(doc, (list, dict)) else 1
+
+
+def _unknown_scene(name: str) -> BadInput:
+    """A scene name found neither as a file nor in scenes/: the closest names and the list."""
+    names = paths.scene_names()
+    bare = {n.split("/")[-1]: n for n in names}
+    close = difflib.get_close_matches(name, names, n=1) or [
+        bare[c] for c in difflib.get_close_matches(name, list(bare), n=1)
+    ]
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    return BadInput(name, None, f"no such scene file or name{hint}; names: {', '.join(names)}, office:<seed>")
 
 
 def load_scene(path: str | Path, overrides: Sequence[str] | Mapping[str, Any] = ()) -> Scene:
     """Load and validate a scene file (a path, or a bare name from scenes/). ``overrides``: ``--set`` strings
     ("planner.type=lattice") or a {dotted.path: value} mapping."""
     p = paths.resolve_scene_name(str(path))
+    if not p.exists() and p.suffix not in (".yaml", ".yml"):
+        raise _unknown_scene(str(path))
     raw = _load_yaml_file(p)
     return build_scene(raw, source=str(p), base_dir=p.resolve().parent, overrides=overrides)
 
@@ -485,7 +532,7 @@ def _apply_override(doc: dict[str, Any], key: str, value: Any) -> None:
             nxt = {}
             node[part] = nxt
         elif not isinstance(nxt, dict):
-            raise BadInput("--set", ".".join(parts[: i + 1]), f"is a {type(nxt).__name__}, not a section")
+            raise BadInput("--set", ".".join(parts[: i + 1]), f"holds the value {nxt!r}, not a section")
         node = nxt
     node[parts[-1]] = value
 
@@ -597,7 +644,7 @@ def resolve_path(p: str, base_dir: Path) -> Path:
     path = Path(p)
     if path.is_absolute():
         return path
-    for base in (paths.REPO_DIR, base_dir):
+    for base in (paths.DATA_DIR, base_dir):
         if (base / path).exists():
             return base / path
     return base_dir / path
