@@ -30,6 +30,7 @@ _BUILTIN: dict[str, dict[str, str]] = {
         "truth": "gridnav_bullet.localization.baselines:make_truth",
         "odometry": "gridnav_bullet.localization.baselines:make_odometry",
         "noisy": "gridnav_bullet.localization.baselines:make_noisy",
+        "noisy_white": "gridnav_bullet.localization.baselines:make_noisy_white",
         "particle_filter": "gridnav_bullet.localization.particle_filter:make_particle_filter",
     },
     "planner": {

@@ -54,7 +54,7 @@ def test_override_values_parse_as_yaml():
 
 
 def test_nested_override_reaches_component_params():
-    s = scene_from_dict(BASE, ["localizer.type=noisy", "localizer.noise.bias=0.1"])
+    s = scene_from_dict(BASE, ["localizer.type=noisy_white", "localizer.noise.bias=0.1"])
     loc = s.build("localizer")
     assert loc.noise.bias == pytest.approx(0.1)
 

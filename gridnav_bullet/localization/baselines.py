@@ -1,6 +1,7 @@
-"""Baseline localizers: ``truth`` (the simulator's pose), ``odometry`` (dead reckoning) and ``noisy``
-(truth plus a configurable error model). They let the loop run with a known, controllable error before a
-real filter is involved, and give the sweeps their x axis ("localization error of x metres").
+"""Baseline localizers: ``truth`` (the simulator's pose), ``odometry`` (dead reckoning), ``noisy`` (truth
+plus a correlated error process like a real localizer's) and ``noisy_white`` (truth plus the earlier error
+model, half of it white jitter, kept so older tables can be reproduced). They let the loop run with a
+known, controllable error and give the sweeps their x axis ("localization error of x metres").
 """
 
 from __future__ import annotations
@@ -82,7 +83,7 @@ class OdometryLocalizer:
 
 @dataclass(frozen=True)
 class NoiseModel:
-    """Error added to the true pose by the ``noisy`` localizer (all independent, from the component's RNG).
+    """Error added to the true pose by the ``noisy_white`` localizer (all independent, from the component's RNG).
 
     bias: m, a constant offset of this length in a direction drawn once per run; bias_heading: rad, constant.
     walk: m per sqrt(s), a random walk of the position error, reflected at walk_limit (m);
@@ -174,6 +175,147 @@ class NoisyLocalizer:
         return Estimate(self._stamp, p, np.diag([var_xy, var_xy, var_h]))
 
 
+@dataclass(frozen=True)
+class CorrelatedNoise:
+    """The ``noisy`` localizer's error: what a real localizer's error looks like, with a known size.
+
+    level: m, the long-run RMS of the 2-D position error (sqrt(E[ex^2 + ey^2])), all terms included.
+    tau: s, the time constant of the correlated error (its autocorrelation at lag tau is 1/e).
+    heading: rad per m; the heading error's long-run RMS is heading * level.
+    jitter: the white part's share of the RMS: white Gaussian noise redrawn at every estimate with RMS
+    jitter * level (position, 2-D) and jitter * heading * level (heading).
+    jump_rate: 1/s, the Poisson rate of jumps; jump_size: the size of a jump in units of level (a step of
+    jump_size * level in a uniform direction, and +-heading * jump_size * level in heading, added to the
+    correlated error, which then decays with tau: a filter that snapped to a wrong match).
+
+    The correlated error is first-order Gauss-Markov per axis (x, y, heading), discretized exactly:
+    e_{k+1} = a e_k + sqrt(1 - a^2) s w_k + jump_k with a = exp(-dt / tau) and w_k ~ N(0, 1). Its
+    stationary std s is what the level leaves after the jitter and the jumps (see :meth:`budget`).
+    """
+
+    level: float = 0.1
+    tau: float = 5.0
+    heading: float = 1.0
+    jitter: float = 0.1
+    jump_rate: float = 0.0
+    jump_size: float = 2.0
+
+    def __post_init__(self) -> None:
+        require(self.level >= 0, "level", "must be >= 0")
+        require(self.tau > 0, "tau", "must be positive")
+        require(self.heading >= 0, "heading", "must be >= 0")
+        require(0 <= self.jitter <= 1, "jitter", "must be within [0, 1] (a share of level)")
+        require(self.jump_rate >= 0, "jump_rate", "must be >= 0")
+        require(self.jump_size >= 0, "jump_size", "must be >= 0")
+        require(
+            self.jump_share() <= 1.0 - self.jitter**2,
+            "jump_rate",
+            f"jumps of {self.jump_size:g} level at {self.jump_rate:g}/s alone exceed the level "
+            f"(jump_rate * jump_size^2 * tau / 2 must stay below 1 - jitter^2 = {1 - self.jitter**2:g})",
+        )
+
+    def jump_share(self, dt: float | None = None) -> float:
+        """The jumps' share of the position mean square (in units of level^2) at step dt (s): the stationary
+        variance of decaying steps, p jump_size^2 / (1 - a^2) with p = 1 - exp(-jump_rate dt) the chance of
+        a jump per step; dt None: the continuous-time limit, jump_rate * jump_size^2 * tau / 2."""
+        if self.jump_rate == 0 or self.jump_size == 0:
+            return 0.0
+        if dt is None or dt <= 0:
+            return self.jump_rate * self.jump_size**2 * self.tau / 2.0
+        p = -math.expm1(-self.jump_rate * dt)
+        return p * self.jump_size**2 / -math.expm1(-2.0 * dt / self.tau)
+
+    def budget(self, dt: float | None = None) -> tuple[float, float, float]:
+        """The shares of the three terms (Gauss-Markov, jumps, jitter) in the error's mean square at step
+        dt (s; None: continuous time), the same for every axis; they sum to 1, so the RMS position error
+        is level and the RMS heading error heading * level."""
+        jumps = self.jump_share(dt)
+        white = self.jitter**2
+        return max(0.0, 1.0 - jumps - white), jumps, white
+
+    def covariance(self) -> np.ndarray:
+        """The error's stationary covariance (3, 3): diag(level^2 / 2, level^2 / 2, (heading level)^2)."""
+        var_xy = self.level**2 / 2.0
+        return np.diag([var_xy, var_xy, (self.heading * self.level) ** 2])
+
+
+class CorrelatedNoisyLocalizer:
+    """The true pose plus :class:`CorrelatedNoise`. Reports the error's stationary covariance (so the
+    normalized estimation error squared averages the dimension, 3). Draws 3 normals (Gauss-Markov),
+    3 uniforms (jump: occurrence, direction, heading sign) and 3 normals (jitter) per estimate, whatever
+    the data, so the random stream is the same for every run of a seed."""
+
+    def __init__(self, noise: CorrelatedNoise, rng: np.random.Generator) -> None:
+        self.noise = noise
+        self._rng = rng
+        self._truth = Pose2(0.0, 0.0, 0.0)
+        self._stamp = 0.0
+        self._last_t: float | None = None
+        self._correlated = np.zeros(3)  # x, y (m), heading (rad): Gauss-Markov plus decaying jumps
+        self._err = np.zeros(3)
+        self._scale = np.array([1.0, 1.0, 1.0])
+        self.jumps = 0  # jumps so far (for tests and the docs' statistics)
+
+    def reset(self, initial: Pose2, grid: OccupancyGrid, stamp: float = 0.0) -> None:
+        n = self.noise
+        # per-axis std of the whole error: level / sqrt(2) in x and y, heading * level in heading
+        self._scale = np.array([n.level / math.sqrt(2.0), n.level / math.sqrt(2.0), n.heading * n.level])
+        self._correlated = self._initial_error()
+        self._err = self._correlated.copy()
+        self._truth, self._stamp, self._last_t = initial, stamp, stamp
+        self.jumps = 0
+
+    def _initial_error(self) -> np.ndarray:
+        """A draw from the correlated part's stationary distribution (the jumps' part taken as Gaussian),
+        so the error has its long-run size from the start."""
+        gm, jumps, _ = self.noise.budget()
+        return self._rng.standard_normal(3) * self._scale * math.sqrt(gm + jumps)
+
+    def predict(self, odom: Odometry) -> None:
+        self._stamp = odom.stamp
+
+    def correct(self, scan: Scan) -> None:
+        pass  # the error model is independent of the scans
+
+    def observe_truth(self, pose: Pose2, stamp: float) -> None:
+        dt = max(0.0, stamp - (self._last_t if self._last_t is not None else stamp))
+        self._last_t = stamp
+        self._correlated = self._propagate(self._correlated, dt)
+        self._err = self._correlated + self._jitter()
+        self._truth, self._stamp = pose, stamp
+
+    def _propagate(self, e: np.ndarray, dt: float) -> np.ndarray:
+        """One exact Gauss-Markov step of dt (s) plus a jump with probability 1 - exp(-jump_rate dt)."""
+        n = self.noise
+        w = self._rng.standard_normal(3)
+        u = self._rng.random(3)
+        if dt <= 0:
+            return e
+        gm, _, _ = n.budget(dt)
+        a = math.exp(-dt / n.tau)
+        out = a * e + math.sqrt((1.0 - a * a) * gm) * self._scale * w
+        if u[0] < -math.expm1(-n.jump_rate * dt):
+            out = out + self._jump(u[1], u[2])
+        return out
+
+    def _jump(self, u_direction: float, u_sign: float) -> np.ndarray:
+        """A step of jump_size * level in a uniform direction and +-heading * jump_size * level in heading."""
+        n = self.noise
+        self.jumps += 1
+        size = n.jump_size * n.level
+        phi = 2.0 * math.pi * u_direction
+        sign = 1.0 if u_sign < 0.5 else -1.0
+        return np.array([size * math.cos(phi), size * math.sin(phi), sign * n.heading * size])
+
+    def _jitter(self) -> np.ndarray:
+        return self._rng.standard_normal(3) * self._scale * self.noise.jitter
+
+    def estimate(self) -> Estimate:
+        e = self._err
+        p = Pose2(self._truth.x + e[0], self._truth.y + e[1], float(wrap_angle(self._truth.theta + e[2])))
+        return Estimate(self._stamp, p, self.noise.covariance() + np.diag([1e-6, 1e-6, 1e-6]))
+
+
 def _reflect(x: np.ndarray, limit: np.ndarray) -> np.ndarray:
     """Reflect each component of x into [-limit, limit] (a zero limit pins it at 0)."""
     out = np.zeros_like(x)
@@ -205,7 +347,7 @@ class OdometryParams:
 
 
 @dataclass(frozen=True)
-class NoisyParams:
+class NoisyWhiteParams:
     """noise: the error model; level: a shorthand (m) that sets the whole model (NoiseModel.level) and
     cannot be combined with noise."""
 
@@ -228,7 +370,13 @@ def make_odometry(params: Mapping[str, Any], ctx: ComponentContext) -> OdometryL
     return OdometryLocalizer(p.drift, p.drift_heading)
 
 
-def make_noisy(params: Mapping[str, Any], ctx: ComponentContext) -> NoisyLocalizer:
-    p = parse_params(NoisyParams, params)
+def make_noisy_white(params: Mapping[str, Any], ctx: ComponentContext) -> NoisyLocalizer:
+    """Registry factory for localizer ``noisy_white`` (the earlier ``noisy``: same parameters, same draws)."""
+    p = parse_params(NoisyWhiteParams, params)
     noise = NoiseModel.level(p.level) if p.level is not None else p.noise
     return NoisyLocalizer(noise, ctx.rng)
+
+
+def make_noisy(params: Mapping[str, Any], ctx: ComponentContext) -> CorrelatedNoisyLocalizer:
+    """Registry factory for localizer ``noisy`` (parameters: :class:`CorrelatedNoise`)."""
+    return CorrelatedNoisyLocalizer(parse_params(CorrelatedNoise, params), ctx.rng)
