@@ -12,6 +12,8 @@ import pytest
 from test_particle_filter_scenes import RANGE_MAX, lidar, room
 
 from gridnav_bullet.geometry import Pose2, wrap_angle
+from gridnav_bullet.grid import OccupancyGrid
+from gridnav_bullet.interfaces import Scan
 from gridnav_bullet.localization.motion import (
     OdometryNoise,
     odometry_delta,
@@ -27,6 +29,7 @@ from gridnav_bullet.localization.sensor_models import (
     EndPoints,
     LikelihoodFieldModel,
     PaperChamferModel,
+    PaperHitsModel,
     capped_distance_field,
     select_beams,
 )
@@ -145,6 +148,79 @@ def test_paper_weight_ranks_the_true_pose_above_shifted_and_rotated_ones(true_po
     # and eq. 8 is literally |S| / sum M (+ the guard): check against the oracle distances
     d = naive_distances(grid, 1.0, poses[:1], end_points.points.astype(float))
     assert w[0] == pytest.approx(d.shape[1] / (d.sum() + d.shape[1] * 0.025), rel=1e-4)
+
+
+def hand_made_hits() -> tuple[OccupancyGrid, Scan]:
+    """A 1 m x 1 m map of 0.1 m cells: a wall in column 8 (x 0.8-0.9 m) and one occupied cell at
+    (0.35, 0.45); a scan of six beams from (0.25, 0.45, 0) whose end points lie on cell centres: four in
+    the wall, two in free cells."""
+    prob = np.zeros((10, 10), dtype=np.float32)
+    prob[:, 8] = 1.0
+    prob[4, 3] = 1.0
+    ends = np.array([[0.6, 0.0], [0.6, 0.2], [0.6, -0.2], [0.6, 0.4], [0.0, 0.3], [-0.1, 0.0]])
+    scan = Scan(
+        0.0,
+        np.arctan2(ends[:, 1], ends[:, 0]),
+        np.hypot(ends[:, 0], ends[:, 1]),
+        range_min=0.05,
+        range_max=5.0,
+    )
+    return OccupancyGrid(prob, 0.1), scan
+
+
+def test_paper_hits_weight_is_the_hit_count_of_a_hand_made_scan() -> None:
+    grid, scan = hand_made_hits()
+    model = PaperHitsModel(PaperHitsModel.occupancy_field(grid), floor=1.0)
+    poses = np.array(
+        [
+            [0.25, 0.45, 0.0],  # 4 end points in the wall, 2 in free cells
+            [0.45, 0.45, 0.0],  # the wall's end points go off the map; the backward beam hits (0.35, 0.45)
+            [0.25, 0.45, math.pi],  # mirrored: off the map, except the backward beam on (0.35, 0.45)
+            [0.25, 0.65, 0.0],  # 0.2 m higher: three end points in the wall, one beyond the top edge
+        ]
+    )
+    end_points = EndPoints.from_scan(scan)
+    assert end_points.count == 6
+    np.testing.assert_array_equal(model.hits(poses, end_points.points), [4, 1, 1, 3])
+    w = np.exp(model.score(poses, end_points).log_likelihood)
+    np.testing.assert_allclose(w, np.array([4 + 1, 1 + 1, 1 + 1, 3 + 1]) / 6, rtol=1e-12)
+    # the guard keeps a particle without a hit positive: (0 + floor) / |S|
+    nowhere = np.array([[5.0, 5.0, 0.0]])
+    assert np.exp(model.score(nowhere, end_points).log_likelihood)[0] == pytest.approx(1.0 / 6)
+    # the printed formula with the map's +-1 values, |S| / sum M = |S| / (2h - |S|), ranks them the other
+    # way round (and is negative below h = |S| / 2): the reason for the hit-count reading
+    literal = 6 / (2 * np.array([4, 1, 1, 3]) - 6)
+    assert literal[0] > 0 > literal[1] and np.argmax(w) == 0
+
+
+def test_paper_hits_counts_match_a_loop_over_particles_and_beams() -> None:
+    grid = room()
+    rng = np.random.default_rng(9)
+    end_points = EndPoints.from_scan(lidar(grid, Pose2(4.0, 3.3, 2.0), 0.0, rng))
+    poses = np.column_stack([rng.uniform(-1, 9, 40), rng.uniform(-1, 7, 40), rng.uniform(-3, 3, 40)])
+    model = PaperHitsModel(PaperHitsModel.occupancy_field(grid), floor=1.0)
+    occupied = grid.occupied()
+    oracle = np.zeros(poses.shape[0])
+    for i, p in enumerate(poses):
+        c, s = math.cos(p[2]), math.sin(p[2])
+        for bx, by in end_points.points.astype(float):
+            rc = grid.world_to_cell(np.array([p[0] + c * bx - s * by, p[1] + s * bx + c * by]))
+            oracle[i] += bool(grid.in_bounds(rc) and occupied[rc[0], rc[1]])
+    hits = model.hits(poses, end_points.points)
+    assert np.abs(hits - oracle).max() <= 1  # float32 rounding at a cell edge may move one end point
+    assert np.mean(hits == oracle) > 0.9
+
+
+@pytest.mark.parametrize("true_pose", [Pose2(1.0, 1.0, 0.0), Pose2(4.0, 3.3, 2.0), Pose2(6.5, 2.2, -1.0)])
+def test_paper_hits_prefers_the_true_pose_to_poses_0_5_m_off(true_pose: Pose2) -> None:
+    """A coarse weight: half a metre off it ranks the true pose first; a few cm off it cannot tell."""
+    grid = room()
+    model = PaperHitsModel(PaperHitsModel.occupancy_field(grid), floor=1.0)
+    end_points = EndPoints.from_scan(lidar(grid, true_pose, 0.0, np.random.default_rng(4)))
+    t = true_pose.as_array()
+    shifted = [t + [0.5 * math.cos(a), 0.5 * math.sin(a), 0.0] for a in np.arange(8) * math.pi / 4]
+    w = np.exp(model.score(np.array([t, *shifted]), end_points).log_likelihood)
+    assert np.all(w[0] > w[1:])
 
 
 def test_likelihood_field_is_a_per_beam_gaussian_mixture() -> None:

@@ -14,7 +14,8 @@ One step, all particles at once:
    the motion model runs only with the sensor update), with the noise variances of every predict step
    summed (unlike amcl's: the noise per metre does not depend on how often the filter updates).
 2. correct -- the scan's end points (at most max_beams, evenly spaced) are scored against the robot's map
-   by the selected sensor model (``paper``: eq. 8 as a chamfer score; ``likelihood_field``), in log space; particles whose centre lies in
+   by the selected sensor model (``paper``: eq. 8 as a chamfer score; ``paper_hits``: eq. 8 as a hit
+   count; ``likelihood_field``), in log space; particles whose centre lies in
    an occupied cell or off the map are multiplied by ``occupied_weight``.
 3. monitor -- augmented MCL's short- and long-term averages (w_fast, w_slow) of the per-beam scan
    likelihood, and the best particle's MEDIAN end-point distance to the map (m): above ``lost_distance``
@@ -66,12 +67,13 @@ from .sensor_models import (
     EndPoints,
     LikelihoodFieldModel,
     PaperChamferModel,
+    PaperHitsModel,
     SensorModel,
     capped_distance_field,
     select_beams,
 )
 
-ModelName = Literal["paper", "likelihood_field"]
+ModelName = Literal["paper", "paper_hits", "likelihood_field"]
 ResamplerName = Literal["systematic", "stratified", "residual", "multinomial"]
 
 
@@ -81,7 +83,7 @@ class ParticleFilterParams:
 
     particles: N. init_std: std of the initial spread around the start (m, m, rad). motion: alpha1..alpha4
     of the odometry motion model. model: the sensor model. paper_floor: eq. 8's division guard, added to
-    the mean end-point distance (m). max_beams: both models use at most this many evenly spaced beams of
+    the mean end-point distance (m). hits_floor: paper_hits' guard, added to the hit count (end points). max_beams: both models use at most this many evenly spaced beams of
     a scan (0 = all). z_hit, z_rand, sigma_hit (m): the likelihood field.
     max_distance: distances are capped here; also the distance of an end point off the map (m).
     occupied_weight: the factor applied to particles whose centre cell is occupied or off the map.
@@ -106,6 +108,7 @@ class ParticleFilterParams:
     motion: OdometryNoise = OdometryNoise()
     model: ModelName = "paper"
     paper_floor: float = 0.025
+    hits_floor: float = 1.0
     z_hit: float = 0.9
     z_rand: float = 0.1
     sigma_hit: float = 0.1
@@ -132,6 +135,7 @@ class ParticleFilterParams:
         require(self.particles >= 1, "particles", "must be at least 1")
         require(all(s >= 0 for s in self.init_std), "init_std", "must be >= 0")
         require(self.paper_floor > 0, "paper_floor", "must be > 0 (it guards eq. 8's division)")
+        require(self.hits_floor > 0, "hits_floor", "must be > 0 (it keeps paper_hits' weights positive)")
         require(0 <= self.z_hit <= 1 and 0 <= self.z_rand <= 1, "z_hit", "z_hit and z_rand must be in [0, 1]")
         require(self.z_rand > 0, "z_rand", "must be > 0 (keeps the log-likelihood finite)")
         require(self.sigma_hit > 0, "sigma_hit", "must be > 0")
@@ -375,6 +379,8 @@ class ParticleFilter:
         self._map = MapLookups.build(grid, p.max_distance, self._robot)
         if p.model == "paper":
             self._model = PaperChamferModel(self._map.distance, p.paper_floor, p.max_beams)
+        elif p.model == "paper_hits":
+            self._model = PaperHitsModel(PaperHitsModel.occupancy_field(grid), p.hits_floor, p.max_beams)
         else:
             self._model = LikelihoodFieldModel(
                 grid,

@@ -6,12 +6,18 @@ one evaluation is a (2N x 3) x (3 x K) float32 product giving the end points in 
 padded table, and ONE flat gather: no Python loop over particles or beams (the product runs in blocks of
 a few hundred particles to keep OpenBLAS on one thread; see :meth:`EndPointField.at_end_points`).
 
-Models (both return log-likelihoods, so products of many beams cannot underflow):
+Models (all return log-likelihoods, so products of many beams cannot underflow):
 
 * :class:`PaperChamferModel` -- the paper's eq. 8 read as DESIGN.md 1.5 says: W = |S| / sum_S M(x, y) with
   M the distance from the end point to the nearest obstacle (a chamfer score), i.e. W = 1 / mean distance.
   The division is guarded by adding ``floor`` (m) to the mean distance: an end point in an occupied cell has
   M = 0 up to the grid's quantization, so the guard is of the order of half a cell.
+* :class:`PaperHitsModel` -- eq. 8 as the paper's text reads it: "the highest weight belongs to the
+  particle which locates the most number of scanned points on the occupied regions of the map", i.e. W
+  grows with the number h of end points in occupied cells: W = (h + floor) / |S|, the guard ``floor``
+  (end points, > 0) keeping a particle with no hit at a small positive weight. (The printed formula
+  |S| / sum_S M with the map's +-1 cell values reads the other way: sum M = 2h - |S|, so W falls as h
+  grows, and is negative below h = |S| / 2.)
 * :class:`LikelihoodFieldModel` -- Thrun et al.'s likelihood field: each (sub-sampled) beam contributes
   log(z_hit * N(M; 0, sigma_hit) + z_rand / range_max), summed over beams.
 
@@ -194,6 +200,34 @@ class PaperChamferModel:
         points = select_beams(end_points.points, self.max_beams)
         log_w = -np.log(self.mean_distance(poses, points) + self.floor)
         return ScanScore(log_w, log_w)  # W is already a per-end-point quantity
+
+
+class PaperHitsModel:
+    """Eq. 8 as a hit count: log W = log(h + floor) - log |S|, h the number of the |S| end points (at most
+    ``max_beams``, evenly spaced; 0 = all) that land in an occupied cell of the map; off the map is no
+    hit. occupied: the map's occupied cells (1) and free cells (0), 0 off the map; floor: end points
+    (> 0), the guard that keeps a particle with no hit at a positive weight. W is the share of end points
+    on obstacles, comparable between scans of different beam counts.
+    """
+
+    def __init__(self, occupied: EndPointField, floor: float, max_beams: int = 0) -> None:
+        self.occupied = occupied
+        self.floor = floor
+        self.max_beams = max_beams
+
+    @staticmethod
+    def occupancy_field(grid: OccupancyGrid) -> EndPointField:
+        """1 in the grid's occupied cells, 0 in free cells and off the map."""
+        return EndPointField(grid, grid.occupied().astype(np.float32), 0.0)
+
+    def hits(self, poses: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """(N,) float64 number of the (K, 2) end points in occupied cells, for each of the (N, 3) poses."""
+        return self.occupied.at_end_points(poses, points).sum(axis=1, dtype=np.float64)
+
+    def score(self, poses: np.ndarray, end_points: EndPoints) -> ScanScore:
+        points = select_beams(end_points.points, self.max_beams)
+        log_w = np.log(self.hits(poses, points) + self.floor) - math.log(points.shape[0])
+        return ScanScore(log_w, log_w)  # W is already a per-end-point share
 
 
 class LikelihoodFieldModel:
