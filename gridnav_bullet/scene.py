@@ -74,6 +74,28 @@ STACKS: dict[str, dict[str, Any]] = {
 #: both stacks localize with the particle filter (the error is real); scenes and sweeps override it
 DEFAULT_LOCALIZER: dict[str, Any] = {"type": "particle_filter"}
 
+#: ``localizer.preset: NAME``: a localization regime, as scene sections merged over the stack and under the
+#: scene file (docs/localization.md, "Error regimes"). ``degraded``: a particle filter with 50 particles and
+#: 8 beams that believes its odometry is poor (alphas 0.5), updates only every 0.5 m or 0.5 rad whatever
+#: its spread, on an outdated map (free-standing furniture moved 0.4 m or missing) with slipping,
+#: noisy wheel odometry; its error is about 0.1-0.2 m RMS, correlated over seconds, and it sometimes
+#: diverges.
+LOCALIZER_PRESETS: dict[str, dict[str, Any]] = {
+    "degraded": {
+        "localizer": {
+            "type": "particle_filter",
+            "particles": 50,
+            "max_beams": 8,
+            "motion": {"alpha1": 0.5, "alpha2": 0.5, "alpha3": 0.5, "alpha4": 0.5},
+            "update_min_d": 0.5,
+            "update_min_a": 0.5,
+            "update_max_std": 1.0,
+        },
+        "prior": {"noise": {"furniture_missing": 0.3, "furniture_shift": 0.4}},
+        "robot": {"drive": {"encoder_noise": 0.1, "slip": 0.3}},
+    },
+}
+
 
 @dataclass(frozen=True)
 class Obstacle:
@@ -560,7 +582,9 @@ def _validate(doc: dict[str, Any], source: str, base_dir: Path) -> Scene:
     for kind in KINDS:
         if kind in doc and not isinstance(doc[kind], dict):
             raise BadInput(source, kind, "must be a mapping like {type: NAME, ...}")
-    layered = _merge({"localizer": DEFAULT_LOCALIZER, **STACKS[stack]}, doc)
+    layered = _merge(
+        _with_localizer_preset({"localizer": DEFAULT_LOCALIZER, **STACKS[stack]}, doc, source), doc
+    )
     layered["stack"] = stack
     body = parse_params(SceneBody, layered)
     scene = Scene(body=body, data=layered, source=source, base_dir=base_dir)
@@ -576,6 +600,26 @@ def _validate(doc: dict[str, Any], source: str, base_dir: Path) -> Scene:
     except BadInput as exc:
         raise exc.located(source) from None
     return scene
+
+
+def _with_localizer_preset(base: dict[str, Any], doc: dict[str, Any], source: str) -> dict[str, Any]:
+    """``base`` with the sections of the preset named by the scene's ``localizer.preset`` merged over it;
+    the key is removed from ``doc`` (the resolved scene holds the preset's values, not its name)."""
+    loc = doc.get("localizer")
+    if not isinstance(loc, dict) or "preset" not in loc:
+        return base
+    name = loc.pop("preset")
+    if not isinstance(name, str) or name not in LOCALIZER_PRESETS:
+        raise BadInput(
+            source, "localizer.preset", f"unknown preset {name!r}; available: {', '.join(LOCALIZER_PRESETS)}"
+        )
+    preset = LOCALIZER_PRESETS[name]
+    kind = preset["localizer"]["type"]
+    if loc.get("type", kind) != kind:
+        raise BadInput(
+            source, "localizer.preset", f"{name!r} is a {kind} preset; localizer.type is {loc['type']!r}"
+        )
+    return _merge(base, preset)
 
 
 def _check_robot_sections(scene: Scene) -> None:
