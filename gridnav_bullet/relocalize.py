@@ -144,8 +144,17 @@ class ReplayInputs:
             odometry=odometry[:n],
             step_times=log.odom.t[:n],
             scans=scans,
-            truth=log.pose_true.xyt[:n],
+            truth=_exact_truth(log, n),
         )
+
+
+def _exact_truth(log: RunLog, n: int) -> np.ndarray:
+    """(n, 3) the logged true poses with each heading recovered exactly from its quaternion: a
+    TruthAware localizer (``noisy``) adds its error to the heading it is shown, so the replay must show
+    the same float."""
+    truth = np.array(log.pose_true.xyt[:n], dtype=float)
+    truth[:, 2] = exact_headings(log.path, "/pose/true", truth[:, 2])
+    return truth
 
 
 def exact_heading(path: Path, topic: str, decoded: float) -> float:
@@ -187,10 +196,18 @@ def _neighbouring_floats(value: float, count: int) -> list[float]:
 
 def _first_quaternion(path: Path, topic: str) -> tuple[float, float] | None:
     """(z, w) of the orientation in the first message on ``topic`` (a foxglove.PoseInFrame), or None."""
+    found = _quaternions(path, topic, limit=1)
+    return found[0] if found else None
+
+
+def _quaternions(path: Path, topic: str, limit: int | None = None) -> list[tuple[float, float]] | None:
+    """(z, w) of the orientation of the messages on ``topic`` (foxglove.PoseInFrame), in log order, at
+    most ``limit``; None when the file cannot be read raw."""
     from mcap.records import Channel, Message
     from mcap.stream_reader import StreamReader
 
     channel_ids: set[int] = set()
+    out: list[tuple[float, float]] = []
     try:
         with open(path, "rb") as stream:
             for record in StreamReader(stream, validate_crcs=True).records:
@@ -198,10 +215,22 @@ def _first_quaternion(path: Path, topic: str) -> tuple[float, float] | None:
                     channel_ids.add(record.id)
                 elif isinstance(record, Message) and record.channel_id in channel_ids:
                     q = json.loads(record.data)["pose"]["orientation"]
-                    return float(q["z"]), float(q["w"])
+                    out.append((float(q["z"]), float(q["w"])))
+                    if limit is not None and len(out) >= limit:
+                        break
     except Exception:  # a damaged file: the reader already said what it could read
         return None
-    return None
+    return out
+
+
+def exact_headings(path: Path, topic: str, decoded: np.ndarray) -> np.ndarray:
+    """The headings (rad) of every message on ``topic``, each recovered from its logged quaternion as
+    :func:`heading_from_quaternion` does (what a TruthAware localizer was shown); ``decoded`` (the
+    reader's values) when the raw messages cannot be read or do not match them in number."""
+    found = _quaternions(path, topic, limit=len(decoded))
+    if found is None or len(found) != len(decoded):
+        return np.asarray(decoded, dtype=float)
+    return np.array([heading_from_quaternion(z, w) for z, w in found])
 
 
 # ----------------------------------------------------------------------------------------------------------

@@ -27,8 +27,13 @@ from gridnav_bullet.interfaces import ComponentContext, Localizer, Odometry, Par
 from gridnav_bullet.localization.particle_filter import ParticleFilter, make_particle_filter
 
 #: Measured bounds (docs/localization.md, 4 seeds each, 500 particles): max position error after the
-#: first 3 s of the route was 0.046-0.064 m (paper) and 0.031-0.036 m (likelihood_field); heading <= 1.3 deg.
-TRACKING_BOUND = {"paper": (0.10, math.radians(3.0)), "likelihood_field": (0.06, math.radians(2.0))}
+#: first 3 s of the route was 0.046-0.064 m (paper) and 0.031-0.036 m (likelihood_field); heading <= 1.3 deg;
+#: paper_hits (the coarse hit count) 0.142-0.163 m (mean 0.079-0.091 m), heading <= 3.2 deg.
+TRACKING_BOUND = {
+    "paper": (0.10, math.radians(3.0)),
+    "likelihood_field": (0.06, math.radians(2.0)),
+    "paper_hits": (0.25, math.radians(6.0)),
+}
 
 
 def make(seed: int, **params: object) -> ParticleFilter:
@@ -58,7 +63,7 @@ def run_route(
     return np.array(out)
 
 
-@pytest.mark.parametrize("model", ["paper", "likelihood_field"])
+@pytest.mark.parametrize("model", ["paper", "likelihood_field", "paper_hits"])
 def test_converges_from_the_start_spread_and_tracks_the_route(model: str) -> None:
     # the filter is told a start 0.25 m and 0.1 rad off the truth; its particles spread 0.3 m / 0.15 rad
     pf = make(7, model=model, particles=500)

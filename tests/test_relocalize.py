@@ -191,3 +191,46 @@ def test_error_stats_against_a_direct_computation() -> None:
     assert s.position_max == 0.4 and s.heading_max == 0.4
     assert s.position_p95 == pytest.approx(0.385)
     assert ErrorStats.of(np.zeros(0), np.zeros(0)).n == 0
+
+
+@pytest.mark.parametrize(
+    "sets", [["localizer.model=paper_hits"], ["localizer.preset=degraded"]], ids=["paper_hits", "degraded"]
+)
+def test_replay_reproduces_the_filter_regimes_exactly(
+    sets: list[str], tmp_path_factory: pytest.TempPathFactory
+) -> None:
+    path = tmp_path_factory.mktemp("regime") / "run.mcap"
+    run(load_scene("scene1", ["time_limit=6", *sets]), seed=2, log_path=path)
+    log = read(path)
+    result = relocalize(log)
+    assert len(result.replay.t) == len(log.pose_estimate) > 100
+    assert result.identical
+    assert result.replay.stats.position_rms > 0.005  # the filter's own error, not the truth
+
+
+@pytest.mark.parametrize(
+    "sets",
+    [
+        ["localizer.type=noisy", "localizer.level=0.2", "localizer.jump_rate=0.05"],
+        ["localizer.type=noisy_white", "localizer.level=0.2"],
+    ],
+    ids=["noisy", "noisy_white"],
+)
+def test_replay_of_the_error_models_is_exact_up_to_the_logged_true_heading(
+    sets: list[str], tmp_path_factory: pytest.TempPathFactory
+) -> None:
+    """The error models add their error to the TRUE pose, whose heading the log holds only as a
+    quaternion: each step's heading is recovered exactly where the quaternion determines it (most steps),
+    so x, y and the covariance replay bit for bit and the heading within an ulp."""
+    path = tmp_path_factory.mktemp("noisy") / "run.mcap"
+    run(load_scene("scene1", ["time_limit=6", *sets]), seed=2, log_path=path)
+    log = read(path)
+    result = relocalize(log)
+    est = log.pose_estimate.xyt
+    assert len(result.replay.t) == len(est) > 100
+    assert np.array_equal(result.replay.xyt[:, :2], est[:, :2])
+    assert np.array_equal(result.replay.covariance, log.covariance.covariance)
+    heading = as_logged_heading(result.replay.xyt[:, 2])
+    assert np.abs(heading - est[:, 2]).max() <= 1e-15
+    assert np.mean(heading == est[:, 2]) > 0.95
+    assert result.replay.stats.position_rms > 0.05  # the model's error (level 0.2 m), not the truth
