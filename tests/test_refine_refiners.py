@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
 from gridnav_bullet import registry
 from gridnav_bullet.errors import BadInput
@@ -100,9 +101,12 @@ def test_literal_mode_is_the_block_patterns_alone():
 
 def test_disabling_the_cleaning_steps_leaves_hopfield_or_threshold():
     grid = room()
-    r = HopfieldRefiner(HopfieldParams(speckle_area=0.0, hole_area=0.0, gap_width=0.0)).refine_detailed(grid)
+    r = HopfieldRefiner(HopfieldParams(speckle_cells=0, hole_area=0.0, gap_width=0.0)).refine_detailed(grid)
     assert not r.removed.any() and not r.filled.any()
-    assert np.array_equal(r.refined, r.hopfield | r.thresholded)
+    # the Hopfield blocks add only the free cells that share an edge with a thresholded obstacle
+    touching = ndimage.binary_dilation(r.thresholded, ndimage.generate_binary_structure(2, 1))
+    assert np.array_equal(r.refined, r.thresholded | (r.hopfield & touching))
+    assert (r.hopfield & ~r.thresholded & ~touching).any()  # ... and the room has others
 
 
 @pytest.mark.parametrize(
@@ -111,7 +115,8 @@ def test_disabling_the_cleaning_steps_leaves_hopfield_or_threshold():
         ("hopfield", {"block_size": 1}, "block_size"),
         ("hopfield", {"block_size": 0}, "block_size"),
         ("hopfield", {"threshold": 1.5}, "threshold"),
-        ("hopfield", {"speckle_area": -1.0}, "speckle_area"),
+        ("hopfield", {"speckle_cells": 2}, "speckle_cells"),
+        ("hopfield", {"speckle_cells": -1}, "speckle_cells"),
         ("hopfield", {"hole_area": -0.1}, "hole_area"),
         ("hopfield", {"gap_width": -0.1}, "gap_width"),
         ("hopfield", {"speckle_isolation": -0.1}, "speckle_isolation"),

@@ -174,24 +174,23 @@ def isolated_small_components(occupied: np.ndarray, max_cells: int, half_side: i
 def test_shared_maps_keep_every_obstacle_but_isolated_speckles(path):
     grid = load_ros_map(path)
     r = HopfieldRefiner(robot=RobotGeometry()).refine_detailed(grid)
-    cell_area = grid.resolution**2
-    max_speckle = int(np.floor(0.01 / cell_area + 1e-9))
-    speckle = isolated_small_components(
-        r.thresholded, max_speckle, int(np.ceil(0.5 / grid.resolution - 1e-9))
-    )
+    speckle = isolated_small_components(r.thresholded, 1, int(np.ceil(0.5 / grid.resolution - 1e-9)))
     assert not np.any(r.thresholded & ~speckle & ~r.refined)
-    # what was removed is isolated speckle cells the Hopfield map calls free, and nothing else
+    # what was removed is isolated single cells the Hopfield map calls free, and nothing else
     assert np.array_equal(r.removed, speckle & ~r.hopfield)
     assert np.array_equal(r.thresholded & ~r.refined, r.removed)
-    # what was added is Hopfield blocks, gaps <= 0.1 m and free components too small for the footprint
-    kept = r.hopfield | (r.thresholded & ~r.removed)
+    # what was added: Hopfield block cells and gaps <= 0.1 m, each sharing an edge with a kept obstacle,
+    # then free components too small for the footprint
+    kept = r.thresholded & ~r.removed
+    touching = morphology.dilation(kept, footprint=morphology.disk(1)).astype(bool) & ~kept
+    kept = kept | (r.hopfield & touching)
     k = int(np.floor(0.1 / grid.resolution + 1e-9)) + 1
     free = np.pad(~kept, k, mode="edge")
     covered = morphology.opening(free, footprint=np.ones((k, k), dtype=bool))[k:-k, k:-k].astype(bool)
-    kept |= ~kept & ~covered
+    kept |= ~kept & ~covered & touching
     free_labels = measure.label(~kept, connectivity=1)
     free_sizes = np.bincount(free_labels.ravel())
-    small_free = (free_sizes * cell_area < 0.25)[free_labels] & (free_labels > 0)
+    small_free = (free_sizes * grid.resolution**2 < 0.25)[free_labels] & (free_labels > 0)
     assert np.array_equal(r.refined, kept | small_free)
 
 
@@ -207,8 +206,8 @@ def test_holes_in_thin_walls_are_closed():
 
 
 def test_a_cluster_of_small_blobs_is_kept_and_a_lone_one_removed():
-    """Table legs 0.3 m apart are no speckles (the robot could not pass between them anyway); a lone
-    blob 1 m from everything is. With the isolation test off, the legs go too."""
+    """Table legs 0.3 m apart are no speckles; a lone single cell 1 m from everything is. With the
+    isolation test off, single cells beside the legs go too, and the legs (2 x 2 cells) still stay."""
     occ = np.zeros((80, 80), dtype=bool)
     legs = [(20, 20), (20, 26), (26, 20), (26, 26)]
     for r, c in legs:
@@ -217,12 +216,15 @@ def test_a_cluster_of_small_blobs_is_kept_and_a_lone_one_removed():
     grid = OccupancyGrid(occ.astype(np.float32), RES)
     kept = HopfieldRefiner().refine(grid).prob > 0.5
     assert all(kept[r, c] for r, c in legs) and not kept[60, 60]
+    occ[23, 23] = True  # a single cell amid the legs
+    grid = OccupancyGrid(occ.astype(np.float32), RES)
+    assert (HopfieldRefiner().refine(grid).prob > 0.5)[23, 23]
     bare = HopfieldRefiner(HopfieldParams(speckle_isolation=0.0)).refine(grid).prob > 0.5
-    assert not bare[occ].any()
+    assert all(bare[r : r + 2, c : c + 2].all() for r, c in legs) and not bare[23, 23] and not bare[60, 60]
 
 
 @pytest.mark.parametrize("path", shared_map_yamls(), ids=lambda p: p.parent.name)
 def test_shared_maps_without_speckle_removal_keep_every_thresholded_cell(path):
     grid = load_ros_map(path)
-    refined = HopfieldRefiner(HopfieldParams(speckle_area=0.0)).refine(grid).prob > 0.5
+    refined = HopfieldRefiner(HopfieldParams(speckle_cells=0)).refine(grid).prob > 0.5
     assert not np.any(grid.occupied() & ~refined)

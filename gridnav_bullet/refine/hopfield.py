@@ -16,12 +16,14 @@ Method (DESIGN.md 1.1, docs/refinement.md):
    For even b the fixed points are the 14 quadrant-uniform, non-checkerboard states, so the rule reads:
    three or four occupied quadrants -> full, zero or one -> empty, two adjacent -> that half.
 5. Safety rule (mode "safe", the default): the literal result erases walls 1-3 cells thick, so the
-   Hopfield map may only ADD occupied cells and may only REMOVE occupied cells that are speckles
-   (8-connected occupied components of at most ``speckle_area`` with no other obstacle within the
-   robot's size). Then free gaps at most ``gap_width`` wide (holes in thin walls) and free 4-connected
-   components smaller than the robot's footprint are filled (the robot cannot stand in them). Hence
-   refined = (hopfield | (thresholded & ~speckles)) | narrow gaps | small free components, a superset
-   of every thresholded obstacle that is not an isolated speckle.
+   refined map keeps every thresholded obstacle except isolated single-cell speckles (an occupied cell
+   with no other occupied cell within the robot's size, where the Hopfield map is free): obstacles of two
+   cells or more are never removed. It adds cells only where the clearance of the thresholded map is
+   one cell (4-neighbours of an obstacle): the Hopfield blocks' cells and the free gaps at most
+   ``gap_width`` wide (holes in thin walls) there, so no distance to the nearest obstacle shrinks by more
+   than one cell and a passage narrows by at most one cell on each side, wherever the block grid falls.
+   Last, free 4-connected components smaller than the robot's footprint are filled (the robot cannot
+   stand in them).
 
 Speed: the weights have rank <= 6 (rank 3 for even b: the six patterns are three +/- pairs), so a neuron's
 field is sum_mu xi_mu[k] m_mu - P x_k with the overlaps m = xi x. Neurons with the same pattern values
@@ -324,6 +326,19 @@ def speckles(occupied: np.ndarray, max_cells: int, isolation_cells: int = 0) -> 
     return out
 
 
+def one_cell_from(occupied: np.ndarray) -> np.ndarray:
+    """(H, W) bool: the free cells that share an edge with an occupied cell, i.e. whose distance to the
+    nearest occupied cell centre is exactly one cell. Occupying only such cells moves no point's nearest
+    obstacle closer by more than one cell (triangle inequality), so no passage narrows by more than one
+    cell on each side. Cells beyond the map's border do not count as occupied."""
+    near = np.zeros_like(occupied)
+    near[1:] |= occupied[:-1]
+    near[:-1] |= occupied[1:]
+    near[:, 1:] |= occupied[:, :-1]
+    near[:, :-1] |= occupied[:, 1:]
+    return near & ~occupied
+
+
 def _square_erode(mask: np.ndarray, k: int) -> np.ndarray:
     """(H - k + 1, W - k + 1) bool: True where the k x k square with that lower-left cell is all True
     (separable: an AND of k shifted rows, then of k shifted columns)."""
@@ -376,12 +391,13 @@ class HopfieldParams:
       (2 * max(half_extent) / resolution: 10 at 0.05 m for the 0.5 m robot).
     threshold: occupied when p >= threshold (the paper: 0.1).
     mode: "safe" (the safety rule, default) or "literal" (the paper's block patterns alone: erases walls).
-    speckle_area: m^2; occupied 8-connected components of at most this area may be removed where the
-      Hopfield map is free (0 keeps every thresholded cell). Default 0.01 m^2 = 4 cells at 0.05 m.
-    speckle_isolation: m; ...but only when no other occupied component lies within this distance
-      (a square of this half-side); None = the robot's size 2 * max(half_extent): a small blob closer
-      than that to another obstacle is part of a structure the robot could not pass through anyway
-      (table legs, a railing) and is kept. 0 = size alone decides.
+    speckle_cells: 1 = an occupied cell with no occupied 8-neighbour (a single-cell speckle) may be
+      removed where the Hopfield map is free; 0 = keep every thresholded cell. Nothing larger is ever
+      removed: two cells are already a post or a table leg at 0.05 m.
+    speckle_isolation: m; ...but only when no other occupied cell lies within this distance (a square of
+      this half-side); None = the robot's size 2 * max(half_extent): a cell closer than that to another
+      obstacle is part of a structure the robot could not pass through anyway (a chair's legs, a railing)
+      and is kept. 0 = size alone decides.
     gap_width: m; free cells in gaps at most this wide are filled (the free cells that no free square of
       floor(gap_width / resolution) + 1 cells covers: a hole in a thin wall). Default 0.1 m = 2 cells at
       0.05 m; 0 = never.
@@ -392,7 +408,7 @@ class HopfieldParams:
     block_size: int | None = None
     threshold: float = PAPER_THRESHOLD
     mode: Literal["safe", "literal"] = "safe"
-    speckle_area: float = 0.01
+    speckle_cells: int = 1
     speckle_isolation: float | None = None
     gap_width: float = 0.1
     hole_area: float | None = None
@@ -404,7 +420,12 @@ class HopfieldParams:
             f"must be an integer >= 2 (cells), got {self.block_size}",
         )
         require(0.0 < self.threshold <= 1.0, "threshold", f"must be within (0, 1], got {self.threshold}")
-        require(self.speckle_area >= 0.0, "speckle_area", f"must be >= 0 (m^2), got {self.speckle_area}")
+        require(
+            self.speckle_cells in (0, 1),
+            "speckle_cells",
+            f"must be 0 (keep every cell) or 1 (isolated single cells; obstacles of 2 cells or more are "
+            f"never removed), got {self.speckle_cells}",
+        )
         require(
             self.speckle_isolation is None or self.speckle_isolation >= 0.0,
             "speckle_isolation",
@@ -423,17 +444,24 @@ class HopfieldResult:
     """Every stage of one refinement, (H, W) bool each (True = occupied) on the input grid's cells.
 
     thresholded: p >= threshold. hopfield: the block patterns (the literal paper result). removed: speckle
-    cells taken out. filled: cells added by the narrow-gap and small-free-component rules. refined: the
-    output.
+    cells taken out. blocks: cells added because the Hopfield map holds them (safe mode: only where the
+    thresholded clearance is one cell). gaps: cells added by the narrow-gap rule, holes: by the
+    small-free-component rule; filled = gaps | holes. refined: the output.
     block_size: b used (cells). sweeps: asynchronous sweeps of the slowest block (incl. the final one)."""
 
     thresholded: np.ndarray
     hopfield: np.ndarray
     removed: np.ndarray
-    filled: np.ndarray
+    blocks: np.ndarray
+    gaps: np.ndarray
+    holes: np.ndarray
     refined: np.ndarray
     block_size: int
     sweeps: int
+
+    @property
+    def filled(self) -> np.ndarray:
+        return self.gaps | self.holes
 
 
 @dataclass(frozen=True)
@@ -472,21 +500,31 @@ class HopfieldRefiner:
         hop, sweeps = hopfield_blocks(occ, b)
         none = np.zeros_like(occ)
         if self.params.mode == "literal":
-            return HopfieldResult(occ, hop, occ & ~hop, hop & ~occ, hop, b, sweeps)
-        cell_area = grid.resolution**2
-        max_cells = int(math.floor(self.params.speckle_area / cell_area + 1e-9))
+            return HopfieldResult(occ, hop, occ & ~hop, hop & ~occ, none, none, hop, b, sweeps)
+        removed = self._speckles(occ, grid.resolution) & ~hop
+        obstacles = occ & ~removed
+        addable = one_cell_from(obstacles)
+        blocks = hop & addable
+        kept = obstacles | blocks
+        gap_cells = int(math.floor(self.params.gap_width / grid.resolution + 1e-9)) + 1
+        gaps = narrow_gaps(kept, gap_cells) & addable
+        kept |= gaps
+        holes = small_free_components(kept, self._hole_cells(grid.resolution))
+        return HopfieldResult(occ, hop, removed, blocks, gaps, holes, kept | holes, b, sweeps)
+
+    def _speckles(self, occupied: np.ndarray, resolution: float) -> np.ndarray:
+        """The removable speckle cells of the thresholded map (see HopfieldParams.speckle_cells)."""
         isolation = self.params.speckle_isolation
         if isolation is None:
             isolation = 2.0 * max(self.robot.half_extent)
-        removed = speckles(occ, max_cells, int(math.ceil(isolation / grid.resolution - 1e-9))) & ~hop
-        kept = hop | (occ & ~removed)
+        return speckles(occupied, self.params.speckle_cells, int(math.ceil(isolation / resolution - 1e-9)))
+
+    def _hole_cells(self, resolution: float) -> float:
+        """Free components with fewer cells than this are filled (0: none)."""
         hole_area = self.params.hole_area
         if hole_area is None:
             hole_area = 4.0 * self.robot.half_extent[0] * self.robot.half_extent[1]
-        kept |= narrow_gaps(kept, int(math.floor(self.params.gap_width / grid.resolution + 1e-9)) + 1)
-        filled = small_free_components(kept, hole_area / cell_area - 1e-9) if hole_area > 0 else none
-        refined = kept | filled
-        return HopfieldResult(occ, hop, removed, refined & ~occ & ~hop, refined, b, sweeps)
+        return hole_area / resolution**2 - 1e-9 if hole_area > 0 else 0.0
 
 
 def run_form(occupied: np.ndarray, table: RunTable) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
