@@ -14,7 +14,8 @@ nearest occupied cell centre, the map border counting as occupied).
   routes that lost more than one cell.
 * Per map, the cells each rule changes: ``removed`` (isolated single-cell speckles), ``blocks`` (cells
   the Hopfield blocks add), ``gaps`` (narrow gaps closed), ``holes`` (free components smaller than the
-  footprint filled), and ``posts removed``: removed 8-connected obstacles of 2 cells or more.
+  footprint filled), and ``posts removed``: removed 8-connected obstacles of 2 cells or more; for the ROS
+  maps also the thresholded cells that ``mode: literal`` (the paper's blocks alone) would free.
 
 Run:  python benchmarks/refine_passages.py [--offices 20] [--pairs 200] [--maps-dir DIR]
 """
@@ -35,7 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a check
 from gridnav_bullet.generate import load_scene_ref  # noqa: E402
 from gridnav_bullet.grid import OccupancyGrid, load_ros_map  # noqa: E402
 from gridnav_bullet.interfaces import RobotGeometry  # noqa: E402
-from gridnav_bullet.refine import HopfieldRefiner, HopfieldResult, make_hopfield  # noqa: E402
+from gridnav_bullet.refine import HopfieldParams, HopfieldRefiner, HopfieldResult, make_hopfield  # noqa: E402
 from gridnav_bullet.scene import component_rng  # noqa: E402
 
 SCENES = ("scene1", "scene2", "scene3", "house", "warehouse", "maze")
@@ -137,9 +138,9 @@ def route_pairs(dist: np.ndarray, n: int, rng: np.random.Generator) -> tuple[np.
 def map_rows(maps_dir: Path, pairs: int) -> Iterator[str]:
     yield (
         "| map | cells | resolution (m) | routes | median bottleneck threshold / hopfield (m) | largest drop | "
-        "routes narrowed by > 1 cell | removed | blocks | gaps | holes | posts removed |"
+        "routes narrowed by > 1 cell | removed | blocks | gaps | holes | posts removed | freed by literal |"
     )
-    yield "|---|---|---|---|---|---|---|---|---|---|---|---|"
+    yield "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     for path in sorted(maps_dir.glob("*/*.yaml")):
         grid = load_ros_map(path)
         before, after, counts = refined_fields(grid, HopfieldRefiner(robot=RobotGeometry()))
@@ -147,9 +148,11 @@ def map_rows(maps_dir: Path, pairs: int) -> Iterator[str]:
         b0, b1 = bottlenecks(before, s, g), bottlenecks(after, s, g)
         drop = b0 - b1
         narrowed = int(np.sum(drop > grid.resolution + 1e-9))
+        literal = HopfieldRefiner(HopfieldParams(mode="literal")).refine_detailed(grid)
+        freed = int(np.sum(literal.thresholded & ~literal.refined))
         yield (
             f"| {path.parent.name} | {grid.height} x {grid.width} | {grid.resolution:g} | {pairs} | "
-            f"{np.median(b0):.3f} / {np.median(b1):.3f} | {100 * drop.max():.1f} cm | {narrowed} | {counts.cells()} |"
+            f"{np.median(b0):.3f} / {np.median(b1):.3f} | {100 * drop.max():.1f} cm | {narrowed} | {counts.cells()} | {freed} |"
         )
 
 

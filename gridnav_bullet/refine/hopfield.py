@@ -51,7 +51,6 @@ from .threshold import as_binary_grid, threshold_cells
 PATTERN_NAMES = ("full", "empty", "top", "bottom", "left", "right")
 FULL, EMPTY, TOP, BOTTOM, LEFT, RIGHT = range(6)
 _UNIFORM = np.array([True, True, False, False, False, False])
-_EIGHT = np.ones((3, 3), dtype=bool)  # 8-connectivity for occupied components
 _FOUR = ndimage.generate_binary_structure(2, 1)  # 4-connectivity for free components
 
 
@@ -291,38 +290,30 @@ def from_blocks(
 # ----------------------------------------------------------------------------------------------------------
 
 
-def speckles(occupied: np.ndarray, max_cells: int, isolation_cells: int = 0) -> np.ndarray:
-    """(H, W) bool: the cells of speckles, 8-connected occupied components of at most ``max_cells``
-    cells that are also isolated: no other occupied cell lies within ``isolation_cells`` of any of their
-    cells (Chebyshev distance: a square of that half-side; 0 = no isolation needed).
-
-    Isolation is tested with an integral image, at the candidate cells only: a component of k cells spans
-    at most k cells, so when the half-side r >= k - 1 the square around each of its cells holds the whole
-    component, and the component is isolated exactly when every such square holds k occupied cells. The
-    half-side is therefore raised to max_cells - 1 when smaller (a larger square only keeps more).
-    """
-    if max_cells <= 0:
-        return np.zeros_like(occupied)
-    labels, _ = ndimage.label(occupied, structure=_EIGHT)
-    sizes = np.bincount(labels.ravel())
-    small = sizes <= max_cells
-    small[0] = False
-    if isolation_cells <= 0 or not small.any():
-        return small[labels]
-    r = max(isolation_cells, max_cells - 1)
-    rows, cols = np.nonzero(small[labels])
-    integral = np.zeros((occupied.shape[0] + 1, occupied.shape[1] + 1), dtype=np.int32)
+def lone_cells(occupied: np.ndarray, half_side: int) -> np.ndarray:
+    """(H, W) bool: the single-cell speckles, occupied cells with no other occupied cell in the square
+    of ``half_side`` cells around them (Chebyshev distance; raised to 1, so a speckle is always an
+    8-connected component of one cell). No labelling: the 8-neighbour count (a separable 3 x 3 sum)
+    finds the candidates, and an integral image counts the square around each candidate only."""
+    h, w = occupied.shape
+    x = np.pad(occupied, 1).astype(np.int8)
+    rows = x[:-2] + x[1:-1] + x[2:]
+    around = rows[:, :-2] + rows[:, 1:-1] + rows[:, 2:]  # (H, W) occupied cells in each 3 x 3 square
+    r_idx, c_idx = np.nonzero(occupied & (around == 1))
+    r = max(half_side, 1)
+    if r == 1 or r_idx.size == 0:
+        out = np.zeros_like(occupied)
+        out[r_idx, c_idx] = True
+        return out
+    integral = np.zeros((h + 1, w + 1), dtype=np.int32)
     np.cumsum(occupied, axis=0, dtype=np.int32, out=integral[1:, 1:])
     np.cumsum(integral[1:, 1:], axis=1, out=integral[1:, 1:])
-    r0, r1 = np.clip(rows - r, 0, None), np.minimum(rows + r + 1, occupied.shape[0])
-    c0, c1 = np.clip(cols - r, 0, None), np.minimum(cols + r + 1, occupied.shape[1])
+    r0, r1 = np.clip(r_idx - r, 0, None), np.minimum(r_idx + r + 1, h)
+    c0, c1 = np.clip(c_idx - r, 0, None), np.minimum(c_idx + r + 1, w)
     count = integral[r1, c1] - integral[r0, c1] - integral[r1, c0] + integral[r0, c0]
-    own = labels[rows, cols]
-    crowded = np.zeros_like(small)
-    crowded[own[count > sizes[own]]] = True
-    keep = ~crowded[own]
+    alone = count == 1
     out = np.zeros_like(occupied)
-    out[rows[keep], cols[keep]] = True
+    out[r_idx[alone], c_idx[alone]] = True
     return out
 
 
@@ -517,7 +508,9 @@ class HopfieldRefiner:
         isolation = self.params.speckle_isolation
         if isolation is None:
             isolation = 2.0 * max(self.robot.half_extent)
-        return speckles(occupied, self.params.speckle_cells, int(math.ceil(isolation / resolution - 1e-9)))
+        if self.params.speckle_cells == 0:
+            return np.zeros_like(occupied)
+        return lone_cells(occupied, int(math.ceil(isolation / resolution - 1e-9)))
 
     def _hole_cells(self, resolution: float) -> float:
         """Free components with fewer cells than this are filled (0: none)."""
