@@ -1,4 +1,4 @@
-"""Benchmark and measure the map refiners (issue 3).
+"""Benchmark and measure the map refiners.
 
 Timing (default): refine a 400 x 400 and a 1000 x 1700 noisy building map (budgets: 20 ms and 200 ms on
 the project's 2-core machine), with the median of several runs; every time is also printed as a ratio
@@ -10,7 +10,7 @@ Cleaning (--cleaning): rasterized buildings and the shared ROS maps as ground tr
 from gridnav_bullet.prior.add_noise, and for each refiner the share of noise cells put right, the share
 of true free space lost, and the true obstacle cells left free (passages opened). Prints Markdown tables.
 
-Run:  /work/venv/bin/python benchmarks/bench_refine.py [--repeats 15] [--cleaning] [--seeds 3]
+Run:  python benchmarks/bench_refine.py [--repeats 15] [--cleaning] [--seeds 3]
 """
 
 from __future__ import annotations

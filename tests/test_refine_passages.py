@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import shared_map_yamls
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy import ndimage
 
@@ -33,6 +33,7 @@ def door_map(width: int, thickness: int, wall_row: int, door_col: int) -> np.nda
     return occ
 
 
+@pytest.mark.parametrize("sides", [1, 2])
 @settings(max_examples=150, deadline=None)
 @given(
     width=st.integers(12, 30),  # 0.6 - 1.5 m
@@ -41,18 +42,25 @@ def door_map(width: int, thickness: int, wall_row: int, door_col: int) -> np.nda
     col_offset=st.integers(0, 9),  # where the door falls in its block
     vertical=st.booleans(),
 )
+# offsets where blocks that may fill anywhere cut a 0.6 m door in a 3-cell wall by 2 cells on one side
+@example(width=12, thickness=3, row_offset=0, col_offset=8, vertical=True)
+@example(width=12, thickness=3, row_offset=2, col_offset=0, vertical=False)
 def test_a_door_narrows_by_at_most_one_cell_on_each_side_at_any_block_offset(
-    width, thickness, row_offset, col_offset, vertical
+    sides, width, thickness, row_offset, col_offset, vertical
 ):
+    """block_sides 1 (a lining wherever a block is filled) keeps the bound; the default 2 leaves a
+    straight door exactly as wide as the thresholded map has it."""
     occ = door_map(width, thickness, 30 + row_offset, 30 + col_offset)
     if vertical:
         occ = occ.T.copy()
-    refined = HopfieldRefiner().refine(OccupancyGrid(occ.astype(np.float32), RES)).prob > 0.5
+    refiner = HopfieldRefiner(HopfieldParams(block_sides=sides))
+    refined = refiner.refine(OccupancyGrid(occ.astype(np.float32), RES)).prob > 0.5
     if vertical:
         occ, refined = occ.T, refined.T
     lo, hi = 30 + col_offset, 30 + col_offset + width  # the door's free columns [lo, hi)
     for row in range(30 + row_offset, 30 + row_offset + thickness):
         assert not refined[row, lo + 1 : hi - 1].any(), f"row {row}: door narrowed by more than a cell"
+        assert sides == 1 or not refined[row, lo:hi].any(), f"row {row}: a jamb moved"
     # the passage's bottleneck (max-min clearance across the wall) drops by at most one cell
     before, after = clearance_cells(occ), clearance_cells(refined)
     band = slice(30 + row_offset, 30 + row_offset + thickness)
@@ -66,9 +74,10 @@ rooms = st.lists(
 )
 
 
+@pytest.mark.parametrize("sides", [1, 2])
 @settings(max_examples=120, deadline=None)
 @given(boxes=rooms, seed=st.integers(0, 2**32 - 1), density=st.floats(0.0, 0.05))
-def test_no_free_cell_loses_more_than_one_cell_of_clearance(boxes, seed, density):
+def test_no_free_cell_loses_more_than_one_cell_of_clearance(sides, boxes, seed, density):
     """Random boxes and bars 1-20 cells long and 1-4 thick, plus random single and double cells: every
     cell free in the refined map keeps its thresholded clearance minus at most one cell."""
     rng = np.random.default_rng(seed)
@@ -77,7 +86,8 @@ def test_no_free_cell_loses_more_than_one_cell_of_clearance(boxes, seed, density
     for r, c, length, t in boxes:
         h, w = (length, t) if (r + c) % 2 else (t, length)
         occ[r : r + h, c : c + w] = True
-    refined = HopfieldRefiner().refine(OccupancyGrid(occ.astype(np.float32), RES)).prob > 0.5
+    refiner = HopfieldRefiner(HopfieldParams(block_sides=sides))
+    refined = refiner.refine(OccupancyGrid(occ.astype(np.float32), RES)).prob > 0.5
     loss = clearance_cells(occ) - clearance_cells(refined)
     assert loss[~refined].max(initial=0.0) <= 1.0 + 1e-9
 
@@ -121,9 +131,10 @@ def test_single_cell_speckles_alone_are_removed():
 @pytest.mark.parametrize("path", shared_map_yamls(), ids=lambda p: p.parent.name)
 def test_shared_maps_keep_their_clearance_and_their_posts(path):
     grid = load_ros_map(path)
-    r = HopfieldRefiner().refine_detailed(grid)
-    loss = clearance_cells(r.thresholded) - clearance_cells(r.refined)
-    assert loss[~r.refined].max(initial=0.0) <= 1.0 + 1e-9
+    for sides in (1, 2):
+        r = HopfieldRefiner(HopfieldParams(block_sides=sides)).refine_detailed(grid)
+        loss = clearance_cells(r.thresholded) - clearance_cells(r.refined)
+        assert loss[~r.refined].max(initial=0.0) <= 1.0 + 1e-9
     labels, _ = ndimage.label(r.thresholded, structure=np.ones((3, 3), dtype=bool))
     sizes = np.bincount(labels.ravel())
     assert np.all(sizes[labels[r.thresholded & ~r.refined]] == 1)  # only single cells ever go

@@ -101,12 +101,16 @@ def test_literal_mode_is_the_block_patterns_alone():
 
 def test_disabling_the_cleaning_steps_leaves_hopfield_or_threshold():
     grid = room()
-    r = HopfieldRefiner(HopfieldParams(speckle_cells=0, hole_area=0.0, gap_width=0.0)).refine_detailed(grid)
-    assert not r.removed.any() and not r.filled.any()
-    # the Hopfield blocks add only the free cells that share an edge with a thresholded obstacle
-    touching = ndimage.binary_dilation(r.thresholded, ndimage.generate_binary_structure(2, 1))
-    assert np.array_equal(r.refined, r.thresholded | (r.hopfield & touching))
-    assert (r.hopfield & ~r.thresholded & ~touching).any()  # ... and the room has others
+    cross = np.array([[0, 1, 0], [1, 0, 1], [0, 1, 0]])
+    sides = ndimage.convolve(grid.occupied().astype(int), cross, mode="constant")  # occupied edge-neighbours
+    for block_sides in (1, 2):
+        params = HopfieldParams(speckle_cells=0, hole_area=0.0, gap_width=0.0, block_sides=block_sides)
+        r = HopfieldRefiner(params).refine_detailed(grid)
+        assert not r.removed.any() and not r.filled.any()
+        # the Hopfield blocks add only the free cells with thresholded obstacles on block_sides edges
+        allowed = sides >= block_sides
+        assert np.array_equal(r.refined, r.thresholded | (r.hopfield & allowed))
+        assert (r.hopfield & ~r.thresholded & ~allowed).any()  # ... and the room has others
 
 
 @pytest.mark.parametrize(
@@ -117,6 +121,8 @@ def test_disabling_the_cleaning_steps_leaves_hopfield_or_threshold():
         ("hopfield", {"threshold": 1.5}, "threshold"),
         ("hopfield", {"speckle_cells": 2}, "speckle_cells"),
         ("hopfield", {"speckle_cells": -1}, "speckle_cells"),
+        ("hopfield", {"block_sides": 0}, "block_sides"),
+        ("hopfield", {"block_sides": 5}, "block_sides"),
         ("hopfield", {"hole_area": -0.1}, "hole_area"),
         ("hopfield", {"gap_width": -0.1}, "gap_width"),
         ("hopfield", {"speckle_isolation": -0.1}, "speckle_isolation"),

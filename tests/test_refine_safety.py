@@ -179,11 +179,15 @@ def test_shared_maps_keep_every_obstacle_but_isolated_speckles(path):
     # what was removed is isolated single cells the Hopfield map calls free, and nothing else
     assert np.array_equal(r.removed, speckle & ~r.hopfield)
     assert np.array_equal(r.thresholded & ~r.refined, r.removed)
-    # what was added: Hopfield block cells and gaps <= 0.1 m, each sharing an edge with a kept obstacle,
-    # then free components too small for the footprint
+    # what was added: Hopfield block cells with kept obstacles on 2 of their 4 edges, gaps <= 0.1 m
+    # sharing an edge with a kept obstacle, then free components too small for the footprint
     kept = r.thresholded & ~r.removed
     touching = morphology.dilation(kept, footprint=morphology.disk(1)).astype(bool) & ~kept
-    kept = kept | (r.hopfield & touching)
+    edges = sum(
+        np.pad(kept, 1)[1 + dr : 1 + dr + kept.shape[0], 1 + dc : 1 + dc + kept.shape[1]].astype(int)
+        for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1))
+    )
+    kept = kept | (r.hopfield & ~kept & (edges >= 2))
     k = int(np.floor(0.1 / grid.resolution + 1e-9)) + 1
     free = np.pad(~kept, k, mode="edge")
     covered = morphology.opening(free, footprint=np.ones((k, k), dtype=bool))[k:-k, k:-k].astype(bool)

@@ -19,9 +19,10 @@ Method (DESIGN.md 1.1, docs/refinement.md):
    refined map keeps every thresholded obstacle except isolated single-cell speckles (an occupied cell
    with no other occupied cell within the robot's size, where the Hopfield map is free): obstacles of two
    cells or more are never removed. It adds cells only where the clearance of the thresholded map is
-   one cell (4-neighbours of an obstacle): the Hopfield blocks' cells and the free gaps at most
-   ``gap_width`` wide (holes in thin walls) there, so no distance to the nearest obstacle shrinks by more
-   than one cell and a passage narrows by at most one cell on each side, wherever the block grid falls.
+   one cell: the Hopfield blocks' cells with obstacles on ``block_sides`` (default 2: notches and inner
+   corners) of their four edges, and the free gaps at most ``gap_width`` wide (holes in thin walls) next
+   to an obstacle, so no distance to the nearest obstacle shrinks by more than one cell and a passage
+   narrows by at most one cell on each side, wherever the block grid falls.
    Last, free 4-connected components smaller than the robot's footprint are filled (the robot cannot
    stand in them).
 
@@ -317,17 +318,15 @@ def lone_cells(occupied: np.ndarray, half_side: int) -> np.ndarray:
     return out
 
 
-def one_cell_from(occupied: np.ndarray) -> np.ndarray:
-    """(H, W) bool: the free cells that share an edge with an occupied cell, i.e. whose distance to the
-    nearest occupied cell centre is exactly one cell. Occupying only such cells moves no point's nearest
+def touching(occupied: np.ndarray, sides: int = 1) -> np.ndarray:
+    """(H, W) bool: the free cells with an occupied cell on at least ``sides`` of their four edges (1: every
+    free cell whose distance to the nearest occupied cell centre is exactly one cell; 2: notches and inner
+    corners, not the cells along a straight face). Occupying only such cells moves no point's nearest
     obstacle closer by more than one cell (triangle inequality), so no passage narrows by more than one
     cell on each side. Cells beyond the map's border do not count as occupied."""
-    near = np.zeros_like(occupied)
-    near[1:] |= occupied[:-1]
-    near[:-1] |= occupied[1:]
-    near[:, 1:] |= occupied[:, :-1]
-    near[:, :-1] |= occupied[:, 1:]
-    return near & ~occupied
+    x = np.pad(occupied, 1).astype(np.int8)
+    count = x[:-2, 1:-1] + x[2:, 1:-1] + x[1:-1, :-2] + x[1:-1, 2:]
+    return (count >= sides) & ~occupied
 
 
 def _square_erode(mask: np.ndarray, k: int) -> np.ndarray:
@@ -389,6 +388,11 @@ class HopfieldParams:
       this half-side); None = the robot's size 2 * max(half_extent): a cell closer than that to another
       obstacle is part of a structure the robot could not pass through anyway (a chair's legs, a railing)
       and is kept. 0 = size alone decides.
+    block_sides: a cell the Hopfield blocks fill is added only when obstacles of the thresholded map lie on
+      at least this many of its four edges (1-4). Any value keeps every free cell's clearance within one
+      cell of the thresholded map's; 2 (default) adds notches and inner corners only, so a straight face
+      (a door's jamb) keeps its place; 1 adds a one-cell lining wherever a block is filled, and a passage
+      then narrows by up to one cell on each side.
     gap_width: m; free cells in gaps at most this wide are filled (the free cells that no free square of
       floor(gap_width / resolution) + 1 cells covers: a hole in a thin wall). Default 0.1 m = 2 cells at
       0.05 m; 0 = never.
@@ -401,6 +405,7 @@ class HopfieldParams:
     mode: Literal["safe", "literal"] = "safe"
     speckle_cells: int = 1
     speckle_isolation: float | None = None
+    block_sides: int = 2
     gap_width: float = 0.1
     hole_area: float | None = None
 
@@ -422,6 +427,11 @@ class HopfieldParams:
             "speckle_isolation",
             f"must be >= 0 (m) or null, got {self.speckle_isolation}",
         )
+        require(
+            self.block_sides in (1, 2, 3, 4),
+            "block_sides",
+            f"must be 1, 2, 3 or 4 (edges of a cell), got {self.block_sides}",
+        )
         require(self.gap_width >= 0.0, "gap_width", f"must be >= 0 (m), got {self.gap_width}")
         require(
             self.hole_area is None or self.hole_area >= 0.0,
@@ -435,8 +445,8 @@ class HopfieldResult:
     """Every stage of one refinement, (H, W) bool each (True = occupied) on the input grid's cells.
 
     thresholded: p >= threshold. hopfield: the block patterns (the literal paper result). removed: speckle
-    cells taken out. blocks: cells added because the Hopfield map holds them (safe mode: only where the
-    thresholded clearance is one cell). gaps: cells added by the narrow-gap rule, holes: by the
+    cells taken out. blocks: cells added because the Hopfield map holds them (safe mode: only free cells
+    with obstacles on ``block_sides`` of their edges). gaps: cells added by the narrow-gap rule, holes: by the
     small-free-component rule; filled = gaps | holes. refined: the output.
     block_size: b used (cells). sweeps: asynchronous sweeps of the slowest block (incl. the final one)."""
 
@@ -494,11 +504,10 @@ class HopfieldRefiner:
             return HopfieldResult(occ, hop, occ & ~hop, hop & ~occ, none, none, hop, b, sweeps)
         removed = self._speckles(occ, grid.resolution) & ~hop
         obstacles = occ & ~removed
-        addable = one_cell_from(obstacles)
-        blocks = hop & addable
+        blocks = hop & touching(obstacles, self.params.block_sides)
         kept = obstacles | blocks
         gap_cells = int(math.floor(self.params.gap_width / grid.resolution + 1e-9)) + 1
-        gaps = narrow_gaps(kept, gap_cells) & addable
+        gaps = narrow_gaps(kept, gap_cells) & touching(obstacles)
         kept |= gaps
         holes = small_free_components(kept, self._hole_cells(grid.resolution))
         return HopfieldResult(occ, hop, removed, blocks, gaps, holes, kept | holes, b, sweeps)
