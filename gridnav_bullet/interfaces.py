@@ -25,8 +25,10 @@ class Scan:
     """One lidar revolution.
 
     stamp: simulated time (s) of the scan. angles: (B,) float64 beam bearings in the laser frame (rad),
-    increasing. ranges: (B,) float64 metres; ``inf`` = no return within range_max. The beam count B varies
-    from scan to scan. sensor_pose: the laser frame in base_link.
+    increasing. ranges: (B,) float64 metres; ``inf`` = no return within range_max, a valid reading that says
+    "free to range_max" (open space); ``nan`` = no reading at all (the beam's data is missing or invalid: a
+    dropout, a blackout, a return inside range_min), as REP 117 has it. The beam count B varies from scan to
+    scan. sensor_pose: the laser frame in base_link.
     """
 
     stamp: float
@@ -40,6 +42,11 @@ class Scan:
     def valid(self) -> np.ndarray:
         """(B,) bool: beams with a return."""
         return np.isfinite(self.ranges) & (self.ranges >= self.range_min)
+
+    @property
+    def read(self) -> np.ndarray:
+        """(B,) bool: beams with a reading, a return or a "free to range_max" (not ``nan``)."""
+        return ~np.isnan(self.ranges)
 
     def points_in_base(self) -> np.ndarray:
         """(K, 2) end points of the valid beams in base_link (m). Computed once per scan (the controller, the
@@ -202,15 +209,32 @@ class RobotGeometry:
         return float(min(self.half_extent))
 
 
+#: m: the goal tolerance of a scene that sets none (scene.goal_tolerance); the controllers' own goal reach
+#: parameters are tuned for it
+GOAL_TOLERANCE = 0.3
+
+
+def goal_radius(own: float, tolerance: float) -> float:
+    """The distance (m) from the goal within which a controller stops, by the estimate. ``own``: the
+    controller's own goal reach (m), tuned for the default GOAL_TOLERANCE; ``tolerance``: the scene's (m).
+    A coarser tolerance widens the reach by the difference (the room left for the estimate's error, the
+    tolerance minus the reach, stays what it is at the default); a finer one shrinks it in proportion."""
+    if tolerance >= GOAL_TOLERANCE:
+        return own + (tolerance - GOAL_TOLERANCE)
+    return own * tolerance / GOAL_TOLERANCE
+
+
 @dataclass(frozen=True)
 class ComponentContext:
-    """Handed to every component factory: its own RNG, the robot's geometry and the loop's rates."""
+    """Handed to every component factory: its own RNG, the robot's geometry, the loop's rates and the
+    scene's goal tolerance (m: the run is reached when the true pose stops within it of the goal)."""
 
     rng: np.random.Generator
     robot: RobotGeometry = RobotGeometry()
     control_rate: float = 20.0
     lidar_rate: float = 10.0
     scene_name: str = ""
+    goal_tolerance: float = GOAL_TOLERANCE
 
 
 # ----------------------------------------------------------------------------------------------------------

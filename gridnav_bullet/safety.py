@@ -12,8 +12,11 @@ reactions, and optionally an end of the run ``("stuck", reason)``. It reacts to 
     (a twist in place adds the disc swept by the body's corners). Stops at once and holds while points stay
     inside (a moving obstacle is waited for); gives up after ``obstacle_give_up`` s.
 ``blind``
-    no usable scan (none at all, or fewer than ``min_valid_share`` of the beams returned) for more than
-    ``blind_timeout`` s: stop (a ``sensor_timeout`` event) and wait; give up after ``blind_give_up`` s.
+    no usable scan (none at all, or fewer than ``min_valid_share`` of the beams gave a reading) for more
+    than ``blind_timeout`` s: stop (a ``sensor_timeout`` event) and wait; give up after ``blind_give_up`` s.
+    A beam with no return within range (``inf``) is a reading: it says "free to range_max" (open space, a
+    hall larger than the lidar's range). Only a beam without data (``nan``: a dropout, a blackout) is not;
+    see :class:`~gridnav_bullet.interfaces.Scan`. The stop zones are judged on the returns the scan has.
 ``lost``
     the estimate says ``lost``: stop at once, never drive on it; give up after ``lost_give_up`` s.
 
@@ -53,7 +56,8 @@ class SafetyParams:
     stop zone that make an obstacle (one false short return must not stop the robot; a real surface inside
     the zone is hit by many neighbouring beams). latency (s): the time from an obstacle entering the zone to
     the stop taking effect (one lidar period plus one control period at the default rates).
-    min_valid_share: a scan with a smaller share of beams returning is unusable. blind_timeout (s): how long
+    min_valid_share: a scan with a smaller share of beams giving a reading (a return, or "no return
+    within range", which is free space) is unusable. blind_timeout (s): how long
     the robot may go on without a usable scan. resume_delay (s): how long every hazard must have been absent
     before a stop is released. blind_give_up, lost_give_up, obstacle_give_up (s): how long a stop for that
     hazard may hold before the run ends as ``stuck``. twist_speed (m/s): a command slower than this with a
@@ -212,7 +216,7 @@ class SafetyMonitor:
     _speed: float = field(default=0.0, init=False)  # the ramp the base follows (m/s), as sim.robot ramps
     _last_usable: float | None = field(default=None, init=False)  # s: stamp of the last usable scan
     _points: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), init=False)
-    _valid_share: float = field(default=1.0, init=False)
+    _valid_share: float = field(default=1.0, init=False)  # share of beams with a reading, last scan
     _since: dict[str, float] = field(default_factory=dict, init=False)  # hazard -> first seen in this stop
     _stopped_at: float | None = field(default=None, init=False)
     _clear_since: float | None = field(default=None, init=False)
@@ -263,8 +267,8 @@ class SafetyMonitor:
             self._last_usable = t  # the blind clock starts with the run
         if scan is None:
             return
-        valid = scan.valid
-        self._valid_share = float(np.count_nonzero(valid)) / max(len(valid), 1)
+        read = scan.read
+        self._valid_share = float(np.count_nonzero(read)) / max(len(read), 1)
         if self._valid_share >= self.params.min_valid_share:
             self._last_usable = t
             self._points = scan.points_in_base()
@@ -400,7 +404,7 @@ def _hazard_event(t: float, hazard: str, data: Mapping[str, Any]) -> Event:
             t,
             "sensor_timeout",
             f"safety: no usable lidar scan for {data['blind_for']:.2f} s "
-            f"(last share of returns {data['valid_share']:.0%}): stopped",
+            f"(last share of readings {data['valid_share']:.0%}): stopped",
             "warning",
             {"hazard": hazard, **data},
         )

@@ -25,7 +25,7 @@ from . import paths
 from .errors import BadInput
 from .geometry import Pose2
 from .grid import OccupancyGrid, load_ros_map, rasterize_rects, resample
-from .interfaces import ComponentContext, RobotGeometry
+from .interfaces import GOAL_TOLERANCE, ComponentContext, RobotGeometry
 from .prior import PriorNoise, add_noise
 from .registry import KINDS, create, parse_params, require
 
@@ -241,7 +241,7 @@ class SceneBody:
     description: str = ""
     seed: int = 0
     stack: str = "baseline"
-    goal_tolerance: float = 0.3
+    goal_tolerance: float = GOAL_TOLERANCE
     time_limit: float = 120.0
     stop_on_collision: bool = True
     planner_patience: float = 5.0
@@ -375,6 +375,7 @@ class Scene:
             control_rate=r.control,
             lidar_rate=r.lidar,
             scene_name=self.name,
+            goal_tolerance=self.body.goal_tolerance,
         )
 
     def build(self, kind: str, robot: RobotGeometry | None = None, seed: int | None = None) -> Any:

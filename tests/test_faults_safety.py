@@ -134,7 +134,7 @@ def test_an_obstacle_that_stays_ends_the_run_stuck_after_its_bound() -> None:
     assert ends and ends[0][0] == pytest.approx(2.05) and ends[0][1][0] == "stuck"
 
 
-@pytest.mark.parametrize("blind", ["none", "all_inf", "sparse"])
+@pytest.mark.parametrize("blind", ["none", "all_nan", "sparse"])
 def test_no_usable_scan_stops_within_the_timeout_and_gives_up(blind: str) -> None:
     p = SafetyParams(blind_timeout=0.25, blind_give_up=2.0)
     m = monitor(blind_timeout=p.blind_timeout, blind_give_up=p.blind_give_up)
@@ -144,9 +144,10 @@ def test_no_usable_scan_stops_within_the_timeout_and_gives_up(blind: str) -> Non
         if blind == "none":
             return None
         s = ring_scan(t)
-        r = np.full_like(s.ranges, np.inf)
+        r = np.full_like(s.ranges, np.nan)  # no reading: a blackout
         if blind == "sparse":
-            r[::10] = 3.0  # 10% of the beams: below min_valid_share
+            r[::10] = 3.0  # 15% of the beams read (a dropout of 85%): below min_valid_share
+            r[5::20] = np.inf
         return Scan(t, s.angles, r, s.range_min, s.range_max)
 
     verdicts = drive(m, 1.0, 4.0, bad)
@@ -155,6 +156,25 @@ def test_no_usable_scan_stops_within_the_timeout_and_gives_up(blind: str) -> Non
     assert [e.kind for _, v in verdicts for e in v.events][0] == "sensor_timeout"
     end = next(t for t, v in verdicts if v.end is not None)
     assert end == pytest.approx(stops[0] + p.blind_give_up + DT, abs=DT + 1e-9)
+
+
+@pytest.mark.parametrize("returns", [0, 10])
+def test_open_space_beyond_the_lidars_range_is_not_blind(returns: int) -> None:
+    """A hall larger than range_max: every beam (or all but a few) has no return within range. That is
+    free space, not a sensor fault: the robot drives on, and a post among the few returns still stops it."""
+    m = monitor()
+
+    def open_hall(t: float) -> Scan:
+        s = ring_scan(t)
+        r = np.full_like(s.ranges, np.inf)
+        r[: returns] = 3.0
+        return Scan(t, s.angles, r, s.range_min, s.range_max)
+
+    verdicts = drive(m, 0.0, 3.0, open_hall)
+    assert all(v.command == FORWARD and not v.events and v.end is None for _, v in verdicts)
+    post = drive(m, 3.0, 3.5, lambda t: with_object(open_hall(t), 0.0, 0.4))
+    assert post[0][1].command == Command.stop()
+    assert post[0][1].events[0].data["hazard"] == "obstacle"
 
 
 def test_a_lost_localizer_stops_at_once_and_recovery_resumes() -> None:

@@ -326,8 +326,8 @@ def test_equally_spaced_angles_are_not_stored_twice(tmp_path: Path) -> None:
 
 def test_scan_ranges_that_json_cannot_carry_are_refused(tmp_path: Path) -> None:
     with RunRecorder(tmp_path / "bad.mcap", metadata={}, scene_text="") as rec:
-        with pytest.raises(ValueError, match="NaN"):
-            rec.scan(0.0, Scan(0.0, np.zeros(2), np.array([1.0, np.nan]), 0.1, 5.0))
+        with pytest.raises(ValueError, match="-inf"):
+            rec.scan(0.0, Scan(0.0, np.zeros(2), np.array([1.0, -np.inf]), 0.1, 5.0))
         with pytest.raises(ValueError, match="log time"):
             rec.pose_true(-1.0, Pose2(0, 0, 0))
 

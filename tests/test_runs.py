@@ -61,3 +61,18 @@ def test_new_obstacle_is_never_spawned_on_the_robot(tmp_path):
     assert "obstacle_spawned" in kinds
     assert kinds.index("spawn_deferred") < kinds.index("obstacle_spawned")
     assert result.metrics.contacts == 0
+
+
+@pytest.mark.parametrize("stack", ["baseline", "paper"])
+def test_open_space_beyond_the_lidars_range_is_driven_through(stack, tmp_path):
+    # the hall's walls are more than range_max away along the whole route: every beam has no return, which
+    # is free space (not a sensor fault): no sensor_timeout, and the run ends at the goal
+    scene = load_scene("hall", [f"stack={stack}"])
+    result = run(scene, out_dir=tmp_path)
+    assert result.outcome == "reached", result.line()
+    assert result.metrics.contacts == 0
+    from gridnav_bullet.recording import read
+
+    log = read(result.log_path)
+    assert "sensor_timeout" not in [e.kind for e in log.events]
+    assert np.mean([np.isposinf(s.ranges).mean() for s in log.scans]) > 0.99  # the hall really is open

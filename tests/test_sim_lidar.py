@@ -94,7 +94,7 @@ def test_range_limits() -> None:
         want = wall_ranges(robot.true_pose(), scan.angles, 8.0)
     blind = want < 2.5  # the beams within +-36.9 degrees of the wall's normal
     assert blind.sum() > 10
-    assert np.all(np.isinf(scan.ranges[blind]))
+    assert np.all(np.isnan(scan.ranges[blind]))  # a return inside range_min is no reading, not free space
     np.testing.assert_allclose(scan.ranges[~blind], want[~blind], atol=1e-4)
 
 
@@ -122,7 +122,7 @@ def test_dropout_loses_the_configured_fraction_of_returns() -> None:
             scan = lidar.scan(0.0)
             hit = np.isfinite(wall_ranges(laser, scan.angles, 8.0))
             total += hit.sum()
-            lost += np.isinf(scan.ranges[hit]).sum()
+            lost += np.isnan(scan.ranges[hit]).sum()  # a dropout is no reading, not "no return"
     assert lost / total == pytest.approx(0.3, abs=0.04)
 
 
@@ -131,9 +131,9 @@ def test_faults_blackout_extra_dropout_and_spurious_returns() -> None:
     with world:
         laser = robot.true_pose()
         lidar.set_fault(blackout=True)
-        assert np.all(np.isinf(lidar.scan(0.0).ranges))
+        assert np.all(np.isnan(lidar.scan(0.0).ranges))  # no reading at all, not open space
         lidar.set_fault(blackout=False, dropout=1.0)
-        assert np.all(np.isinf(lidar.scan(0.0).ranges))
+        assert np.all(np.isnan(lidar.scan(0.0).ranges))
         lidar.set_fault(dropout=0.0)
         assert lidar.faults.dropout == 0.0 and not lidar.faults.blackout
         lidar.set_fault(spurious=1.0)

@@ -21,7 +21,16 @@ import numpy as np
 
 from ..geometry import Pose2
 from ..grid import OccupancyGrid
-from ..interfaces import Command, ComponentContext, ControlOutput, ControlStatus, Estimate, Path, Scan
+from ..interfaces import (
+    Command,
+    ComponentContext,
+    ControlOutput,
+    ControlStatus,
+    Estimate,
+    Path,
+    Scan,
+    goal_radius,
+)
 from ..registry import parse_params, require
 from .common import EventBuffer, RetryCounter, count_points_ahead, heading_error, unmapped_points
 
@@ -29,7 +38,8 @@ from .common import EventBuffer, RetryCounter, count_points_ahead, heading_error
 @dataclass(frozen=True)
 class PurePursuitParams:
     """lookahead: distance along the path to the pursued point (m). goal_tolerance: "done" when the estimate
-    is this close to the last node (m). slowdown_distance: the speed falls linearly to ``min_speed`` (m/s)
+    is this close to the last node (m) under the default scene tolerance; it follows the scene's
+    (interfaces.goal_radius). slowdown_distance: the speed falls linearly to ``min_speed`` (m/s)
     over the last metres to the goal (m). slow_angle: the speed falls linearly to zero as the heading error
     grows to this angle (rad). rotate_angle: beyond this heading error the robot turns in place (rad) at
     ``rotate_rate`` (rad/s). stop_distance (m), stop_margin (m): the safety box reaches stop_distance
@@ -74,6 +84,7 @@ class PurePursuit:
         self.max_speed = ctx.robot.max_speed
         self.max_omega = ctx.robot.max_omega
         self.half_length, self.half_width = ctx.robot.half_extent
+        self.goal_radius = goal_radius(params.goal_tolerance, ctx.goal_tolerance)  # m, by the estimate
         self.replans = RetryCounter("replans", params.max_replans)
         self._path: Path | None = None
         self._command = Command.stop()
@@ -150,7 +161,7 @@ class PurePursuit:
             return self._output(Command.stop(), "done", "goal reached", ev)
         pose = estimate.pose
         goal = self._xy[-1]
-        if math.hypot(goal[0] - pose.x, goal[1] - pose.y) <= self.params.goal_tolerance:
+        if math.hypot(goal[0] - pose.x, goal[1] - pose.y) <= self.goal_radius:
             self._finished = True
             ev.add("done", "the estimate is within the goal tolerance")
             return self._output(Command.stop(), "done", "goal reached", ev)

@@ -44,6 +44,7 @@ from ..interfaces import (
     Path,
     PathNode,
     Scan,
+    goal_radius,
 )
 from ..registry import parse_params, require
 from .common import (
@@ -67,7 +68,8 @@ class TunnelParams:
     radius: R, the tunnel radius at P = 1 (m); a node's circles have radius P_n * R.
     reach_fraction: the node is reached at D <= reach_fraction * P_n * R (the paper: 0.5).
     goal_reach (m, 0 = off, the paper's): the LAST node is reached only within min(reach_fraction P_n R,
-      goal_reach), so that the true pose ends within the scene's goal tolerance despite the estimate's error.
+      goal_reach), so that the true pose ends within the scene's goal tolerance despite the estimate's error;
+      that reach is for the default tolerance, and follows the scene's (interfaces.goal_radius).
     corridor_fraction: the circles guarantee a corridor of half-width corridor_fraction * P_n * R along the
       whole segment; long segments get more checkpoints than the paper's three (see common.checkpoint_count).
     heading_tolerance: E_theta (rad); the twist stops below E = clip(max(E_theta, heading_std_factor *
@@ -187,6 +189,7 @@ class TunnelController:
         self.max_speed = ctx.robot.max_speed
         self.max_omega = ctx.robot.max_omega
         self.half_length, self.half_width = ctx.robot.half_extent
+        self.goal_tolerance = ctx.goal_tolerance  # m, the scene's: the last node's reach follows it
         self.replans = RetryCounter("replans", params.max_replans)
         self.exits = RetryCounter("tunnel_exits", params.max_tunnel_exits)
         self._outside = 0  # consecutive forward steps with the estimate outside the tunnel
@@ -301,7 +304,7 @@ class TunnelController:
         assert seg is not None and self._path is not None
         r = self.params.reach_fraction * seg.radius
         if self.params.goal_reach > 0.0 and seg.index == len(self._path.nodes) - 1:
-            r = min(r, self.params.goal_reach)
+            r = goal_radius(min(r, self.params.goal_reach), self.goal_tolerance)
         return r
 
     def _node_reached(

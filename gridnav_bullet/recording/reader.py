@@ -31,7 +31,7 @@ from ..grid import OccupancyGrid
 from ..interfaces import Event, Odometry, PathNode, Scan
 from ..interfaces import Path as PlanPath
 from . import topics as tp
-from .writer import GRID_SCALE, NO_RETURN_INTENSITY, decode_record
+from .writer import GRID_SCALE, NO_READING_INTENSITY, NO_RETURN_INTENSITY, decode_record
 
 try:  # the compressors raise their own errors on corrupt chunks
     from zstandard import ZstdError as _ZstdError
@@ -283,8 +283,9 @@ def _poses_xyt(poses: list[dict[str, Any]]) -> np.ndarray:
 
 def _decode_scan(msg: dict[str, Any], info: dict[str, Any]) -> Scan:
     ranges = np.array(msg["ranges"], dtype=np.float64)
-    no_return = np.array(msg["intensities"], dtype=np.float64) == NO_RETURN_INTENSITY
-    ranges[no_return] = np.inf
+    intensities = np.array(msg["intensities"], dtype=np.float64)
+    ranges[intensities == NO_RETURN_INTENSITY] = np.inf
+    ranges[intensities == NO_READING_INTENSITY] = np.nan
     angles = (
         np.array(info["angles"], dtype=np.float64)
         if info["angles"]

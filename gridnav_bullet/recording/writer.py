@@ -49,10 +49,12 @@ TUNNEL_DISC_HEIGHT = 0.01
 TUNNEL_COLOR = {"r": 0.9, "g": 0.1, "b": 0.1, "a": 0.35}
 #: the entity id of the tunnel in /tunnel
 TUNNEL_ENTITY = "tunnel"
-#: intensities that tag a beam as a return or as "no return" (the reader decodes 0 back to inf)
+#: intensities that tag a beam as a return, as "no return" (the reader decodes 0 back to inf) or as "no
+#: reading" (-1 back to nan: a dropout or a blackout)
 RETURN_INTENSITY = 1.0
 NO_RETURN_INTENSITY = 0.0
-#: a no-return beam is written this far beyond range_max (m)
+NO_READING_INTENSITY = -1.0
+#: a no-return or no-reading beam is written this far beyond range_max (m)
 NO_RETURN_OFFSET = 1.0
 #: grid cells are written as round(p * GRID_SCALE) in one UINT8 field 0..100
 GRID_SCALE = 100
@@ -124,14 +126,17 @@ def jsonable(value: Any) -> Any:
 
 
 def encode_ranges(ranges: np.ndarray, range_max: float) -> tuple[np.ndarray, np.ndarray]:
-    """Scan ranges (B,) with inf for no return -> (B,) float64 ranges JSON can carry (no return = range_max
-    + NO_RETURN_OFFSET) and (B,) intensities. Raises ValueError on NaN/-inf."""
+    """Scan ranges (B,) with inf for no return and nan for no reading -> (B,) float64 ranges JSON can carry
+    (both written range_max + NO_RETURN_OFFSET) and (B,) intensities that tell them apart. Raises ValueError
+    on -inf."""
     ranges = np.asarray(ranges, dtype=np.float64)
     no_return = np.isposinf(ranges)
-    if not np.all(np.isfinite(ranges) | no_return):
-        raise ValueError("scan ranges must be finite or +inf (no return); got NaN or -inf")
-    encoded = np.where(no_return, range_max + NO_RETURN_OFFSET, ranges)
+    no_reading = np.isnan(ranges)
+    if not np.all(np.isfinite(ranges) | no_return | no_reading):
+        raise ValueError("scan ranges must be finite, +inf (no return) or nan (no reading); got -inf")
+    encoded = np.where(no_return | no_reading, range_max + NO_RETURN_OFFSET, ranges)
     intensity = np.where(no_return, NO_RETURN_INTENSITY, RETURN_INTENSITY)
+    intensity[no_reading] = NO_READING_INTENSITY
     return encoded, intensity
 
 

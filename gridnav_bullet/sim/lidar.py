@@ -2,7 +2,8 @@
 
 Frames: beams are cast in the horizontal plane ``mount_height`` m above the floor from the laser frame,
 which is ``frame_offset`` (x, y, yaw) in base_link. Bearings are in the laser frame, ranges in metres,
-``inf`` = no return. Rays are cast with the world's ray mask, so they never hit the robot or the floor.
+``inf`` = no return within range_max (nothing there: free space), ``nan`` = no reading (a beam lost to a
+dropout or a blackout, or a return inside range_min; see :class:`~gridnav_bullet.interfaces.Scan`). Rays are cast with the world's ray mask, so they never hit the robot or the floor.
 """
 
 from __future__ import annotations
@@ -28,8 +29,9 @@ _HIT_FRACTION = itemgetter(2)
 @dataclass(frozen=True)
 class LidarParams:
     """beams_min, beams_max: beams per revolution, drawn uniformly per scan (the paper: 120 to 140).
-    range_min, range_max (m): returns closer than range_min are lost (blind zone), nothing beyond range_max
-    is seen. noise_std (m): Gaussian noise on each range. dropout: probability that a beam returns nothing.
+    range_min, range_max (m): returns closer than range_min are lost (blind zone: no reading, nan), nothing
+    beyond range_max is seen (no return: inf). noise_std (m): Gaussian noise on each range. dropout:
+    probability that a beam gives no reading (nan).
     rate (Hz): scans per second (the runner schedules them). frame_offset: laser pose in base_link (x m,
     y m, yaw rad). mount_height (m): height of the scan plane above the floor."""
 
@@ -60,8 +62,8 @@ class LidarParams:
 
 @dataclass(frozen=True)
 class LidarFaults:
-    """Injected faults. blackout: every beam returns nothing. dropout: an extra probability that a beam
-    returns nothing. spurious: probability that a beam returns a false short range, uniform between
+    """Injected faults. blackout: no beam gives a reading (all nan). dropout: an extra probability that a
+    beam gives no reading (nan). spurious: probability that a beam returns a false short range, uniform between
     range_min and the true range (or range_max)."""
 
     blackout: bool = False
@@ -141,8 +143,10 @@ class Lidar:
         return ranges
 
     def _corrupt(self, ranges: np.ndarray) -> np.ndarray:
-        """Noise, the blind zone, dropouts and injected faults. Draws the same random numbers whatever the
-        parameters, so changing a fault does not shift the rest of the run's random stream."""
+        """Noise, the blind zone, dropouts and injected faults. A beam without a return stays inf (free to
+        range_max); the blind zone, dropouts and a blackout give nan (no reading). Draws the same random
+        numbers whatever the parameters, so changing a fault does not shift the rest of the run's random
+        stream."""
         p, f = self.params, self.faults
         b = len(ranges)
         noise = self._rng.standard_normal(b) * p.noise_std
@@ -150,12 +154,12 @@ class Lidar:
         fake = self._rng.random(b)
         fake_at = self._rng.random(b)
         out = np.where(np.isfinite(ranges), np.clip(ranges + noise, p.range_min, p.range_max), np.inf)
-        out[ranges < p.range_min] = np.inf
+        out[ranges < p.range_min] = np.nan
         spurious = fake < f.spurious
         ceiling = np.minimum(ranges, p.range_max)
         out[spurious] = p.range_min + fake_at[spurious] * (ceiling[spurious] - p.range_min)
         p_lost = 1.0 - (1.0 - p.dropout) * (1.0 - f.dropout)
-        out[lost < p_lost] = np.inf
+        out[lost < p_lost] = np.nan
         if f.blackout:
-            out[:] = np.inf
+            out[:] = np.nan
         return out
