@@ -15,10 +15,20 @@ from gridnav_bullet.grid import OccupancyGrid
 from gridnav_bullet.interfaces import GOAL_TOLERANCE, ComponentContext, Estimate, Path, PathNode, goal_radius
 from gridnav_bullet.recording import read
 from gridnav_bullet.runner import run
-from gridnav_bullet.scene import load_scene
+from gridnav_bullet.scene import scene_from_dict
 
 DT = 0.05
 GRID = OccupancyGrid(np.zeros((100, 100)), 0.1, (-5.0, -5.0))
+#: an 8 x 4 m room, start and goal 5.5 m apart
+ROOM = {
+    "name": "room",
+    "world": {
+        "bounds": [0, 0, 8, 4],
+        "walls": [[0, 0, 8, 0.1], [0, 3.9, 8, 4], [0, 0, 0.1, 4], [7.9, 0, 8, 4]],
+    },
+    "start": [1.0, 2.0, 0.0],
+    "goal": [6.5, 2.0],
+}
 STRAIGHT = Path(tuple(PathNode(x, 0.0, 0.0, 1.0, 0.5) for x in (0.0, 1.0, 2.0, 3.0)), 3.0)
 
 
@@ -57,7 +67,7 @@ def test_the_controllers_stop_inside_the_scenes_tolerance(make, params) -> None:
 def test_a_coarse_goal_tolerance_ends_the_run_earlier_and_reached(stack, tmp_path) -> None:
     runs = {}
     for tol in (GOAL_TOLERANCE, 1.0):
-        scene = load_scene("hall", [f"stack={stack}", f"goal_tolerance={tol}"])
+        scene = scene_from_dict({**ROOM, "stack": stack, "goal_tolerance": tol})
         result = run(scene, log_path=tmp_path / f"{tol}.mcap")
         assert result.outcome == "reached", result.line()
         x, y, _ = read(result.log_path).pose_true.xyt[-1]
