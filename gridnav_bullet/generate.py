@@ -213,12 +213,17 @@ def parse_office_ref(ref: str) -> int | None:
 
 
 def load_scene_ref(ref: str, overrides: Sequence[str] | Mapping[str, Any] = ()) -> Any:
-    """A scene by reference: ``office:<seed>`` (generated), else a scene file or a name from scenes/."""
+    """A scene by reference: ``office:<seed>`` or ``field:<seed>`` (generated), else a scene file or a
+    name from scenes/."""
+    from .generate_field import field_scene, parse_field_ref
     from .scene import load_scene, scene_from_dict
 
     seed = parse_office_ref(ref)
     if seed is not None:
         return scene_from_dict(office(seed), overrides)
+    seed = parse_field_ref(ref)
+    if seed is not None:
+        return scene_from_dict(field_scene(seed), overrides)
     return load_scene(ref, overrides)
 
 
