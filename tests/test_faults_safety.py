@@ -167,7 +167,7 @@ def test_open_space_beyond_the_lidars_range_is_not_blind(returns: int) -> None:
     def open_hall(t: float) -> Scan:
         s = ring_scan(t)
         r = np.full_like(s.ranges, np.inf)
-        r[: returns] = 3.0
+        r[:returns] = 3.0
         return Scan(t, s.angles, r, s.range_min, s.range_max)
 
     verdicts = drive(m, 0.0, 3.0, open_hall)

@@ -19,6 +19,15 @@ from gridnav_bullet.generate import (
     office_layout,
     parse_office_ref,
 )
+from gridnav_bullet.generate_field import (
+    FieldParams,
+    bottleneck,
+    clearance_map,
+    connected_at,
+    field_layout,
+    field_scene,
+    parse_field_ref,
+)
 from gridnav_bullet.scene import scene_from_dict
 
 PARAMS = OfficeParams()
@@ -144,3 +153,76 @@ def test_bad_seeds_and_references() -> None:
         parse_office_ref("office:x")
     scene = load_scene_ref("office:4", ["stack=baseline"])
     assert scene.name == "office4" and scene.body.stack == "baseline"
+
+
+# --- cluttered fields (field:<seed>) -------------------------------------------------------------------------
+
+FIELD = FieldParams()
+
+
+def _check_field(seed: int) -> None:
+    layout = field_layout(seed)
+    scene = scene_from_dict(field_scene(seed), ["stack=baseline"])
+    p = FIELD
+    cx0, cy0, cx1, cy1 = layout.corridor
+    assert p.corridor_width[0] - 1e-3 <= cy1 - cy0 <= p.corridor_width[1] + 1e-3
+    # posts: small boxes inside the field part of the corridor, rows whose gaps are drawn 0.6-1.2 m
+    assert layout.posts and len(scene.body.world.obstacles) == len(layout.posts)
+    for x0, y0, x1, y1 in layout.posts:
+        for edge in (x1 - x0, y1 - y0):
+            assert p.post_size[0] - 1e-3 <= edge <= p.post_size[1] + 1e-3
+        assert cx0 + p.start_depth <= x0 and x1 <= cx1 - p.exit_depth and cy0 < y0 and y1 < cy1
+    for gaps in layout.row_gaps:
+        assert min(gaps) >= p.gap[0] - 2e-3
+        assert all(g <= p.gap[1] + 2e-3 for g in gaps[:-1])  # the last gap runs to the wall
+        assert p.gap[0] - 2e-3 <= min(gaps) <= p.gap[1] + 2e-3
+    # the start inside the corridor before the field, the goal in the hall beyond the lidar's range
+    sx, sy, _ = layout.start
+    assert cx0 < sx < cx0 + p.start_depth and cy0 + 0.5 < sy < cy1 - 0.5
+    gx, gy = layout.goal
+    hx0, hy0, hx1, hy1 = layout.hall
+    assert min(gx - hx0, hx1 - gx, gy - hy0, hy1 - gy) > 8.0
+    # passable for the body: start and goal connected at the body's inradius + 5 cm on the SCENE's truth
+    # map with the grid's distance field and a csgraph flood fill (not the generator's edt + ndimage.label)
+    truth = scene.truth_map()
+    dist = truth.distance_field(threshold=0.5)
+    labels = _components(dist >= 0.30 - truth.resolution)
+    (sr, sc), (gr, gc) = truth.world_to_cell(np.array([[sx, sy], [gx, gy]]))
+    assert labels[sr, sc] >= 0 and labels[sr, sc] == labels[gr, gc], seed
+    assert 0.30 - truth.resolution <= layout.bottleneck <= 0.5 * p.gap[1] + truth.resolution
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_fields_are_valid_over_a_seed_range(seed: int) -> None:
+    _check_field(seed)
+
+
+def test_field_oracle_tells_a_passable_gap_from_a_narrow_one() -> None:
+    bounds = (0.0, 0.0, 6.0, 4.0)
+    for gap, passable in ((0.55, False), (0.75, True)):
+        # a wall across x = 3 with one gap of ``gap`` m, start west of it, goal east
+        walls = [(2.9, 0.0, 3.1, 2.0 - gap / 2), (2.9, 2.0 + gap / 2, 3.1, 4.0)]
+        clearance, grid = clearance_map(walls, bounds, 0.05)
+        a, b = (tuple(int(v) for v in grid.world_to_cell(np.array(xy))) for xy in ((1.0, 2.0), (5.0, 2.0)))
+        assert connected_at(clearance, 0.30, a, b) is passable
+        assert bottleneck(clearance, a, b, 0.05) == pytest.approx(gap / 2 - 0.05, abs=0.05)
+
+
+def test_same_seed_same_field_and_seeds_differ() -> None:
+    assert field_scene(5) == field_scene(5)
+    assert field_scene(5)["world"] != field_scene(6)["world"]
+    widths = {round(field_layout(s).corridor[3] - field_layout(s).corridor[1], 1) for s in range(10)}
+    assert len(widths) > 3
+
+
+def test_field_references_and_bad_parameters() -> None:
+    assert parse_field_ref("field:12") == 12 and parse_field_ref("office:1") is None
+    with pytest.raises(BadInput, match="field:<seed>"):
+        parse_field_ref("field:x")
+    scene = load_scene_ref("field:4", ["stack=paper"])
+    assert scene.name == "field4" and scene.body.stack == "paper" and scene.body.time_limit > 60
+    with pytest.raises(BadInput) as err:
+        field_scene(0, gap=[1.2, 0.6])
+    assert err.value.field == "gap" and err.value.source == "field"
+    with pytest.raises(BadInput, match="seed"):
+        field_layout(-1)

@@ -1,6 +1,6 @@
 """The scenario matrix: which runs the package must pass, and the one set of assertions every run is held to.
 
-A :class:`Case` is a scene reference (a scene name, a scene file or ``office:<seed>``), a stack, a
+A :class:`Case` is a scene reference (a scene name, a scene file, ``office:<seed>`` or ``field:<seed>``), a stack, a
 localizer label and a run seed, with a readable id such as ``scene2-paper-pf-seed3`` or
 ``office7-baseline-noisy0.1-seed0``. Localizer labels: ``truth``; ``noisy<level>`` (localizer.type=noisy,
 localizer.level=<level> m); ``pf`` (localizer.type=particle_filter).
@@ -25,6 +25,7 @@ from typing import Any
 
 from ..errors import BadInput
 from ..generate import OFFICE_PREFIX, load_scene_ref, parse_office_ref
+from ..generate_field import FIELD_PREFIX, parse_field_ref
 
 #: m. The least true clearance (robot body to any obstacle, measured by the simulator) a run may have.
 #: At S_max = 0.5 m/s and 20 Hz control the base moves 2.5 cm between two decisions: a run that came closer
@@ -59,10 +60,14 @@ def localizer_overrides(label: str) -> dict[str, Any]:
 
 
 def scene_label(ref: str) -> str:
-    """The id part of a scene reference: "office:7" -> "office7", "scenes/scene2.yaml" -> "scene2"."""
+    """The id part of a scene reference: "office:7" -> "office7", "field:3" -> "field3",
+    "scenes/scene2.yaml" -> "scene2"."""
     seed = parse_office_ref(ref)
     if seed is not None:
         return f"office{seed}"
+    seed = parse_field_ref(ref)
+    if seed is not None:
+        return f"field{seed}"
     return Path(ref).stem if ref.endswith((".yaml", ".yml")) else ref
 
 
@@ -96,7 +101,7 @@ class Case:
 
     def needs_shared(self) -> bool:
         """True when the scene reads the shared maps folder (world.map: shared:...)."""
-        if self.scene.startswith(OFFICE_PREFIX):
+        if self.scene.startswith((OFFICE_PREFIX, FIELD_PREFIX)):
             return False
         from ..paths import resolve_scene_name
 
@@ -129,6 +134,7 @@ FAST: tuple[Matrix, ...] = (
     Matrix(("scene1", "scene2", "scene3"), ("paper", "baseline"), ("noisy0.1",), (0,)),
     Matrix(("office:1",), ("paper", "baseline"), ("truth",), (0,)),
     Matrix(("scene1",), ("paper",), ("pf",), (0,)),
+    Matrix(("field:2",), ("paper", "baseline"), ("pf",), (0,)),
     Matrix(
         tuple(f"scenes/faults/{n}.yaml" for n in ("blackout_short", "kidnap", "spawn_ahead")),
         ("paper",),
@@ -154,9 +160,13 @@ FAULT_SCENES: tuple[str, ...] = tuple(
     )
 )
 
+#: Open space and clutter: the hall beyond the lidar's range and four generated fields (docs/scenes.md).
+FIELD_SCENES: tuple[str, ...] = ("hall", "field:0", "field:1", "field:3", "field:4")
+
 #: Everything: the paper's scenes, the three real-map scenes (need ../shared), four generated offices; both
-#: stacks; five localizers; three seeds; and the fault scenes with the particle filter (360 runs, 6 to 10
-#: minutes with ``-n 2`` on 2 cores; docs/sweeps.md has the results; use ``gridnav sweep`` for statistics).
+#: stacks; five localizers; three seeds; the fault scenes, the hall and four fields with the particle
+#: filter (390 runs, 7 to 11 minutes with ``-n 2`` on 2 cores; docs/sweeps.md has the results; use
+#: ``gridnav sweep`` for statistics).
 FULL: tuple[Matrix, ...] = (
     Matrix(
         (
@@ -176,6 +186,7 @@ FULL: tuple[Matrix, ...] = (
         (0, 1, 2),
     ),
     Matrix(FAULT_SCENES, ("paper", "baseline"), ("pf",), (0, 1, 2)),
+    Matrix(FIELD_SCENES, ("paper", "baseline"), ("pf",), (0, 1, 2)),
 )
 
 
