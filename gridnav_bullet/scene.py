@@ -50,9 +50,7 @@ STACKS: dict[str, dict[str, Any]] = {
         "planner": {
             "type": "lattice",
             "s_max": 0.5,
-            "margin": 0.15,
             "tunnel_margin": 0.05,
-            "std_factor": 2.0,
             "start_tolerance": 0.2,
         },
         # the safety layer we add to the paper's all-round check at P*R (docs/architecture.md): stop for

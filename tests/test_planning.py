@@ -59,46 +59,63 @@ def occupied_at(grid: OccupancyGrid, xy: np.ndarray) -> np.ndarray:
     return ~inside | grid.occupied()[r, c]
 
 
-def body_collisions(grid: OccupancyGrid, path: Path, inflate: float) -> list[str]:
-    """Independent oracle: sample the robot's rectangle (inflated by ``inflate``) every quarter cell along
-    every segment, heading along the segment, and its circumscribed disk (twisting in place) at every node."""
-    step = grid.resolution / 4
+def body_points(inflate: float, step: float) -> np.ndarray:
+    """(M, 2) points covering the robot's rectangle inflated by ``inflate`` (m; may be negative), every
+    ``step`` m, its outline included, in the body frame."""
     hx, hy = ROBOT.half_extent[0] + inflate, ROBOT.half_extent[1] + inflate
-    u, v = np.meshgrid(np.arange(-hx, hx + 1e-9, step), np.arange(-hy, hy + 1e-9, step))
-    body = np.stack([u.ravel(), v.ravel()], axis=-1)
-    rad = ROBOT.circumradius + inflate
-    disk = body * (rad / max(hx, hy))
-    disk = np.concatenate(
-        [
-            disk[np.hypot(disk[:, 0], disk[:, 1]) <= rad],
-            rad
-            * np.stack(
-                [np.cos(np.linspace(0, 2 * np.pi, 200)), np.sin(np.linspace(0, 2 * np.pi, 200))], axis=-1
-            ),
-        ]
+    u, v = np.meshgrid(
+        np.linspace(-hx, hx, int(2 * hx / step) + 2), np.linspace(-hy, hy, int(2 * hy / step) + 2)
     )
+    return np.stack([u.ravel(), v.ravel()], axis=-1)
+
+
+def posed(body: np.ndarray, x: float, y: float, th: float) -> np.ndarray:
+    c, s = math.cos(th), math.sin(th)
+    return body @ np.array([[c, s], [-s, c]]) + (x, y)
+
+
+def body_collisions(
+    grid: OccupancyGrid, path: Path, inflate: float, start_heading: float | None = None
+) -> list[str]:
+    """Independent oracle of what the body physically does: sample the robot's rectangle (inflated by
+    ``inflate``) every quarter cell along every segment, heading along the segment, and at every node turn it
+    in place through every heading between the segment into the node and the segment out of it (the
+    shorter way; at the start from ``start_heading``, when given)."""
+    step = grid.resolution / 4
+    body = body_points(inflate, step)
     problems = []
     xy = path.xy()
+    d = np.diff(xy, axis=0)
+    seg_heads = np.arctan2(d[:, 1], d[:, 0])
     for k, (x, y) in enumerate(xy):
-        if occupied_at(grid, disk + (x, y)).any():
-            problems.append(f"node {k} at ({x:.2f}, {y:.2f}): twisting body hits an obstacle")
+        before = start_heading if k == 0 else seg_heads[k - 1]
+        after = seg_heads[k] if k < len(seg_heads) else None
+        if before is None or after is None:
+            continue
+        turn = math.atan2(math.sin(after - before), math.cos(after - before))
+        reach = np.hypot(*ROBOT.half_extent)
+        n = max(2, int(abs(turn) * reach / step) + 2)
+        for th in before + np.linspace(0.0, turn, n):
+            if occupied_at(grid, posed(body, x, y, th)).any():
+                problems.append(
+                    f"node {k} at ({x:.2f}, {y:.2f}): the body turning {turn:+.2f} rad hits an obstacle"
+                )
+                break
     for k in range(len(xy) - 1):
-        a, b = xy[k], xy[k + 1]
-        d = b - a
-        length = float(np.hypot(*d))
-        th = math.atan2(d[1], d[0])
-        c, s = math.cos(th), math.sin(th)
-        rot = body @ np.array([[c, s], [-s, c]])
+        a = xy[k]
+        length = float(np.hypot(*d[k]))
         for t in np.linspace(0, 1, max(2, int(length / step) + 1)):
-            if occupied_at(grid, rot + a + t * d).any():
+            if occupied_at(grid, posed(body, *(a + t * d[k]), seg_heads[k])).any():
                 problems.append(f"segment {k}: body hits an obstacle at t={t:.2f}")
                 break
     return problems
 
 
-def body_inflation(grid: OccupancyGrid, margin: float = 0.1) -> float:
-    """How much of the localization margin the planners guarantee on this grid (m), >= 0."""
-    return max(0.0, guaranteed_clearance(grid, ROBOT.circumradius + margin) - ROBOT.circumradius)
+def body_inflation(grid: OccupancyGrid, margin: float = 0.0) -> float:
+    """What the clearance rule guarantees beyond the body on this grid (m; negative: the lookup's
+    discretization may let the body come that much closer than its outline, see fields.guaranteed_clearance):
+    a lookup requirement of half width + one cell + margin."""
+    return guaranteed_clearance(grid, ROBOT.inradius + grid.resolution + margin) - ROBOT.inradius
 
 
 def assert_valid(grid: OccupancyGrid, path: Path, start: Pose2, goal: Pose2) -> None:
@@ -112,7 +129,7 @@ def assert_valid(grid: OccupancyGrid, path: Path, start: Pose2, goal: Pose2) -> 
     assert len(path.nodes) >= 2
     for n in path.nodes:
         assert 0.0 < n.precision <= 1.0 and n.speed > 0.0
-    assert body_collisions(grid, path, body_inflation(grid)) == []
+    assert body_collisions(grid, path, body_inflation(grid), start.theta) == []
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -124,11 +141,6 @@ def test_rooms_path_is_valid(name: str, door: float) -> None:
     grid = rooms_map(door)
     start, goal = Pose2(1.5, 1.5, 0.3), Pose2(8.5, 8.3)
     planner = make_planner(name)
-    if name == "grid_astar" and door < 2 * (ROBOT.circumradius + 0.1):
-        # the grid baseline keeps circumradius + margin everywhere, which a 0.9 m doorway cannot give
-        with pytest.raises(NoPathFound):
-            planner.plan(grid, start, goal)
-        return
     path = planner.plan(grid, start, goal)
     assert_valid(grid, path, start, goal)
     assert path.planner == name
@@ -162,13 +174,14 @@ def test_start_and_goal_blocked(name: str) -> None:
 @pytest.mark.parametrize("name", PLANNERS)
 def test_start_tolerance_lets_the_robot_leave_a_wall(name: str) -> None:
     grid = rooms_map(1.2)
-    start = Pose2(0.1 + 0.42, 1.5)  # lookup ~0.42 m < 0.454 m required, within the 0.1 m tolerance
+    # lookup 0.40 m: below the twist clearance (0.404 m lattice, 0.454 m grid_astar), within the 0.1 m tolerance
+    start = Pose2(0.1 + 0.37, 1.5)
     path = make_planner(name).plan(grid, start, Pose2(3.5, 3.5))
     assert path.nodes[0].x == pytest.approx(start.x)
     # the strict check holds away from the start (the oracle skips only the start node and first segment)
     rest = Path(path.nodes[1:], length=0.0)
     if len(rest.nodes) > 1:
-        assert body_collisions(grid, rest, body_inflation(grid)) == []
+        assert body_collisions(grid, rest, body_inflation(grid), path.nodes[1].heading) == []
     strict = {"start_tolerance": 0.0, **({"start_floor": 1.0} if name == "lattice" else {})}
     with pytest.raises(StartBlocked):
         make_planner(name, **strict).plan(grid, start, Pose2(3.5, 3.5))
@@ -230,7 +243,9 @@ def test_grid_astar_nodes_carry_heading_precision_and_speed() -> None:
     assert path.nodes[0].heading == pytest.approx(2.0)
     np.testing.assert_allclose([n.heading for n in path.nodes[1:]], np.arctan2(d[:, 1], d[:, 0]))
     assert all(n.precision == 1.0 and n.speed == ROBOT.max_speed for n in path.nodes)
-    assert path.clearance_radius == pytest.approx(ROBOT.circumradius + 0.1)
+    # the body's half width + one cell + the 0.05 m margin; the twist circle where it turns
+    assert path.clearance_radius == pytest.approx(ROBOT.inradius + 0.05 + 0.05)
+    assert path.info["node_clearance"] == pytest.approx(ROBOT.circumradius + 0.05 + 0.05)
 
 
 # ----------------------------------------------------------------------------------------------------------

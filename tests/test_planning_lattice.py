@@ -109,7 +109,7 @@ def test_shortest_of_the_precisions_is_chosen() -> None:
     assert path.length == pytest.approx(min(lengths.values()))
     assert per_p[f"{path.precision:g}"]["length"] == pytest.approx(path.length)
     assert path.expansions == sum(r["expansions"] for r in per_p.values())
-    assert path.clearance_radius == pytest.approx(max(0.5 * path.precision, ROBOT.inradius + 0.1))
+    assert path.clearance_radius == pytest.approx(max(0.5 * path.precision, ROBOT.inradius + grid.resolution))
 
 
 def test_full_precision_cannot_pass_a_narrow_door_but_a_smaller_one_can() -> None:
@@ -163,16 +163,17 @@ def test_uncertainty_widens_the_margin_where_the_doors_allow_it() -> None:
     grid, start, goal = rooms_map(1.6), Pose2(1.5, 1.5), Pose2(8.5, 8.3)
     path = planner.plan(grid, start, goal)
     assert path.info["margin"] == pytest.approx(0.24) and "fallback" not in path.info
-    assert path.clearance_radius == pytest.approx(max(0.5 * path.precision, ROBOT.inradius + 0.24))
+    assert path.clearance_radius == pytest.approx(max(0.5 * path.precision, ROBOT.inradius + 0.05 + 0.24))
     assert_valid(grid, path, start, goal)
 
 
 def test_a_door_closed_by_the_widened_margin_falls_back_to_the_configured_one() -> None:
     planner = make_planner("lattice", std_factor=2.0)
     planner.set_uncertainty(0.12, 0.05)
-    grid, start, goal = rooms_map(0.9), Pose2(1.5, 1.5), Pose2(8.5, 8.3)  # 0.45 m half door < 0.25 + 0.24
+    # 0.45 m half door < 0.25 + 0.05 + 0.24
+    grid, start, goal = rooms_map(0.9), Pose2(1.5, 1.5), Pose2(8.5, 8.3)
     path = planner.plan(grid, start, goal)
-    assert path.info["margin"] == pytest.approx(0.1)
+    assert path.info["margin"] == pytest.approx(0.0)
     assert "margin 0.240 m: NoPathFound" in path.info["fallback"]
     assert_valid(grid, path, start, goal)
     assert planner.params.margin == pytest.approx(0.24)  # the widened margin stays for the next plan

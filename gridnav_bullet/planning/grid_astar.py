@@ -1,15 +1,16 @@
-"""The baseline planner: 8-connected A* on the grid inflated by the robot's circumradius plus a margin, then
-line-of-sight pruning of the cell path into waypoints.
+"""The baseline planner: 8-connected A* on the cells where the robot's body can drive, then line-of-sight
+pruning of the cell path into waypoints that keep the clearance rule (gridnav_bullet/clearance.py).
 
-Registry: planner ``grid_astar`` -> :func:`make_grid_astar`. Every waypoint and every point between two
-waypoints looks up a clearance (distance field, m) of at least ``circumradius + margin``; within
-``start_tolerance + 2 cells`` of the start and the goal the requirement drops by ``start_tolerance`` so a
+Registry: planner ``grid_astar`` -> :func:`make_grid_astar`. A pure-pursuit robot turns while driving, so
+every point of a segment needs the body's half width plus the margin, and every waypoint the half width of
+the footprint it sweeps for its turn there (the circumradius from 45 degrees on, where it may turn in place);
+cells below the twist circle cost more, so routes keep to the middle of passages. Within
+``start_tolerance + 2 cells`` of the start and the goal the requirements drop by ``start_tolerance`` so a
 robot that stands slightly too close to a wall can still leave (see docs/planning.md).
 """
 
 from __future__ import annotations
 
-import heapq
 import math
 import time
 from collections.abc import Mapping
@@ -18,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from ..clearance import ClearanceRule
 from ..geometry import Pose2
 from ..grid import OccupancyGrid
 from ..interfaces import (
@@ -30,12 +32,13 @@ from ..interfaces import (
     StartBlocked,
 )
 from ..registry import parse_params, require
+from .cells import astar_cells, narrow_cost, prune_with_turns, widest_route
 from .fields import (
     ClearanceLookup,
     headings_of,
     passable_mask,
     polyline_length,
-    prune_line_of_sight,
+    relaxed_requirement,
     sample_spacing,
     segments_clear,
 )
@@ -43,19 +46,30 @@ from .fields import (
 
 @dataclass(frozen=True)
 class GridAstarParams:
-    """margin: clearance (m) added to the robot's circumradius. start_tolerance: how much less clearance (m)
-    the start and goal may have. budget_factor: expansion budget as a multiple of the number of cells.
-    los_window: how many cells ahead line-of-sight pruning looks from each waypoint."""
+    """margin: clearance (m) added to the body and one cell everywhere (clearance.ClearanceRule; pure pursuit
+    cuts corners, so more than the lattice's). std_factor, max_std_margin (m): the rule's uncertainty term (0 = the
+    baseline ignores the localizer's std). start_tolerance: how much less clearance (m) the start and goal
+    may have. budget_factor: expansion budget as a multiple of the number of cells. time_limit: CPU seconds a
+    plan may take. narrow_weight: extra cost factor of a cell at the segment clearance (1 + narrow_weight),
+    falling to 1 at the twist clearance. los_window: how many cells ahead line-of-sight pruning looks from
+    each waypoint."""
 
-    margin: float = 0.1
+    margin: float = 0.05
+    std_factor: float = 0.0
+    max_std_margin: float = 0.25
     start_tolerance: float = 0.1
     budget_factor: float = 1.0
+    time_limit: float = 2.0
+    narrow_weight: float = 1.0
     los_window: int = 400
 
     def __post_init__(self) -> None:
         require(self.margin >= 0.0, "margin", "must be >= 0")
         require(self.start_tolerance >= 0.0, "start_tolerance", "must be >= 0")
         require(self.budget_factor > 0.0, "budget_factor", "must be positive")
+        require(self.time_limit > 0.0, "time_limit", "must be positive (s)")
+        require(self.narrow_weight >= 0.0, "narrow_weight", "must be >= 0")
+        require(self.std_factor >= 0.0, "std_factor", "must be >= 0")
         require(self.los_window >= 1, "los_window", "must be >= 1")
 
 
@@ -64,76 +78,37 @@ def make_grid_astar(params: Mapping[str, Any], ctx: ComponentContext) -> GridAst
     return GridAstar(parse_params(GridAstarParams, params), ctx.robot)
 
 
-def astar_cells(
-    passable: np.ndarray, start: tuple[int, int], goal: tuple[int, int], budget: int
-) -> tuple[list[int], int]:
-    """8-connected A* with the octile heuristic and a closed set.
-
-    passable: (H, W) bool. start, goal: (row, col). Returns (cell path as flat indices into the (H+2, W+2)
-    padded grid, expansions); raises NoPathFound when the open set empties or ``budget`` runs out.
-    """
-    h, w = passable.shape
-    wp = w + 2
-    free = np.pad(passable, 1, constant_values=False).ravel().tolist()
-    moves = [(dr * wp + dc, math.hypot(dr, dc)) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc]
-    s = (start[0] + 1) * wp + start[1] + 1
-    g_idx = (goal[0] + 1) * wp + goal[1] + 1
-    gr, gc = divmod(g_idx, wp)
-    sqrt2m2 = math.sqrt(2.0) - 2.0
-
-    def octile(i: int) -> float:
-        r, c = divmod(i, wp)
-        dr, dc = abs(r - gr), abs(c - gc)
-        return dr + dc + sqrt2m2 * min(dr, dc)
-
-    cost = {s: 0.0}
-    parent = {s: -1}
-    closed = bytearray(len(free))
-    heap = [(octile(s), 0.0, s)]
-    expansions = 0
-    while heap:
-        _, gcur, cur = heapq.heappop(heap)
-        if closed[cur]:
-            continue
-        if cur == g_idx:
-            path = [cur]
-            while parent[path[-1]] >= 0:
-                path.append(parent[path[-1]])
-            return path[::-1], expansions
-        closed[cur] = 1
-        expansions += 1
-        if expansions > budget:
-            raise NoPathFound(f"grid_astar: expansion budget of {budget} exhausted", expansions=expansions)
-        for off, step in moves:
-            nb = cur + off
-            if not free[nb] or closed[nb]:
-                continue
-            ng = gcur + step
-            if ng < cost.get(nb, math.inf):
-                cost[nb] = ng
-                parent[nb] = cur
-                heapq.heappush(heap, (ng + octile(nb), -ng, nb))
-    raise NoPathFound(
-        "grid_astar: the goal is not reachable at the required clearance", expansions=expansions
-    )
-
-
 class GridAstar:
-    """8-connected grid A* on the inflated map with line-of-sight pruning (a baseline)."""
+    """8-connected grid A* on the cells the body can drive through, with turn-aware line-of-sight pruning
+    (a baseline). interfaces.UncertaintyAware: the localizer's position std widens the margin by
+    std_factor times it."""
 
     name = "grid_astar"
 
     def __init__(self, params: GridAstarParams, robot: RobotGeometry) -> None:
         self.params = params
         self.robot = robot
-        self.radius = robot.circumradius + params.margin
+        # the footprint swept while turning grows to the circumradius at 45 degrees: beyond, the same circle
+        self.rule = ClearanceRule.of(
+            robot,
+            params.margin,
+            std_factor=params.std_factor,
+            max_std_margin=params.max_std_margin,
+            in_place_turn=math.pi / 4,
+        )
+        self.position_std = 0.0
+
+    def set_uncertainty(self, position_std: float, heading_std: float) -> None:
+        """interfaces.UncertaintyAware: the next plans add the rule's uncertainty term for this std (m)."""
+        self.position_std = max(position_std, 0.0)
 
     def plan(self, grid: OccupancyGrid, start: Pose2, goal: Pose2) -> Path:
         t0 = time.process_time()
-        p = self.params
+        p, rule, std = self.params, self.rule.on_grid(grid.resolution), self.position_std
+        segment, twist = rule.segment(std), rule.twist(std)
         field = grid.distance_field()
         lookup = ClearanceLookup.of(grid)
-        relaxed = self.radius - p.start_tolerance
+        relaxed = twist - p.start_tolerance
         s_rc, g_rc = grid.world_to_cell(np.array([[start.x, start.y], [goal.x, goal.y]]))
         if not grid.in_bounds(s_rc) or field[s_rc[0], s_rc[1]] < relaxed:
             raise StartBlocked(
@@ -144,16 +119,32 @@ class GridAstar:
                 f"grid_astar: goal ({goal.x:.2f}, {goal.y:.2f}) is closer than {relaxed:.3f} m to an obstacle"
             )
         relax_cells = p.start_tolerance / grid.resolution + 2.0
+        anchors_rc = np.stack([s_rc, g_rc])
         passable = passable_mask(
-            field, self.radius, relaxed=relaxed, anchors_rc=np.stack([s_rc, g_rc]), radius_cells=relax_cells
+            field,
+            segment,
+            relaxed=segment - p.start_tolerance,
+            anchors_rc=anchors_rc,
+            radius_cells=relax_cells,
         )
         budget = int(p.budget_factor * grid.height * grid.width)
-        cells, expansions = astar_cells(
-            passable, (int(s_rc[0]), int(s_rc[1])), (int(g_rc[0]), int(g_rc[1])), budget
+        route = astar_cells(
+            passable,
+            (int(s_rc[0]), int(s_rc[1])),
+            (int(g_rc[0]), int(g_rc[1])),
+            budget,
+            cost=narrow_cost(field, segment, twist, p.narrow_weight),
+            deadline=t0 + p.time_limit,
+            name=self.name,
+            failure=lambda: self.no_path_reason(grid, start, goal, segment),
         )
-        wp = grid.width + 2
-        rc = np.stack(np.divmod(np.asarray(cells, dtype=np.int64), wp), axis=-1) - 1
-        xy = grid.cell_to_world(rc if len(rc) > 1 else np.repeat(rc, 2, axis=0))
+        if route.cells is None:
+            raise NoPathFound(
+                f"grid_astar: no path within the time limit of {p.time_limit:g} s of CPU",
+                expansions=route.expansions,
+            )
+        cells = route.cells
+        xy = grid.cell_to_world(cells if len(cells) > 1 else np.repeat(cells, 2, axis=0))
         xy[0] = (start.x, start.y)
         xy[-1] = (goal.x, goal.y)
         anchors = xy[[0, -1]]
@@ -162,10 +153,23 @@ class GridAstar:
 
         def clear(a: np.ndarray, b: np.ndarray) -> np.ndarray:
             return segments_clear(
-                lookup, a, b, spacing, self.radius, relaxed=relaxed, anchors=anchors, relax_radius=relax_m
+                lookup,
+                a,
+                b,
+                spacing,
+                segment,
+                relaxed=segment - p.start_tolerance,
+                anchors=anchors,
+                relax_radius=relax_m,
             )
 
-        pts = prune_line_of_sight(xy, clear, p.los_window)
+        node_lookup = lookup(xy)
+        near = relaxed_requirement(xy, 0.0, p.start_tolerance, anchors, relax_m)  # tolerance near anchors
+
+        def node_clear(i: int, turns: np.ndarray) -> np.ndarray:
+            return rule.allows(node_lookup[i], rule.node(turns, std) - near[i])
+
+        pts = prune_with_turns(xy, clear, node_clear, None, p.los_window)
         heads = headings_of(pts, start.theta)
         speed = self.robot.max_speed
         nodes = tuple(
@@ -176,8 +180,23 @@ class GridAstar:
             length=polyline_length(pts),
             planner=self.name,
             precision=1.0,
-            clearance_radius=self.radius,
-            expansions=expansions,
+            clearance_radius=segment,
+            expansions=route.expansions,
             plan_time=time.process_time() - t0,
-            info={"cells": len(cells), "budget": budget},
+            info={
+                "cells": len(cells),
+                "budget": budget,
+                "node_clearance": twist,
+                "margin": rule.total_margin(std),
+                "time_limit": p.time_limit,
+            },
+        )
+
+    def no_path_reason(self, grid: OccupancyGrid, start: Pose2, goal: Pose2, segment: float) -> str:
+        """What a route would need and what the widest one offers (cells.widest_route)."""
+        keep = self.params.start_tolerance + 2.0 * grid.resolution
+        neck = widest_route(grid, np.array([start.x, start.y]), np.array([goal.x, goal.y]), keep)
+        return (
+            f"grid_astar: no path: a route needs a clearance of {segment:.3f} m, the widest one offers "
+            f"{neck.clearance:.3f} m at ({neck.xy[0]:.2f}, {neck.xy[1]:.2f})"
         )

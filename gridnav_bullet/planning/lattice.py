@@ -2,9 +2,12 @@
 circles around the parent within +/- theta_m of its heading; one search per precision factor P; the path with
 the smallest length (eq. 5) wins; then node inflation (Table 1, corrected) sets P_n and the speed P_n S_max.
 
-Registry: planner ``lattice`` -> :func:`make_lattice`. Physical safety (docs/planning.md): a search at P
-requires a clearance lookup of max(P R, circumradius + margin) at every node (the body twists there) and of
-max(P R, inradius + margin) along every segment (the body drives straight, heading along the segment).
+Registry: planner ``lattice`` -> :func:`make_lattice`. Physical safety (docs/planning.md, gridnav_bullet/clearance.py):
+a search at P requires a clearance lookup of max(P R, inradius + margin) along every segment (the body drives
+straight, heading along the segment), and at a node max(P R, what the body sweeps for the turn there): the
+footprint when the turn is within pass_turn (the controller drives on), the twist circle beyond. Where the
+lattice's discrete headings cannot thread a passage that the rule allows, a fine-grid search under the same
+rule gives the path (``info["search"] == "grid"``), so a plan fails only where no route keeps the rule.
 
 Two costs: ``paper`` (eqs. 2-4 literally, Table 3 gains) and ``default`` (non-negative steps and an
 admissible obstacle-aware heuristic, see :func:`default_step_cost`).
@@ -21,6 +24,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ..clearance import EPS, PASS_TURN, ClearanceRule
 from ..geometry import Pose2, wrap_angle
 from ..grid import OccupancyGrid
 from ..interfaces import (
@@ -34,6 +38,7 @@ from ..interfaces import (
     StartBlocked,
 )
 from ..registry import parse_params, require
+from .cells import astar_cells, narrow_cost, prune_with_turns, widest_route
 from .children import ChildTable, Fan, PaddedField, padding_for
 from .fields import (
     ClearanceLookup,
@@ -41,8 +46,10 @@ from .fields import (
     block_max,
     coarse_free,
     headings_of,
+    passable_mask,
     polyline_length,
     prune_line_of_sight,
+    relaxed_requirement,
     sample_spacing,
     segment_fractions,
     segments_clear,
@@ -56,10 +63,15 @@ class LatticeParams:
     cost: ``default`` or ``paper``. k_d, k_r, k_o, k_h: the gains of eqs. 2-3 (Table 3). step_cost: fixed
     cost per node (m) of the default cost (a stop and a twist). radii: the two circles' radii in units of R.
     angle_step: spacing of the children's headings at P = 1 (deg), times P at other P. margin: clearance (m)
-    added to the body for localization error. start_tolerance: how much less clearance (m) start and goal may
-    have. inflation_step: Table 1's increment. s_max: top speed (m/s), default the robot's max_speed.
-    budget_per_m2: expansions per search per square metre of map. closed_xy (m), closed_heading (deg): the
-    closed set's discretization of (x, y, heading). heuristic_cell: coarse cell (m) of the goal-distance field.
+    added to the body and one cell everywhere (clearance.ClearanceRule), besides the uncertainty term.
+    pass_turn: the largest turn (rad) at a node that needs only the swept footprint, not the twist circle
+    (E_theta, the tunnel controller's heading_tolerance). start_tolerance: how much less clearance (m) start
+    and goal may have. inflation_step: Table 1's increment. s_max: top speed (m/s), default the robot's
+    max_speed. time_limit: CPU seconds of one plan (all searches and the fallback); each search may expand
+    every state of the lattice on the free cells (its closed set's squares x sectors), so only this cap stops
+    a search that has not failed otherwise. grid_fallback: when no lattice search finds a path, plan on the
+    fine grid under the same rule. closed_xy (m), closed_heading (deg): the closed set's discretization of
+    (x, y, heading). heuristic_cell: coarse cell (m) of the goal-distance field.
     shortcut: drop nodes that the line of sight between their neighbours makes redundant.
     inflation: ``body`` (default): P_n R is the tunnel's slack for the robot's centre, so P_n R plus the
     body's half width plus tunnel_margin (m, for localization error) must be free along the segment ending
@@ -68,7 +80,7 @@ class LatticeParams:
     start_floor: the start needs at most the body's half width plus this (m), however large the relaxed
     node clearance (see start_requirement).
     std_factor: with the localizer's position std s (m) known (set_uncertainty, called by the runner before
-    each plan), margin and tunnel_margin are at least min(std_factor * s, max_std_margin) (0 = off).
+    each plan), margin grows by min(std_factor * s, max_std_margin) and tunnel_margin is at least that (0 = off).
     max_segment: segments longer than this (m) are split by collinear nodes after the shortcut, so P_n (and
     the speed and tunnel width) follow the clearance along the way; the controller drives through a node it
     already faces without stopping."""
@@ -84,11 +96,13 @@ class LatticeParams:
     step_cost: float = 0.05
     radii: tuple[float, float] = (1.0, 2.0)
     angle_step: float = 15.0
-    margin: float = 0.1
+    margin: float = 0.0
+    pass_turn: float = PASS_TURN
     start_tolerance: float = 0.1
     inflation_step: float = 0.25
     s_max: float | None = None
-    budget_per_m2: float = 50.0
+    time_limit: float = 2.0
+    grid_fallback: bool = True
     closed_xy: float = 0.1
     closed_heading: float = 22.5
     heuristic_cell: float = 0.2
@@ -98,7 +112,7 @@ class LatticeParams:
     start_floor: float = 0.05
     max_segment: float = 1.0
     tunnel_margin: float = 0.0
-    std_factor: float = 0.0
+    std_factor: float = 2.0
     max_std_margin: float = 0.25
 
     def __post_init__(self) -> None:
@@ -123,7 +137,8 @@ class LatticeParams:
         require(0.0 < self.angle_step <= self.theta_m, "angle_step", "must be within (0, theta_m]")
         require(0.0 < self.inflation_step <= 1.0, "inflation_step", "must be within (0, 1]")
         require(self.s_max is None or self.s_max > 0.0, "s_max", "must be positive")
-        require(self.budget_per_m2 > 0.0, "budget_per_m2", "must be positive")
+        require(self.time_limit > 0.0, "time_limit", "must be positive (s)")
+        require(0.0 <= self.pass_turn < math.pi / 2, "pass_turn", "must be within [0, pi/2) (rad)")
         require(self.closed_xy > 0.0, "closed_xy", "must be positive")
         require(0.0 < self.closed_heading <= 360.0, "closed_heading", "must be within (0, 360]")
         require(self.heuristic_cell > 0.0, "heuristic_cell", "must be positive")
@@ -138,10 +153,12 @@ def make_lattice(params: Mapping[str, Any], ctx: ComponentContext) -> LatticePla
 
 @dataclass(frozen=True)
 class SearchSpec:
-    """What one search at precision P needs: clearance requirements (m, distance-field lookups), the goal
-    radius (m) and the children's offsets relative to the parent: headings (K,) rad and radii (K,) m."""
+    """What one search at precision P needs: clearance requirements (m, distance-field lookups; node_clearance
+    is the twist circle's, segment_clearance the straight drive's, rule the rest), the goal radius (m) and the
+    children's offsets relative to the parent: headings (K,) rad and radii (K,) m."""
 
     precision: float
+    rule: ClearanceRule
     node_clearance: float
     segment_clearance: float
     goal_radius: float
@@ -161,18 +178,21 @@ class SearchResult:
     reason: str = ""
 
 
-def search_spec(p: LatticeParams, robot: RobotGeometry, precision: float) -> SearchSpec:
+def search_spec(p: LatticeParams, robot: RobotGeometry, precision: float, resolution: float) -> SearchSpec:
     """The lattice at one precision: circles of radii R x radii, headings every P angle_step within
-    +/- theta_m (so a smaller P gives more candidates, as the paper says)."""
+    +/- theta_m (so a smaller P gives more candidates, as the paper says); the clearance rule of the margin
+    ``p.margin`` on a grid of ``resolution`` m cells."""
     pr = precision * p.robot_size
+    rule = ClearanceRule.of(robot, p.margin, pass_turn=p.pass_turn).on_grid(resolution)
     n_side = max(1, int(math.ceil(p.theta_m / (precision * p.angle_step) - 1e-9)))
     delta = np.deg2rad(np.linspace(-p.theta_m, p.theta_m, 2 * n_side + 1))
     radii = p.robot_size * np.asarray(p.radii, dtype=float)
     dd, rr = np.meshgrid(delta, radii)
     return SearchSpec(
         precision=precision,
-        node_clearance=max(pr, robot.circumradius + p.margin),
-        segment_clearance=max(pr, robot.inradius + p.margin),
+        rule=rule,
+        node_clearance=max(pr, rule.twist()),
+        segment_clearance=max(pr, rule.segment()),
         goal_radius=pr,
         angle_spacing=math.radians(p.theta_m) / n_side,
         delta=dd.ravel(),
@@ -234,6 +254,15 @@ def start_requirement(p: LatticeParams, robot: RobotGeometry, relaxed: float) ->
     return min(relaxed, robot.inradius + p.start_floor)
 
 
+def state_budget(grid: OccupancyGrid, p: LatticeParams, spec: SearchSpec) -> int:
+    """Expansions one search may make: the number of closed-set states (closed_xy squares x closed_heading
+    sectors) over the cells that keep the search's segment clearance, the whole lattice on the free space.
+    A search that spends it has visited every state; what stops it earlier is the plan's time_limit."""
+    free = int(np.count_nonzero(grid.distance_field() >= spec.segment_clearance - p.start_tolerance))
+    squares = free * (grid.resolution / p.closed_xy) ** 2
+    return max(1, int(math.ceil(squares * round(360.0 / p.closed_heading))))
+
+
 def relax_radius(p: LatticeParams, grid: OccupancyGrid) -> float:
     """Distance (m) from start and goal within which the requirements drop by start_tolerance."""
     return p.start_tolerance + 2.0 * grid.resolution
@@ -249,17 +278,17 @@ class LatticePlanner:
         self.params = params
         self.robot = robot
         self.s_max = robot.max_speed if params.s_max is None else params.s_max
-        self.base_specs = tuple(search_spec(params, robot, pr) for pr in params.precisions)
-        self.specs = self.base_specs
 
     def set_uncertainty(self, position_std: float, heading_std: float) -> None:
-        """interfaces.UncertaintyAware: the localizer's current position std (m) widens both margins to
-        ``std_factor`` times it (never below the configured margins). The paper: the set of valid nodes
-        depends on the localization precision and variance."""
+        """interfaces.UncertaintyAware: the localizer's current position std (m) adds the rule's uncertainty
+        term min(std_factor std, max_std_margin) to the margin and raises tunnel_margin to at least that. The
+        paper: the set of valid nodes depends on the localization precision and variance."""
         p = self.base_params
-        extra = min(p.std_factor * max(position_std, 0.0), p.max_std_margin)
-        self.params = replace(p, margin=max(p.margin, extra), tunnel_margin=max(p.tunnel_margin, extra))
-        self.specs = tuple(search_spec(self.params, self.robot, pr) for pr in self.params.precisions)
+        rule = ClearanceRule.of(
+            self.robot, p.margin, std_factor=p.std_factor, max_std_margin=p.max_std_margin
+        )
+        extra = rule.total_margin(position_std) - p.margin
+        self.params = replace(p, margin=p.margin + extra, tunnel_margin=max(p.tunnel_margin, extra))
 
     # --- the plan: one search per P, the shortest wins, then inflation ----------------------------------
     def plan(self, grid: OccupancyGrid, start: Pose2, goal: Pose2) -> Path:
@@ -269,21 +298,20 @@ class LatticePlanner:
         still guard the robot; refusing to move would strand it wherever the filter has not yet converged."""
         t0 = time.process_time()
         try:
-            return self.plan_at_margins(grid, start, goal, self.params, self.specs)
+            return self.plan_at_margins(grid, start, goal, self.params)
         except PlanningError as exc:
             if self.params == self.base_params:
                 raise
             widened_error = exc
-        path = self.plan_at_margins(grid, start, goal, self.base_params, self.base_specs)
+        path = self.plan_at_margins(grid, start, goal, self.base_params)
         note = f"margin {self.params.margin:.3f} m: {type(widened_error).__name__}: {widened_error}"
         return replace(path, plan_time=time.process_time() - t0, info={**path.info, "fallback": note})
 
-    def plan_at_margins(
-        self, grid: OccupancyGrid, start: Pose2, goal: Pose2, p: LatticeParams, specs: tuple[SearchSpec, ...]
-    ) -> Path:
-        """One plan with the parameters ``p`` (margins included) and their searches ``specs``: the start and
-        goal checks, one search per P, the shortest path (eq. 5), node inflation."""
+    def plan_at_margins(self, grid: OccupancyGrid, start: Pose2, goal: Pose2, p: LatticeParams) -> Path:
+        """One plan with the parameters ``p`` (margins included): the start and goal checks, one search per
+        P, the shortest path (eq. 5), node inflation."""
         t0 = time.process_time()
+        specs = tuple(search_spec(p, self.robot, pr, grid.resolution) for pr in p.precisions)
         reach = max(float(s.radius.max()) for s in specs)
         lookup = ClearanceLookup.of(grid, border=padding_for(reach, grid.resolution))
         s_xy, g_xy = np.array([start.x, start.y]), np.array([goal.x, goal.y])
@@ -303,8 +331,8 @@ class LatticePlanner:
             [s_xy[None], s_xy + relax_radius(p, grid) * np.stack([np.cos(RING), np.sin(RING)], -1)]
         )
         if not any(np.isfinite(lb(near)).any() for lb in lower_bounds.values()):
-            raise NoPathFound("lattice: the goal is not connected to the start at any precision's clearance")
-        budget = max(1, int(p.budget_per_m2 * grid.height * grid.width * grid.resolution**2))
+            raise NoPathFound(self.no_path_reason(grid, start, goal, p, specs))
+        deadline = t0 + p.time_limit
         padded = PaddedField.of(lookup, reach)
         searches = [
             LatticeSearch(
@@ -315,29 +343,128 @@ class LatticePlanner:
                 lower_bounds[spec.segment_clearance],
                 start,
                 goal,
-                budget,
+                state_budget(grid, p, spec),
                 start_need=start_requirement(p, self.robot, spec.node_clearance - p.start_tolerance),
                 twist_floor=self.robot.circumradius + math.sqrt(2.0) * grid.resolution,
                 padded=padded,
+                deadline=deadline,
             )
             for spec in specs
         ]
         results = [search.run() for search in searches]
-        expansions = sum(r.expansions for r in results)
         found = [r for r in results if r.xy is not None]
+        search = "lattice"
         if not found:
             reasons = "; ".join(f"P={r.precision:g}: {r.reason}" for r in results)
-            raise NoPathFound(f"lattice: no path ({reasons})", expansions=expansions)
+            spec = min(specs, key=lambda s: s.segment_clearance)
+            fallback = self.grid_search(grid, start, goal, p, spec, lower_bounds[spec.segment_clearance])
+            results.append(fallback)
+            if fallback.xy is None:
+                expansions = sum(r.expansions for r in results)
+                raise NoPathFound(f"{fallback.reason} (lattice: {reasons})", expansions=expansions)
+            found, search = [fallback], "grid"
+        expansions = sum(r.expansions for r in results)
         best = min(found, key=lambda r: polyline_length(r.xy))
         spec = next(s for s in specs if s.precision == best.precision)
-        return self.to_path(grid, p, best, spec, start, results, expansions, time.process_time() - t0)
+        path = self.to_path(grid, p, best, spec, start, results, expansions, time.process_time() - t0)
+        return replace(path, info={**path.info, "search": search, "time_limit": p.time_limit})
+
+    def grid_search(
+        self,
+        grid: OccupancyGrid,
+        start: Pose2,
+        goal: Pose2,
+        p: LatticeParams,
+        spec: SearchSpec,
+        bound: GoalDistance,
+    ) -> SearchResult:
+        """The complete fallback: 8-connected A* on the fine cells that keep the search's segment clearance
+        (cells.astar_cells, guided by the search's goal-distance bound, narrow cells costing more so the
+        route keeps to the middle of passages), its cell path pruned into nodes that keep the rule
+        (cells.prune_with_turns: segments keep the segment clearance, each node the clearance of its turn).
+        The result's precision is the search's."""
+        t0 = time.process_time()
+        if not p.grid_fallback:
+            return SearchResult(spec.precision, None, 0, 0.0, "lattice: no path (grid fallback off)")
+        field = grid.distance_field()
+        s_rc, g_rc = grid.world_to_cell(np.array([[start.x, start.y], [goal.x, goal.y]]))
+        seg, twist = spec.segment_clearance, spec.node_clearance
+        radius = relax_radius(p, grid)
+        passable = passable_mask(
+            field,
+            seg,
+            relaxed=seg - p.start_tolerance,
+            anchors_rc=np.stack([s_rc, g_rc]),
+            radius_cells=radius / grid.resolution,
+        )
+        centres = grid.cell_to_world(np.argwhere(np.ones(field.shape, dtype=bool))).reshape(*field.shape, 2)
+        heuristic = np.nan_to_num(bound(centres), nan=np.inf, posinf=np.inf) / grid.resolution
+        try:
+            route = astar_cells(
+                passable,
+                (int(s_rc[0]), int(s_rc[1])),
+                (int(g_rc[0]), int(g_rc[1])),
+                grid.height * grid.width,
+                cost=narrow_cost(field, seg, twist, 1.0),
+                heuristic=heuristic,
+                deadline=t0 + p.time_limit,
+                name=self.name,
+                failure=lambda: self.no_path_reason(grid, start, goal, p, (spec,)),
+            )
+        except NoPathFound as exc:
+            return SearchResult(spec.precision, None, exc.expansions, time.process_time() - t0, str(exc))
+        if route.cells is None:
+            reason = f"lattice: no path within the time limit of {p.time_limit:g} s of CPU"
+            return SearchResult(spec.precision, None, route.expansions, time.process_time() - t0, reason)
+        xy = grid.cell_to_world(route.cells if len(route.cells) > 1 else np.repeat(route.cells, 2, axis=0))
+        xy[0], xy[-1] = (start.x, start.y), (goal.x, goal.y)
+        anchors = xy[[0, -1]]
+        lookup = ClearanceLookup.of(grid)
+        spacing = sample_spacing(grid)
+        node_lookup = lookup(xy)
+        near = relaxed_requirement(xy, 0.0, p.start_tolerance, anchors, radius)
+
+        def clear(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+            return segments_clear(
+                lookup,
+                a,
+                b,
+                spacing,
+                seg,
+                relaxed=seg - p.start_tolerance,
+                anchors=anchors,
+                relax_radius=radius,
+            )
+
+        def node_clear(i: int, turns: np.ndarray) -> np.ndarray:
+            need = np.maximum(spec.goal_radius, spec.rule.node(turns)) - near[i]
+            return spec.rule.allows(node_lookup[i], need)
+
+        pts = prune_with_turns(xy, clear, node_clear, None, 400)
+        return SearchResult(spec.precision, pts, route.expansions, time.process_time() - t0)
+
+    def no_path_reason(
+        self, grid: OccupancyGrid, start: Pose2, goal: Pose2, p: LatticeParams, specs: tuple[SearchSpec, ...]
+    ) -> str:
+        """The message of a plan that no route allows: the clearance the loosest search needs along a segment
+        and what the widest route offers, where (cells.widest_route)."""
+        need = min(s.segment_clearance for s in specs)
+        neck = widest_route(
+            grid, np.array([start.x, start.y]), np.array([goal.x, goal.y]), relax_radius(p, grid)
+        )
+        return (
+            f"lattice: no path: a route needs a clearance of {need:.3f} m, the widest one offers "
+            f"{neck.clearance:.3f} m at ({neck.xy[0]:.2f}, {neck.xy[1]:.2f})"
+        )
 
     def goal_distances(
         self, grid: OccupancyGrid, start: Pose2, goal: Pose2, p: LatticeParams, specs: tuple[SearchSpec, ...]
     ) -> dict[float, GoalDistance]:
         """One goal-distance lower bound per distinct segment clearance of the searches: one Dijkstra at the
-        smallest clearance, and for the larger ones the same distances restricted to the cells their own
-        free set connects to the goal (a lower bound for them too, and +inf where they cannot pass)."""
+        smallest clearance, restricted for each clearance c to the coarse cells that its own free set connects
+        to the goal (a lower bound for it too, and +inf where it cannot pass). The restriction's free set is
+        exact: a coarse cell is free when one of its fine cells looks up >= c (the Dijkstra's, one cell looser,
+        joined rooms through doors no sample can pass, and a search then spent its budget to find out)."""
         anchors = np.array([[start.x, start.y], [goal.x, goal.y]])
         factor = max(1, int(round(p.heuristic_cell / grid.resolution)))
         relax = {
@@ -354,10 +481,16 @@ class LatticePlanner:
             relaxed=clearances[0] - p.start_tolerance,
             **relax,
         )
-        out = {clearances[0]: loosest}
-        for c in clearances[1:]:
+        out = {}
+        res = grid.resolution  # coarse_free keeps cells one resolution below its clearance: add it back
+        for c in clearances:
             free, _ = coarse_free(
-                grid, (goal.x, goal.y), c, p.heuristic_cell, relaxed=c - p.start_tolerance, **relax
+                grid,
+                (goal.x, goal.y),
+                c + res,
+                p.heuristic_cell,
+                relaxed=c - p.start_tolerance + res,
+                **relax,
             )
             out[c] = loosest.restricted(free)
         return out
@@ -448,6 +581,7 @@ class LatticeSearch:
         start_need: float | None = None,
         padded: PaddedField | None = None,
         twist_floor: float = 0.0,
+        deadline: float = math.inf,
     ) -> None:
         self.p = params
         self.spec = spec
@@ -458,6 +592,7 @@ class LatticeSearch:
         self.start_heading = start.theta
         self.goal = np.array([goal.x, goal.y])
         self.budget = budget
+        self.deadline = deadline
         self.anchors = np.stack([self.start, self.goal])
         self.relaxed_node = spec.node_clearance - params.start_tolerance
         self.relaxed_segment = spec.segment_clearance - params.start_tolerance
@@ -482,6 +617,13 @@ class LatticeSearch:
         self.paper = params.cost == "paper"
         # default cost: every step costs at least (k_d + step_cost / max_step) times its length
         self.weighted_h = params.heuristic_weight * (params.k_d + params.step_cost / self.max_step)
+        # what the parent needs for each child's turn there (its footprint or its twist circle)
+        self.parent_need = np.maximum(spec.goal_radius, spec.rule.node(self.table.turn))
+        self.parent_need_relaxed = np.where(
+            np.abs(self.table.turn) > params.pass_turn,
+            np.maximum(spec.node_clearance - params.start_tolerance, twist_floor),
+            self.parent_need - params.start_tolerance,
+        )
         self.motion = self.motion_cost(self.table.dist, self.table.turn)
         self.start_motion = self.motion_cost(self.start_table.dist, self.start_table.turn)
         self.q_heading = math.radians(params.closed_heading)
@@ -517,7 +659,11 @@ class LatticeSearch:
         if first or d_goal <= self.max_step + self.relax_radius:
             ok = self.relaxed_validity(table, fan.sample_xy + (x, y), vals)
         else:
-            ok = table.valid(vals, self.spec.segment_clearance, self.spec.node_clearance)
+            ok = table.valid(vals, self.spec.segment_clearance, self.spec.segment_clearance)
+        if not first:  # the parent must hold the body for the turn it makes toward each child
+            here = vals[0, 0]
+            near = self.near_anchor(np.array([x, y]))
+            ok &= here >= (self.parent_need_relaxed if near else self.parent_need) - EPS
         idx = np.flatnonzero(ok)
         pos = fan.child_xy[idx] + (x, y)
         heads = k + table.steps[idx]
@@ -527,7 +673,7 @@ class LatticeSearch:
         motion = self.start_motion[idx] if first else self.motion[idx]
         out = (pos, heads, table.turn[idx], motion, table.dist[idx], clr)
         if 0.0 < d_goal <= self.max_step:
-            goal = self.goal_child(x, y, k, d_goal)
+            goal = self.goal_child(x, y, k, d_goal, first)
             if goal is not None:
                 out = tuple(np.concatenate([a, b]) for a, b in zip(out, goal, strict=True))
         return out
@@ -537,15 +683,16 @@ class LatticeSearch:
         start_tolerance. pts, vals: (D, S, 2) samples (m) and their (D, S) clearances (m)."""
         near = self.near_anchor(pts)
         seg_ok = (vals >= self.spec.segment_clearance) | (near & (vals >= self.relaxed_segment))
-        node_ok = (vals >= self.spec.node_clearance) | (near & (vals >= self.relaxed_lattice_node))
-        return table.valid_per_sample(seg_ok, node_ok)
+        return table.valid_per_sample(seg_ok, seg_ok)
 
     def near_anchor(self, pts: np.ndarray) -> np.ndarray:
         """(...,) bool: points (..., 2) within relax_radius of the start or the goal."""
         d2 = np.min(np.sum((pts[..., None, :] - self.anchors) ** 2, axis=-1), axis=-1)
         return d2 <= self.relax_radius**2
 
-    def goal_child(self, x: float, y: float, k: int, d_goal: float) -> tuple[np.ndarray, ...] | None:
+    def goal_child(
+        self, x: float, y: float, k: int, d_goal: float, first: bool = False
+    ) -> tuple[np.ndarray, ...] | None:
         """The goal as a child of (x, y, heading index k) when the segment to it is valid (the relaxed
         requirements apply: the goal is an anchor), in the layout of :meth:`children`; else None."""
         pts = (x, y) + self.goal_fractions[:, None] * (self.goal - (x, y))  # (S, 2)
@@ -557,6 +704,11 @@ class LatticeSearch:
             return None
         ang = math.atan2(self.goal[1] - y, self.goal[0] - x)
         turn = float(wrap_angle(ang - self.heading(k)))
+        if not first:
+            need = max(self.spec.goal_radius, float(self.spec.rule.node(turn)))
+            relief = self.p.start_tolerance if near[0] else 0.0
+            if vals[0] < need - relief - EPS:
+                return None
         return (
             self.goal[None].copy(),
             np.array([-1], dtype=np.intp),
@@ -634,7 +786,9 @@ class LatticeSearch:
             closed.add(key)
             expansions += 1
             if expansions > self.budget:
-                return self.failure(t0, f"budget of {self.budget} expansions exhausted", expansions)
+                return self.failure(t0, f"every one of {self.budget} lattice states expanded", expansions)
+            if expansions & 63 == 0 and time.process_time() > self.deadline:
+                return self.failure(t0, f"time limit reached after {expansions} expansions", expansions)
             pos, heads, turn, motion, dist, clr = self.children(x, y, k, i == 0)
             if len(pos) == 0:
                 continue

@@ -1,0 +1,231 @@
+"""Fine-grid searches shared by the planners: an 8-connected A* over the cells a clearance rule lets the body
+drive through (grid_astar's search, and the lattice's complete fallback where its discrete headings cannot
+thread a passage), the turn-aware line-of-sight pruning of its cell path into nodes, and the widest route
+(max-bottleneck) that a ``no_path`` message quotes.
+
+Frames and units: cells are (row, col) of the grid; points (x, y) in the ``map`` frame, metres; clearances are
+distance-field lookups (m, planning/fields.py).
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse.csgraph import dijkstra
+
+from ..geometry import wrap_angle
+from ..grid import OccupancyGrid
+from ..interfaces import NoPathFound
+from .fields import grid_graph
+
+
+@dataclass(frozen=True)
+class CellRoute:
+    """A cell path: (N, 2) (row, col) from start to goal, the number of expansions and whether the CPU-time
+    cap stopped the search (then ``cells`` is None)."""
+
+    cells: np.ndarray | None
+    expansions: int
+    timed_out: bool = False
+
+
+def narrow_cost(field: np.ndarray, narrow: float, wide: float, weight: float) -> np.ndarray:
+    """(H, W) per-cell cost factor >= 1: 1 where the lookup is >= ``wide`` (m), rising linearly to 1 + weight
+    at ``narrow`` (m): routes keep to the middle of passages and to wide places where they can."""
+    span = max(wide - narrow, 1e-9)
+    return 1.0 + weight * np.clip((wide - field) / span, 0.0, 1.0)
+
+
+def astar_cells(
+    passable: np.ndarray,
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    budget: int,
+    *,
+    cost: np.ndarray | None = None,
+    heuristic: np.ndarray | None = None,
+    deadline: float = math.inf,
+    name: str = "grid_astar",
+    failure: Callable[[], str] | None = None,
+) -> CellRoute:
+    """8-connected A* with a closed set. passable: (H, W) bool; start, goal: (row, col). cost: (H, W) factor
+    >= 1 per cell (a step costs its length times the mean of its two cells' factors; default 1). heuristic:
+    (H, W) lower bound of the remaining cost in cells (default octile; +inf = cannot reach the goal).
+    deadline: process_time (s) after which the search stops (``timed_out``). Raises NoPathFound when the open
+    set empties (with ``failure()`` as its message, when given) or ``budget`` expansions run out."""
+    h, w = passable.shape
+    wp = w + 2
+    free = np.pad(passable, 1, constant_values=False).ravel().tolist()
+    factor = None if cost is None else np.pad(cost, 1, constant_values=1.0).ravel().tolist()
+    moves = [(dr * wp + dc, math.hypot(dr, dc)) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc]
+    s = (start[0] + 1) * wp + start[1] + 1
+    g_idx = (goal[0] + 1) * wp + goal[1] + 1
+    if heuristic is None:
+        gr, gc = divmod(g_idx, wp)
+        sqrt2m2 = math.sqrt(2.0) - 2.0
+
+        def estimate(i: int) -> float:
+            r, c = divmod(i, wp)
+            dr, dc = abs(r - gr), abs(c - gc)
+            return dr + dc + sqrt2m2 * min(dr, dc)
+
+    else:
+        table = np.pad(heuristic, 1, constant_values=np.inf).ravel().tolist()
+
+        def estimate(i: int) -> float:
+            return table[i]
+
+    best = {s: 0.0}
+    parent = {s: -1}
+    closed = bytearray(len(free))
+    heap = [(estimate(s), 0.0, s)]
+    expansions = 0
+    while heap:
+        _, gcur, cur = heapq.heappop(heap)
+        if closed[cur]:
+            continue
+        if cur == g_idx:
+            path = [cur]
+            while parent[path[-1]] >= 0:
+                path.append(parent[path[-1]])
+            flat = np.asarray(path[::-1], dtype=np.int64)
+            return CellRoute(np.stack(np.divmod(flat, wp), axis=-1) - 1, expansions)
+        closed[cur] = 1
+        expansions += 1
+        if expansions > budget:
+            raise NoPathFound(f"{name}: expansion budget of {budget} exhausted", expansions=expansions)
+        if expansions & 1023 == 0 and time.process_time() > deadline:
+            return CellRoute(None, expansions, timed_out=True)
+        here = 1.0 if factor is None else factor[cur]
+        for off, step in moves:
+            nb = cur + off
+            if not free[nb] or closed[nb]:
+                continue
+            ng = gcur + step * (1.0 if factor is None else 0.5 * (here + factor[nb]))
+            if ng < best.get(nb, math.inf):
+                best[nb] = ng
+                parent[nb] = cur
+                heapq.heappush(heap, (ng + estimate(nb), -ng, nb))
+    reason = (
+        failure() if failure is not None else f"{name}: the goal is not reachable at the required clearance"
+    )
+    raise NoPathFound(reason, expansions=expansions)
+
+
+def prune_with_turns(
+    xy: np.ndarray,
+    clear: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    node_clear: Callable[[int, np.ndarray], np.ndarray],
+    start_heading: float | None,
+    window: int,
+) -> np.ndarray:
+    """Greedy line-of-sight pruning that keeps the clearance rule at the kept nodes: from each kept point i
+    (arriving with the heading of the segment into it; the start with ``start_heading``, None = it may turn
+    freely), jump to the farthest of the next ``window`` points j that it sees (``clear(xy[i], xy[js])`` ->
+    (K,) bool) and whose turn at i the node allows (``node_clear(i, turns)`` -> (K,) bool, turns in rad).
+    When none qualifies the next point is kept. xy: (N, 2) a valid polyline (its own steps pass ``clear``).
+    Returns (M, 2)."""
+    kept = [0]
+    i, n = 0, len(xy)
+    heading = start_heading
+    steps = np.unique(
+        np.concatenate([np.arange(1, 17), np.geomspace(16, max(window, 16), 48).astype(np.int64)])
+    )
+    while i < n - 1:
+        cand = np.union1d(i + steps[steps <= min(window, n - 1 - i)], [min(n - 1, i + window)])
+        ok = clear(xy[i], xy[cand])
+        if heading is not None and ok.any():
+            d = xy[cand] - xy[i]
+            turns = wrap_angle(np.arctan2(d[:, 1], d[:, 0]) - heading)
+            ok &= node_clear(i, turns)
+        visible = cand[ok]
+        j = int(visible[-1]) if len(visible) else i + 1
+        d = xy[j] - xy[i]
+        if np.hypot(*d) > 0.0:
+            heading = math.atan2(d[1], d[0])
+        i = j
+        kept.append(i)
+    return xy[kept]
+
+
+@dataclass(frozen=True)
+class Bottleneck:
+    """The widest route's narrowest point: its clearance lookup (m; 0 when start and goal are not connected
+    by any free cells) and where it lies (x, y, m)."""
+
+    clearance: float
+    xy: tuple[float, float]
+
+
+def widest_route(grid: OccupancyGrid, start_xy: np.ndarray, goal_xy: np.ndarray, keep: float) -> Bottleneck:
+    """The max-bottleneck route between two points on the clearance field: the largest c such that start and
+    goal lie in one 8-connected component of {lookup >= c}, found by bisection over the field's distinct
+    values (one ndimage.label per step). The disks of ``keep`` m around start and goal count as free (a
+    start close to a wall is the start's problem, not the route's). The location: see
+    :func:`narrowest_point`."""
+    field = grid.distance_field()
+    anchors = grid.world_to_cell(np.stack([start_xy, goal_xy]))
+    if not grid.in_bounds(anchors).all():
+        return Bottleneck(0.0, (float(start_xy[0]), float(start_xy[1])))
+    work = field.copy()
+    rr, cc = np.mgrid[0 : field.shape[0], 0 : field.shape[1]]
+    k = keep / grid.resolution
+    for r, c in anchors:
+        r0, r1 = max(0, r - int(k) - 1), min(field.shape[0], r + int(k) + 2)
+        c0, c1 = max(0, c - int(k) - 1), min(field.shape[1], c + int(k) + 2)
+        disk = (rr[r0:r1, c0:c1] - r) ** 2 + (cc[r0:r1, c0:c1] - c) ** 2 <= k * k
+        work[r0:r1, c0:c1][disk] = np.inf
+    values = np.unique(field[field > 0.0])
+    eight = np.ones((3, 3), dtype=bool)
+
+    def joined(c: float) -> tuple[bool, np.ndarray]:
+        labels, _ = ndimage.label(work >= c, structure=eight)
+        a, b = labels[anchors[0][0], anchors[0][1]], labels[anchors[1][0], anchors[1][1]]
+        return bool(a and a == b), labels
+
+    lo, hi = -1, len(values)  # values[lo] joins (lo = -1: nothing does), values[hi] does not
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if joined(float(values[mid]))[0]:
+            lo = mid
+        else:
+            hi = mid
+    if lo < 0:
+        return Bottleneck(0.0, (float(start_xy[0]), float(start_xy[1])))
+    c = float(values[lo])
+    if hi >= len(values):  # joined at every level: the anchors' disks touch
+        return Bottleneck(c, (float(start_xy[0]), float(start_xy[1])))
+    return Bottleneck(c, narrowest_point(grid, work, c, anchors))
+
+
+def narrowest_point(
+    grid: OccupancyGrid, work: np.ndarray, c: float, anchors: np.ndarray
+) -> tuple[float, float]:
+    """(x, y) m of the first cell of lookup ``c`` on the route from start to goal (anchors: (2, 2) row, col)
+    through {work >= c} that crosses the fewest cells of value c (a Dijkstra whose steps onto such cells cost
+    a thousand times more: it finds the bridge, not the walls' rims)."""
+    h, w = work.shape
+    mask = work >= c - 1e-9
+    graph = grid_graph(mask, MOVES8, 1.0)
+    weight = np.where(work.ravel() <= c + 1e-9, 1000.0, 1.0)
+    graph.data *= weight[graph.indices]
+    s, g = (int(r * w + col) for r, col in anchors)
+    _, pred = dijkstra(graph, indices=s, return_predecessors=True)
+    path = [g]
+    while path[-1] != s and pred[path[-1]] >= 0:
+        path.append(int(pred[path[-1]]))
+    flat = np.asarray(path[::-1])
+    at_c = flat[work.ravel()[flat] <= c + 1e-9]
+    cell = at_c[0] if len(at_c) else flat[len(flat) // 2]
+    x, y = grid.cell_to_world(np.array([divmod(int(cell), w)]))[0]
+    return float(x), float(y)
+
+
+#: 8-connected moves (drow, dcol)
+MOVES8 = np.array([(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc])
