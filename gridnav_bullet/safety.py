@@ -7,8 +7,9 @@ reactions, and optionally an end of the run ``("stuck", reason)``. It reacts to 
 
 ``obstacle``
     at least ``min_points`` valid points of the latest usable scan lie inside the stop zone, in base_link,
-    whatever the map says: the body rectangle grown by ``margin`` on every side and, in the direction of
-    travel, by the stopping distance ``v * latency + v^2 / (2 a)`` at the speed the base has or is asked for
+    whatever the map says: the body rectangle grown by ``margin`` ahead and behind and by ``side_margin``
+    to each side (a post the body passes straight by is no threat: a gap the body fits through must not
+    stop it) and, in the direction of travel, by the stopping distance ``v * latency + v^2 / (2 a)`` at the speed the base has or is asked for
     (a twist in place adds the disc swept by the body's corners). Stops at once and holds while points stay
     inside (a moving obstacle is waited for); gives up after ``obstacle_give_up`` s.
 ``blind``
@@ -52,7 +53,9 @@ class SafetyParams:
     """The scene's ``safety:`` section.
 
     enabled: False turns the monitor into a pass-through (for measuring what it prevents).
-    margin (m): the body rectangle is grown by this on every side. min_points: valid scan points inside the
+    margin (m): the body rectangle is grown by this ahead and behind (and the twist disc beyond the
+    circumradius). side_margin (m): ... and by this to each side (a 0.5 m body then passes a gap of
+    0.5 + 2 side_margin without a stop; a curve's swept poses use it too). min_points: valid scan points inside the
     stop zone that make an obstacle (one false short return must not stop the robot; a real surface inside
     the zone is hit by many neighbouring beams). latency (s): the time from an obstacle entering the zone to
     the stop taking effect (one lidar period plus one control period at the default rates).
@@ -70,6 +73,7 @@ class SafetyParams:
 
     enabled: bool = True
     margin: float = 0.05
+    side_margin: float = 0.02
     min_points: int = 3
     latency: float = 0.15
     min_valid_share: float = 0.2
@@ -87,6 +91,9 @@ class SafetyParams:
 
     def __post_init__(self) -> None:
         require(math.isfinite(self.margin) and self.margin >= 0.0, "margin", "must be >= 0 (m)")
+        require(
+            math.isfinite(self.side_margin) and self.side_margin >= 0.0, "side_margin", "must be >= 0 (m)"
+        )
         require(self.min_points >= 1, "min_points", "must be >= 1")
         require(math.isfinite(self.latency) and self.latency >= 0.0, "latency", "must be >= 0 (s)")
         require(0.0 <= self.min_valid_share <= 1.0, "min_valid_share", "must be within [0, 1]")
@@ -177,26 +184,33 @@ def stopping_distance(speed: float, latency: float, decel: float) -> float:
 
 
 def stop_zone(
-    geometry: RobotGeometry, margin: float, speed: float, omega: float, reach: float, twist_speed: float
+    geometry: RobotGeometry,
+    margin: float,
+    speed: float,
+    omega: float,
+    reach: float,
+    twist_speed: float,
+    side_margin: float | None = None,
 ) -> StopZone:
     """The zone for a base moving at ``speed`` (m/s, signed) and ``omega`` (rad/s): the body grown by
     ``margin``, lengthened by ``reach`` (m) on the side it moves toward; a twist in place adds the disc of
     the circumradius + margin; a stop on a curve adds the body, grown by margin, at poses along ``reach``
     m of the curve (:func:`arc_poses`): a turning robot's corners sweep sideways out of the straight
-    rectangle."""
+    rectangle. ``side_margin`` (m, None = margin): the growth to each side instead of margin."""
+    side = margin if side_margin is None else side_margin
     hl, hw = geometry.half_extent
     ahead = reach if speed > 0.0 else 0.0
     behind = reach if speed < 0.0 else 0.0
     twisting = abs(speed) < twist_speed and omega != 0.0
     disc = geometry.circumradius + margin if twisting else 0.0
-    zone = StopZone(-hl - margin - behind, hl + margin + ahead, hw + margin, disc)
+    zone = StopZone(-hl - margin - behind, hl + margin + ahead, hw + side, disc)
     if twisting or omega == 0.0 or speed == 0.0 or reach <= 0.0:
         return zone
     return replace(
         zone,
         swept=arc_poses(speed, omega, reach),
         swept_x=hl + margin + SWEEP_SLACK,
-        swept_y=hw + margin + SWEEP_SLACK,
+        swept_y=hw + side + SWEEP_SLACK,
     )
 
 
@@ -295,7 +309,7 @@ class SafetyMonitor:
         p = self.params
         speed = command.v if abs(command.v) >= abs(self._speed) else self._speed
         reach = stopping_distance(speed, p.latency, self.decel)
-        return stop_zone(self.geometry, p.margin, speed, command.omega, reach, p.twist_speed)
+        return stop_zone(self.geometry, p.margin, speed, command.omega, reach, p.twist_speed, p.side_margin)
 
     def _track_hazards(self, t: float, found: Mapping[str, Mapping[str, Any]], events: list[Event]) -> None:
         """Note when each hazard was first seen during the current stop (one event each). A hazard that
@@ -327,8 +341,8 @@ class SafetyMonitor:
     def _behind(self, length: float) -> StopZone:
         """The strip behind the body's rear face, ``length`` m long (plus the margin), as wide as the zone."""
         hl, hw = self.geometry.half_extent
-        m = self.params.margin
-        return StopZone(-hl - m - length, -hl, hw + m)
+        p = self.params
+        return StopZone(-hl - p.margin - length, -hl, hw + p.side_margin)
 
     def _may_back_up(self, t: float, found: Mapping[str, Any]) -> bool:
         """An obstacle stop (nothing else) has held backup_after s since it began or since the last backup,

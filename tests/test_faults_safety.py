@@ -311,3 +311,25 @@ def test_the_zone_holds_every_point_the_body_sweeps_while_stopping_on_a_curve(x,
     straight = StopZone(zone.x_min, zone.x_max, zone.half_y, zone.disc).count(np.array([[x, y]]))
     if counted and not straight:
         assert _inside_body_along_the_stop(x, y, v, w, p.margin + SWEEP_SLACK + 1e-9, reach)
+
+
+def test_a_post_beside_the_body_in_a_gap_it_fits_through_does_not_stop_it() -> None:
+    """Driving straight between two posts 0.6 m apart (the 0.5 m body with 5 cm on each side): no stop.
+    A post 1 cm from the body's side, or the same post ahead, does stop it."""
+
+    def posts(t: float, side: float) -> Scan:
+        s = ring_scan(t)
+        ranges = s.ranges.copy()
+        for y in (side, -(0.3 + 0.05)):  # a post each side of the body, 0.1 m deep along x
+            xs = np.linspace(-0.05, 0.05, 11)
+            bearing = np.arctan2(y, xs)
+            for b, r in zip(bearing, np.hypot(xs, y), strict=True):
+                ranges[int(np.argmin(np.abs(s.angles - b)))] = r
+        return Scan(t, s.angles, ranges, s.range_min, s.range_max)
+
+    passing = drive(monitor(), 0.0, 1.0, lambda t: posts(t, 0.25 + 0.05))
+    assert all(v.command == FORWARD for _, v in passing)
+    grazing = drive(monitor(), 0.0, 1.0, lambda t: posts(t, 0.25 + 0.01))
+    assert grazing[0][1].command == Command.stop()
+    ahead = drive(monitor(), 0.0, 1.0, lambda t: with_object(ring_scan(t), 0.0, 0.25 + 0.04))
+    assert ahead[0][1].command == Command.stop()
