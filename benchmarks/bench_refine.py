@@ -1,7 +1,8 @@
 """Benchmark and measure the map refiners.
 
 Timing (default): refine a 400 x 400 and a 1000 x 1700 noisy building map (budgets: 20 ms and 200 ms on
-the project's 2-core machine), with the median of several runs; every time is also printed as a ratio
+the project's 2-core machine), with the median of several runs of CPU time (time.process_time: the
+machine is shared, and wall time under load varies by 2-3x); every time is also printed as a ratio
 against the plain threshold of the same map, and the closed-form Hopfield update against a per-neuron
 asynchronous sweep (the straightforward vectorization: b*b numpy steps over all blocks per sweep) run in
 the same process.
@@ -76,9 +77,9 @@ def median_ms(fn: Callable[[], object], repeats: int) -> float:
     fn()  # warm up
     times = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         fn()
-        times.append(time.perf_counter() - t0)
+        times.append(time.process_time() - t0)
     return 1e3 * statistics.median(times)
 
 
@@ -109,7 +110,7 @@ def neuron_sweep_baseline(occupied: np.ndarray, b: int) -> np.ndarray:
 
 
 def time_refiners(repeats: int, shapes: tuple[tuple[int, int], ...] = tuple(BUDGET_MS)) -> None:
-    print(f"## Timing (median of {repeats} runs, ms; ratio = time / threshold of the same map)\n")
+    print(f"## Timing (median of {repeats} runs, CPU ms; ratio = time / threshold of the same map)\n")
     print(
         "| map | cells | threshold | hopfield (safe) | hopfield literal | morphology | budget | "
         "per-neuron sweep | closed form | speed-up |"

@@ -4,10 +4,11 @@ For every map: the thresholded map (p >= 0.1, the baseline) against the refined 
 distance field the planners use (``OccupancyGrid.distance_field``: metres from a cell centre to the
 nearest occupied cell centre, the map border counting as occupied).
 
-* Scenes (the shipped scene files and the generated ``office:<seed>``, each with its own prior map and
-  noise, exactly as a run builds them, and its own ``hopfield`` parameters): the **bottleneck** of the
-  start-goal route, i.e. the max-min clearance over all 8-connected cell paths from the start cell to
-  the goal cell (the widest route's narrowest point, capped by the clearance at the start and the goal).
+* Scenes (the shipped scene files and the generated ``office:<seed>`` and ``field:<seed>``, each with
+  its own prior map and noise, exactly as a run builds them, and its own ``hopfield`` parameters): the
+  **bottleneck** of the start-goal route, i.e. the max-min clearance over all 8-connected cell paths
+  from the start cell to the goal cell (the widest route's narrowest point, capped by the clearance at
+  the start and the goal, and at LEVEL_CAP).
 * ROS maps (every ``*/*.yaml`` of the shared maps folder, no route of their own): ``--pairs`` routes
   between cells where the robot can twist (clearance >= ``PLACE_CLEARANCE``), drawn with a fixed seed
   from the thresholded map; per map the median bottleneck before and after, the largest drop and the
@@ -17,7 +18,8 @@ nearest occupied cell centre, the map border counting as occupied).
   footprint filled), and ``posts removed``: removed 8-connected obstacles of 2 cells or more; for the ROS
   maps also the thresholded cells that ``mode: literal`` (the paper's blocks alone) would free.
 
-Run:  python benchmarks/refine_passages.py [--offices 20] [--pairs 200] [--maps-dir DIR]
+Run:  python benchmarks/refine_passages.py [--offices 20] [--fields 20] [--pairs 200] [--maps-dir DIR]
+          [--scenes REF ...] [--param KEY=VALUE ...]     (e.g. --param block_sides=1)
 """
 
 from __future__ import annotations
@@ -27,19 +29,20 @@ import sys
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy import ndimage
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout, not installed
 
+from gridnav_bullet.errors import BadInput  # noqa: E402
 from gridnav_bullet.generate import load_scene_ref  # noqa: E402
 from gridnav_bullet.grid import OccupancyGrid, load_ros_map  # noqa: E402
-from gridnav_bullet.interfaces import RobotGeometry  # noqa: E402
 from gridnav_bullet.refine import HopfieldParams, HopfieldRefiner, HopfieldResult, make_hopfield  # noqa: E402
-from gridnav_bullet.scene import component_rng  # noqa: E402
+from gridnav_bullet.scene import component_rng, parse_override  # noqa: E402
 
-SCENES = ("scene1", "scene2", "scene3", "house", "warehouse", "maze")
+SCENES = ("scene1", "scene2", "scene3", "house", "warehouse", "maze", "hall")
 SHARED_MAPS = Path(__file__).resolve().parents[2] / "shared" / "maps"
 PLACE_CLEARANCE = 0.4  # m: a route end point; the 0.5 m square robot twists within a 0.354 m circle
 LEVEL_CAP = 1.5  # m: bottlenecks wider than this are reported as this (no passage of interest)
@@ -108,7 +111,7 @@ def refined_fields(
     return before, after, RuleCounts.of(r)
 
 
-def scene_rows(refs: list[str]) -> Iterator[str]:
+def scene_rows(refs: list[str], extra: dict[str, Any]) -> Iterator[str]:
     yield "| scene | cells | bottleneck threshold (m) | bottleneck hopfield (m) | change | removed | blocks | gaps | holes | posts removed |"
     yield "|---|---|---|---|---|---|---|---|---|---|"
     for ref in refs:
@@ -116,12 +119,12 @@ def scene_rows(refs: list[str]) -> Iterator[str]:
         prior = scene.prior_map(component_rng(scene.seed, "prior"))
         spec = scene.component("refiner")
         params = {k: v for k, v in spec.items() if k != "type"} if spec.get("type") == "hopfield" else {}
-        refiner = make_hopfield(params, scene.context("refiner"))
+        refiner = make_hopfield({**params, **extra}, scene.context("refiner"))
         before, after, counts = refined_fields(prior, refiner)
         cells = prior.world_to_cell(np.array([[scene.start.x, scene.start.y], [scene.goal.x, scene.goal.y]]))
         b0, b1 = bottlenecks(before, cells[:1], cells[1:])[0], bottlenecks(after, cells[:1], cells[1:])[0]
         cap = min(before[tuple(cells[0])], before[tuple(cells[1])])
-        mark = " (end point)" if np.isclose(b0, cap) else ""
+        mark = " (end point)" if np.isclose(b0, cap) else " (cap)" if b0 >= LEVEL_CAP else ""
         yield (
             f"| {ref} | {prior.height} x {prior.width} | {b0:.3f}{mark} | {b1:.3f} | {100 * (b1 - b0):+.1f} cm | "
             f"{counts.cells()} |"
@@ -135,7 +138,7 @@ def route_pairs(dist: np.ndarray, n: int, rng: np.random.Generator) -> tuple[np.
     return places[i[:, 0]], places[i[:, 1]]
 
 
-def map_rows(maps_dir: Path, pairs: int) -> Iterator[str]:
+def map_rows(maps_dir: Path, pairs: int, extra: dict[str, Any]) -> Iterator[str]:
     yield (
         "| map | cells | resolution (m) | routes | median bottleneck threshold / hopfield (m) | largest drop | "
         "routes narrowed by > 1 cell | removed | blocks | gaps | holes | posts removed | freed by literal |"
@@ -143,7 +146,7 @@ def map_rows(maps_dir: Path, pairs: int) -> Iterator[str]:
     yield "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     for path in sorted(maps_dir.glob("*/*.yaml")):
         grid = load_ros_map(path)
-        before, after, counts = refined_fields(grid, HopfieldRefiner(robot=RobotGeometry()))
+        before, after, counts = refined_fields(grid, make_hopfield(extra, None))
         s, g = route_pairs(before, pairs, np.random.default_rng(0))
         b0, b1 = bottlenecks(before, s, g), bottlenecks(after, s, g)
         drop = b0 - b1
@@ -159,21 +162,29 @@ def map_rows(maps_dir: Path, pairs: int) -> Iterator[str]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--offices", type=int, default=20, help="office:0 .. office:N-1")
+    ap.add_argument("--fields", type=int, default=20, help="field:0 .. field:N-1")
     ap.add_argument("--pairs", type=int, default=200, help="routes per ROS map")
     ap.add_argument("--maps-dir", type=Path, default=SHARED_MAPS)
+    ap.add_argument(
+        "--param", action="append", default=[], help="a hopfield parameter for every map: KEY=VALUE"
+    )
     ap.add_argument("--scenes", nargs="*", default=None, help="scene references (default: shipped + offices)")
     args = ap.parse_args()
-    refs = (
-        args.scenes if args.scenes is not None else [*SCENES, *(f"office:{i}" for i in range(args.offices))]
-    )
-    for line in scene_rows(refs):
+    generated = [*(f"office:{i}" for i in range(args.offices)), *(f"field:{i}" for i in range(args.fields))]
+    refs = args.scenes if args.scenes is not None else [*SCENES, *generated]
+    extra = dict(parse_override(text) for text in args.param)
+    for line in scene_rows(refs, extra):
         print(line, flush=True)
     print()
     if args.maps_dir.is_dir():
-        for line in map_rows(args.maps_dir, args.pairs):
+        for line in map_rows(args.maps_dir, args.pairs, extra):
             print(line, flush=True)
     return 0
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    try:
+        raise SystemExit(main())
+    except BadInput as err:
+        print(f"error: {err.line()}", file=sys.stderr)
+        raise SystemExit(2) from None
