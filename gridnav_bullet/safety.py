@@ -54,8 +54,9 @@ class SafetyParams:
 
     enabled: False turns the monitor into a pass-through (for measuring what it prevents).
     margin (m): the body rectangle is grown by this ahead and behind (and the twist disc beyond the
-    circumradius). side_margin (m): ... and by this to each side (a 0.5 m body then passes a gap of
-    0.5 + 2 side_margin without a stop; a curve's swept poses use it too). min_points: valid scan points inside the
+    circumradius). side_margin (m): ... and by this to each side while driving straight (a 0.5 m body
+    then passes a gap of 0.5 + 2 side_margin without a stop), growing with the turn rate by how far the
+    corners move sideways during ``latency``, up to margin; a curve's swept poses use it too. min_points: valid scan points inside the
     stop zone that make an obstacle (one false short return must not stop the robot; a real surface inside
     the zone is hit by many neighbouring beams). latency (s): the time from an obstacle entering the zone to
     the stop taking effect (one lidar period plus one control period at the default rates).
@@ -309,7 +310,15 @@ class SafetyMonitor:
         p = self.params
         speed = command.v if abs(command.v) >= abs(self._speed) else self._speed
         reach = stopping_distance(speed, p.latency, self.decel)
-        return stop_zone(self.geometry, p.margin, speed, command.omega, reach, p.twist_speed, p.side_margin)
+        return stop_zone(
+            self.geometry, p.margin, speed, command.omega, reach, p.twist_speed, self._side(command.omega)
+        )
+
+    def _side(self, omega: float) -> float:
+        """The zone's growth to each side (m) for a turn rate ``omega`` (rad/s): side_margin plus how far the
+        body's corners move sideways during the latency, at most margin (a turning body needs it all)."""
+        p = self.params
+        return min(p.margin, p.side_margin + abs(omega) * self.geometry.circumradius * p.latency)
 
     def _track_hazards(self, t: float, found: Mapping[str, Mapping[str, Any]], events: list[Event]) -> None:
         """Note when each hazard was first seen during the current stop (one event each). A hazard that

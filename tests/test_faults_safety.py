@@ -333,3 +333,21 @@ def test_a_post_beside_the_body_in_a_gap_it_fits_through_does_not_stop_it() -> N
     assert grazing[0][1].command == Command.stop()
     ahead = drive(monitor(), 0.0, 1.0, lambda t: with_object(ring_scan(t), 0.0, 0.25 + 0.04))
     assert ahead[0][1].command == Command.stop()
+
+
+def test_a_turn_grows_the_sides_of_the_zone_by_the_corners_sweep() -> None:
+    """The zone's half width: the body's + side_margin driving straight, + what the corners move sideways
+    during the latency on a turn (the base's turn rate lags the command), at most the full margin."""
+    p = SafetyParams()
+    hw = GEOM.half_extent[1]
+
+    def half_width(command: Command) -> float:
+        m = monitor()
+        v = m.check(0.0, with_object(ring_scan(0.0), 0.0, 0.3), ESTIMATE, command)
+        assert v.command == Command.stop()
+        return v.events[0].data["zone"][2]
+
+    assert half_width(FORWARD) == pytest.approx(hw + p.side_margin)
+    gentle = p.side_margin + 0.2 * GEOM.circumradius * p.latency
+    assert half_width(Command(0.5, 0.2)) == pytest.approx(hw + gentle)
+    assert half_width(Command(0.5, -1.5)) == pytest.approx(hw + p.margin)
