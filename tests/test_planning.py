@@ -306,6 +306,14 @@ def random_scene(draw: st.DrawFn) -> tuple[OccupancyGrid, Pose2, Pose2]:
     return grid, Pose2(*a, draw(st.floats(-3, 3))), Pose2(*b)
 
 
+def twist_connected(grid: OccupancyGrid, name: str, a: Pose2, b: Pose2) -> bool:
+    """Oracle: a and b lie in one 8-connected component of the cells whose clearance lets the body twist
+    anywhere (the planner's twist requirement plus a cell): a route of such cells keeps every rule, so a
+    complete planner must find one."""
+    margin = 0.05 if name == "grid_astar" else 0.0
+    return connected(grid, ROBOT.circumradius + grid.resolution + margin + grid.resolution, a, b)
+
+
 @pytest.mark.parametrize("name", PLANNERS)
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(scene=random_scene())
@@ -319,8 +327,8 @@ def test_random_maps_keep_the_invariants(name: str, scene) -> None:
             ROBOT.circumradius + 0.1
         )
         return
-    except NoPathFound as exc:
-        assert exc.expansions <= 100 * grid.height * grid.width
+    except NoPathFound:
+        assert not twist_connected(grid, name, start, goal), "a path exists and the planner gave up"
         return
     assert_valid(grid, path, start, goal)
 

@@ -4,6 +4,7 @@ the per-P searches and their choice by eq. 5, the paper cost, and the obstacle-a
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -93,11 +94,11 @@ def test_nodes_get_inflated_precision_and_speed() -> None:
     path = make_planner("lattice", inflation_step=0.25, s_max=0.4, inflation="paper").plan(
         grid, Pose2(1.5, 1.5), Pose2(8.5, 8.3)
     )
-    xy = path.xy()
-    np.testing.assert_allclose([n.precision for n in path.nodes], inflate_precisions(grid, xy, 0.5, 0.25))
+    # oracle: Table 1 (corrected) by the literal disk test, node by node
+    expected = [table1_oracle(grid, n.x, n.y, 0.5, 0.25) for n in path.nodes]
+    np.testing.assert_allclose([n.precision for n in path.nodes], expected)
     np.testing.assert_allclose([n.speed for n in path.nodes], [0.4 * n.precision for n in path.nodes])
-    # every node keeps circumradius + margin, so C(n, 0.75 R) = 0.375 m is free at every node
-    assert min(n.precision for n in path.nodes) >= 0.75
+    assert len(set(expected)) > 1, "the doorways slow the robot, the rooms do not"
 
 
 def test_shortest_of_the_precisions_is_chosen() -> None:
@@ -148,13 +149,23 @@ def test_goal_distance_is_a_lower_bound_of_the_geodesic() -> None:
     assert got > 0.9 * around  # and it is informative: obstacle-aware, not the straight line
 
 
-def test_paper_cost_exhausts_its_budget_on_unreachable_goals() -> None:
+def test_unreachable_goals_fail_before_any_search() -> None:
     grid = walled_off_goal_map()
-    from gridnav_bullet.interfaces import NoPathFound
-
-    with pytest.raises(NoPathFound) as info:
+    with pytest.raises(NoPathFound, match="widest one offers 0.000 m") as info:
         make_planner("lattice", cost="paper").plan(grid, Pose2(2.0, 2.0), Pose2(8.0, 8.0))
     assert info.value.expansions == 0  # the connectivity check answers before any search
+
+
+def test_the_paper_cost_stops_at_its_budget() -> None:
+    # the literal eqs. 2-4 wander (docs/planning.md): with a small budget and no grid fallback the searches
+    # stop after budget_base + budget_per_m x the lower bound, and say so
+    grid = rooms_map(1.2)
+    planner = make_planner("lattice", cost="paper", budget_base=50, budget_per_m=1.0, grid_fallback=False)
+    with pytest.raises(NoPathFound, match="budget of .* expansions spent") as info:
+        planner.plan(grid, Pose2(1.5, 1.5), Pose2(8.5, 8.3))
+    budgets = [int(b) for b in re.findall(r"budget of (\d+) expansions", str(info.value))]
+    assert len(budgets) == 2 and all(50 + 9 <= b <= 50 + 20 for b in budgets)  # lower bound 9.8-14 m
+    assert info.value.expansions == sum(b + 1 for b in budgets)
 
 
 def test_uncertainty_widens_the_margin_where_the_doors_allow_it() -> None:

@@ -49,7 +49,7 @@ def post_field(
     x0 = 3.0
     for i in range(rows):
         x = x0 + i * 2.0
-        shift = 0.5 * pitch * (i % 2)
+        shift = res * round(0.5 * pitch * (i % 2) / res)  # on cell edges: every gap is whole cells
         y = WALL + gap + shift
         while y + post <= corridor - WALL - 1e-9:
             rects.append((x, y, x + post, y + post))
@@ -68,7 +68,8 @@ def long_narrow_route(
     h, w = cells[0] * res, cells[1] * res
     mid = h / 2
     t = WALL
-    lo, hi = mid - gap / 2 - t, mid + gap / 2 + t  # the corridor runs along y in [lo + t, hi - t]
+    lo = res * round((mid - gap / 2 - t) / res)  # on a cell edge: the corridor is round(gap / res) cells
+    hi = lo + 2 * t + res * round(gap / res)  # the corridor runs along y in [lo + t, hi - t]
     rects = _frame(w, h) + [
         (0.0, lo, w - 2.0, lo + t),  # lower corridor wall, open at the right end
         (2.0, hi - t, w, hi),  # upper corridor wall, open at the left end

@@ -118,6 +118,14 @@ def astar_cells(
     raise NoPathFound(reason, expansions=expansions)
 
 
+def cell_heuristic(grid: OccupancyGrid, bound: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+    """(H, W) a lower bound (cells) of the remaining path length from each cell's centre, from a world-frame
+    bound (m) such as fields.GoalDistance (+inf where it cannot reach the goal)."""
+    rows, cols = np.indices(grid.shape)
+    centres = grid.cell_to_world(np.stack([rows.ravel(), cols.ravel()], axis=-1))
+    return (bound(centres) / grid.resolution).reshape(grid.shape)
+
+
 def prune_with_turns(
     xy: np.ndarray,
     clear: Callable[[np.ndarray, np.ndarray], np.ndarray],

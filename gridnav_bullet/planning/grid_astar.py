@@ -1,4 +1,5 @@
-"""The baseline planner: 8-connected A* on the cells where the robot's body can drive, then line-of-sight
+"""The baseline planner: 8-connected A* on the cells where the robot's body can drive (guided by an
+obstacle-aware lower bound of the remaining length, fields.GoalDistance), then line-of-sight
 pruning of the cell path into waypoints that keep the clearance rule (gridnav_bullet/clearance.py).
 
 Registry: planner ``grid_astar`` -> :func:`make_grid_astar`. A pure-pursuit robot turns while driving, so
@@ -32,9 +33,10 @@ from ..interfaces import (
     StartBlocked,
 )
 from ..registry import parse_params, require
-from .cells import astar_cells, narrow_cost, prune_with_turns, widest_route
+from .cells import astar_cells, cell_heuristic, narrow_cost, prune_with_turns, widest_route
 from .fields import (
     ClearanceLookup,
+    GoalDistance,
     headings_of,
     passable_mask,
     polyline_length,
@@ -42,6 +44,9 @@ from .fields import (
     sample_spacing,
     segments_clear,
 )
+
+#: coarse cell (m) of the obstacle-aware lower bound that guides the search (fields.GoalDistance)
+HEURISTIC_CELL = 0.2
 
 
 @dataclass(frozen=True)
@@ -128,12 +133,22 @@ class GridAstar:
             radius_cells=relax_cells,
         )
         budget = int(p.budget_factor * grid.height * grid.width)
+        bound = GoalDistance.build(
+            grid,
+            (goal.x, goal.y),
+            segment,
+            HEURISTIC_CELL,
+            relaxed=segment - p.start_tolerance,
+            anchors=np.array([[start.x, start.y], [goal.x, goal.y]]),
+            relax_radius=relax_cells * grid.resolution,
+        )
         route = astar_cells(
             passable,
             (int(s_rc[0]), int(s_rc[1])),
             (int(g_rc[0]), int(g_rc[1])),
             budget,
             cost=narrow_cost(field, segment, twist, p.narrow_weight),
+            heuristic=cell_heuristic(grid, bound),
             deadline=t0 + p.time_limit,
             name=self.name,
             failure=lambda: self.no_path_reason(grid, start, goal, segment),

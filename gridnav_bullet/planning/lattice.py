@@ -38,7 +38,7 @@ from ..interfaces import (
     StartBlocked,
 )
 from ..registry import parse_params, require
-from .cells import astar_cells, narrow_cost, prune_with_turns, widest_route
+from .cells import astar_cells, cell_heuristic, narrow_cost, prune_with_turns, widest_route
 from .children import ChildTable, Fan, PaddedField, padding_for
 from .fields import (
     ClearanceLookup,
@@ -67,10 +67,12 @@ class LatticeParams:
     pass_turn: the largest turn (rad) at a node that needs only the swept footprint, not the twist circle
     (E_theta, the tunnel controller's heading_tolerance). start_tolerance: how much less clearance (m) start
     and goal may have. inflation_step: Table 1's increment. s_max: top speed (m/s), default the robot's
-    max_speed. time_limit: CPU seconds of one plan (all searches and the fallback); each search may expand
-    every state of the lattice on the free cells (its closed set's squares x sectors), so only this cap stops
-    a search that has not failed otherwise. grid_fallback: when no lattice search finds a path, plan on the
-    fine grid under the same rule. closed_xy (m), closed_heading (deg): the closed set's discretization of
+    max_speed. budget_base, budget_per_m: one search may expand budget_base + budget_per_m x (the lower bound
+    of the path length from the start, m) nodes, and never more than the lattice has states on the free
+    cells (:func:`state_budget`): sized by the route, not the map. time_limit: CPU seconds of one plan, a
+    guard (the searches stop at half of it, the fallback at all of it; a plan stopped by it is not
+    reproducible across machines, one stopped by the budget is). grid_fallback: when no lattice search finds
+    a path, plan on the fine grid under the same rule. closed_xy (m), closed_heading (deg): the closed set's discretization of
     (x, y, heading). heuristic_cell: coarse cell (m) of the goal-distance field.
     shortcut: drop nodes that the line of sight between their neighbours makes redundant.
     inflation: ``body`` (default): P_n R is the tunnel's slack for the robot's centre, so P_n R plus the
@@ -101,6 +103,8 @@ class LatticeParams:
     start_tolerance: float = 0.1
     inflation_step: float = 0.25
     s_max: float | None = None
+    budget_base: int = 1000
+    budget_per_m: float = 10.0
     time_limit: float = 2.0
     grid_fallback: bool = True
     closed_xy: float = 0.1
@@ -138,6 +142,8 @@ class LatticeParams:
         require(0.0 < self.inflation_step <= 1.0, "inflation_step", "must be within (0, 1]")
         require(self.s_max is None or self.s_max > 0.0, "s_max", "must be positive")
         require(self.time_limit > 0.0, "time_limit", "must be positive (s)")
+        require(self.budget_base >= 1, "budget_base", "must be >= 1")
+        require(self.budget_per_m >= 0.0, "budget_per_m", "must be >= 0")
         require(0.0 <= self.pass_turn < math.pi / 2, "pass_turn", "must be within [0, pi/2) (rad)")
         require(self.closed_xy > 0.0, "closed_xy", "must be positive")
         require(0.0 < self.closed_heading <= 360.0, "closed_heading", "must be within (0, 360]")
@@ -263,6 +269,18 @@ def state_budget(grid: OccupancyGrid, p: LatticeParams, spec: SearchSpec) -> int
     return max(1, int(math.ceil(squares * round(360.0 / p.closed_heading))))
 
 
+def search_budget(
+    grid: OccupancyGrid, p: LatticeParams, spec: SearchSpec, bound: GoalDistance, start: np.ndarray
+) -> int:
+    """budget_base + budget_per_m x the lower bound of the path length from ``start`` (m; its surroundings
+    within relax_radius when the start itself is off the bound's free cells), capped by :func:`state_budget`."""
+    ring = start + relax_radius(p, grid) * np.stack([np.cos(RING), np.sin(RING)], axis=-1)
+    length = float(np.min(bound(np.vstack([start[None], ring]))))
+    if not math.isfinite(length):
+        return 1
+    return min(state_budget(grid, p, spec), p.budget_base + int(p.budget_per_m * length))
+
+
 def relax_radius(p: LatticeParams, grid: OccupancyGrid) -> float:
     """Distance (m) from start and goal within which the requirements drop by start_tolerance."""
     return p.start_tolerance + 2.0 * grid.resolution
@@ -332,7 +350,7 @@ class LatticePlanner:
         )
         if not any(np.isfinite(lb(near)).any() for lb in lower_bounds.values()):
             raise NoPathFound(self.no_path_reason(grid, start, goal, p, specs))
-        deadline = t0 + p.time_limit
+        deadline = t0 + 0.5 * p.time_limit
         padded = PaddedField.of(lookup, reach)
         searches = [
             LatticeSearch(
@@ -343,7 +361,7 @@ class LatticePlanner:
                 lower_bounds[spec.segment_clearance],
                 start,
                 goal,
-                state_budget(grid, p, spec),
+                search_budget(grid, p, spec, lower_bounds[spec.segment_clearance], s_xy),
                 start_need=start_requirement(p, self.robot, spec.node_clearance - p.start_tolerance),
                 twist_floor=self.robot.circumradius + math.sqrt(2.0) * grid.resolution,
                 padded=padded,
@@ -357,7 +375,8 @@ class LatticePlanner:
         if not found:
             reasons = "; ".join(f"P={r.precision:g}: {r.reason}" for r in results)
             spec = min(specs, key=lambda s: s.segment_clearance)
-            fallback = self.grid_search(grid, start, goal, p, spec, lower_bounds[spec.segment_clearance])
+            bound = lower_bounds[spec.segment_clearance]
+            fallback = self.grid_search(grid, start, goal, p, spec, bound, t0 + p.time_limit)
             results.append(fallback)
             if fallback.xy is None:
                 expansions = sum(r.expansions for r in results)
@@ -377,6 +396,7 @@ class LatticePlanner:
         p: LatticeParams,
         spec: SearchSpec,
         bound: GoalDistance,
+        deadline: float,
     ) -> SearchResult:
         """The complete fallback: 8-connected A* on the fine cells that keep the search's segment clearance
         (cells.astar_cells, guided by the search's goal-distance bound, narrow cells costing more so the
@@ -397,8 +417,7 @@ class LatticePlanner:
             anchors_rc=np.stack([s_rc, g_rc]),
             radius_cells=radius / grid.resolution,
         )
-        centres = grid.cell_to_world(np.argwhere(np.ones(field.shape, dtype=bool))).reshape(*field.shape, 2)
-        heuristic = np.nan_to_num(bound(centres), nan=np.inf, posinf=np.inf) / grid.resolution
+        heuristic = cell_heuristic(grid, bound)
         try:
             route = astar_cells(
                 passable,
@@ -407,7 +426,7 @@ class LatticePlanner:
                 grid.height * grid.width,
                 cost=narrow_cost(field, seg, twist, 1.0),
                 heuristic=heuristic,
-                deadline=t0 + p.time_limit,
+                deadline=deadline,
                 name=self.name,
                 failure=lambda: self.no_path_reason(grid, start, goal, p, (spec,)),
             )
@@ -518,14 +537,14 @@ class LatticePlanner:
             for (x, y), h, q in zip(xy, heads, pn, strict=True)
         )
         per_p = {
-            f"{r.precision:g}": {
+            (f"{r.precision:g}" if i < len(p.precisions) else "grid"): {
                 "success": r.xy is not None,
                 "length": polyline_length(r.xy) if r.xy is not None else None,
                 "expansions": r.expansions,
                 "seconds": r.seconds,
                 "reason": r.reason,
             }
-            for r in results
+            for i, r in enumerate(results)
         }
         return Path(
             nodes=nodes,
@@ -786,7 +805,7 @@ class LatticeSearch:
             closed.add(key)
             expansions += 1
             if expansions > self.budget:
-                return self.failure(t0, f"every one of {self.budget} lattice states expanded", expansions)
+                return self.failure(t0, f"budget of {self.budget} expansions spent", expansions)
             if expansions & 63 == 0 and time.process_time() > self.deadline:
                 return self.failure(t0, f"time limit reached after {expansions} expansions", expansions)
             pos, heads, turn, motion, dist, clr = self.children(x, y, k, i == 0)
