@@ -1,6 +1,6 @@
 """Planning benchmark: lattice (all P together) and grid_astar on office maps, against scikit-image baselines.
 
-Usage: /work/venv/bin/python benchmarks/bench_planning.py [--queries N] [--repeat K] [--baseline REV] [--costs]
+Usage: python benchmarks/bench_planning.py [--queries N] [--repeat K] [--baseline REV] [--costs] [--large]
 
 Prints, per office map (20 x 20 m and 40 x 40 m at 0.05 m, 5 m rooms with 1.0 m doorways): median CPU time of
 each planner and of skimage.graph.route_through_array on the same queries, the ratios between them, and the
@@ -10,6 +10,10 @@ shared: the minimum is the steadiest figure). With --baseline REV the lattice of
 into a temporary directory and imported as a separate package) plans every query too, interleaved with the
 current one: the before/after ratio comes from the same process and the same moments of machine load.
 With --costs: the paper cost against the default cost on every packaged scene and shared map.
+With --large: one query each on cluttered post fields (gaps 0.6-0.9 m), the largest shared maps and a
+1000 x 1700-cell map whose only route is a 0.75 m corridor 2 x 85 m long (analysis/gap_maps.py): CPU time of
+the paper stack's lattice and of grid_astar against route_through_array on the same query, and which search
+of the lattice found the path (its own, or the fine-grid fallback).
 Times are process CPU seconds on whatever machine runs this; the ratios are the portable part.
 """
 
@@ -238,6 +242,55 @@ def bench_costs() -> None:
     print()
 
 
+def large_cases() -> list[tuple[str, OccupancyGrid, Pose2, Pose2]]:
+    """Post fields, the two largest shared maps (corner to corner, as scene_cases) and the 1000 x 1700 map."""
+    from gridnav_bullet.analysis.gap_maps import long_narrow_route, post_field
+
+    cases = [(f"posts {gap:g} m", *post_field(gap)) for gap in (0.6, 0.75, 0.9)]
+    cases += [
+        (f"posts {gap:g} m, 5 rows, 6 m wide", *post_field(gap, rows=5, corridor=6.0)) for gap in (0.75, 0.9)
+    ]
+    shared = sorted(
+        (c for c in scene_cases() if c[0] not in {p.stem for p in (REPO / "scenes").glob("*.yaml")}),
+        key=lambda c: c[1].height * c[1].width,
+    )
+    cases += shared[-2:]
+    cases.append(("long narrow route", *long_narrow_route(0.75)))
+    return cases
+
+
+def bench_large(repeat: int) -> None:
+    from gridnav_bullet.scene import STACKS
+
+    paper = {k: v for k, v in STACKS["paper"]["planner"].items() if k != "type"}
+    print("## cluttered fields, large maps: one query each")
+    print(f"load average {' / '.join(f'{v:.2f}' for v in os.getloadavg())}, fastest of {repeat} per query")
+    print(
+        "| case | cells | lattice (paper stack) ms | search | / route_through_array | grid_astar ms "
+        "| / route_through_array | route_through_array ms |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    lat, ga = planner("lattice", **paper), planner("grid_astar")
+    for name, grid, a, b in large_cases():
+        grid.distance_field()
+        row = [name, f"{grid.height} x {grid.width}"]
+        rta = None
+        for pl in (lat, ga):
+            try:
+                p, dt = fastest(lambda: pl.plan(grid, a, b), repeat)  # noqa: B023
+                if rta is None:
+                    rta = min(route_baseline(grid, p.clearance_radius, a, b) for _ in range(repeat))
+                row += [f"{1e3 * dt:.0f}"]
+                if pl is lat:
+                    row += [str(p.info.get("search"))]
+                row += [f"{dt / rta:.2f}"]
+            except PlanningError as exc:
+                row += [f"{type(exc).__name__}"] + (["-"] if pl is lat else []) + ["-"]
+        row += [f"{1e3 * rta:.0f}" if rta is not None else "-"]
+        print("| " + " | ".join(row) + " |")
+    print()
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--queries", type=int, default=15)
@@ -246,13 +299,17 @@ def main() -> None:
         "--baseline", metavar="REV", help="also time the lattice of this git revision, interleaved"
     )
     ap.add_argument("--costs", action="store_true", help="also compare the paper cost and the default cost")
+    ap.add_argument("--large", action="store_true", help="also time post fields and the largest maps")
+    ap.add_argument("--no-offices", action="store_true", help="skip the office tables")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         baseline = baseline_lattice(args.baseline, Path(tmp)) if args.baseline else None
-        for size in (20.0, 40.0):
+        for size in () if args.no_offices else (20.0, 40.0):
             bench_office(size, args.queries, args.repeat, baseline)
     if args.costs:
         bench_costs()
+    if args.large:
+        bench_large(args.repeat)
 
 
 if __name__ == "__main__":

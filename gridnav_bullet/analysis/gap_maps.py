@@ -39,12 +39,12 @@ def post_field(
     rows: int = 3,
     post: float = 0.2,
     corridor: float = 4.0,
-    length: float = 12.0,
 ) -> tuple[OccupancyGrid, Pose2, Pose2]:
-    """A walled corridor (``corridor`` m wide, ``length`` m long, open at neither end) with ``rows`` rows of
+    """A walled corridor (``corridor`` m wide, 6 + 2 rows m long, closed at both ends) with ``rows`` rows of
     square posts (``post`` m) across it, neighbouring posts ``gap`` m apart (the rows staggered by half a
     pitch, so a route must weave), start before the field, goal beyond it."""
     pitch = post + gap
+    length = 6.0 + 2.0 * rows  # rows 2 m apart from x = 3 m, 3 m of floor beyond the last
     rects = _frame(length, corridor)
     x0 = 3.0
     for i in range(rows):

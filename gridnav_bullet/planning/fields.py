@@ -404,16 +404,20 @@ class GoalDistance:
         d = dijkstra(grid_graph(free, _MOVES16, coarse), indices=gr * wc + gc)
         return GoalDistance(d.reshape(hc, wc), coarse, grid.origin, (float(goal_xy[0]), float(goal_xy[1])))
 
-    def restricted(self, free: np.ndarray) -> GoalDistance:
+    def restricted(self, free: np.ndarray, *, eight: bool = False) -> GoalDistance:
         """This bound, +inf on the coarse cells that ``free`` ((h, w) bool, a subset of the cells it was built
         on, e.g. :func:`coarse_free` at a larger clearance) does not connect to the goal's cell.
 
         It stays a lower bound for paths through ``free``: those are paths through the larger free set too.
         Connection is exactly that of the 16-connected graph the bound's Dijkstra uses
         (:func:`components16`), so the cells cut off are exactly those a Dijkstra on ``free`` would not
-        reach."""
+        reach. With ``eight``: 8-connected components instead, which cut off more (a knight move jumps a wall
+        one coarse cell thick) and still keep every cell a continuous path through ``free`` can reach (its
+        samples, half a fine cell apart, step between 8-neighbouring coarse cells)."""
         gr, gc = coarse_cell_of(self.goal, self.origin, self.cell, free.shape)
-        labels = components16(free)
+        labels = (
+            ndimage.label(free, structure=np.ones((3, 3), dtype=bool))[0] if eight else components16(free)
+        )
         reached = free & (labels == labels[gr, gc])
         return replace(self, dist=np.where(reached, self.dist, np.inf))
 

@@ -103,7 +103,7 @@ class LatticeParams:
     start_tolerance: float = 0.1
     inflation_step: float = 0.25
     s_max: float | None = None
-    budget_base: int = 1000
+    budget_base: int = 500
     budget_per_m: float = 10.0
     time_limit: float = 2.0
     grid_fallback: bool = True
@@ -511,7 +511,7 @@ class LatticePlanner:
                 relaxed=c - p.start_tolerance + res,
                 **relax,
             )
-            out[c] = loosest.restricted(free)
+            out[c] = loosest.restricted(free, eight=True)
         return out
 
     def to_path(
