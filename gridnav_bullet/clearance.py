@@ -35,6 +35,12 @@ PASS_TURN = 0.1
 EPS = 1e-9
 
 
+def std_widened(base: float, std_factor: float, position_std: float, cap: float) -> float:
+    """min(base + std_factor sigma, cap) (m): a tolerance that grows with the estimate's position std sigma
+    (m), capped (the controllers' "this scan point is a known wall" tolerance)."""
+    return min(base + std_factor * max(position_std, 0.0), cap)
+
+
 @dataclass(frozen=True)
 class ClearanceRule:
     """half_length, half_width: the body's half extents a, b (m). margin (m): added everywhere, with

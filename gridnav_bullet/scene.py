@@ -50,6 +50,7 @@ STACKS: dict[str, dict[str, Any]] = {
         "planner": {
             "type": "lattice",
             "s_max": 0.5,
+            "full_speed_precision": 0.5,
             "tunnel_margin": 0.05,
             "start_tolerance": 0.2,
         },

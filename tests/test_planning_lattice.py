@@ -208,3 +208,14 @@ def test_a_lattice_node_near_the_goal_still_lets_the_body_twist() -> None:
     )
     start, goal = Pose2(4.25, 3.15), Pose2(1.55, 1.35)
     assert_valid(grid, make_planner("lattice").plan(grid, start, goal), start, goal)
+
+
+def test_full_speed_precision_drives_roomy_tunnels_at_full_speed() -> None:
+    grid, start, goal = rooms_map(1.0), Pose2(1.5, 1.5), Pose2(8.5, 8.3)
+    literal = make_planner("lattice", s_max=0.4).plan(grid, start, goal)
+    quick = make_planner("lattice", s_max=0.4, full_speed_precision=0.5).plan(grid, start, goal)
+    assert quick.xy().tolist() == literal.xy().tolist()  # the speed rule does not move the path
+    for a, b in zip(literal.nodes, quick.nodes, strict=True):
+        assert a.speed == pytest.approx(0.4 * a.precision)
+        assert b.speed == pytest.approx(0.4 * min(1.0, b.precision / 0.5))
+    assert any(n.precision == 0.5 for n in quick.nodes), "a node at P_n = 0.5 shows the difference"

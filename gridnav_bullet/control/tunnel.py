@@ -33,6 +33,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ..clearance import PASS_TURN, std_widened
 from ..geometry import Pose2
 from ..grid import OccupancyGrid
 from ..interfaces import (
@@ -104,7 +105,7 @@ class TunnelParams:
     reach_fraction: float = 0.5
     goal_reach: float = 0.0
     corridor_fraction: float = 0.5
-    heading_tolerance: float = 0.1
+    heading_tolerance: float = PASS_TURN
     heading_std_factor: float = 2.0
     heading_tolerance_max: float = 0.35
     heading_tolerance_min: float = 0.02
@@ -449,7 +450,7 @@ class TunnelController:
         best = 0
         for pts_all, pose, std in self._scans:  # at most N_c scans (1 by default); each count is vectorized
             tol = (
-                min(p.ignore_mapped_within + p.ignore_std_factor * std, p.ignore_max)
+                std_widened(p.ignore_mapped_within, p.ignore_std_factor, std, p.ignore_max)
                 if p.ignore_mapped_within > 0
                 else 0.0
             )

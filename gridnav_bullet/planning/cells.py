@@ -132,13 +132,16 @@ def prune_with_turns(
     node_clear: Callable[[int, np.ndarray], np.ndarray],
     start_heading: float | None,
     window: int,
+    wide: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
 ) -> np.ndarray:
     """Greedy line-of-sight pruning that keeps the clearance rule at the kept nodes: from each kept point i
     (arriving with the heading of the segment into it; the start with ``start_heading``, None = it may turn
     freely), jump to the farthest of the next ``window`` points j that it sees (``clear(xy[i], xy[js])`` ->
     (K,) bool) and whose turn at i the node allows (``node_clear(i, turns)`` -> (K,) bool, turns in rad).
-    When none qualifies the next point is kept. xy: (N, 2) a valid polyline (its own steps pass ``clear``).
-    Returns (M, 2)."""
+    When none qualifies the next point is kept. With ``wide`` (a stricter ``clear``, e.g. at the twist
+    clearance): the farthest point that passes it too, when there is one, so segments keep away from
+    corners wherever the map allows and take the bare minimum only in narrow places. xy: (N, 2) a valid
+    polyline (its own steps pass ``clear``). Returns (M, 2)."""
     kept = [0]
     i, n = 0, len(xy)
     heading = start_heading
@@ -152,6 +155,11 @@ def prune_with_turns(
             d = xy[cand] - xy[i]
             turns = wrap_angle(np.arctan2(d[:, 1], d[:, 0]) - heading)
             ok &= node_clear(i, turns)
+        if wide is not None and ok.any():
+            roomy = ok.copy()
+            roomy[ok] = wide(xy[i], xy[cand[ok]])
+            if roomy.any():
+                ok = roomy
         visible = cand[ok]
         j = int(visible[-1]) if len(visible) else i + 1
         d = xy[j] - xy[i]

@@ -5,7 +5,8 @@ pruning of the cell path into waypoints that keep the clearance rule (gridnav_bu
 Registry: planner ``grid_astar`` -> :func:`make_grid_astar`. A pure-pursuit robot turns while driving, so
 every point of a segment needs the body's half width plus the margin, and every waypoint the half width of
 the footprint it sweeps for its turn there (the circumradius from 45 degrees on, where it may turn in place);
-cells below the twist circle cost more, so routes keep to the middle of passages. Within
+cells below the twist circle cost more, so routes keep to the middle of passages, and the pruning keeps the
+twist clearance along a segment wherever some segment from that waypoint can (pure pursuit cuts corners). Within
 ``start_tolerance + 2 cells`` of the start and the goal the requirements drop by ``start_tolerance`` so a
 robot that stands slightly too close to a wall can still leave (see docs/planning.md).
 """
@@ -178,13 +179,18 @@ class GridAstar:
                 relax_radius=relax_m,
             )
 
+        def roomy(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+            return segments_clear(
+                lookup, a, b, spacing, twist, relaxed=relaxed, anchors=anchors, relax_radius=relax_m
+            )
+
         node_lookup = lookup(xy)
         near = relaxed_requirement(xy, 0.0, p.start_tolerance, anchors, relax_m)  # tolerance near anchors
 
         def node_clear(i: int, turns: np.ndarray) -> np.ndarray:
             return rule.allows(node_lookup[i], rule.node(turns, std) - near[i])
 
-        pts = prune_with_turns(xy, clear, node_clear, None, p.los_window)
+        pts = prune_with_turns(xy, clear, node_clear, None, p.los_window, wide=roomy)
         heads = headings_of(pts, start.theta)
         speed = self.robot.max_speed
         nodes = tuple(

@@ -67,7 +67,9 @@ class LatticeParams:
     pass_turn: the largest turn (rad) at a node that needs only the swept footprint, not the twist circle
     (E_theta, the tunnel controller's heading_tolerance). start_tolerance: how much less clearance (m) start
     and goal may have. inflation_step: Table 1's increment. s_max: top speed (m/s), default the robot's
-    max_speed. budget_base, budget_per_m: one search may expand budget_base + budget_per_m x (the lower bound
+    max_speed. full_speed_precision: a node's speed is s_max min(1, P_n / full_speed_precision) (1 = the
+    paper's P_n s_max; 0.5: a node whose tunnel keeps P_n R >= 0.25 m of slack beyond the body and the
+    localization margin is driven at full speed). budget_base, budget_per_m: one search may expand budget_base + budget_per_m x (the lower bound
     of the path length from the start, m) nodes, and never more than the lattice has states on the free
     cells (:func:`state_budget`): sized by the route, not the map. time_limit: CPU seconds of one plan, a
     guard (the searches stop at half of it, the fallback at all of it; a plan stopped by it is not
@@ -103,6 +105,7 @@ class LatticeParams:
     start_tolerance: float = 0.1
     inflation_step: float = 0.25
     s_max: float | None = None
+    full_speed_precision: float = 1.0
     budget_base: int = 500
     budget_per_m: float = 10.0
     time_limit: float = 2.0
@@ -143,6 +146,7 @@ class LatticeParams:
         require(self.s_max is None or self.s_max > 0.0, "s_max", "must be positive")
         require(self.time_limit > 0.0, "time_limit", "must be positive (s)")
         require(self.budget_base >= 1, "budget_base", "must be >= 1")
+        require(0.0 < self.full_speed_precision <= 1.0, "full_speed_precision", "must be within (0, 1]")
         require(self.budget_per_m >= 0.0, "budget_per_m", "must be >= 0")
         require(0.0 <= self.pass_turn < math.pi / 2, "pass_turn", "must be within [0, pi/2) (rad)")
         require(self.closed_xy > 0.0, "closed_xy", "must be positive")
@@ -533,7 +537,13 @@ class LatticePlanner:
             pn = tunnel_precisions(grid, xy, p.robot_size, p.inflation_step, offset, 0.5 * grid.resolution)
         heads = headings_of(xy, start.theta)
         nodes = tuple(
-            PathNode(float(x), float(y), float(h), float(q), float(q * self.s_max))
+            PathNode(
+                float(x),
+                float(y),
+                float(h),
+                float(q),
+                float(self.s_max * min(1.0, q / p.full_speed_precision)),
+            )
             for (x, y), h, q in zip(xy, heads, pn, strict=True)
         )
         per_p = {
