@@ -5,8 +5,9 @@ pruning of the cell path into waypoints that keep the clearance rule (gridnav_bu
 Registry: planner ``grid_astar`` -> :func:`make_grid_astar`. A pure-pursuit robot turns while driving, so
 every point of a segment needs the body's half width plus the margin, and every waypoint the half width of
 the footprint it sweeps for its turn there (the circumradius from 45 degrees on, where it may turn in place);
-cells below the twist circle cost more, so routes keep to the middle of passages, and the pruning keeps the
-twist clearance along a segment wherever some segment from that waypoint can (pure pursuit cuts corners). Within
+where the twist clearance connects start and goal the route keeps it everywhere (pure pursuit cuts corners);
+elsewhere cells below the twist circle cost more, so routes keep to the middle of passages, and the pruning
+keeps the twist clearance along a segment wherever some segment from that waypoint can. Within
 ``start_tolerance + 2 cells`` of the start and the goal the requirements drop by ``start_tolerance`` so a
 robot that stands slightly too close to a wall can still leave (see docs/planning.md).
 """
@@ -20,6 +21,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy import ndimage
 
 from ..clearance import ClearanceRule
 from ..geometry import Pose2
@@ -84,6 +86,12 @@ def make_grid_astar(params: Mapping[str, Any], ctx: ComponentContext) -> GridAst
     return GridAstar(parse_params(GridAstarParams, params), ctx.robot)
 
 
+def joined(passable: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
+    """Cells a and b ((row, col)) lie in one 8-connected component of ``passable`` (H, W) bool."""
+    labels, _ = ndimage.label(passable, structure=np.ones((3, 3), dtype=bool))
+    return bool(labels[a[0], a[1]] and labels[a[0], a[1]] == labels[b[0], b[1]])
+
+
 class GridAstar:
     """8-connected grid A* on the cells the body can drive through, with turn-aware line-of-sight pruning
     (a baseline). interfaces.UncertaintyAware: the localizer's position std widens the margin by
@@ -126,20 +134,29 @@ class GridAstar:
             )
         relax_cells = p.start_tolerance / grid.resolution + 2.0
         anchors_rc = np.stack([s_rc, g_rc])
-        passable = passable_mask(
-            field,
-            segment,
-            relaxed=segment - p.start_tolerance,
-            anchors_rc=anchors_rc,
-            radius_cells=relax_cells,
+        # where the twist clearance connects start and goal, the route keeps it everywhere (pure pursuit
+        # cuts corners); elsewhere it takes the segment clearance where it must, at a cost
+        wide = passable_mask(field, twist, relaxed=relaxed, anchors_rc=anchors_rc, radius_cells=relax_cells)
+        roomy_route = joined(wide, s_rc, g_rc)
+        need = twist if roomy_route else segment
+        passable = (
+            wide
+            if roomy_route
+            else passable_mask(
+                field,
+                segment,
+                relaxed=segment - p.start_tolerance,
+                anchors_rc=anchors_rc,
+                radius_cells=relax_cells,
+            )
         )
         budget = int(p.budget_factor * grid.height * grid.width)
         bound = GoalDistance.build(
             grid,
             (goal.x, goal.y),
-            segment,
+            need,
             HEURISTIC_CELL,
-            relaxed=segment - p.start_tolerance,
+            relaxed=need - p.start_tolerance,
             anchors=np.array([[start.x, start.y], [goal.x, goal.y]]),
             relax_radius=relax_cells * grid.resolution,
         )
@@ -148,7 +165,7 @@ class GridAstar:
             (int(s_rc[0]), int(s_rc[1])),
             (int(g_rc[0]), int(g_rc[1])),
             budget,
-            cost=narrow_cost(field, segment, twist, p.narrow_weight),
+            cost=None if roomy_route else narrow_cost(field, segment, twist, p.narrow_weight),
             heuristic=cell_heuristic(grid, bound),
             deadline=t0 + p.time_limit,
             name=self.name,
@@ -210,6 +227,7 @@ class GridAstar:
                 "node_clearance": twist,
                 "margin": rule.total_margin(std),
                 "time_limit": p.time_limit,
+                "route_clearance": need,
             },
         )
 
