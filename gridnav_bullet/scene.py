@@ -63,6 +63,7 @@ STACKS: dict[str, dict[str, Any]] = {
             "min_stop_radius": 0.45,
             "ignore_mapped_within": 0.15,
             "ignore_std_factor": 2.0,
+            "slow_twist_angle": 0.2,
             "exit_debounce": 3,
             "max_tunnel_exits": 30,
             "goal_reach": 0.1,
