@@ -450,6 +450,7 @@ class _Runner:
                 usable = (
                     self.last_scan is not None
                     and t - self.last_scan.stamp <= 2 * self.dt_control * self.controls_per_scan
+                    and safety.scan_usable(t)  # a scan of dropped beams is not mapped from
                 )
                 if self.safety_hold >= safety.params.replan_after and usable and not est.lost:
                     self.safety_hold = 0.0

@@ -247,6 +247,13 @@ class SafetyMonitor:
     def stopped(self) -> bool:
         return self._stopped_at is not None
 
+    def scan_usable(self, t: float) -> bool:
+        """True when the latest scan at or before ``t`` (s) was usable (enough beams with a reading) and is
+        at most blind_timeout old: what the map may be updated from."""
+        if not self.params.enabled:
+            return True
+        return self._last_usable is not None and t - self._last_usable <= self.params.blind_timeout
+
     # --- the step ------------------------------------------------------------------------------------------
     def check(self, t: float, scan: Scan | None, estimate: Estimate, command: Command) -> Verdict:
         """One control step at simulated time ``t`` (s). ``command``: what the controller wants applied."""

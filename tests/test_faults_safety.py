@@ -351,3 +351,20 @@ def test_a_turn_grows_the_sides_of_the_zone_by_the_corners_sweep() -> None:
     gentle = p.side_margin + 0.2 * GEOM.circumradius * p.latency
     assert half_width(Command(0.5, 0.2)) == pytest.approx(hw + gentle)
     assert half_width(Command(0.5, -1.5)) == pytest.approx(hw + p.margin)
+
+
+def test_the_map_may_be_updated_only_from_a_usable_scan() -> None:
+    m = monitor()
+    drive(m, 0.0, 1.0, ring_scan)
+    assert m.scan_usable(0.95)
+
+    def dropped(t: float) -> Scan:
+        s = ring_scan(t)
+        r = np.full_like(s.ranges, np.nan)
+        r[::10] = 3.0  # a 90 % dropout
+        return Scan(t, s.angles, r, s.range_min, s.range_max)
+
+    drive(m, 1.0, 2.0, dropped)
+    assert not m.scan_usable(1.95)
+    drive(m, 2.0, 2.2, ring_scan)
+    assert m.scan_usable(2.15)
