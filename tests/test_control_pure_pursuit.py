@@ -136,3 +136,19 @@ def test_bad_parameters_name_the_field(params: dict) -> None:
     with pytest.raises(BadInput) as info:
         make_pure_pursuit(params, _ctx())
     assert next(iter(params)) in str(info.value)
+
+
+def test_a_route_weaving_between_posts_is_followed_within_6_cm() -> None:
+    # a sidestep of 0.4 m over 0.4 m (a row of posts passed through a gap offset from the last one): the
+    # default lookahead keeps the body within 6 cm of the route (0.6 m cut it by 10 cm)
+    points = [(0.0, 0.0), (1.0, 0.0), (1.4, 0.4), (2.4, 0.4), (2.8, 0.0), (4.0, 0.0)]
+    ctrl = make_pure_pursuit({}, _ctx())
+    ctrl.follow(_path(points), GRID)
+    poses, outs, _ = _drive(ctrl, Pose2(0.0, 0.0, 0.0), 2000)
+    assert outs[-1].status == "done"
+    xy = np.array(points)
+    deviation = max(
+        min(point_segment_distance(np.array([p.x, p.y]), a, b) for a, b in zip(xy[:-1], xy[1:], strict=True))
+        for p in poses
+    )
+    assert deviation < 0.06

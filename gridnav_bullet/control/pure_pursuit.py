@@ -48,7 +48,7 @@ class PurePursuitParams:
     with the estimate) this close to an occupied cell of the followed map are known walls, not new obstacles.
     max_replans: more replans than this over the run -> "stuck"."""
 
-    lookahead: float = 0.6
+    lookahead: float = 0.3  # 0.6 cut the corners of weaving routes to 1-2 cm of posts (docs/scenes.md)
     goal_tolerance: float = 0.15
     slowdown_distance: float = 0.8
     min_speed: float = 0.05
