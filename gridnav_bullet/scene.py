@@ -50,6 +50,7 @@ STACKS: dict[str, dict[str, Any]] = {
         "planner": {
             "type": "lattice",
             "s_max": 0.5,
+            "full_speed_precision": 0.5,
             "tunnel_margin": 0.05,
             "start_tolerance": 0.2,
         },
@@ -62,6 +63,7 @@ STACKS: dict[str, dict[str, Any]] = {
             "min_stop_radius": 0.45,
             "ignore_mapped_within": 0.15,
             "ignore_std_factor": 2.0,
+            "slow_twist_angle": 0.2,
             "exit_debounce": 3,
             "max_tunnel_exits": 30,
             "goal_reach": 0.1,
