@@ -7,13 +7,17 @@ reactions, and optionally an end of the run ``("stuck", reason)``. It reacts to 
 
 ``obstacle``
     at least ``min_points`` valid points of the latest usable scan lie inside the stop zone, in base_link,
-    whatever the map says: the body rectangle grown by ``margin`` on every side and, in the direction of
-    travel, by the stopping distance ``v * latency + v^2 / (2 a)`` at the speed the base has or is asked for
+    whatever the map says: the body rectangle grown by ``margin`` ahead and behind and by ``side_margin``
+    to each side (a post the body passes straight by is no threat: a gap the body fits through must not
+    stop it) and, in the direction of travel, by the stopping distance ``v * latency + v^2 / (2 a)`` at the speed the base has or is asked for
     (a twist in place adds the disc swept by the body's corners). Stops at once and holds while points stay
     inside (a moving obstacle is waited for); gives up after ``obstacle_give_up`` s.
 ``blind``
-    no usable scan (none at all, or fewer than ``min_valid_share`` of the beams returned) for more than
-    ``blind_timeout`` s: stop (a ``sensor_timeout`` event) and wait; give up after ``blind_give_up`` s.
+    no usable scan (none at all, or fewer than ``min_valid_share`` of the beams gave a reading) for more
+    than ``blind_timeout`` s: stop (a ``sensor_timeout`` event) and wait; give up after ``blind_give_up`` s.
+    A beam with no return within range (``inf``) is a reading: it says "free to range_max" (open space, a
+    hall larger than the lidar's range). Only a beam without data (``nan``: a dropout, a blackout) is not;
+    see :class:`~gridnav_bullet.interfaces.Scan`. The stop zones are judged on the returns the scan has.
 ``lost``
     the estimate says ``lost``: stop at once, never drive on it; give up after ``lost_give_up`` s.
 
@@ -49,11 +53,15 @@ class SafetyParams:
     """The scene's ``safety:`` section.
 
     enabled: False turns the monitor into a pass-through (for measuring what it prevents).
-    margin (m): the body rectangle is grown by this on every side. min_points: valid scan points inside the
+    margin (m): the body rectangle is grown by this ahead and behind (and the twist disc beyond the
+    circumradius). side_margin (m): ... and by this to each side while driving straight (a 0.5 m body
+    then passes a gap of 0.5 + 2 side_margin without a stop), growing with the turn rate by how far the
+    corners move sideways during ``latency``, up to margin; a curve's swept poses use it too. min_points: valid scan points inside the
     stop zone that make an obstacle (one false short return must not stop the robot; a real surface inside
     the zone is hit by many neighbouring beams). latency (s): the time from an obstacle entering the zone to
     the stop taking effect (one lidar period plus one control period at the default rates).
-    min_valid_share: a scan with a smaller share of beams returning is unusable. blind_timeout (s): how long
+    min_valid_share: a scan with a smaller share of beams giving a reading (a return, or "no return
+    within range", which is free space) is unusable. blind_timeout (s): how long
     the robot may go on without a usable scan. resume_delay (s): how long every hazard must have been absent
     before a stop is released. blind_give_up, lost_give_up, obstacle_give_up (s): how long a stop for that
     hazard may hold before the run ends as ``stuck``. twist_speed (m/s): a command slower than this with a
@@ -66,6 +74,7 @@ class SafetyParams:
 
     enabled: bool = True
     margin: float = 0.05
+    side_margin: float = 0.02
     min_points: int = 3
     latency: float = 0.15
     min_valid_share: float = 0.2
@@ -83,6 +92,9 @@ class SafetyParams:
 
     def __post_init__(self) -> None:
         require(math.isfinite(self.margin) and self.margin >= 0.0, "margin", "must be >= 0 (m)")
+        require(
+            math.isfinite(self.side_margin) and self.side_margin >= 0.0, "side_margin", "must be >= 0 (m)"
+        )
         require(self.min_points >= 1, "min_points", "must be >= 1")
         require(math.isfinite(self.latency) and self.latency >= 0.0, "latency", "must be >= 0 (s)")
         require(0.0 <= self.min_valid_share <= 1.0, "min_valid_share", "must be within [0, 1]")
@@ -173,26 +185,33 @@ def stopping_distance(speed: float, latency: float, decel: float) -> float:
 
 
 def stop_zone(
-    geometry: RobotGeometry, margin: float, speed: float, omega: float, reach: float, twist_speed: float
+    geometry: RobotGeometry,
+    margin: float,
+    speed: float,
+    omega: float,
+    reach: float,
+    twist_speed: float,
+    side_margin: float | None = None,
 ) -> StopZone:
     """The zone for a base moving at ``speed`` (m/s, signed) and ``omega`` (rad/s): the body grown by
     ``margin``, lengthened by ``reach`` (m) on the side it moves toward; a twist in place adds the disc of
     the circumradius + margin; a stop on a curve adds the body, grown by margin, at poses along ``reach``
     m of the curve (:func:`arc_poses`): a turning robot's corners sweep sideways out of the straight
-    rectangle."""
+    rectangle. ``side_margin`` (m, None = margin): the growth to each side instead of margin."""
+    side = margin if side_margin is None else side_margin
     hl, hw = geometry.half_extent
     ahead = reach if speed > 0.0 else 0.0
     behind = reach if speed < 0.0 else 0.0
     twisting = abs(speed) < twist_speed and omega != 0.0
     disc = geometry.circumradius + margin if twisting else 0.0
-    zone = StopZone(-hl - margin - behind, hl + margin + ahead, hw + margin, disc)
+    zone = StopZone(-hl - margin - behind, hl + margin + ahead, hw + side, disc)
     if twisting or omega == 0.0 or speed == 0.0 or reach <= 0.0:
         return zone
     return replace(
         zone,
         swept=arc_poses(speed, omega, reach),
         swept_x=hl + margin + SWEEP_SLACK,
-        swept_y=hw + margin + SWEEP_SLACK,
+        swept_y=hw + side + SWEEP_SLACK,
     )
 
 
@@ -212,7 +231,7 @@ class SafetyMonitor:
     _speed: float = field(default=0.0, init=False)  # the ramp the base follows (m/s), as sim.robot ramps
     _last_usable: float | None = field(default=None, init=False)  # s: stamp of the last usable scan
     _points: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), init=False)
-    _valid_share: float = field(default=1.0, init=False)
+    _valid_share: float = field(default=1.0, init=False)  # share of beams with a reading, last scan
     _since: dict[str, float] = field(default_factory=dict, init=False)  # hazard -> first seen in this stop
     _stopped_at: float | None = field(default=None, init=False)
     _clear_since: float | None = field(default=None, init=False)
@@ -227,6 +246,13 @@ class SafetyMonitor:
     @property
     def stopped(self) -> bool:
         return self._stopped_at is not None
+
+    def scan_usable(self, t: float) -> bool:
+        """True when the latest scan at or before ``t`` (s) was usable (enough beams with a reading) and is
+        at most blind_timeout old: what the map may be updated from."""
+        if not self.params.enabled:
+            return True
+        return self._last_usable is not None and t - self._last_usable <= self.params.blind_timeout
 
     # --- the step ------------------------------------------------------------------------------------------
     def check(self, t: float, scan: Scan | None, estimate: Estimate, command: Command) -> Verdict:
@@ -263,8 +289,8 @@ class SafetyMonitor:
             self._last_usable = t  # the blind clock starts with the run
         if scan is None:
             return
-        valid = scan.valid
-        self._valid_share = float(np.count_nonzero(valid)) / max(len(valid), 1)
+        read = scan.read
+        self._valid_share = float(np.count_nonzero(read)) / max(len(read), 1)
         if self._valid_share >= self.params.min_valid_share:
             self._last_usable = t
             self._points = scan.points_in_base()
@@ -291,7 +317,15 @@ class SafetyMonitor:
         p = self.params
         speed = command.v if abs(command.v) >= abs(self._speed) else self._speed
         reach = stopping_distance(speed, p.latency, self.decel)
-        return stop_zone(self.geometry, p.margin, speed, command.omega, reach, p.twist_speed)
+        return stop_zone(
+            self.geometry, p.margin, speed, command.omega, reach, p.twist_speed, self._side(command.omega)
+        )
+
+    def _side(self, omega: float) -> float:
+        """The zone's growth to each side (m) for a turn rate ``omega`` (rad/s): side_margin plus how far the
+        body's corners move sideways during the latency, at most margin (a turning body needs it all)."""
+        p = self.params
+        return min(p.margin, p.side_margin + abs(omega) * self.geometry.circumradius * p.latency)
 
     def _track_hazards(self, t: float, found: Mapping[str, Mapping[str, Any]], events: list[Event]) -> None:
         """Note when each hazard was first seen during the current stop (one event each). A hazard that
@@ -323,8 +357,8 @@ class SafetyMonitor:
     def _behind(self, length: float) -> StopZone:
         """The strip behind the body's rear face, ``length`` m long (plus the margin), as wide as the zone."""
         hl, hw = self.geometry.half_extent
-        m = self.params.margin
-        return StopZone(-hl - m - length, -hl, hw + m)
+        p = self.params
+        return StopZone(-hl - p.margin - length, -hl, hw + p.side_margin)
 
     def _may_back_up(self, t: float, found: Mapping[str, Any]) -> bool:
         """An obstacle stop (nothing else) has held backup_after s since it began or since the last backup,
@@ -400,7 +434,7 @@ def _hazard_event(t: float, hazard: str, data: Mapping[str, Any]) -> Event:
             t,
             "sensor_timeout",
             f"safety: no usable lidar scan for {data['blind_for']:.2f} s "
-            f"(last share of returns {data['valid_share']:.0%}): stopped",
+            f"(last share of readings {data['valid_share']:.0%}): stopped",
             "warning",
             {"hazard": hazard, **data},
         )

@@ -134,7 +134,7 @@ def test_an_obstacle_that_stays_ends_the_run_stuck_after_its_bound() -> None:
     assert ends and ends[0][0] == pytest.approx(2.05) and ends[0][1][0] == "stuck"
 
 
-@pytest.mark.parametrize("blind", ["none", "all_inf", "sparse"])
+@pytest.mark.parametrize("blind", ["none", "all_nan", "sparse"])
 def test_no_usable_scan_stops_within_the_timeout_and_gives_up(blind: str) -> None:
     p = SafetyParams(blind_timeout=0.25, blind_give_up=2.0)
     m = monitor(blind_timeout=p.blind_timeout, blind_give_up=p.blind_give_up)
@@ -144,9 +144,10 @@ def test_no_usable_scan_stops_within_the_timeout_and_gives_up(blind: str) -> Non
         if blind == "none":
             return None
         s = ring_scan(t)
-        r = np.full_like(s.ranges, np.inf)
+        r = np.full_like(s.ranges, np.nan)  # no reading: a blackout
         if blind == "sparse":
-            r[::10] = 3.0  # 10% of the beams: below min_valid_share
+            r[::10] = 3.0  # 15% of the beams read (a dropout of 85%): below min_valid_share
+            r[5::20] = np.inf
         return Scan(t, s.angles, r, s.range_min, s.range_max)
 
     verdicts = drive(m, 1.0, 4.0, bad)
@@ -155,6 +156,25 @@ def test_no_usable_scan_stops_within_the_timeout_and_gives_up(blind: str) -> Non
     assert [e.kind for _, v in verdicts for e in v.events][0] == "sensor_timeout"
     end = next(t for t, v in verdicts if v.end is not None)
     assert end == pytest.approx(stops[0] + p.blind_give_up + DT, abs=DT + 1e-9)
+
+
+@pytest.mark.parametrize("returns", [0, 10])
+def test_open_space_beyond_the_lidars_range_is_not_blind(returns: int) -> None:
+    """A hall larger than range_max: every beam (or all but a few) has no return within range. That is
+    free space, not a sensor fault: the robot drives on, and a post among the few returns still stops it."""
+    m = monitor()
+
+    def open_hall(t: float) -> Scan:
+        s = ring_scan(t)
+        r = np.full_like(s.ranges, np.inf)
+        r[:returns] = 3.0
+        return Scan(t, s.angles, r, s.range_min, s.range_max)
+
+    verdicts = drive(m, 0.0, 3.0, open_hall)
+    assert all(v.command == FORWARD and not v.events and v.end is None for _, v in verdicts)
+    post = drive(m, 3.0, 3.5, lambda t: with_object(open_hall(t), 0.0, 0.4))
+    assert post[0][1].command == Command.stop()
+    assert post[0][1].events[0].data["hazard"] == "obstacle"
 
 
 def test_a_lost_localizer_stops_at_once_and_recovery_resumes() -> None:
@@ -291,3 +311,60 @@ def test_the_zone_holds_every_point_the_body_sweeps_while_stopping_on_a_curve(x,
     straight = StopZone(zone.x_min, zone.x_max, zone.half_y, zone.disc).count(np.array([[x, y]]))
     if counted and not straight:
         assert _inside_body_along_the_stop(x, y, v, w, p.margin + SWEEP_SLACK + 1e-9, reach)
+
+
+def test_a_post_beside_the_body_in_a_gap_it_fits_through_does_not_stop_it() -> None:
+    """Driving straight between two posts 0.6 m apart (the 0.5 m body with 5 cm on each side): no stop.
+    A post 1 cm from the body's side, or the same post ahead, does stop it."""
+
+    def posts(t: float, side: float) -> Scan:
+        s = ring_scan(t)
+        ranges = s.ranges.copy()
+        for y in (side, -(0.3 + 0.05)):  # a post each side of the body, 0.1 m deep along x
+            xs = np.linspace(-0.05, 0.05, 11)
+            bearing = np.arctan2(y, xs)
+            for b, r in zip(bearing, np.hypot(xs, y), strict=True):
+                ranges[int(np.argmin(np.abs(s.angles - b)))] = r
+        return Scan(t, s.angles, ranges, s.range_min, s.range_max)
+
+    passing = drive(monitor(), 0.0, 1.0, lambda t: posts(t, 0.25 + 0.05))
+    assert all(v.command == FORWARD for _, v in passing)
+    grazing = drive(monitor(), 0.0, 1.0, lambda t: posts(t, 0.25 + 0.01))
+    assert grazing[0][1].command == Command.stop()
+    ahead = drive(monitor(), 0.0, 1.0, lambda t: with_object(ring_scan(t), 0.0, 0.25 + 0.04))
+    assert ahead[0][1].command == Command.stop()
+
+
+def test_a_turn_grows_the_sides_of_the_zone_by_the_corners_sweep() -> None:
+    """The zone's half width: the body's + side_margin driving straight, + what the corners move sideways
+    during the latency on a turn (the base's turn rate lags the command), at most the full margin."""
+    p = SafetyParams()
+    hw = GEOM.half_extent[1]
+
+    def half_width(command: Command) -> float:
+        m = monitor()
+        v = m.check(0.0, with_object(ring_scan(0.0), 0.0, 0.3), ESTIMATE, command)
+        assert v.command == Command.stop()
+        return v.events[0].data["zone"][2]
+
+    assert half_width(FORWARD) == pytest.approx(hw + p.side_margin)
+    gentle = p.side_margin + 0.2 * GEOM.circumradius * p.latency
+    assert half_width(Command(0.5, 0.2)) == pytest.approx(hw + gentle)
+    assert half_width(Command(0.5, -1.5)) == pytest.approx(hw + p.margin)
+
+
+def test_the_map_may_be_updated_only_from_a_usable_scan() -> None:
+    m = monitor()
+    drive(m, 0.0, 1.0, ring_scan)
+    assert m.scan_usable(0.95)
+
+    def dropped(t: float) -> Scan:
+        s = ring_scan(t)
+        r = np.full_like(s.ranges, np.nan)
+        r[::10] = 3.0  # a 90 % dropout
+        return Scan(t, s.angles, r, s.range_min, s.range_max)
+
+    drive(m, 1.0, 2.0, dropped)
+    assert not m.scan_usable(1.95)
+    drive(m, 2.0, 2.2, ring_scan)
+    assert m.scan_usable(2.15)

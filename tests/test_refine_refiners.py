@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
 from gridnav_bullet import registry
 from gridnav_bullet.errors import BadInput
@@ -100,9 +101,16 @@ def test_literal_mode_is_the_block_patterns_alone():
 
 def test_disabling_the_cleaning_steps_leaves_hopfield_or_threshold():
     grid = room()
-    r = HopfieldRefiner(HopfieldParams(speckle_area=0.0, hole_area=0.0, gap_width=0.0)).refine_detailed(grid)
-    assert not r.removed.any() and not r.filled.any()
-    assert np.array_equal(r.refined, r.hopfield | r.thresholded)
+    cross = np.array([[0, 1, 0], [1, 0, 1], [0, 1, 0]])
+    sides = ndimage.convolve(grid.occupied().astype(int), cross, mode="constant")  # occupied edge-neighbours
+    for block_sides in (1, 2):
+        params = HopfieldParams(speckle_cells=0, hole_area=0.0, gap_width=0.0, block_sides=block_sides)
+        r = HopfieldRefiner(params).refine_detailed(grid)
+        assert not r.removed.any() and not r.filled.any()
+        # the Hopfield blocks add only the free cells with thresholded obstacles on block_sides edges
+        allowed = sides >= block_sides
+        assert np.array_equal(r.refined, r.thresholded | (r.hopfield & allowed))
+        assert (r.hopfield & ~r.thresholded & ~allowed).any()  # ... and the room has others
 
 
 @pytest.mark.parametrize(
@@ -111,7 +119,10 @@ def test_disabling_the_cleaning_steps_leaves_hopfield_or_threshold():
         ("hopfield", {"block_size": 1}, "block_size"),
         ("hopfield", {"block_size": 0}, "block_size"),
         ("hopfield", {"threshold": 1.5}, "threshold"),
-        ("hopfield", {"speckle_area": -1.0}, "speckle_area"),
+        ("hopfield", {"speckle_cells": 2}, "speckle_cells"),
+        ("hopfield", {"speckle_cells": -1}, "speckle_cells"),
+        ("hopfield", {"block_sides": 0}, "block_sides"),
+        ("hopfield", {"block_sides": 5}, "block_sides"),
         ("hopfield", {"hole_area": -0.1}, "hole_area"),
         ("hopfield", {"gap_width": -0.1}, "gap_width"),
         ("hopfield", {"speckle_isolation": -0.1}, "speckle_isolation"),

@@ -16,12 +16,15 @@ Method (DESIGN.md 1.1, docs/refinement.md):
    For even b the fixed points are the 14 quadrant-uniform, non-checkerboard states, so the rule reads:
    three or four occupied quadrants -> full, zero or one -> empty, two adjacent -> that half.
 5. Safety rule (mode "safe", the default): the literal result erases walls 1-3 cells thick, so the
-   Hopfield map may only ADD occupied cells and may only REMOVE occupied cells that are speckles
-   (8-connected occupied components of at most ``speckle_area`` with no other obstacle within the
-   robot's size). Then free gaps at most ``gap_width`` wide (holes in thin walls) and free 4-connected
-   components smaller than the robot's footprint are filled (the robot cannot stand in them). Hence
-   refined = (hopfield | (thresholded & ~speckles)) | narrow gaps | small free components, a superset
-   of every thresholded obstacle that is not an isolated speckle.
+   refined map keeps every thresholded obstacle except isolated single-cell speckles (an occupied cell
+   with no other occupied cell within the robot's size, where the Hopfield map is free): obstacles of two
+   cells or more are never removed. It adds cells only where the clearance of the thresholded map is
+   one cell: the Hopfield blocks' cells with obstacles on ``block_sides`` (default 2: notches and inner
+   corners) of their four edges, and the free gaps at most ``gap_width`` wide (holes in thin walls) next
+   to an obstacle, so no distance to the nearest obstacle shrinks by more than one cell and a passage
+   narrows by at most one cell on each side, wherever the block grid falls.
+   Last, free 4-connected components smaller than the robot's footprint are filled (the robot cannot
+   stand in them).
 
 Speed: the weights have rank <= 6 (rank 3 for even b: the six patterns are three +/- pairs), so a neuron's
 field is sum_mu xi_mu[k] m_mu - P x_k with the overlaps m = xi x. Neurons with the same pattern values
@@ -49,7 +52,6 @@ from .threshold import as_binary_grid, threshold_cells
 PATTERN_NAMES = ("full", "empty", "top", "bottom", "left", "right")
 FULL, EMPTY, TOP, BOTTOM, LEFT, RIGHT = range(6)
 _UNIFORM = np.array([True, True, False, False, False, False])
-_EIGHT = np.ones((3, 3), dtype=bool)  # 8-connectivity for occupied components
 _FOUR = ndimage.generate_binary_structure(2, 1)  # 4-connectivity for free components
 
 
@@ -289,39 +291,42 @@ def from_blocks(
 # ----------------------------------------------------------------------------------------------------------
 
 
-def speckles(occupied: np.ndarray, max_cells: int, isolation_cells: int = 0) -> np.ndarray:
-    """(H, W) bool: the cells of speckles, 8-connected occupied components of at most ``max_cells``
-    cells that are also isolated: no other occupied cell lies within ``isolation_cells`` of any of their
-    cells (Chebyshev distance: a square of that half-side; 0 = no isolation needed).
-
-    Isolation is tested with an integral image, at the candidate cells only: a component of k cells spans
-    at most k cells, so when the half-side r >= k - 1 the square around each of its cells holds the whole
-    component, and the component is isolated exactly when every such square holds k occupied cells. The
-    half-side is therefore raised to max_cells - 1 when smaller (a larger square only keeps more).
-    """
-    if max_cells <= 0:
-        return np.zeros_like(occupied)
-    labels, _ = ndimage.label(occupied, structure=_EIGHT)
-    sizes = np.bincount(labels.ravel())
-    small = sizes <= max_cells
-    small[0] = False
-    if isolation_cells <= 0 or not small.any():
-        return small[labels]
-    r = max(isolation_cells, max_cells - 1)
-    rows, cols = np.nonzero(small[labels])
-    integral = np.zeros((occupied.shape[0] + 1, occupied.shape[1] + 1), dtype=np.int32)
+def lone_cells(occupied: np.ndarray, half_side: int) -> np.ndarray:
+    """(H, W) bool: the single-cell speckles, occupied cells with no other occupied cell in the square
+    of ``half_side`` cells around them (Chebyshev distance; raised to 1, so a speckle is always an
+    8-connected component of one cell). No labelling: the 8-neighbour count (a separable 3 x 3 sum)
+    finds the candidates, and an integral image counts the square around each candidate only."""
+    h, w = occupied.shape
+    x = np.pad(occupied, 1).astype(np.int8)
+    rows = x[:-2] + x[1:-1] + x[2:]
+    around = rows[:, :-2] + rows[:, 1:-1] + rows[:, 2:]  # (H, W) occupied cells in each 3 x 3 square
+    r_idx, c_idx = np.nonzero(occupied & (around == 1))
+    r = max(half_side, 1)
+    if r == 1 or r_idx.size == 0:
+        out = np.zeros_like(occupied)
+        out[r_idx, c_idx] = True
+        return out
+    integral = np.zeros((h + 1, w + 1), dtype=np.int32)
     np.cumsum(occupied, axis=0, dtype=np.int32, out=integral[1:, 1:])
     np.cumsum(integral[1:, 1:], axis=1, out=integral[1:, 1:])
-    r0, r1 = np.clip(rows - r, 0, None), np.minimum(rows + r + 1, occupied.shape[0])
-    c0, c1 = np.clip(cols - r, 0, None), np.minimum(cols + r + 1, occupied.shape[1])
+    r0, r1 = np.clip(r_idx - r, 0, None), np.minimum(r_idx + r + 1, h)
+    c0, c1 = np.clip(c_idx - r, 0, None), np.minimum(c_idx + r + 1, w)
     count = integral[r1, c1] - integral[r0, c1] - integral[r1, c0] + integral[r0, c0]
-    own = labels[rows, cols]
-    crowded = np.zeros_like(small)
-    crowded[own[count > sizes[own]]] = True
-    keep = ~crowded[own]
+    alone = count == 1
     out = np.zeros_like(occupied)
-    out[rows[keep], cols[keep]] = True
+    out[r_idx[alone], c_idx[alone]] = True
     return out
+
+
+def touching(occupied: np.ndarray, sides: int = 1) -> np.ndarray:
+    """(H, W) bool: the free cells with an occupied cell on at least ``sides`` of their four edges (1: every
+    free cell whose distance to the nearest occupied cell centre is exactly one cell; 2: notches and inner
+    corners, not the cells along a straight face). Occupying only such cells moves no point's nearest
+    obstacle closer by more than one cell (triangle inequality), so no passage narrows by more than one
+    cell on each side. Cells beyond the map's border do not count as occupied."""
+    x = np.pad(occupied, 1).astype(np.int8)
+    count = x[:-2, 1:-1] + x[2:, 1:-1] + x[1:-1, :-2] + x[1:-1, 2:]
+    return (count >= sides) & ~occupied
 
 
 def _square_erode(mask: np.ndarray, k: int) -> np.ndarray:
@@ -376,12 +381,18 @@ class HopfieldParams:
       (2 * max(half_extent) / resolution: 10 at 0.05 m for the 0.5 m robot).
     threshold: occupied when p >= threshold (the paper: 0.1).
     mode: "safe" (the safety rule, default) or "literal" (the paper's block patterns alone: erases walls).
-    speckle_area: m^2; occupied 8-connected components of at most this area may be removed where the
-      Hopfield map is free (0 keeps every thresholded cell). Default 0.01 m^2 = 4 cells at 0.05 m.
-    speckle_isolation: m; ...but only when no other occupied component lies within this distance
-      (a square of this half-side); None = the robot's size 2 * max(half_extent): a small blob closer
-      than that to another obstacle is part of a structure the robot could not pass through anyway
-      (table legs, a railing) and is kept. 0 = size alone decides.
+    speckle_cells: 1 = an occupied cell with no occupied 8-neighbour (a single-cell speckle) may be
+      removed where the Hopfield map is free; 0 = keep every thresholded cell. Nothing larger is ever
+      removed: two cells are already a post or a table leg at 0.05 m.
+    speckle_isolation: m; ...but only when no other occupied cell lies within this distance (a square of
+      this half-side); None = the robot's size 2 * max(half_extent): a cell closer than that to another
+      obstacle is part of a structure the robot could not pass through anyway (a chair's legs, a railing)
+      and is kept. 0 = size alone decides.
+    block_sides: a cell the Hopfield blocks fill is added only when obstacles of the thresholded map lie on
+      at least this many of its four edges (1-4). Any value keeps every free cell's clearance within one
+      cell of the thresholded map's; 2 (default) adds notches and inner corners only, so a straight face
+      (a door's jamb) keeps its place; 1 adds a one-cell lining wherever a block is filled, and a passage
+      then narrows by up to one cell on each side.
     gap_width: m; free cells in gaps at most this wide are filled (the free cells that no free square of
       floor(gap_width / resolution) + 1 cells covers: a hole in a thin wall). Default 0.1 m = 2 cells at
       0.05 m; 0 = never.
@@ -392,8 +403,9 @@ class HopfieldParams:
     block_size: int | None = None
     threshold: float = PAPER_THRESHOLD
     mode: Literal["safe", "literal"] = "safe"
-    speckle_area: float = 0.01
+    speckle_cells: int = 1
     speckle_isolation: float | None = None
+    block_sides: int = 2
     gap_width: float = 0.1
     hole_area: float | None = None
 
@@ -404,11 +416,21 @@ class HopfieldParams:
             f"must be an integer >= 2 (cells), got {self.block_size}",
         )
         require(0.0 < self.threshold <= 1.0, "threshold", f"must be within (0, 1], got {self.threshold}")
-        require(self.speckle_area >= 0.0, "speckle_area", f"must be >= 0 (m^2), got {self.speckle_area}")
+        require(
+            self.speckle_cells in (0, 1),
+            "speckle_cells",
+            f"must be 0 (keep every cell) or 1 (isolated single cells; obstacles of 2 cells or more are "
+            f"never removed), got {self.speckle_cells}",
+        )
         require(
             self.speckle_isolation is None or self.speckle_isolation >= 0.0,
             "speckle_isolation",
             f"must be >= 0 (m) or null, got {self.speckle_isolation}",
+        )
+        require(
+            self.block_sides in (1, 2, 3, 4),
+            "block_sides",
+            f"must be 1, 2, 3 or 4 (edges of a cell), got {self.block_sides}",
         )
         require(self.gap_width >= 0.0, "gap_width", f"must be >= 0 (m), got {self.gap_width}")
         require(
@@ -423,17 +445,24 @@ class HopfieldResult:
     """Every stage of one refinement, (H, W) bool each (True = occupied) on the input grid's cells.
 
     thresholded: p >= threshold. hopfield: the block patterns (the literal paper result). removed: speckle
-    cells taken out. filled: cells added by the narrow-gap and small-free-component rules. refined: the
-    output.
+    cells taken out. blocks: cells added because the Hopfield map holds them (safe mode: only free cells
+    with obstacles on ``block_sides`` of their edges). gaps: cells added by the narrow-gap rule, holes: by the
+    small-free-component rule; filled = gaps | holes. refined: the output.
     block_size: b used (cells). sweeps: asynchronous sweeps of the slowest block (incl. the final one)."""
 
     thresholded: np.ndarray
     hopfield: np.ndarray
     removed: np.ndarray
-    filled: np.ndarray
+    blocks: np.ndarray
+    gaps: np.ndarray
+    holes: np.ndarray
     refined: np.ndarray
     block_size: int
     sweeps: int
+
+    @property
+    def filled(self) -> np.ndarray:
+        return self.gaps | self.holes
 
 
 @dataclass(frozen=True)
@@ -472,21 +501,32 @@ class HopfieldRefiner:
         hop, sweeps = hopfield_blocks(occ, b)
         none = np.zeros_like(occ)
         if self.params.mode == "literal":
-            return HopfieldResult(occ, hop, occ & ~hop, hop & ~occ, hop, b, sweeps)
-        cell_area = grid.resolution**2
-        max_cells = int(math.floor(self.params.speckle_area / cell_area + 1e-9))
+            return HopfieldResult(occ, hop, occ & ~hop, hop & ~occ, none, none, hop, b, sweeps)
+        removed = self._speckles(occ, grid.resolution) & ~hop
+        obstacles = occ & ~removed
+        blocks = hop & touching(obstacles, self.params.block_sides)
+        kept = obstacles | blocks
+        gap_cells = int(math.floor(self.params.gap_width / grid.resolution + 1e-9)) + 1
+        gaps = narrow_gaps(kept, gap_cells) & touching(obstacles)
+        kept |= gaps
+        holes = small_free_components(kept, self._hole_cells(grid.resolution))
+        return HopfieldResult(occ, hop, removed, blocks, gaps, holes, kept | holes, b, sweeps)
+
+    def _speckles(self, occupied: np.ndarray, resolution: float) -> np.ndarray:
+        """The removable speckle cells of the thresholded map (see HopfieldParams.speckle_cells)."""
         isolation = self.params.speckle_isolation
         if isolation is None:
             isolation = 2.0 * max(self.robot.half_extent)
-        removed = speckles(occ, max_cells, int(math.ceil(isolation / grid.resolution - 1e-9))) & ~hop
-        kept = hop | (occ & ~removed)
+        if self.params.speckle_cells == 0:
+            return np.zeros_like(occupied)
+        return lone_cells(occupied, int(math.ceil(isolation / resolution - 1e-9)))
+
+    def _hole_cells(self, resolution: float) -> float:
+        """Free components with fewer cells than this are filled (0: none)."""
         hole_area = self.params.hole_area
         if hole_area is None:
             hole_area = 4.0 * self.robot.half_extent[0] * self.robot.half_extent[1]
-        kept |= narrow_gaps(kept, int(math.floor(self.params.gap_width / grid.resolution + 1e-9)) + 1)
-        filled = small_free_components(kept, hole_area / cell_area - 1e-9) if hole_area > 0 else none
-        refined = kept | filled
-        return HopfieldResult(occ, hop, removed, refined & ~occ & ~hop, refined, b, sweeps)
+        return hole_area / resolution**2 - 1e-9 if hole_area > 0 else 0.0
 
 
 def run_form(occupied: np.ndarray, table: RunTable) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
