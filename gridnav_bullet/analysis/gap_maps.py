@@ -42,7 +42,8 @@ def post_field(
 ) -> tuple[OccupancyGrid, Pose2, Pose2]:
     """A walled corridor (``corridor`` m wide, 6 + 2 rows m long, closed at both ends) with ``rows`` rows of
     square posts (``post`` m) across it, neighbouring posts ``gap`` m apart (the rows staggered by half a
-    pitch, so a route must weave), start before the field, goal beyond it."""
+    pitch, so a route must weave; the gaps between a row's end posts and the walls are between gap and
+    gap + pitch wide), start before the field, goal beyond it."""
     pitch = post + gap
     length = 6.0 + 2.0 * rows  # rows 2 m apart from x = 3 m, 3 m of floor beyond the last
     rects = _frame(length, corridor)
