@@ -31,6 +31,7 @@ _BUILTIN: dict[str, dict[str, str]] = {
         "odometry": "gridnav_bullet.localization.baselines:make_odometry",
         "noisy": "gridnav_bullet.localization.baselines:make_noisy",
         "particle_filter": "gridnav_bullet.localization.particle_filter:make_particle_filter",
+        "ekf": "gridnav_bullet.localization.kalman:make_ekf",
     },
     "planner": {
         "grid_astar": "gridnav_bullet.planning.grid_astar:make_grid_astar",

@@ -94,17 +94,112 @@ def _fits(
     rx, ry = c * px - s * py, s * px + c * py  # (T, K) the points rotated
     wx = rx[:, None, :] + xy[None, :, 0, None]  # (T, P, K)
     wy = ry[:, None, :] + xy[None, :, 1, None]
-    rc = grid.world_to_cell(np.stack([wx, wy], axis=-1))
-    rows = np.clip(rc[..., 0], 0, grid.height - 1)
-    cols = np.clip(rc[..., 1], 0, grid.width - 1)
+    # grid.world_to_cell and grid.in_bounds, written out on the two index arrays (the same arithmetic,
+    # without stacking (T, P, K, 2) arrays)
+    col = np.floor((wx - grid.origin[0]) / grid.resolution).astype(np.int64)
+    row = np.floor((wy - grid.origin[1]) / grid.resolution).astype(np.int64)
+    inside = (row >= 0) & (row < grid.height) & (col >= 0) & (col < grid.width)
+    np.clip(row, 0, grid.height - 1, out=row)
+    np.clip(col, 0, grid.width - 1, out=col)
     # a point off the map is as far from everything as a point can count
-    d = np.where(grid.in_bounds(rc), grid.distance_field()[rows, cols], cap)
-    return np.minimum(d, cap).mean(axis=-1)
+    d = np.where(inside, grid.distance_field()[row, col], cap)
+    return np.minimum(d, cap, out=d).mean(axis=-1)
 
 
 def _window(half: float, step: float) -> np.ndarray:
     n = max(0, int(math.floor(half / step + 1e-9)))
     return np.arange(-n, n + 1) * step
+
+
+@dataclass(frozen=True, eq=False)
+class SearchPass:
+    """One pass of the correlative search: the poses it scored, as every heading ``thetas`` (T,) at every
+    position ``xy`` (P, 2) (map frame, m and rad), and ``fits`` (T, P): the mean capped end-point distance
+    (m) at each; ``step`` (m) and ``turn`` (rad): the grid's spacing; ``reach`` (m) and ``span`` (rad): the
+    half-widths of its window."""
+
+    xy: np.ndarray
+    thetas: np.ndarray
+    fits: np.ndarray
+    step: float
+    turn: float
+    reach: float
+    span: float
+
+
+@dataclass(frozen=True, eq=False)
+class ScanSearch:
+    """What :func:`search_scan` found: the best pose, the fit at the estimate and at the best pose (mean
+    capped end-point distance, m), the end points used (K, 2, base frame) and the coarse and fine passes
+    (None when there were fewer than ``min_points`` points and nothing was searched)."""
+
+    best: Pose2
+    fit_before: float
+    fit_after: float
+    points: np.ndarray
+    coarse: SearchPass | None
+    fine: SearchPass | None
+
+
+def _subsample(points: np.ndarray, max_points: int) -> np.ndarray:
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    if len(pts) > max_points:
+        pts = pts[np.linspace(0, len(pts) - 1, max_points).round().astype(np.intp)]
+    return pts
+
+
+def search_scan(
+    grid: OccupancyGrid,
+    points: np.ndarray,
+    estimate: Pose2,
+    position_std: float,
+    heading_std: float,
+    params: MatchParams = MatchParams(),
+) -> ScanSearch:
+    """The correlative search of :func:`register_scan` with its score surfaces: a coarse pass over the
+    window set by the stds, then a fine one over one coarse cell around the coarse pass's best. The best
+    pose is the estimate unless a pass found a lower fit."""
+    p = params
+    pts = _subsample(points, p.max_points)
+    here = np.array([[estimate.x, estimate.y]])
+    # no end point (a blackout): no evidence, as poor a fit as can be
+    before = float(_fits(grid, pts, here, np.array([estimate.theta]), p.cap)[0, 0]) if len(pts) else p.cap
+    if len(pts) < p.min_points:
+        return ScanSearch(estimate, before, before, pts, None, None)
+    reach = min(max(p.reach_factor * max(position_std, 0.0), p.reach_min), p.reach_max)
+    turn = min(max(p.turn_factor * max(heading_std, 0.0), p.turn_min), p.turn_max)
+    best_xy, best_theta, best_fit = here[0], estimate.theta, before
+    passes = []
+    for step, tstep, centre_xy, centre_theta, half, thalf in (
+        (p.coarse_step, p.coarse_turn, here[0], estimate.theta, reach, turn),
+        (p.fine_step, p.fine_turn, None, None, p.coarse_step, p.coarse_turn),
+    ):
+        cxy = best_xy if centre_xy is None else centre_xy
+        cth = best_theta if centre_theta is None else centre_theta
+        offsets = _window(half, step)
+        ox, oy = np.meshgrid(offsets, offsets, indexing="ij")
+        xy = cxy + np.stack([ox.ravel(), oy.ravel()], axis=-1)
+        thetas = cth + _window(thalf, tstep)
+        fits = _fits(grid, pts, xy, thetas, p.cap)
+        passes.append(SearchPass(xy, thetas, fits, step, tstep, half, thalf))
+        t_i, p_i = np.unravel_index(int(np.argmin(fits)), fits.shape)
+        if fits[t_i, p_i] < best_fit:
+            best_xy, best_theta, best_fit = xy[p_i], float(thetas[t_i]), float(fits[t_i, p_i])
+    best = Pose2(float(best_xy[0]), float(best_xy[1]), float(wrap_angle(best_theta)))
+    return ScanSearch(best, before, best_fit, pts, passes[0], passes[1])
+
+
+def point_distances(grid: OccupancyGrid, points: np.ndarray, pose: Pose2, cap: float) -> np.ndarray:
+    """(K,) the capped distance (m) of each base-frame end point (K, 2) seen from ``pose`` to the map."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    c, s = math.cos(pose.theta), math.sin(pose.theta)
+    wx = pose.x + c * pts[:, 0] - s * pts[:, 1]
+    wy = pose.y + s * pts[:, 0] + c * pts[:, 1]
+    rc = grid.world_to_cell(np.stack([wx, wy], axis=-1))
+    rows = np.clip(rc[..., 0], 0, grid.height - 1)
+    cols = np.clip(rc[..., 1], 0, grid.width - 1)
+    d = np.where(grid.in_bounds(rc), grid.distance_field()[rows, cols], cap)
+    return np.minimum(d, cap)
 
 
 def register_scan(
@@ -118,32 +213,10 @@ def register_scan(
     """The pose near ``estimate`` at which the end points ``points`` (K, 2, base frame) best fit ``grid``'s
     obstacles (see the module's docstring); the estimate itself when the fit is not clearly better or there
     are fewer than ``min_points`` points."""
-    p = params
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    if len(pts) > p.max_points:
-        pts = pts[np.linspace(0, len(pts) - 1, p.max_points).round().astype(np.intp)]
-    here = np.array([[estimate.x, estimate.y]])
-    # no end point (a blackout): no evidence, as poor a fit as can be
-    before = float(_fits(grid, pts, here, np.array([estimate.theta]), p.cap)[0, 0]) if len(pts) else p.cap
-    if len(pts) < p.min_points:
-        return Match(estimate, estimate, estimate, False, before, before, len(pts))
-    reach = min(max(p.reach_factor * max(position_std, 0.0), p.reach_min), p.reach_max)
-    turn = min(max(p.turn_factor * max(heading_std, 0.0), p.turn_min), p.turn_max)
-    best_xy, best_theta, best_fit = here[0], estimate.theta, before
-    for step, tstep, centre_xy, centre_theta, half, thalf in (
-        (p.coarse_step, p.coarse_turn, here[0], estimate.theta, reach, turn),
-        (p.fine_step, p.fine_turn, None, None, p.coarse_step, p.coarse_turn),
-    ):
-        cxy = best_xy if centre_xy is None else centre_xy
-        cth = best_theta if centre_theta is None else centre_theta
-        offsets = _window(half, step)
-        ox, oy = np.meshgrid(offsets, offsets, indexing="ij")
-        xy = cxy + np.stack([ox.ravel(), oy.ravel()], axis=-1)
-        thetas = cth + _window(thalf, tstep)
-        fits = _fits(grid, pts, xy, thetas, p.cap)
-        t_i, p_i = np.unravel_index(int(np.argmin(fits)), fits.shape)
-        if fits[t_i, p_i] < best_fit:
-            best_xy, best_theta, best_fit = xy[p_i], float(thetas[t_i]), float(fits[t_i, p_i])
-    best = Pose2(float(best_xy[0]), float(best_xy[1]), float(wrap_angle(best_theta)))
-    accepted = best_fit <= (1.0 - p.min_gain) * before
-    return Match(best if accepted else estimate, estimate, best, accepted, before, best_fit, len(pts))
+    found = search_scan(grid, points, estimate, position_std, heading_std, params)
+    n = len(found.points)
+    if found.coarse is None:
+        return Match(estimate, estimate, estimate, False, found.fit_before, found.fit_before, n)
+    accepted = found.fit_after <= (1.0 - params.min_gain) * found.fit_before
+    pose = found.best if accepted else estimate
+    return Match(pose, estimate, found.best, accepted, found.fit_before, found.fit_after, n)
