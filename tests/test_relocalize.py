@@ -55,6 +55,28 @@ def test_replay_reproduces_the_recorded_estimates_exactly(short_run: Path) -> No
     assert result.replay.stats.position_max == pytest.approx(result.recorded.position_max, abs=1e-12)
 
 
+@pytest.fixture(scope="module")
+def short_ekf_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """An 8 s real run of scene1 with the EKF localizer, logged."""
+    path = tmp_path_factory.mktemp("reloc_ekf") / "scene1_ekf.mcap"
+    run(load_scene("scene1", ["time_limit=8", "localizer.type=ekf"]), seed=3, log_path=path)
+    return path
+
+
+def test_replay_reproduces_the_ekf_estimates_exactly(short_ekf_run: Path) -> None:
+    log = read(short_ekf_run)
+    result = relocalize(log)
+    assert result.localizer == "ekf" and len(result.replay.t) == len(log.pose_estimate) > 100
+    est = log.pose_estimate.xyt
+    assert np.array_equal(result.replay.xyt[:, :2], est[:, :2])
+    assert np.array_equal(as_logged_heading(result.replay.xyt[:, 2]), est[:, 2])
+    assert np.array_equal(result.replay.covariance, log.covariance.covariance)
+    assert result.identical
+    # the check can fail: the same filter with another map-bias length gives other estimates
+    other = relocalize(log, overrides=["localizer.map_bias_length=0.5"])
+    assert not other.identical and other.replay.stats.position_max < 0.2
+
+
 def test_another_seed_is_not_identical(short_run: Path) -> None:
     """The exactness check can fail: the same filter with another RNG stream differs."""
     result = relocalize(read(short_run), seed=4)
