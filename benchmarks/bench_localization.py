@@ -9,7 +9,19 @@ With --accuracy it also measures what the tests bound (scenes of tests/test_part
 no physics): the tracking error along the test route and the scans needed to recover a teleported robot,
 over several seeds, as Markdown tables for docs/localization.md.
 
-Run:  /work/venv/bin/python benchmarks/bench_localization.py [--repeats 200] [--naive-repeats 5] [--accuracy]
+With --cpu SCENE ... it runs each scene (closed loop, no log) once per seed with the particle filter and
+once with the EKF localizer (``localizer.type=ekf``), interleaved in this process, and prints each
+localizer's CPU per simulated second (time.process_time around every call the runner makes: predict,
+correct, estimate, health, update_map) and their ratio, EKF / particle filter.
+
+With --logs DIR ... it reads every run log below the folders and prints, per scene and localizer, the
+outcomes and the pooled position and heading error (RMS, 95th percentile, max: what ``gridnav play LOG
+--json`` prints per run) and the NEES of the logged covariance (3 dof: mean 3, 5 % of the steps above
+7.81 when the covariance is consistent with the error), for docs/localization.md.
+
+Run:  python benchmarks/bench_localization.py [--repeats 200] [--naive-repeats 5] [--accuracy]
+      python benchmarks/bench_localization.py --cpu scene1 scene3 --seeds 2
+      python benchmarks/bench_localization.py --logs out/ekf out/particle_filter
 """
 
 from __future__ import annotations
@@ -19,6 +31,7 @@ import math
 import statistics
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 import filterpy.monte_carlo as fmc
@@ -39,11 +52,14 @@ from test_particle_filter_scenes import (  # noqa: E402
     room,
 )
 
-from gridnav_bullet.geometry import Pose2  # noqa: E402
+from gridnav_bullet.geometry import Pose2, wrap_angle  # noqa: E402
 from gridnav_bullet.grid import OccupancyGrid, rasterize_rects  # noqa: E402
 from gridnav_bullet.interfaces import ComponentContext, Odometry, Scan  # noqa: E402
 from gridnav_bullet.localization.particle_filter import ParticleFilter, make_particle_filter  # noqa: E402
 from gridnav_bullet.localization.raycast import synthesize_scan  # noqa: E402
+from gridnav_bullet.recording import read  # noqa: E402
+from gridnav_bullet.runner import run  # noqa: E402
+from gridnav_bullet.scene import load_scene  # noqa: E402
 
 BEAMS = 140
 BUDGET_MS = {1000: 1.0, 5000: 5.0}
@@ -195,13 +211,110 @@ def accuracy(seeds: range) -> None:
             print(f"| {model} | {seed} | {'not within 80' if rec is None else rec} | {final:.3f} |")
 
 
+class TimedLocalizer:
+    """Forwards every call to ``inner`` and sums its CPU time (time.process_time), reset excluded. Exposes
+    exactly the inner's methods, so the runner's optional-protocol checks (ParticleSource, MapAware,
+    health) see what they would see on the inner."""
+
+    def __init__(self, inner: object) -> None:
+        self.inner = inner
+        self.cpu = 0.0
+
+    def reset(self, *args: object) -> None:
+        self.inner.reset(*args)  # type: ignore[attr-defined]
+
+    def __getattr__(self, name: str) -> object:
+        fn = getattr(self.inner, name)
+
+        def timed(*args: object) -> object:
+            t0 = time.process_time()
+            out = fn(*args)
+            self.cpu += time.process_time() - t0
+            return out
+
+        return timed
+
+
+LOCALIZERS = ("particle_filter", "ekf")
+
+
+def cpu_per_sim_second(scenes: list[str], seeds: range) -> None:
+    """Each scene and seed with both localizers, interleaved; CPU ms per simulated second and the ratio."""
+    print("| scene | seed | outcomes (PF / EKF) | PF ms / sim s | EKF ms / sim s | EKF / PF |")
+    print("|---|---|---|---|---|---|")
+    totals = {loc: [0.0, 0.0] for loc in LOCALIZERS}
+    for name in scenes:
+        for seed in seeds:
+            cells = {}
+            for loc in LOCALIZERS:
+                scene = load_scene(name, [f"localizer.type={loc}"])
+                probe = TimedLocalizer(scene.build("localizer", seed=seed))
+                result = run(scene, seed=seed, record=False, components={"localizer": probe})
+                sim = result.metrics.sim_time
+                cells[loc] = (result.outcome, 1e3 * probe.cpu / sim)
+                totals[loc][0] += probe.cpu
+                totals[loc][1] += sim
+            (o_pf, c_pf), (o_kf, c_kf) = cells["particle_filter"], cells["ekf"]
+            print(f"| {name} | {seed} | {o_pf} / {o_kf} | {c_pf:.2f} | {c_kf:.2f} | {c_kf / c_pf:.2f} |")
+    pf, kf = (1e3 * totals[loc][0] / totals[loc][1] for loc in LOCALIZERS)
+    print(f"| all | | | {pf:.2f} | {kf:.2f} | {kf / pf:.2f} |")
+    print("ratio = EKF CPU / particle filter CPU per simulated second, same scenes and seeds, same process")
+
+
+def log_errors(path: Path) -> tuple[str, str, str, np.ndarray, np.ndarray, np.ndarray]:
+    """(scene, localizer type, outcome, position error (m), |heading error| (rad), NEES) of one log."""
+    log = read(path)
+    scene = str(log.metadata.get("scene", path.parent.name))
+    err = log.localization_error
+    est, cov = log.pose_estimate.xyt, log.covariance.covariance
+    truth = log.pose_true.xyt
+    d = np.column_stack([est[:, :2] - truth[:, :2], wrap_angle(est[:, 2] - truth[:, 2])])
+    nees = np.einsum("ni,ni->n", d, np.linalg.solve(cov, d[..., None])[..., 0])
+    outcome = log.outcome["outcome"] if log.outcome else "unfinished"
+    return scene, log.metadata.get("localizer", "?"), outcome, err.position, np.abs(err.heading), nees
+
+
+def error_table(folders: list[str]) -> None:
+    """Per scene and localizer: outcomes, pooled error and NEES of every log below ``folders``."""
+    rows: dict[tuple[str, str], list] = {}
+    for folder in folders:
+        for path in sorted(Path(folder).rglob("*.mcap")):
+            scene, loc, outcome, pos, head, nees = log_errors(path)
+            rows.setdefault((scene, loc), []).append((outcome, pos, head, nees))
+    print(
+        "| scene | localizer | runs: outcomes | pos RMS (m) | pos p95 (m) | pos max (m) | heading RMS (deg) "
+        "| heading p95 (deg) | heading max (deg) | NEES mean | NEES > 7.81 |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for (scene, loc), runs in sorted(rows.items()):
+        outcomes = Counter(r[0] for r in runs)
+        pos, head, nees = (np.concatenate([r[k] for r in runs]) for k in (1, 2, 3))
+        deg = np.degrees(head)
+        print(
+            f"| {scene} | {loc} | {len(runs)}: {', '.join(f'{k} {v}' for k, v in sorted(outcomes.items()))} "
+            f"| {math.sqrt(np.mean(pos**2)):.3f} | {np.percentile(pos, 95):.3f} | {pos.max():.3f} "
+            f"| {math.sqrt(np.mean(deg**2)):.2f} | {np.percentile(deg, 95):.2f} | {deg.max():.2f} "
+            f"| {nees.mean():.1f} | {100 * (nees > 7.81).mean():.0f} % |"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=200)
     parser.add_argument("--naive-repeats", type=int, default=5)
     parser.add_argument("--accuracy", action="store_true", help="also measure tracking and recovery")
     parser.add_argument("--seeds", type=int, default=4)
+    parser.add_argument("--cpu", nargs="+", metavar="SCENE", help="CPU per simulated second, EKF against PF")
+    parser.add_argument(
+        "--logs", nargs="+", metavar="DIR", help="error and NEES tables of the logs below DIR"
+    )
     args = parser.parse_args()
+    if args.logs:
+        error_table(args.logs)
+        return
+    if args.cpu:
+        cpu_per_sim_second(args.cpu, range(args.seeds))
+        return
     grid, pose, scan = scene()
     print(f"map {grid.width} x {grid.height} cells at {grid.resolution} m; B = {int(scan.valid.sum())} beams")
     print(
