@@ -90,9 +90,9 @@ def test_converges_from_a_wrong_start_and_tracks_the_route() -> None:
 
 def test_reported_covariance_is_consistent_with_the_error() -> None:
     """NEES (3 dof: mean 3, 5 % above 7.81 when consistent), pooled over 4 seeds after the first 3 s.
-    Measured: mean 3.6-3.9 per seed, 8 % of the steps above 7.81. With the map's bias left out of the
-    model (map_bias_length near 0: each match's offset independent of the last) the filter claims a std of
-    5 mm across the route while erring by 25 mm (mean NEES about 14)."""
+    Measured (the start told 0.25 m off): mean 3.6-3.9 per seed, 8 % of the steps above 7.81. With the
+    map's bias left out of the model (map_bias_length 1 mm: each match's offset independent of the last)
+    the same runs give a mean of 11-15 and 40 % of the steps above 7.81."""
     pooled = np.concatenate([run_route(make(), seed, Pose2(0.0, 0.0, 0.0))[1][60:] for seed in range(4)])
     assert 1.5 < pooled.mean() < 6.0
     assert (pooled > 7.81).mean() < 0.15

@@ -4,8 +4,9 @@ One control step, Probabilistic Robotics' EKF localization with the odometry mot
 measurement. The state is (x, y, theta, bx, by): the pose and the map's bias, the offset (m) at which the
 grid puts a match (see :func:`map_quantization`). The bias is a first-order Gauss-Markov process over the
 distance driven (correlation length map_bias_length, variance res^2 / 12 per axis); without it the
-filter takes the matches of one stretch of wall, which share the same offset, as independent, and its
-claimed std across the direction of travel fell to 5 mm with the error at 25 mm (the test route).
+filter takes the matches of one stretch of wall, which share the same offset, as independent: on the
+test route its claimed std across the direction of travel fell to 5 mm with the error at 25 mm (mean
+NEES 11-15 instead of 3.6-3.9 with it).
 
 1. predict -- every odometry message: the increment since the last one, decomposed into rot1, trans, rot2
    (:func:`~gridnav_bullet.localization.motion.odometry_delta`), moves the mean; the covariance grows by
@@ -34,7 +35,7 @@ claimed std across the direction of travel fell to 5 mm with the error at 25 mm 
 5. update gate -- as the particle filter's: a scan updates only once the odometry has moved update_min_d
    or turned update_min_a since the last update, within settle_updates updates of reset, while lost, or
    when the scan does not fit the current estimate (its median end-point distance there exceeds
-   lost_distance). Repeated matches of a standing robot are not independent measurements: taking them all
+   lost_distance, on at most max_points end points). Repeated matches of a standing robot are not independent measurements: taking them all
    would shrink the covariance below the error.
 
 No randomness: the same odometry and scans give bit-identical estimates. Units SI, frame ``map``.
@@ -56,7 +57,7 @@ from ..grid import OccupancyGrid
 from ..interfaces import ComponentContext, Estimate, Odometry, Scan
 from ..registry import parse_params, require
 from .motion import OdometryDelta, OdometryNoise, motion_variances, odometry_delta
-from .scan_match import MatchParams, SearchPass, point_distances, search_scan
+from .scan_match import MatchParams, SearchPass, point_distances, search_scan, subsample_points
 
 
 @dataclass(frozen=True)
@@ -266,7 +267,7 @@ class KalmanLocalizer:
         phi = math.exp(-delta.trans / self.params.map_bias_length)
         f, q = np.eye(5), np.zeros((5, 5))
         f[:3, :3], f[3, 3], f[4, 4] = g, phi, phi
-        q[:3, :3] = v @ np.diag(motion_variances(delta, self.params.motion)) @ v.T
+        q[:3, :3] = (v * motion_variances(delta, self.params.motion)) @ v.T  # V diag(M) V^T
         q[3, 3] = q[4, 4] = map_quantization(self._grid) * (1.0 - phi * phi)  # keeps the bias stationary
         self._ekf.F, self._ekf.Q = f, q
         self._ekf.predict(u=(delta.rot1, delta.trans, delta.rot2, phi))
@@ -335,7 +336,8 @@ class KalmanLocalizer:
             return True
         assert self._grid is not None
         here = self.estimate().pose
-        return float(np.median(point_distances(self._grid, points, here, p.match.cap))) > p.lost_distance
+        used = subsample_points(points, p.match.max_points)
+        return float(np.median(point_distances(self._grid, used, here, p.match.cap))) > p.lost_distance
 
     def _measure(self, points: np.ndarray, *, widest: bool) -> PoseMeasurement | None:
         """The scan match around the estimate as a :class:`PoseMeasurement`; None when every direction

@@ -141,7 +141,8 @@ class ScanSearch:
     fine: SearchPass | None
 
 
-def _subsample(points: np.ndarray, max_points: int) -> np.ndarray:
+def subsample_points(points: np.ndarray, max_points: int) -> np.ndarray:
+    """(min(K, max_points), 2) float64: ``max_points`` of the (K, 2) points, evenly spread over them."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     if len(pts) > max_points:
         pts = pts[np.linspace(0, len(pts) - 1, max_points).round().astype(np.intp)]
@@ -160,7 +161,7 @@ def search_scan(
     window set by the stds, then a fine one over one coarse cell around the coarse pass's best. The best
     pose is the estimate unless a pass found a lower fit."""
     p = params
-    pts = _subsample(points, p.max_points)
+    pts = subsample_points(points, p.max_points)
     here = np.array([[estimate.x, estimate.y]])
     # no end point (a blackout): no evidence, as poor a fit as can be
     before = float(_fits(grid, pts, here, np.array([estimate.theta]), p.cap)[0, 0]) if len(pts) else p.cap
