@@ -7,7 +7,8 @@ OccupancyGrid.world_to_cell, and filterpy's loop-based systematic_resample. Budg
 
 With --accuracy it also measures what the tests bound (scenes of tests/test_particle_filter_scenes.py,
 no physics): the tracking error along the test route and the scans needed to recover a teleported robot,
-over several seeds, as Markdown tables for docs/localization.md.
+over several seeds, and the EKF localizer's tracking error and NEES on the same route, as Markdown
+tables for docs/localization.md.
 
 With --cpu SCENE ... it runs each scene (closed loop, no log) once per seed with the particle filter and
 once with the EKF localizer (``localizer.type=ekf``), interleaved in this process, and prints each
@@ -55,6 +56,7 @@ from test_particle_filter_scenes import (  # noqa: E402
 from gridnav_bullet.geometry import Pose2, wrap_angle  # noqa: E402
 from gridnav_bullet.grid import OccupancyGrid, rasterize_rects  # noqa: E402
 from gridnav_bullet.interfaces import ComponentContext, Odometry, Scan  # noqa: E402
+from gridnav_bullet.localization.kalman import make_ekf  # noqa: E402
 from gridnav_bullet.localization.particle_filter import ParticleFilter, make_particle_filter  # noqa: E402
 from gridnav_bullet.localization.raycast import synthesize_scan  # noqa: E402
 from gridnav_bullet.recording import read  # noqa: E402
@@ -169,6 +171,34 @@ def tracking_row(
     return float(e[:, 0].max()), float(e[:, 0].mean()), math.degrees(float(e[:, 1].max())), odom_final, lost
 
 
+def ekf_tracking_row(seed: int, **params: object) -> tuple[float, float, float, float, float]:
+    """tracking_row's route and start error with the EKF localizer. Returns, after the first 3 s: max
+    and mean position error (m), max heading error (deg), mean NEES (3 dof) and the share of steps with
+    NEES above 7.81 (chi-square 3 dof at 0.95)."""
+    grid, truth = room(), drive(ROUTE)
+    rng = np.random.default_rng(seed)
+    odom = drifting_odometry(truth, rng)
+    kf = make_ekf(dict(params), ComponentContext(rng=np.random.default_rng(seed + 1)))
+    kf.reset(truth[0].compose(Pose2(0.2, -0.15, 0.1)), grid)
+    err, nees = [], []
+    for k, (pose, o) in enumerate(zip(truth, odom, strict=True)):
+        kf.predict(o)
+        if k % 2 == 0:
+            kf.correct(lidar(grid, pose, o.stamp, rng))
+        e = kf.estimate()
+        err.append(errors(e.pose, pose))
+        d = np.array([e.pose.x - pose.x, e.pose.y - pose.y, float(wrap_angle(e.pose.theta - pose.theta))])
+        nees.append(float(d @ np.linalg.solve(e.covariance, d)))
+    a, n = np.array(err)[60:], np.array(nees)[60:]
+    return (
+        float(a[:, 0].max()),
+        float(a[:, 0].mean()),
+        math.degrees(float(a[:, 1].max())),
+        float(n.mean()),
+        float((n > 7.81).mean()),
+    )
+
+
 def teleport_row(model: str, seed: int, particles: int = 1000, scans: int = 80) -> tuple[int | None, float]:
     """20 scans at a, then scans from b with odometry standing still. Returns the scans after the jump
     until the filter is not lost and within 0.15 m of b (None: not within ``scans``), and the final error."""
@@ -190,6 +220,20 @@ def teleport_row(model: str, seed: int, particles: int = 1000, scans: int = 80) 
     return recovered, pf.estimate().pose.distance_to(b)
 
 
+def ekf_accuracy(seeds: range) -> None:
+    print("\nThe EKF localizer on the route (after 3 s), with and without the map-bias state:\n")
+    print(
+        "| variant | seed | max pos. error (m) | mean pos. error (m) | max heading error (deg) | NEES mean | NEES > 7.81 |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for label, params in (("ekf", {}), ("ekf map_bias_length=0.001", {"map_bias_length": 1e-3})):
+        for seed in seeds:
+            mx, mean, head, nees, over = ekf_tracking_row(seed, **params)
+            print(
+                f"| {label} | {seed} | {mx:.3f} | {mean:.3f} | {head:.2f} | {nees:.2f} | {100 * over:.0f} % |"
+            )
+
+
 def accuracy(seeds: range) -> None:
     for unmapped in (False, True):
         print(f"\nTracking the route{' with two unmapped boxes in view' if unmapped else ''} (after 3 s):\n")
@@ -202,6 +246,7 @@ def accuracy(seeds: range) -> None:
             for seed in seeds:
                 mx, mean, head, odo, lost = tracking_row(model, seed, unmapped=unmapped)
                 print(f"| {model} | {seed} | {mx:.3f} | {mean:.3f} | {head:.2f} | {odo:.2f} | {lost} |")
+    ekf_accuracy(seeds)
     print("\nTeleported robot (scans jump from a to b, odometry still):\n")
     print("| model | seed | scans to recover | final error (m) |")
     print("|---|---|---|---|")
@@ -302,7 +347,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=200)
     parser.add_argument("--naive-repeats", type=int, default=5)
-    parser.add_argument("--accuracy", action="store_true", help="also measure tracking and recovery")
+    parser.add_argument(
+        "--accuracy",
+        nargs="?",
+        const="all",
+        choices=("all", "ekf"),
+        help="also measure tracking and recovery (ekf: only the EKF localizer's table, without the timing)",
+    )
     parser.add_argument("--seeds", type=int, default=4)
     parser.add_argument("--cpu", nargs="+", metavar="SCENE", help="CPU per simulated second, EKF against PF")
     parser.add_argument(
@@ -314,6 +365,9 @@ def main() -> None:
         return
     if args.cpu:
         cpu_per_sim_second(args.cpu, range(args.seeds))
+        return
+    if args.accuracy == "ekf":
+        ekf_accuracy(range(args.seeds))
         return
     grid, pose, scan = scene()
     print(f"map {grid.width} x {grid.height} cells at {grid.resolution} m; B = {int(scan.valid.sum())} beams")
