@@ -418,3 +418,11 @@ def test_converges_on_real_ros_maps(yaml_path) -> None:
     position, heading = errors(kf.estimate().pose, truth)
     assert position < 0.06 and heading < math.radians(2.0)
     assert not kf.estimate().lost
+
+
+def test_bad_parameters_on_the_command_line_are_one_line_and_exit_2(capsys: pytest.CaptureFixture) -> None:
+    from gridnav_bullet import cli
+
+    assert cli.main(["run", "scene1", "--set", "localizer.type=ekf", "--set", "localizer.lost_after=0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "localizer.lost_after" in err[0] and "must be >= 1" in err[0]
