@@ -67,7 +67,7 @@ class KalmanParams:
     init_std: std of the initial belief around the start (m, m, rad). motion: alpha1..alpha4 of the
     odometry motion model. match: the correlative scan matcher's window and grids (its min_gain is not
     used: every match is a measurement; fewer points and a coarser fine pass than the map update's
-    matcher, a fifth of its cost). map_bias_length (m): the distance driven over which the map's bias
+    matcher: a seventh of its cost per match). map_bias_length (m): the distance driven over which the map's bias
     decorrelates (by 1/e). surface_scale (m): the end-point distance scale of the pose
     likelihood exp(-K * fit / surface_scale) over the search grid (smaller = sharper = a smaller
     measurement covariance). flat_share: a direction whose likelihood-weighted std exceeds this share of
