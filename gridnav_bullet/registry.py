@@ -32,6 +32,7 @@ _BUILTIN: dict[str, dict[str, str]] = {
         "noisy": "gridnav_bullet.localization.baselines:make_noisy",
         "noisy_white": "gridnav_bullet.localization.baselines:make_noisy_white",
         "particle_filter": "gridnav_bullet.localization.particle_filter:make_particle_filter",
+        "ekf": "gridnav_bullet.localization.kalman:make_ekf",
     },
     "planner": {
         "grid_astar": "gridnav_bullet.planning.grid_astar:make_grid_astar",
