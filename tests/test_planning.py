@@ -182,7 +182,7 @@ def test_start_tolerance_lets_the_robot_leave_a_wall(name: str) -> None:
     rest = Path(path.nodes[1:], length=0.0)
     if len(rest.nodes) > 1:
         assert body_collisions(grid, rest, body_inflation(grid), path.nodes[1].heading) == []
-    strict = {"start_tolerance": 0.0, **({"start_floor": 1.0} if name == "lattice" else {})}
+    strict = {"start_tolerance": 0.0, "start_floor": 1.0}
     with pytest.raises(StartBlocked):
         make_planner(name, **strict).plan(grid, start, Pose2(3.5, 3.5))
 
@@ -197,6 +197,20 @@ def test_lattice_plans_out_of_a_squeezed_start() -> None:
     assert lookup[0] >= path.info["node_clearance"] - 0.1 - 2 * grid.resolution
     with pytest.raises(StartBlocked):
         make_planner("lattice").plan(grid, Pose2(0.1 + 0.2, 1.5), Pose2(3.5, 3.5))  # the body touches
+
+
+def test_grid_astar_plans_out_of_a_squeezed_start() -> None:
+    # a robot stopped 0.32 m from a wall (below the 0.354 m relaxed twist clearance: a stop beside a new
+    # obstacle) leaves at the body's clearance; away from the start the route keeps the twist clearance
+    grid = rooms_map(1.2)
+    start = Pose2(0.1 + 0.32, 1.5)
+    planner = make_planner("grid_astar")
+    path = planner.plan(grid, start, Pose2(3.5, 3.5))
+    assert path.nodes[0].x == pytest.approx(start.x)
+    far = path.xy()[np.hypot(*(path.xy() - [start.x, start.y]).T) > 0.5]
+    assert len(far) and grid.clearance_at(far).min() >= 0.454 - 0.1 - 2 * grid.resolution
+    with pytest.raises(StartBlocked):
+        planner.plan(grid, Pose2(0.1 + 0.2, 1.5), Pose2(3.5, 3.5))  # the body touches
 
 
 def walled_off_goal_map() -> OccupancyGrid:

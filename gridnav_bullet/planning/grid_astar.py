@@ -57,7 +57,8 @@ class GridAstarParams:
     """margin: clearance (m) added to the body and one cell everywhere (clearance.ClearanceRule; pure pursuit
     cuts corners, so more than the lattice's). std_factor, max_std_margin (m): the rule's uncertainty term (0 = the
     baseline ignores the localizer's std). start_tolerance: how much less clearance (m) the start and goal
-    may have. budget_factor: expansion budget as a multiple of the number of cells. time_limit: CPU seconds a
+    may have. start_floor: a start squeezed by a stop needs at most the body's half width plus this (m), as
+    in the lattice. budget_factor: expansion budget as a multiple of the number of cells. time_limit: CPU seconds a
     plan may take. narrow_weight: extra cost factor of a cell at the segment clearance (1 + narrow_weight),
     falling to 1 at the twist clearance. los_window: how many cells ahead line-of-sight pruning looks from
     each waypoint."""
@@ -66,6 +67,7 @@ class GridAstarParams:
     std_factor: float = 0.0
     max_std_margin: float = 0.25
     start_tolerance: float = 0.1
+    start_floor: float = 0.05
     budget_factor: float = 1.0
     time_limit: float = 2.0
     narrow_weight: float = 1.0
@@ -74,6 +76,7 @@ class GridAstarParams:
     def __post_init__(self) -> None:
         require(self.margin >= 0.0, "margin", "must be >= 0")
         require(self.start_tolerance >= 0.0, "start_tolerance", "must be >= 0")
+        require(self.start_floor >= 0.0, "start_floor", "must be >= 0")
         require(self.budget_factor > 0.0, "budget_factor", "must be positive")
         require(self.time_limit > 0.0, "time_limit", "must be positive (s)")
         require(self.narrow_weight >= 0.0, "narrow_weight", "must be >= 0")
@@ -123,10 +126,14 @@ class GridAstar:
         field = grid.distance_field()
         lookup = ClearanceLookup.of(grid)
         relaxed = twist - p.start_tolerance
+        # a start squeezed by a stop (closer than a twist needs) only needs the body's half width plus
+        # start_floor: the route leaves it at that clearance (the lattice's start_floor does the same)
+        start_floor = min(relaxed, self.robot.inradius + p.start_floor)
         s_rc, g_rc = grid.world_to_cell(np.array([[start.x, start.y], [goal.x, goal.y]]))
-        if not grid.in_bounds(s_rc) or field[s_rc[0], s_rc[1]] < relaxed:
+        if not grid.in_bounds(s_rc) or field[s_rc[0], s_rc[1]] < start_floor:
             raise StartBlocked(
-                f"grid_astar: start ({start.x:.2f}, {start.y:.2f}) is closer than {relaxed:.3f} m to an obstacle"
+                f"grid_astar: start ({start.x:.2f}, {start.y:.2f}) is closer than {start_floor:.3f} m to an "
+                "obstacle"
             )
         if not grid.in_bounds(g_rc) or field[g_rc[0], g_rc[1]] < relaxed:
             raise GoalBlocked(
@@ -137,6 +144,10 @@ class GridAstar:
         # where the twist clearance connects start and goal, the route keeps it everywhere (pure pursuit
         # cuts corners); elsewhere it takes the segment clearance where it must, at a cost
         wide = passable_mask(field, twist, relaxed=relaxed, anchors_rc=anchors_rc, radius_cells=relax_cells)
+        if field[s_rc[0], s_rc[1]] < relaxed:  # squeezed start: its neighbourhood at the body's clearance
+            wide |= passable_mask(
+                field, math.inf, relaxed=start_floor, anchors_rc=s_rc[None], radius_cells=relax_cells
+            )
         roomy_route = joined(wide, s_rc, g_rc)
         need = twist if roomy_route else segment
         passable = (
