@@ -7,9 +7,9 @@ reactions, and optionally an end of the run ``("stuck", reason)``. It reacts to 
 
 ``obstacle``
     at least ``min_points`` valid points of the latest usable scan lie inside the stop zone, in base_link,
-    whatever the map says: the body rectangle grown by ``margin`` ahead and behind and by ``side_margin``
-    to each side (a post the body passes straight by is no threat: a gap the body fits through must not
-    stop it) and, in the direction of travel, by the stopping distance ``v * latency + v^2 / (2 a)`` at the speed the base has or is asked for
+    whatever the map says: the body rectangle grown by ``margin`` on every side, but only by ``side_margin``
+    beside its flanks (a post the body passes straight by is no threat: a gap the body fits through must
+    not stop it) and, in the direction of travel, by the stopping distance ``v * latency + v^2 / (2 a)`` at the speed the base has or is asked for
     (a twist in place adds the disc swept by the body's corners). Stops at once and holds while points stay
     inside (a moving obstacle is waited for); gives up after ``obstacle_give_up`` s.
 ``blind``
@@ -54,9 +54,10 @@ class SafetyParams:
 
     enabled: False turns the monitor into a pass-through (for measuring what it prevents).
     margin (m): the body rectangle is grown by this ahead and behind (and the twist disc beyond the
-    circumradius). side_margin (m): ... and by this to each side while driving straight (a 0.5 m body
-    then passes a gap of 0.5 + 2 side_margin without a stop), growing with the turn rate by how far the
-    corners move sideways during ``latency``, up to margin; a curve's swept poses use it too. min_points: valid scan points inside the
+    circumradius). side_margin (m): ... and by this beside the body's flanks while driving straight (a
+    0.5 m body then passes a gap of 0.5 + 2 side_margin without a stop; ahead of its front corners the
+    full margin holds), growing with the turn rate by how far the corners move sideways during
+    ``latency``, up to margin; a curve's swept poses use it too. min_points: valid scan points inside the
     stop zone that make an obstacle (one false short return must not stop the robot; a real surface inside
     the zone is hit by many neighbouring beams). latency (s): the time from an obstacle entering the zone to
     the stop taking effect (one lidar period plus one control period at the default rates).
@@ -138,7 +139,9 @@ SWEEP_SLACK = 0.005
 class StopZone:
     """The stop zone in base_link (x forward, y left), m: the rectangle x in [x_min, x_max], |y| <= half_y,
     united with the disc of radius ``disc`` around the origin (0 = none) and, for a stop on a curve, with
-    rectangles of half size (swept_x, swept_y) at the base_link poses (x, y, theta) of ``swept``."""
+    rectangles of half size (swept_x, swept_y) at the base_link poses (x, y, theta) of ``swept``. Along the
+    body's flanks (|x| <= flank_x in the frame of each rectangle; 0 = none) the half width is flank_y
+    instead (a narrower growth beside the body than ahead of and behind it)."""
 
     x_min: float
     x_max: float
@@ -147,19 +150,29 @@ class StopZone:
     swept: tuple[tuple[float, float, float], ...] = ()
     swept_x: float = 0.0
     swept_y: float = 0.0
+    flank_x: float = 0.0
+    flank_y: float = 0.0
+
+    def _width(self, x: np.ndarray, half_y: float) -> np.ndarray | float:
+        """The half width at x (in a rectangle's frame): flank_y beside the body, half_y elsewhere."""
+        if self.flank_x <= 0.0:
+            return half_y
+        return np.where(np.abs(x) <= self.flank_x, self.flank_y, half_y)
 
     def count(self, points: np.ndarray) -> int:
         """Number of the (K, 2) points (base_link, m) inside the zone."""
         if len(points) == 0:
             return 0
         x, y = points[:, 0], points[:, 1]
-        inside = (x >= self.x_min) & (x <= self.x_max) & (np.abs(y) <= self.half_y)
+        inside = (x >= self.x_min) & (x <= self.x_max) & (np.abs(y) <= self._width(x, self.half_y))
         if self.disc > 0.0:
             inside |= x * x + y * y <= self.disc * self.disc
         for px, py, th in self.swept:
             c, s = math.cos(th), math.sin(th)
             dx, dy = x - px, y - py
-            inside |= (np.abs(c * dx + s * dy) <= self.swept_x) & (np.abs(c * dy - s * dx) <= self.swept_y)
+            along = c * dx + s * dy
+            across = np.abs(c * dy - s * dx)
+            inside |= (np.abs(along) <= self.swept_x) & (across <= self._width(along, self.swept_y))
         return int(np.count_nonzero(inside))
 
 
@@ -197,21 +210,24 @@ def stop_zone(
     ``margin``, lengthened by ``reach`` (m) on the side it moves toward; a twist in place adds the disc of
     the circumradius + margin; a stop on a curve adds the body, grown by margin, at poses along ``reach``
     m of the curve (:func:`arc_poses`): a turning robot's corners sweep sideways out of the straight
-    rectangle. ``side_margin`` (m, None = margin): the growth to each side instead of margin."""
+    rectangle. ``side_margin`` (m, None = margin): the growth beside the body's flanks instead of margin."""
     side = margin if side_margin is None else side_margin
     hl, hw = geometry.half_extent
     ahead = reach if speed > 0.0 else 0.0
     behind = reach if speed < 0.0 else 0.0
     twisting = abs(speed) < twist_speed and omega != 0.0
     disc = geometry.circumradius + margin if twisting else 0.0
-    zone = StopZone(-hl - margin - behind, hl + margin + ahead, hw + side, disc)
+    zone = StopZone(
+        -hl - margin - behind, hl + margin + ahead, hw + margin, disc, flank_x=hl, flank_y=hw + side
+    )
     if twisting or omega == 0.0 or speed == 0.0 or reach <= 0.0:
         return zone
     return replace(
         zone,
         swept=arc_poses(speed, omega, reach),
         swept_x=hl + margin + SWEEP_SLACK,
-        swept_y=hw + side + SWEEP_SLACK,
+        swept_y=hw + margin + SWEEP_SLACK,
+        flank_y=hw + side + SWEEP_SLACK,
     )
 
 
@@ -308,7 +324,10 @@ class SafetyMonitor:
         zone = self._zone(command)
         n = zone.count(self._points) if "blind" not in found else 0
         if n >= p.min_points:
-            found["obstacle"] = {"points": n, "zone": [zone.x_min, zone.x_max, zone.half_y, zone.disc]}
+            found["obstacle"] = {
+                "points": n,
+                "zone": [zone.x_min, zone.x_max, zone.half_y, zone.disc, zone.flank_y],
+            }
         return found
 
     def _zone(self, command: Command) -> StopZone:
@@ -358,7 +377,7 @@ class SafetyMonitor:
         """The strip behind the body's rear face, ``length`` m long (plus the margin), as wide as the zone."""
         hl, hw = self.geometry.half_extent
         p = self.params
-        return StopZone(-hl - p.margin - length, -hl, hw + p.side_margin)
+        return StopZone(-hl - p.margin - length, -hl, hw + p.margin)
 
     def _may_back_up(self, t: float, found: Mapping[str, Any]) -> bool:
         """An obstacle stop (nothing else) has held backup_after s since it began or since the last backup,

@@ -345,12 +345,13 @@ def test_a_turn_grows_the_sides_of_the_zone_by_the_corners_sweep() -> None:
         m = monitor()
         v = m.check(0.0, with_object(ring_scan(0.0), 0.0, 0.3), ESTIMATE, command)
         assert v.command == Command.stop()
-        return v.events[0].data["zone"][2]
+        return v.events[0].data["zone"][4]  # beside the flanks
 
     assert half_width(FORWARD) == pytest.approx(hw + p.side_margin)
     gentle = p.side_margin + 0.2 * GEOM.circumradius * p.latency
-    assert half_width(Command(0.5, 0.2)) == pytest.approx(hw + gentle)
-    assert half_width(Command(0.5, -1.5)) == pytest.approx(hw + p.margin)
+    # on a curve the swept rectangles (and so the flank) carry SWEEP_SLACK
+    assert half_width(Command(0.5, 0.2)) == pytest.approx(hw + gentle + SWEEP_SLACK)
+    assert half_width(Command(0.5, -1.5)) == pytest.approx(hw + p.margin + SWEEP_SLACK)
 
 
 def test_the_map_may_be_updated_only_from_a_usable_scan() -> None:
