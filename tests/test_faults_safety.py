@@ -333,6 +333,9 @@ def test_a_post_beside_the_body_in_a_gap_it_fits_through_does_not_stop_it() -> N
     assert grazing[0][1].command == Command.stop()
     ahead = drive(monitor(), 0.0, 1.0, lambda t: with_object(ring_scan(t), 0.0, 0.25 + 0.04))
     assert ahead[0][1].command == Command.stop()
+    # 3 cm outside the body's width but just ahead of its front corner: the full margin holds there
+    corner = with_object(ring_scan(0.0), math.atan2(-0.28, 0.3), math.hypot(0.3, 0.28), width=3)
+    assert monitor().check(0.0, corner, ESTIMATE, FORWARD).command == Command.stop()
 
 
 def test_a_turn_grows_the_sides_of_the_zone_by_the_corners_sweep() -> None:
