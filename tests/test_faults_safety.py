@@ -333,8 +333,8 @@ def test_a_post_beside_the_body_in_a_gap_it_fits_through_does_not_stop_it() -> N
     assert grazing[0][1].command == Command.stop()
     ahead = drive(monitor(), 0.0, 1.0, lambda t: with_object(ring_scan(t), 0.0, 0.25 + 0.04))
     assert ahead[0][1].command == Command.stop()
-    # 3 cm outside the body's width but just ahead of its front corner: the full margin holds there
-    corner = with_object(ring_scan(0.0), math.atan2(-0.28, 0.3), math.hypot(0.3, 0.28), width=3)
+    # 2-3 cm outside the body's width, just ahead of its front corner: the full margin holds there
+    corner = with_object(ring_scan(0.0), math.atan2(-0.275, 0.33), math.hypot(0.33, 0.275), width=3)
     assert monitor().check(0.0, corner, ESTIMATE, FORWARD).command == Command.stop()
 
 
