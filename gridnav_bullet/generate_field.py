@@ -66,6 +66,7 @@ class FieldParams:
     gap: tuple[float, float] = (0.6, 1.2)
     hall_size: tuple[float, float] = (17.5, 20.0)
     goal_jitter: float = 0.5
+    start_heading: float = 0.8  # rad: the start's heading is drawn within +-this of the corridor's axis
     wall: float = 0.15
     clearance: float = 0.30
     endpoint_clearance: float = 0.6
@@ -81,7 +82,7 @@ class FieldParams:
             require(0 < lo <= hi, name, f"needs 0 < low <= high, got {[lo, hi]}")
         for name in ("start_depth", "exit_depth", "wall", "clearance", "endpoint_clearance", "resolution"):
             require(getattr(self, name) > 0, name, "must be positive (m)")
-        for name in ("row_jitter", "goal_jitter", "time_limit_base", "time_limit_per_metre"):
+        for name in ("row_jitter", "goal_jitter", "start_heading", "time_limit_base", "time_limit_per_metre"):
             require(getattr(self, name) >= 0, name, "must be >= 0")
         require(
             self.corridor_width[0] >= 2 * self.gap[1] + self.post_size[1],
@@ -282,7 +283,7 @@ def _draw_field(seed: int, p: FieldParams, rng: np.random.Generator, attempt: in
     start = (
         _r(t + p.endpoint_clearance + 0.15),
         _r(cy + rng.uniform(-half, half)),
-        _r(rng.uniform(-0.8, 0.8)),
+        _r(rng.uniform(-p.start_heading, p.start_heading)),
     )
     hx, hy = (hall[0] + hall[2]) / 2, (hall[1] + hall[3]) / 2
     goal = (
