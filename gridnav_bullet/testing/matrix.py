@@ -161,7 +161,7 @@ FAULT_SCENES: tuple[str, ...] = tuple(
 )
 
 #: Open space and clutter: the hall beyond the lidar's range and four generated fields (docs/scenes.md).
-FIELD_SCENES: tuple[str, ...] = ("hall", "field:0", "field:1", "field:3", "field:4")
+FIELD_SCENES: tuple[str, ...] = ("hall", "field:1", "field:3", "field:4", "field:5")
 
 #: Everything: the paper's scenes, the three real-map scenes (need ../shared), four generated offices; both
 #: stacks; five localizers; three seeds; the fault scenes, the hall and four fields with the particle
