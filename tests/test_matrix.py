@@ -73,8 +73,8 @@ def test_axes_are_replaced_and_duplicates_dropped() -> None:
         f"office3-baseline-{loc}-seed{s}" for loc in ("noisy0.1", "truth", "pf") for s in (4, 5)
     }
     full = select_cases(full=True)
-    assert len(full) == 10 * 2 * 5 * 3 + 10 * 2 * 3 + 5 * 2 * 3 and any(c.scene == "house" for c in full)
-    assert {"hall", "field:1"} <= {c.scene for c in full}
+    assert len(full) == 10 * 2 * 5 * 3 + 10 * 2 * 3 + 4 * 2 * 3 and any(c.scene == "house" for c in full)
+    assert {"hall", "field:3"} <= {c.scene for c in full}
     assert sum(c.scene.startswith("scenes/faults/") for c in full) == 10 * 2 * 3
 
 

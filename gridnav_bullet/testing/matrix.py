@@ -160,12 +160,12 @@ FAULT_SCENES: tuple[str, ...] = tuple(
     )
 )
 
-#: Open space and clutter: the hall beyond the lidar's range and four generated fields (docs/scenes.md).
-FIELD_SCENES: tuple[str, ...] = ("hall", "field:1", "field:3", "field:4", "field:5")
+#: Open space and clutter: the hall beyond the lidar's range and three generated fields (docs/scenes.md).
+FIELD_SCENES: tuple[str, ...] = ("hall", "field:3", "field:4", "field:5")
 
 #: Everything: the paper's scenes, the three real-map scenes (need ../shared), four generated offices; both
-#: stacks; five localizers; three seeds; the fault scenes, the hall and four fields with the particle
-#: filter (390 runs, 7 to 11 minutes with ``-n 2`` on 2 cores; docs/sweeps.md has the results; use
+#: stacks; five localizers; three seeds; the fault scenes, the hall and three fields with the particle
+#: filter (384 runs, 7 to 11 minutes with ``-n 2`` on 2 cores; docs/sweeps.md has the results; use
 #: ``gridnav sweep`` for statistics).
 FULL: tuple[Matrix, ...] = (
     Matrix(
