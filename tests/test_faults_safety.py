@@ -333,6 +333,9 @@ def test_a_post_beside_the_body_in_a_gap_it_fits_through_does_not_stop_it() -> N
     assert grazing[0][1].command == Command.stop()
     ahead = drive(monitor(), 0.0, 1.0, lambda t: with_object(ring_scan(t), 0.0, 0.25 + 0.04))
     assert ahead[0][1].command == Command.stop()
+    # 2-3 cm outside the body's width, just ahead of its front corner: the full margin holds there
+    corner = with_object(ring_scan(0.0), math.atan2(-0.275, 0.33), math.hypot(0.33, 0.275), width=3)
+    assert monitor().check(0.0, corner, ESTIMATE, FORWARD).command == Command.stop()
 
 
 def test_a_turn_grows_the_sides_of_the_zone_by_the_corners_sweep() -> None:
@@ -345,12 +348,13 @@ def test_a_turn_grows_the_sides_of_the_zone_by_the_corners_sweep() -> None:
         m = monitor()
         v = m.check(0.0, with_object(ring_scan(0.0), 0.0, 0.3), ESTIMATE, command)
         assert v.command == Command.stop()
-        return v.events[0].data["zone"][2]
+        return v.events[0].data["zone"][4]  # beside the flanks
 
     assert half_width(FORWARD) == pytest.approx(hw + p.side_margin)
     gentle = p.side_margin + 0.2 * GEOM.circumradius * p.latency
-    assert half_width(Command(0.5, 0.2)) == pytest.approx(hw + gentle)
-    assert half_width(Command(0.5, -1.5)) == pytest.approx(hw + p.margin)
+    # on a curve the swept rectangles (and so the flank) carry SWEEP_SLACK
+    assert half_width(Command(0.5, 0.2)) == pytest.approx(hw + gentle + SWEEP_SLACK)
+    assert half_width(Command(0.5, -1.5)) == pytest.approx(hw + p.margin + SWEEP_SLACK)
 
 
 def test_the_map_may_be_updated_only_from_a_usable_scan() -> None:
