@@ -105,14 +105,14 @@ class WorkingMap:
     def clear_seen_through(self, scan: Scan, pose: Pose2, short: float) -> int:
         """Free the ADDED cells this scan's beams (from ``pose``) pass through. Beams are sampled every half
         cell up to ``short`` (m, at least 1.5 cells) short of their end point, so a surface seen again
-        through a slightly different estimate is not eroded; no-return beams clear up to range_max. Returns
-        the cells freed."""
+        through a slightly different estimate is not eroded; no-return beams (inf) clear up to range_max,
+        beams without a reading (nan: dropout, blackout) clear nothing. Returns the cells freed."""
         if not self._added.any():
             return 0
         grid = self.grid
         res = grid.resolution
-        ranges = np.where(np.isfinite(scan.ranges), scan.ranges, scan.range_max) - max(1.5 * res, short)
-        keep = ranges > 0
+        ranges = np.where(np.isposinf(scan.ranges), scan.range_max, scan.ranges) - max(1.5 * res, short)
+        keep = ranges > 0  # False for nan
         if not keep.any():
             return 0
         sensor = pose.compose(scan.sensor_pose)

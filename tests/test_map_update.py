@@ -4,6 +4,7 @@ robot's own disc is freed, and the prior map's obstacles are never freed."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -71,6 +72,18 @@ def test_an_added_obstacle_that_went_away_is_freed_by_the_beams_through_it() -> 
     done = wm.update(scan(PRIOR), POSE, position_std=0.0)  # the box has gone: the beams reach the wall
     assert done.cleared == before and not wm.added.any()
     np.testing.assert_array_equal(wm.grid.prob, PRIOR.prob)  # back to the prior, walls included
+
+
+def test_beams_without_a_reading_free_nothing_and_no_return_beams_free_to_range_max() -> None:
+    wm = WorkingMap(PRIOR, INRADIUS)
+    wm.update(scan(WITH_BOX), POSE, position_std=0.0)
+    before = wm.added.copy()
+    gone = scan(PRIOR)  # the box has gone, but this scan's beams gave no reading (a blackout)
+    blind = dataclasses.replace(gone, ranges=np.full_like(gone.ranges, np.nan))
+    assert wm.clear_seen_through(blind, POSE, short=0.0) == 0
+    np.testing.assert_array_equal(wm.added, before)
+    open_space = dataclasses.replace(gone, ranges=np.full_like(gone.ranges, np.inf))  # free to range_max
+    assert wm.clear_seen_through(open_space, POSE, short=0.0) == int(before.sum())
 
 
 def test_a_surface_seen_again_is_not_eroded() -> None:
