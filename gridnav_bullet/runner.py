@@ -64,7 +64,8 @@ PLAN_RETRY_PERIOD = 0.25
 @dataclass(frozen=True)
 class RunMetrics:
     """Figures of one run. Times in s, lengths in m. contacts: physics steps with a contact between the
-    robot and anything but the floor. loc_error_*: position error of the estimate against the truth."""
+    robot and anything but the floor. loc_error_*: position error of the estimate against the truth.
+    goal_distance: the true pose's distance to the goal when the run ended (m; NaN before the robot exists)."""
 
     sim_time: float = 0.0
     wall_time: float = 0.0
@@ -81,6 +82,7 @@ class RunMetrics:
     replans: int = 0
     stops: int = 0
     plan_time: float = 0.0
+    goal_distance: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -820,7 +822,12 @@ class _Runner:
             replans=getattr(self, "replans", 0),
             stops=getattr(self, "stops", 0),
             plan_time=getattr(self, "plan_time", 0.0),
+            goal_distance=self._goal_distance(),
         )
+
+    def _goal_distance(self) -> float:
+        robot = getattr(self, "robot", None)
+        return robot.true_pose().distance_to(self.scene.goal) if robot is not None else math.nan
 
 
 def _jsonable(d: dict[str, Any]) -> dict[str, Any]:

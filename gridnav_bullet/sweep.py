@@ -3,8 +3,13 @@ resumable, summarised in tables (format and examples in docs/sweeps.md).
 
 Each run writes DIR/runs/<run id>.json (its result) and DIR/logs/<run id>.mcap (its log); a run whose JSON
 exists is finished and is not run again with ``resume``. After the runs, DIR/results.csv holds one row per
-run and DIR/results.md the same table plus a grouped summary (n, success rate with a Wilson 95 % interval,
-mean contacts, mean min clearance, mean localization error).
+run and DIR/results.md the same table plus a grouped summary: n; the rate of runs that ``reached`` the goal
+(the truth within the scene's goal tolerance) and the rate of runs that ``arrived`` (the stack stopped,
+believing it was at the goal: outcome reached or missed), each with a Wilson 95 % interval; contacts; the
+true final distance to the goal; time to goal; commands issued.
+
+Result files of sweeps made before the ``goal_distance`` metric existed stay readable (their ``arrived``
+follows from the outcome; the distance columns read n/a).
 
 Workers are processes of the ``spawn`` start method (pybullet forks badly, see NOTES-pybullet); each run
 builds its own physics client. Ray is an optional executor (``pip install gridnav_bullet[ray]``).
@@ -44,8 +49,11 @@ METRIC_COLUMNS = (
     "loc_error_max",
     "replans",
     "commands_issued",
+    "goal_distance",
     "wall_time",
 )
+#: outcomes in which the stack stopped because it believed it was at the goal
+ARRIVED_OUTCOMES = ("reached", "missed")
 Executor = Literal["process", "ray"]
 
 
@@ -69,14 +77,17 @@ class Variant:
 class SweepSpec:
     """name: the sweep's name. scenes: scene references (names, files, office:<seed>). seeds: a list or a
     string like "0-4". set: overrides for every run ({dotted.key: value}). grid: {dotted.key: [values]}, the
-    product of which is swept. variants: named override bundles, one more axis. group_by: the summary's
-    grouping columns (default: every grid key, plus "variant" when there are variants). record: write logs."""
+    product of which is swept. regimes: {name: {dotted.key: value}}, named bundles of overrides (e.g. a
+    localization error regime), one more axis and the column ``regime``. variants: named override bundles
+    as a list, one more axis. group_by: the summary's grouping columns (default: every grid key, plus
+    "regime" and "variant" when there are any). record: write logs."""
 
     name: str
     scenes: tuple[str, ...]
     seeds: Any = (0,)
     set: dict[str, Any] = field(default_factory=dict)
     grid: dict[str, Any] = field(default_factory=dict)
+    regimes: dict[str, Any] = field(default_factory=dict)
     variants: tuple[Variant, ...] = ()
     group_by: tuple[str, ...] | None = None
     record: bool = True
@@ -91,11 +102,19 @@ class SweepSpec:
                 "grid",
                 f"{key}: give a non-empty list of values",
             )
+        for name, bundle in self.regimes.items():
+            require(
+                isinstance(name, str) and bool(name) and "/" not in name,
+                "regimes",
+                f"{name!r}: a regime's name is a non-empty string without '/'",
+            )
+            if not (isinstance(bundle, dict) and all(isinstance(k, str) and k for k in bundle)):
+                raise BadInput(None, f"regimes.{name}", "is a mapping of dotted scene keys to values")
         labels = [v.label for v in self.variants]
         require(len(labels) == len(set(labels)), "variants", "labels must be unique")
         require(len(set(self.scenes)) == len(self.scenes), "scenes", "are listed twice")
         if self.group_by is not None:
-            known = {"scene", "variant", *self.grid}
+            known = {"scene", "variant", "regime", *self.grid}
             bad = [g for g in self.group_by if g not in known]
             require(not bad, "group_by", f"unknown column(s) {bad}; choose from {sorted(known)}")
 
@@ -110,7 +129,7 @@ class SweepSpec:
     def grouping(self) -> tuple[str, ...]:
         if self.group_by is not None:
             return self.group_by
-        return (*self.grid, *(("variant",) if self.variants else ()))
+        return (*self.grid, *(("regime",) if self.regimes else ()), *(("variant",) if self.variants else ()))
 
 
 def load_spec(path: str | Path) -> SweepSpec:
@@ -163,26 +182,31 @@ def _value_text(v: Any) -> str:
 
 
 def expand(spec: SweepSpec, out_dir: Path) -> list[RunTask]:
-    """Every run of the spec, in a stable order (scene, grid values, variant, seed)."""
+    """Every run of the spec, in a stable order (scene, grid values, regime, variant, seed). A regime's
+    overrides come after the grid's, a variant's after the regime's."""
     keys = list(spec.grid)
+    regimes: list[str | None] = [*spec.regimes] or [None]
     variants = spec.variants or (None,)
+    combos = itertools.product(
+        spec.scenes, itertools.product(*(spec.grid[k] for k in keys)), regimes, variants
+    )
     tasks = []
-    for scene in spec.scenes:
-        for combo in itertools.product(*(spec.grid[k] for k in keys)):
-            for variant in variants:
-                values: dict[str, Any] = dict(zip(keys, combo, strict=True))
-                overrides = {**spec.set, **values}
-                parts = [scene_label(scene), *(f"{k}={_value_text(v)}" for k, v in values.items())]
-                if variant is not None:
-                    overrides.update(variant.set)
-                    values["variant"] = variant.label
-                    parts.append(variant.label)
-                overrides = _types_first(overrides)
-                for seed in spec.seed_list():
-                    run_id = "-".join([*parts, f"seed{seed}"]).replace("/", "_").replace(" ", "")
-                    tasks.append(
-                        RunTask(run_id, scene, seed, overrides, dict(values), str(out_dir), spec.record)
-                    )
+    for scene, combo, regime, variant in combos:
+        values: dict[str, Any] = dict(zip(keys, combo, strict=True))
+        overrides = {**spec.set, **values}
+        parts = [scene_label(scene), *(f"{k}={_value_text(v)}" for k, v in values.items())]
+        if regime is not None:
+            overrides.update(spec.regimes[regime])
+            values["regime"] = regime
+            parts.append(regime)
+        if variant is not None:
+            overrides.update(variant.set)
+            values["variant"] = variant.label
+            parts.append(variant.label)
+        overrides = _types_first(overrides)
+        for seed in spec.seed_list():
+            run_id = "-".join([*parts, f"seed{seed}"]).replace("/", "_").replace(" ", "")
+            tasks.append(RunTask(run_id, scene, seed, overrides, dict(values), str(out_dir), spec.record))
     return tasks
 
 
@@ -213,6 +237,10 @@ def _spec_field(spec: SweepSpec, task: RunTask, exc: BadInput) -> str:
     for key in spec.grid:
         if f == key or f.startswith(key + ".") or key.startswith(f + ".") and f:
             return f"grid.{key}"
+    regime = task.values.get("regime")
+    for key in spec.regimes.get(regime, {}) if regime is not None else ():
+        if f == key or f.startswith(key + ".") or (f and key.startswith(f + ".")):
+            return f"regimes.{regime}.{key}"
     for v in spec.variants:
         if any(f == k or f.startswith(k + ".") or (f and k.startswith(f + ".")) for k in v.set):
             return f"variants.{v.label}"
@@ -234,8 +262,10 @@ def execute_task(task: RunTask) -> dict[str, Any]:
     out = Path(task.out_dir)
     log_path = out / "logs" / f"{task.run_id}.mcap" if task.record else None
     row: dict[str, Any] = {"run_id": task.run_id, "scene": task.scene, "seed": task.seed, **task.values}
+    row["goal_tolerance"] = None
     try:
         scene = load_scene_ref(task.scene, task.overrides)
+        row["goal_tolerance"] = scene.body.goal_tolerance
         result = run(scene, seed=task.seed, log_path=log_path, record=task.record, overwrite=True)
         metrics = asdict(result.metrics)
         row.update(outcome=result.outcome, reason=result.reason)
@@ -244,8 +274,10 @@ def execute_task(task: RunTask) -> dict[str, Any]:
 
         metrics = asdict(RunMetrics())
         row.update(outcome="aborted", reason=f"{type(exc).__name__}: {exc}")
+    row["arrived"] = arrived(row)
     row.update({k: metrics[k] for k in METRIC_COLUMNS})
-    row["min_clearance"] = row["min_clearance"] if math.isfinite(row["min_clearance"]) else None
+    for k in ("min_clearance", "goal_distance"):
+        row[k] = row[k] if math.isfinite(row[k]) else None
     row["log"] = str(log_path.relative_to(out)) if log_path is not None and log_path.exists() else ""
     path = result_path(out, task.run_id)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -354,11 +386,21 @@ def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, floa
     return (max(0.0, centre - half), min(1.0, centre + half))
 
 
+def arrived(row: Mapping[str, Any]) -> bool:
+    """The stack stopped believing it was at the goal (outcome reached or missed), whatever the truth."""
+    return row.get("outcome") in ARRIVED_OUTCOMES
+
+
 @dataclass(frozen=True)
 class GroupSummary:
     """One group of runs: key (the grouping values), n, successes (outcome reached), the Wilson 95 %
     interval of the success rate, mean contacts, mean and worst min clearance (m, over runs that moved),
-    mean localization error (m), mean time to goal of the runs that reached it (s), mean commands issued."""
+    mean localization error (m), mean time to goal of the runs that reached it (s), mean commands issued;
+    arrivals (outcome reached or missed) with their Wilson 95 % interval, the mean true final distance to
+    the goal over the arrivals (m), and the 95th percentile over the arrivals of how far that distance
+    exceeds the scene's goal tolerance (m; 0 when the truth was within it), and the runs with a contact.
+    Distances are NaN for result
+    files written before the goal_distance metric existed."""
 
     key: tuple[Any, ...]
     n: int
@@ -371,10 +413,20 @@ class GroupSummary:
     worst_clearance: float = math.nan
     mean_time_reached: float = math.nan
     mean_commands: float = math.nan
+    arrivals: int = 0
+    arrived_ci_low: float = 0.0
+    arrived_ci_high: float = 1.0
+    mean_goal_distance: float = math.nan
+    p95_goal_excess: float = math.nan
+    runs_with_contact: int = 0
 
     @property
     def rate(self) -> float:
         return self.successes / self.n if self.n else math.nan
+
+    @property
+    def arrived_rate(self) -> float:
+        return self.arrivals / self.n if self.n else math.nan
 
 
 def summarize(rows: Iterable[Mapping[str, Any]], group_by: Sequence[str]) -> list[GroupSummary]:
@@ -387,6 +439,9 @@ def summarize(rows: Iterable[Mapping[str, Any]], group_by: Sequence[str]) -> lis
         n = len(members)
         k = sum(1 for r in members if r["outcome"] == "reached")
         lo, hi = wilson_interval(k, n)
+        came = [r for r in members if arrived(r)]
+        a_lo, a_hi = wilson_interval(len(came), n)
+        touched = [v for v in _numbers(members, "contacts") if v > 0]
         out.append(
             GroupSummary(
                 key,
@@ -400,9 +455,36 @@ def summarize(rows: Iterable[Mapping[str, Any]], group_by: Sequence[str]) -> lis
                 _min(members, "min_clearance"),
                 _mean([r for r in members if r["outcome"] == "reached"], "sim_time"),
                 _mean(members, "commands_issued"),
+                len(came),
+                a_lo,
+                a_hi,
+                _mean(came, "goal_distance"),
+                _percentile(_goal_excess(came), 95.0),
+                len(touched),
             )
         )
     return out
+
+
+def _goal_excess(rows: Sequence[Mapping[str, Any]]) -> list[float]:
+    """Per row with both numbers: max(0, true final distance to the goal - goal tolerance), m."""
+    out = []
+    for r in rows:
+        d, tol = _numbers([r], "goal_distance"), _numbers([r], "goal_tolerance")
+        if d and tol:
+            out.append(max(0.0, d[0] - tol[0]))
+    return out
+
+
+def _percentile(vals: Sequence[float], q: float) -> float:
+    """The q-th percentile (linear interpolation, numpy's default); NaN without values."""
+    if not vals:
+        return math.nan
+    xs = sorted(vals)
+    pos = (len(xs) - 1) * q / 100.0
+    lo = int(math.floor(pos))
+    hi = min(lo + 1, len(xs) - 1)
+    return xs[lo] + (xs[hi] - xs[lo]) * (pos - lo)
 
 
 def _numbers(rows: Sequence[Mapping[str, Any]], col: str) -> list[float]:
@@ -427,10 +509,13 @@ def columns(spec: SweepSpec) -> list[str]:
         "run_id",
         "scene",
         *spec.grid,
+        *(("regime",) if spec.regimes else ()),
         *(("variant",) if spec.variants else ()),
         "seed",
         "outcome",
         "reason",
+        "arrived",
+        "goal_tolerance",
         *METRIC_COLUMNS,
         "log",
     ]
@@ -466,12 +551,17 @@ def markdown(spec: SweepSpec, rows: Sequence[Mapping[str, Any]]) -> str:
         "n",
         "success",
         "95% CI (Wilson)",
+        "arrived",
+        "arrived 95% CI",
+        "runs with contact",
         "mean contacts",
         "mean clearance (m)",
         "worst clearance (m)",
         "mean loc err (m)",
         "time to goal (s)",
         "commands",
+        "final dist. of arrivals (m)",
+        "p95 beyond tolerance (m)",
     ]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for g in summarize(rows, group_by):
@@ -480,12 +570,17 @@ def markdown(spec: SweepSpec, rows: Sequence[Mapping[str, Any]]) -> str:
             str(g.n),
             f"{100 * g.rate:.0f}% ({g.successes}/{g.n})",
             f"{100 * g.ci_low:.0f}-{100 * g.ci_high:.0f}%",
+            f"{100 * g.arrived_rate:.0f}% ({g.arrivals}/{g.n})",
+            f"{100 * g.arrived_ci_low:.0f}-{100 * g.arrived_ci_high:.0f}%",
+            str(g.runs_with_contact),
             _fmt(g.mean_contacts),
             _fmt(g.mean_clearance),
             _fmt(g.worst_clearance),
             _fmt(g.mean_loc_error),
             _fmt(g.mean_time_reached),
             _fmt(g.mean_commands),
+            _fmt(g.mean_goal_distance),
+            _fmt(g.p95_goal_excess),
         ]
         lines.append("| " + " | ".join(cells) + " |")
     lines += ["", "## Runs", ""]
@@ -577,47 +672,55 @@ def run_sweep(
 
 
 def plot_headline(
-    results_csv: str | Path, out_png: str | Path, *, x: str = "localizer.level", line: str = "stack"
+    results_csv: str | Path, out_png: str | Path, *, x: str | None = None, line: str = "stack"
 ) -> Path:
-    """Success rate (with Wilson 95 % intervals) and mean contacts against ``x`` (default the noisy
-    localizer's error level, m), one line per value of ``line`` (default the stack). Returns out_png."""
+    """Three panels against ``x``, one line per value of ``line`` (default the stack): the rate of runs
+    that reached the goal and the rate that arrived (each with its Wilson 95 % interval), and the mean
+    contacts. ``x`` defaults to the column ``regime`` when the file has one (categories in the file's
+    order), else the noisy localizer's error level ``localizer.level`` (m, numeric). Returns out_png."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     path = Path(results_csv)
-    try:
-        with open(path, newline="", encoding="utf-8") as f:
-            rows = list(csv.DictReader(f))
-    except FileNotFoundError:
-        raise BadInput(str(path), None, "results file does not exist") from None
-    if not rows:
-        raise BadInput(str(path), None, "has no runs")
+    rows = _read_results(path)
+    x = x if x is not None else ("regime" if "regime" in rows[0] else "localizer.level")
     for col in (x, line, "outcome", "contacts"):
         if col not in rows[0]:
             raise BadInput(str(path), col, f"no such column; columns: {', '.join(rows[0])}")
-    for r in rows:
-        try:
-            r[x] = float(r[x])
-        except ValueError:
-            raise BadInput(str(path), x, f"{r[x]!r} is not a number") from None
-    fig, (ax_s, ax_c) = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
-    for label in sorted({r[line] for r in rows}):
-        groups = summarize(sorted((r for r in rows if r[line] == label), key=lambda r: r[x]), [x])
-        xs = [g.key[0] for g in groups]
-        rate = [100 * g.rate for g in groups]
-        err = [
-            [100 * max(0.0, g.rate - g.ci_low) for g in groups],
-            [100 * max(0.0, g.ci_high - g.rate) for g in groups],
-        ]
-        ax_s.errorbar(xs, rate, yerr=err, marker="o", capsize=3, label=f"{line} {label}")
+    positions, ticks = _x_positions(rows, x)
+    fig, (ax_r, ax_a, ax_c) = plt.subplots(1, 3, figsize=(15, 4.2), constrained_layout=True)
+    labels = list(dict.fromkeys(r[line] for r in rows))
+    for i, label in enumerate(labels):
+        groups = summarize(sorted((r for r in rows if r[line] == label), key=lambda r: positions[r[x]]), [x])
+        # lines side by side by a little, so equal intervals do not hide each other
+        shift = (i - (len(labels) - 1) / 2) * (0.08 if ticks else 0.0)
+        xs = [positions[g.key[0]] + shift for g in groups]
+        for ax, rate, lo, hi in (
+            (ax_r, [g.rate for g in groups], [g.ci_low for g in groups], [g.ci_high for g in groups]),
+            (
+                ax_a,
+                [g.arrived_rate for g in groups],
+                [g.arrived_ci_low for g in groups],
+                [g.arrived_ci_high for g in groups],
+            ),
+        ):
+            err = [
+                [100 * max(0.0, r - low) for r, low in zip(rate, lo, strict=True)],
+                [100 * max(0.0, high - r) for r, high in zip(rate, hi, strict=True)],
+            ]
+            ax.errorbar(xs, [100 * r for r in rate], yerr=err, marker="o", capsize=3, label=f"{line} {label}")
         ax_c.plot(xs, [g.mean_contacts for g in groups], marker="o", label=f"{line} {label}")
-    ax_s.set(xlabel=f"{x} (m)", ylabel="success rate (%)", ylim=(-5, 105), title="goal reached")
-    ax_c.set(xlabel=f"{x} (m)", ylabel="contact steps per run", title="contacts (mean)")
+    xlabel = x if ticks else f"{x} (m)"
+    ax_r.set(xlabel=xlabel, ylabel="runs (%)", ylim=(-5, 105), title="reached (truth within tolerance)")
+    ax_a.set(xlabel=xlabel, ylabel="runs (%)", ylim=(-5, 105), title="arrived (stopped at the believed goal)")
+    ax_c.set(xlabel=xlabel, ylabel="contact steps per run", title="contacts (mean)")
     top = max(1.0, ax_c.get_ylim()[1])
     ax_c.set_ylim(-0.05 * top, top)  # zero stays visible, and no negative scale when no run had a contact
-    for ax in (ax_s, ax_c):
+    for ax in (ax_r, ax_a, ax_c):
+        if ticks:
+            ax.set_xticks(range(len(ticks)), ticks, rotation=30, ha="right")
         ax.grid(alpha=0.3)
         ax.legend()
     out = Path(out_png)
@@ -625,3 +728,24 @@ def plot_headline(
     fig.savefig(out, dpi=120)
     plt.close(fig)
     return out
+
+
+def _read_results(path: Path) -> list[dict[str, str]]:
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
+    except FileNotFoundError:
+        raise BadInput(str(path), None, "results file does not exist") from None
+    if not rows:
+        raise BadInput(str(path), None, "has no runs")
+    return rows
+
+
+def _x_positions(rows: Sequence[Mapping[str, str]], x: str) -> tuple[dict[str, float], list[str]]:
+    """Each value of column x -> its plot position, and the tick labels: numbers are their own position
+    (no labels); any other text makes the column categorical, in the file's order."""
+    values = list(dict.fromkeys(r[x] for r in rows))
+    try:
+        return {v: float(v) for v in values}, []
+    except ValueError:
+        return {v: float(i) for i, v in enumerate(values)}, values

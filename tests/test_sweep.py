@@ -66,6 +66,7 @@ def test_tiny_sweep_writes_one_log_and_result_per_run_and_the_tables(tiny_sweep)
         assert float(r["path_length"]) == pytest.approx(stored["path_length"]) and stored["path_length"] > 5
         assert int(r["contacts"]) == 0 and float(r["min_clearance"]) > 0
         assert (out / r["log"]).is_file()
+        assert r["arrived"] == "true" and float(r["goal_distance"]) <= float(r["goal_tolerance"]) == 0.3
     levels = sorted(float(r["localizer.level"]) for r in rows)
     assert levels == [0.0, 0.02]
     err = {float(r["localizer.level"]): float(r["loc_error_mean"]) for r in rows}
@@ -151,6 +152,74 @@ def test_summary_groups_and_means() -> None:
     assert b.rate == 0 and math.isnan(b.mean_clearance)
 
 
+def test_arrived_counts_reached_and_missed_with_its_own_interval() -> None:
+    """arrived = the stack stopped at what it believed was the goal: a missed run arrived (the truth was
+    outside the tolerance), a timeout or collision did not. Rows of old result files (no goal_distance,
+    no goal_tolerance) still summarise, with n/a distances."""
+    rows = [
+        {"stack": "p", "outcome": "reached", "goal_distance": 0.1, "goal_tolerance": 0.3, "contacts": 0},
+        {"stack": "p", "outcome": "missed", "goal_distance": 0.9, "goal_tolerance": 0.3, "contacts": 0},
+        {"stack": "p", "outcome": "missed", "goal_distance": 0.4, "goal_tolerance": 0.3, "contacts": 2},
+        {"stack": "p", "outcome": "timeout", "goal_distance": 3.0, "goal_tolerance": 0.3, "contacts": 0},
+        {"stack": "p", "outcome": "collision", "goal_distance": 2.0, "goal_tolerance": 0.3, "contacts": 9},
+        {"stack": "old", "outcome": "missed", "contacts": "0"},
+        {"stack": "old", "outcome": "stuck", "contacts": "0"},
+    ]
+    p, old = summarize(rows, ["stack"])
+    assert (p.n, p.successes, p.arrivals) == (5, 1, 3)
+    assert (p.arrived_ci_low, p.arrived_ci_high) == wilson_interval(3, 5)
+    assert p.arrived_rate == pytest.approx(0.6) and p.rate == pytest.approx(0.2)
+    assert p.mean_goal_distance == pytest.approx((0.1 + 0.9 + 0.4) / 3)  # over the arrivals only
+    # excess beyond the tolerance over the arrivals: 0, 0.6, 0.1 -> 95th percentile by interpolation
+    assert p.p95_goal_excess == pytest.approx(0.1 + 0.9 * (0.6 - 0.1))
+    assert p.runs_with_contact == 2
+    assert (old.n, old.arrivals, old.successes) == (2, 1, 0)
+    assert math.isnan(old.mean_goal_distance) and math.isnan(old.p95_goal_excess)
+
+
+def test_a_missed_run_is_an_arrival_in_the_sweep_tables(tmp_path: Path) -> None:
+    """A goal tolerance smaller than the error of a 0.1 m noisy estimate: the stack stops at its believed
+    goal, the truth is outside the tolerance, the run is missed but arrived, and the table says both."""
+    doc = {
+        "name": "missed",
+        "scenes": ["scene1"],
+        "seeds": [0],
+        "record": False,
+        "set": {"stack": "baseline", "localizer.type": "noisy", "localizer.level": 0.1, **CLEAN},
+        "grid": {"goal_tolerance": [0.01]},
+    }
+    report = run_sweep(spec_from_dict(doc), tmp_path / "out")
+    (row,) = report.rows
+    assert row["outcome"] == "missed" and row["arrived"] is True
+    assert row["goal_distance"] > row["goal_tolerance"] == 0.01
+    md = report.results_md.read_text()
+    assert "| 0.01 | 1 | 0% (0/1) | 0-79% | 100% (1/1) | 21-100% |" in md
+
+
+def test_regimes_are_named_override_bundles_on_their_own_axis() -> None:
+    spec = spec_from_dict(
+        {
+            "name": "r",
+            "scenes": ["scene1", "office:2"],
+            "seeds": "0-1",
+            "set": {"localizer.type": "particle_filter"},
+            "grid": {"stack": ["paper", "baseline"]},
+            "regimes": {
+                "pf": {},
+                "noisy0.3": {"localizer.type": "noisy", "localizer.level": 0.3},
+            },
+        }
+    )
+    tasks = expand(spec, Path("/x"))
+    assert len(tasks) == 2 * 2 * 2 * 2 == len({t.run_id for t in tasks})
+    t = next(t for t in tasks if t.run_id == "office2-stack=baseline-noisy0.3-seed1")
+    assert t.overrides == {"stack": "baseline", "localizer.type": "noisy", "localizer.level": 0.3}
+    assert t.values == {"stack": "baseline", "regime": "noisy0.3"}
+    pf = next(t for t in tasks if t.run_id == "scene1-stack=paper-pf-seed0")
+    assert pf.overrides == {"stack": "paper", "localizer.type": "particle_filter"}
+    assert spec.grouping() == ("stack", "regime")
+
+
 def test_plot_headline(tmp_path: Path) -> None:
     csv_path = tmp_path / "r.csv"
     with open(csv_path, "w", newline="") as f:
@@ -176,6 +245,21 @@ def test_plot_headline(tmp_path: Path) -> None:
         plot_headline(csv_path, tmp_path / "x.png", x="planner.margin")
 
 
+def test_plot_headline_against_named_regimes(tmp_path: Path) -> None:
+    """A regime column makes the x axis categorical (in the file's order) and is the default x."""
+    csv_path = tmp_path / "r.csv"
+    with open(csv_path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=["stack", "regime", "outcome", "contacts"])
+        w.writeheader()
+        for stack in ("paper", "baseline"):
+            for regime in ("pf", "noisy0.3"):
+                for outcome in ("reached", "missed", "timeout"):
+                    w.writerow({"stack": stack, "regime": regime, "outcome": outcome, "contacts": 0})
+    png = plot_headline(csv_path, tmp_path / "h.png")
+    with Image.open(png) as im:
+        assert im.size[0] > 1200 and im.size[1] > 300
+
+
 def test_headline_spec_is_valid() -> None:
     spec = load_spec(REPO / "sweeps" / "headline.yaml")
     tasks = expand(spec, Path("/x"))
@@ -193,6 +277,8 @@ def test_headline_spec_is_valid() -> None:
         ({"name": "x", "scenes": ["scene1"], "grid": {"stack": "paper"}}, "grid"),
         ({"name": "x", "scenes": ["scene1"], "group_by": ["colour"]}, "group_by"),
         ({"name": "x", "scenes": ["scene1"], "variants": [{"label": "a"}, {"label": "a"}]}, "variants"),
+        ({"name": "x", "scenes": ["scene1"], "regimes": {"pf": "particle_filter"}}, "regimes.pf"),
+        ({"name": "x", "scenes": ["scene1"], "regimes": ["pf"]}, "regimes"),
         ("name: [unclosed", "line 1"),
         ("- just\n- a list\n", None),
     ],
@@ -213,6 +299,7 @@ def test_bad_specs_name_the_file_and_field(tmp_path: Path, doc: object, field: s
         ({"set": {"localizer.type": "noisy", "localizer.levle": 0.1}}, "set.localizer.levle"),
         ({"scenes": ["no_such_scene"]}, "scenes"),
         ({"variants": [{"label": "v", "set": {"controller.type": "tunel"}}]}, "variants.v"),
+        ({"regimes": {"ok": {}, "bad": {"localizer.levle": 0.1}}}, "regimes.bad.localizer.levle"),
     ],
 )
 def test_specs_that_name_bad_components_fail_before_any_run(tmp_path: Path, extra: dict, field: str) -> None:

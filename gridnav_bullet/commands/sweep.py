@@ -12,10 +12,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "sweep",
         help="run a grid of scenes x overrides x seeds in parallel and tabulate the results",
         description=(
-            "Run every combination of a sweep spec (scenes x grid values x variants x seeds; format in "
-            "docs/sweeps.md) in parallel processes, one MCAP log per run in DIR/logs. Writes "
-            "DIR/results.csv and DIR/results.md (every run and a grouped summary with Wilson 95 % "
-            "intervals). A run whose DIR/runs/<id>.json exists is finished: --resume skips it."
+            "Run every combination of a sweep spec (scenes x grid values x regimes x variants x seeds; "
+            "format in docs/sweeps.md) in parallel processes, one MCAP log per run in DIR/logs. Writes "
+            "DIR/results.csv and DIR/results.md (every run and a grouped summary: reached and arrived "
+            "rates with Wilson 95 % intervals, contacts, true final distance to the goal). A run whose DIR/runs/<id>.json exists is finished: --resume skips it."
         ),
         epilog="examples:\n  gridnav sweep sweeps/headline.yaml -o out/headline --workers 2 --plot out/headline.png\n"
         "  gridnav sweep sweeps/headline.yaml -o out/headline --resume",
@@ -32,13 +32,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--executor", choices=("process", "ray"), default="process", help="default: process")
     p.add_argument("--resume", action="store_true", help="skip finished runs of an earlier invocation")
     p.add_argument("--plot", type=Path, default=None, help="also draw the headline plot to this PNG")
-    p.add_argument("--plot-x", default="localizer.level", help="x column of the plot (default: %(default)s)")
+    p.add_argument(
+        "--plot-x",
+        default=None,
+        help="x column of the plot (default: regime when the spec has regimes, else localizer.level)",
+    )
     p.add_argument("--plot-line", default="stack", help="one line per value of (default: %(default)s)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..sweep import load_spec, plot_headline, run_sweep
+    from ..sweep import arrived, load_spec, plot_headline, run_sweep
 
     spec = load_spec(args.spec)
     report = run_sweep(
@@ -50,9 +54,11 @@ def run(args: argparse.Namespace) -> int:
         source=str(args.spec),
     )
     reached = sum(1 for r in report.rows if r["outcome"] == "reached")
+    came = sum(1 for r in report.rows if arrived(r))
     print(
         f"sweep {spec.name}: {report.total} runs ({report.executed} run now, {report.skipped} finished "
-        f"before) in {report.wall_time:.1f} s; reached {reached}/{len(report.rows)}; "
+        f"before) in {report.wall_time:.1f} s; reached {reached}/{len(report.rows)}, arrived "
+        f"{came}/{len(report.rows)}; "
         f"tables {report.results_csv} {report.results_md}"
     )
     if args.plot is not None:
