@@ -309,6 +309,15 @@ class Controller(Protocol):
 
 
 @runtime_checkable
+class OdometryAware(Protocol):
+    """Optional: a controller that is also given the wheel odometry (``odom`` frame, smooth, drifting), once
+    per control step before :meth:`Controller.step`, e.g. to track in the odometry frame between
+    corrections of the map estimate."""
+
+    def observe_odometry(self, odom: Odometry) -> None: ...
+
+
+@runtime_checkable
 class Holdable(Protocol):
     """Optional: a controller told that the safety layer held the robot still for ``duration`` seconds
     this step (so its own deadlines do not count time it was not allowed to move)."""

@@ -36,6 +36,7 @@ from .interfaces import (
     Localizer,
     MapAware,
     Odometry,
+    OdometryAware,
     ParticleSource,
     PlanningError,
     Scan,
@@ -374,6 +375,7 @@ class _Runner:
         truth_aware = isinstance(localizer, TruthAware)
         self.particle_source = isinstance(localizer, ParticleSource)
         holdable = isinstance(controller, Holdable)
+        odometry_aware = isinstance(controller, OdometryAware)
         if truth_aware:
             localizer.observe_truth(truth0, 0.0)
         if rec is not None:
@@ -401,6 +403,8 @@ class _Runner:
                 self._emit(ev)
             odom = self._odometry(t)
             localizer.predict(odom)
+            if odometry_aware:
+                controller.observe_odometry(odom)
             if truth_aware:
                 localizer.observe_truth(truth, t)
             scan = self.lidar.scan(t) if k % self.controls_per_scan == 0 else None

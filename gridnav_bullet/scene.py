@@ -70,6 +70,12 @@ STACKS: dict[str, dict[str, Any]] = {
         },
     },
 }
+#: the paper's stack with the changes the measurements support under a considerable localization error
+#: (docs/control.md): the tunnel is tracked in the odometry frame between nodes (control/robust_tunnel.py)
+STACKS["robust"] = {
+    **STACKS["paper"],
+    "controller": {**STACKS["paper"]["controller"], "type": "robust_tunnel"},
+}
 
 #: both stacks localize with the particle filter (the error is real); scenes and sweeps override it
 DEFAULT_LOCALIZER: dict[str, Any] = {"type": "particle_filter"}

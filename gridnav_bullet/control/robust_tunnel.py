@@ -1,0 +1,177 @@
+"""The paper's tunnel controller, tracked in the odometry frame between nodes (registry name
+``robust_tunnel``).
+
+The paper's controller (control/tunnel.py) compares every map estimate with the tunnel; under a
+considerable localization error the estimate wanders and jumps, so the robot leaves the tunnel without
+moving off it, twists, re-anchors the tunnel on the drifted estimate and chases the error. This controller
+splits the frames as Nav2 does (map -> odom -> base_link): odometry is smooth and drifts slowly, the map
+correction jumps. At the start of each segment it takes the map -> odom correction
+
+    T = estimate (+) odom^-1        (the mean over the last ``anchor_window`` s of estimates)
+
+and holds it for the whole segment: the pose it compares with the tunnel and the node is T (+) odom, which
+moves only as the wheels move. The correction is taken again only where a segment begins (a node is
+reached, the localizer is found again, a new path is followed), where the robot stands still or twists.
+Leaving the tunnel then means the wheels really went off the line (slip, a push, a bad twist): the tunnel
+is re-anchored on the odometry pose without a new correction (``correct_on_exit`` takes one).
+
+Everything else (twist then drive, held commands, the obstacle checks, the bounds) is the paper
+controller's, inherited. A controller that is not given odometry (no :meth:`observe_odometry` call) falls
+back on the map estimate, i.e. behaves exactly as ``tunnel``.
+
+Frames: estimates, tunnel circles and the corrected odometry pose in ``map``; odometry in ``odom``.
+Units: m, s, rad.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..geometry import Pose2, circular_mean
+from ..grid import OccupancyGrid
+from ..interfaces import ComponentContext, ControlOutput, Estimate, Odometry, Path, Scan
+from ..registry import parse_params, require
+from .common import EventBuffer
+from .tunnel import TunnelController, TunnelParams
+
+
+@dataclass(frozen=True)
+class RobustTunnelParams(TunnelParams):
+    """The tunnel controller's parameters (see :class:`~gridnav_bullet.control.tunnel.TunnelParams`) and:
+
+    anchor_window (s, 0 = the newest estimate only): the map -> odom correction taken at a segment's start
+      is the mean of the corrections of the estimates over this long a window before it (white jitter of
+      the estimate averages out; a slow error does not, and is taken as it is).
+    correct_on_exit: when the odometry pose leaves the tunnel, also take a new correction from the
+      estimate (False: re-anchor the tunnel on the odometry pose only).
+    """
+
+    anchor_window: float = 1.0
+    correct_on_exit: bool = False
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        require(
+            math.isfinite(self.anchor_window) and self.anchor_window >= 0.0,
+            "anchor_window",
+            "must be >= 0 (s)",
+        )
+
+
+def map_from_odom(estimate: Pose2, odom: Pose2) -> Pose2:
+    """The correction T with T (+) odom = estimate: the odom frame's pose in the map frame."""
+    return estimate.compose(odom.inverse())
+
+
+def mean_pose(poses: np.ndarray) -> Pose2:
+    """Mean of (N, 3) poses [x, y, theta]: arithmetic in x and y, circular in theta."""
+    return Pose2(float(poses[:, 0].mean()), float(poses[:, 1].mean()), circular_mean(poses[:, 2]))
+
+
+class RobustTunnelController(TunnelController):
+    """:class:`TunnelController` that tracks the corrected odometry pose within a segment; also
+    :class:`~gridnav_bullet.interfaces.OdometryAware`."""
+
+    params: RobustTunnelParams
+
+    def __init__(self, params: RobustTunnelParams, ctx: ComponentContext) -> None:
+        super().__init__(params, ctx)
+        self._odom: Odometry | None = None
+        self._correction: Pose2 | None = None  # map -> odom, held for the segment
+        window = max(1, int(round(params.anchor_window * ctx.control_rate)) + 1)
+        self._recent: deque[tuple[float, float, float]] = deque(maxlen=window)  # corrections, newest last
+        self._map_estimate: Estimate | None = None  # the localizer's estimate of this step
+        self._current: Estimate | None = None  # what the tunnel logic sees this step
+
+    # --- the odometry hook ------------------------------------------------------------------------------
+    def observe_odometry(self, odom: Odometry) -> None:
+        """interfaces.OdometryAware: the wheel odometry of this control step (called before step())."""
+        self._odom = odom
+
+    @property
+    def correction(self) -> Pose2 | None:
+        """The held map -> odom correction (None before the first segment or without odometry)."""
+        return self._correction
+
+    # --- the step -----------------------------------------------------------------------------------
+    def follow(self, path: Path, grid: OccupancyGrid) -> None:
+        super().follow(path, grid)
+        self._correction = None  # a new path: the first segment takes a new correction
+
+    def step(self, estimate: Estimate, scan: Scan | None, t: float) -> ControlOutput:
+        """Remember the estimate's correction, then run the paper's step on the corrected odometry pose."""
+        self._map_estimate = estimate
+        if self._odom is not None and not estimate.lost:
+            c = map_from_odom(estimate.pose, self._odom.pose)
+            self._recent.append((c.x, c.y, c.theta))
+        if self._odom is None or self._correction is None or estimate.lost:
+            self._current = estimate
+        else:
+            self._current = self._tracked(estimate)
+        return super().step(self._current, scan, t)
+
+    def _tracked(self, estimate: Estimate) -> Estimate:
+        """The estimate with its pose replaced by correction (+) odometry (covariance and lost kept)."""
+        assert self._odom is not None and self._correction is not None
+        pose = self._correction.compose(self._odom.pose)
+        return Estimate(estimate.stamp, pose, estimate.covariance, estimate.lost)
+
+    def _take_correction(self) -> None:
+        """A new map -> odom correction from the recent estimates; the tracked pose follows it."""
+        if self._odom is None or not self._recent or self._map_estimate is None:
+            return
+        self._correction = mean_pose(np.asarray(self._recent, dtype=float))
+        self._current = self._tracked(self._map_estimate)
+
+    def _pose_now(self, estimate: Estimate) -> Estimate:
+        """What the tunnel logic compares: the tracked pose of this step (after any new correction)."""
+        return self._current if self._current is not None else estimate
+
+    # --- where the correction is taken -----------------------------------------------------------------
+    def _begin_segment(
+        self, index: int, estimate: Estimate, ev: EventBuffer, *, new: bool = True
+    ) -> np.ndarray:
+        """A new node, or the localizer found again (new=False while lost): take a new correction. A
+        tunnel exit (new=False) keeps the correction unless correct_on_exit."""
+        exit_ = not new and self._state != "lost"
+        if not exit_ or self.params.correct_on_exit:
+            self._take_correction()
+            if self._correction is not None:
+                ev.add(
+                    "odom_correction",
+                    "map -> odom correction taken from the estimate",
+                    correction=[self._correction.x, self._correction.y, self._correction.theta],
+                )
+        return super()._begin_segment(index, self._pose_now(estimate), ev, new=new)
+
+    # --- the paper's checks, on the tracked pose ----------------------------------------------------
+    def _reached(self, estimate: Estimate) -> bool:
+        return super()._reached(self._pose_now(estimate))
+
+    def _tolerance(self, estimate: Estimate) -> float:
+        return super()._tolerance(self._pose_now(estimate))
+
+    def _error(self, estimate: Estimate) -> float:
+        return super()._error(self._pose_now(estimate))
+
+    def _start_forward(
+        self, estimate: Estimate, t: float, ev: EventBuffer, tunnel: np.ndarray | None
+    ) -> ControlOutput:
+        return super()._start_forward(self._pose_now(estimate), t, ev, tunnel)
+
+    def _forward(self, estimate: Estimate, new_scan: bool, t: float, ev: EventBuffer) -> ControlOutput:
+        return super()._forward(self._pose_now(estimate), new_scan, t, ev)
+
+    def _left_tunnel(self, estimate: Estimate, t: float, ev: EventBuffer) -> ControlOutput:
+        return super()._left_tunnel(self._pose_now(estimate), t, ev)
+
+
+def make_robust_tunnel(params: Mapping[str, Any], ctx: ComponentContext) -> RobustTunnelController:
+    """Registry factory: controller ``robust_tunnel``."""
+    return RobustTunnelController(parse_params(RobustTunnelParams, params), ctx)

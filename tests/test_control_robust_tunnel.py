@@ -1,0 +1,217 @@
+"""The robust tunnel controller: the paper's tunnel tracked in the odometry frame between nodes. A jump of
+the map estimate inside a segment changes neither the command nor the tunnel; the correction is taken
+again where the next segment begins; without odometry it is the paper's controller, step for step; the
+runner feeds it the odometry."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from gridnav_bullet import registry
+from gridnav_bullet.control.common import integrate_unicycle
+from gridnav_bullet.control.robust_tunnel import (
+    RobustTunnelController,
+    make_robust_tunnel,
+    map_from_odom,
+    mean_pose,
+)
+from gridnav_bullet.control.tunnel import make_tunnel
+from gridnav_bullet.errors import BadInput
+from gridnav_bullet.geometry import Pose2
+from gridnav_bullet.grid import OccupancyGrid
+from gridnav_bullet.interfaces import (
+    ComponentContext,
+    ControlOutput,
+    Estimate,
+    Odometry,
+    OdometryAware,
+    Path,
+    PathNode,
+)
+
+DT = 0.05  # s, the 20 Hz control period
+GRID = OccupancyGrid(np.zeros((10, 10)), 0.1)
+
+
+def _ctx() -> ComponentContext:
+    return ComponentContext(rng=np.random.default_rng(0))
+
+
+def _robust(**params: object) -> RobustTunnelController:
+    return make_robust_tunnel(params, _ctx())
+
+
+def _path(points: list[tuple[float, float]], precision: float = 1.0, speed: float = 0.5) -> Path:
+    nodes = tuple(PathNode(x, y, 0.0, precision, speed) for x, y in points)
+    xy = np.array(points)
+    return Path(nodes, float(np.sum(np.hypot(*np.diff(xy, axis=0).T))))
+
+
+def _kinds(out: ControlOutput) -> list[str]:
+    return [e.kind for e in out.events]
+
+
+def _drive(ctrl, steps: int, offset_at, *, odometry: bool = True):
+    """Drive the exact unicycle from the origin; odometry = the true pose (the odom frame is the map frame
+    here), the estimate = the truth shifted by ``offset_at(t)`` (x, y). Returns the true poses and outputs."""
+    pose = Pose2(0.0, 0.0, 0.0)
+    poses, outs = [pose], []
+    for k in range(steps):
+        t = k * DT
+        if odometry:
+            ctrl.observe_odometry(Odometry(t, pose, 0.0, 0.0))
+        dx, dy = offset_at(t)
+        out = ctrl.step(Estimate(t, Pose2(pose.x + dx, pose.y + dy, pose.theta)), None, t)
+        outs.append(out)
+        if out.status != "active":
+            break
+        pose = integrate_unicycle(pose, out.command.v, out.command.omega, DT)
+        poses.append(pose)
+    return poses, outs
+
+
+def test_it_is_odometry_aware_and_registered() -> None:
+    ctrl = registry.create("controller", {"type": "robust_tunnel", "anchor_window": 0.5}, _ctx())
+    assert isinstance(ctrl, RobustTunnelController) and isinstance(ctrl, OdometryAware)
+    assert ctrl.params.anchor_window == 0.5
+    assert not isinstance(make_tunnel({}, _ctx()), OdometryAware)
+    with pytest.raises(BadInput) as err:
+        make_robust_tunnel({"anchor_window": -1.0}, _ctx())
+    assert err.value.field == "anchor_window"
+
+
+def test_a_jump_of_the_estimate_inside_a_segment_changes_neither_command_nor_tunnel() -> None:
+    """At t = 2 s the estimate jumps 0.6 m sideways (outside the circles of r = 0.5 m) and stays there.
+    The paper's controller leaves the tunnel, stops and twists; the robust one holds its command and its
+    tunnel and drives on to the node along the odometry."""
+    jump = lambda t: (0.0, 0.6) if t >= 2.0 else (0.0, 0.0)  # noqa: E731
+
+    paper = make_tunnel({}, _ctx())
+    paper.follow(_path([(0.0, 0.0), (4.0, 0.0)]), GRID)
+    _, p_outs = _drive(paper, 60, jump, odometry=False)
+    assert "left_tunnel" in [k for o in p_outs for k in _kinds(o)]
+
+    ctrl = _robust()
+    ctrl.follow(_path([(0.0, 0.0), (4.0, 0.0)]), GRID)
+    poses, outs = _drive(ctrl, 300, jump)
+    first = outs[0]
+    assert "forward" in _kinds(first) and first.tunnel is not None
+    during = outs[1 : int(round(2.0 / DT)) + 20]
+    assert all(o.command == first.command and not o.issued and o.tunnel is None for o in during)
+    assert all("left_tunnel" not in _kinds(o) for o in outs)
+    assert outs[-1].status == "done"
+    # the robot drove along y = 0 to the node: the jumped estimate did not pull it sideways
+    assert max(abs(p.y) for p in poses) < 1e-9
+    assert math.hypot(poses[-1].x - 4.0, poses[-1].y) <= 0.25
+
+
+def test_the_tunnel_stays_put_in_the_odometry_frame() -> None:
+    """An estimate that drifts slowly sideways (0.1 m/s, as a correlated error does) while the wheels go
+    straight: the paper's tunnel sees the estimate leave and re-anchors on it; the robust controller's
+    tracked pose is correction (+) odometry and does not move off the line."""
+    drift = lambda t: (0.0, 0.1 * t)  # noqa: E731
+    ctrl = _robust()
+    ctrl.follow(_path([(0.0, 0.0), (5.0, 0.0)]), GRID)
+    poses, outs = _drive(ctrl, 400, drift)
+    assert sum(o.issued for o in outs) == 2  # forward, then the stop at the node
+    assert [o.tunnel is not None for o in outs].count(True) == 1
+    assert ctrl.correction == Pose2(0.0, 0.0, 0.0)
+    assert outs[-1].status == "done" and abs(poses[-1].x - 5.0) <= 0.25
+
+    paper = make_tunnel({}, _ctx())
+    paper.follow(_path([(0.0, 0.0), (5.0, 0.0)]), GRID)
+    _, p_outs = _drive(paper, 400, drift, odometry=False)
+    assert sum(o.tunnel is not None for o in p_outs) > 1
+
+
+def test_the_correction_is_taken_again_where_the_next_segment_begins() -> None:
+    """The estimate is offset by 0.3 m in y from t = 1 s on. The first segment ends at (2, 0) by the
+    odometry; the second segment is anchored on the (averaged) estimate: its tunnel starts at the
+    estimate's position and the correction is the offset."""
+    off = lambda t: (0.0, 0.3) if t >= 1.0 else (0.0, 0.0)  # noqa: E731
+    ctrl = _robust(anchor_window=0.5)
+    ctrl.follow(_path([(0.0, 0.0), (2.0, 0.0), (2.0, 2.0)]), GRID)
+    poses, outs = _drive(ctrl, 600, off)
+    starts = [e for o in outs for e in o.events if e.kind == "segment_start"]
+    assert len(starts) == 2
+    assert starts[0].data["start"] == [0.0, 0.0]
+    x_node = next(p for p, o in zip(poses, outs, strict=False) if "node_reached" in _kinds(o))
+    assert x_node.y == pytest.approx(0.0, abs=1e-9) and abs(x_node.x - 2.0) <= 0.25
+    assert starts[1].data["start"] == pytest.approx([x_node.x, x_node.y + 0.3], abs=1e-9)
+    assert ctrl.correction is not None and ctrl.correction.y == pytest.approx(0.3, abs=1e-9)
+    corrections = [e for o in outs for e in o.events if e.kind == "odom_correction"]
+    assert len(corrections) == 2
+    # the second leg is driven on the corrected pose: the truth ends 0.3 m short of the node's y
+    assert outs[-1].status == "done"
+    assert abs(poses[-1].x - 2.0) <= 0.15 and abs(poses[-1].y - 1.7) <= 0.25
+
+
+def test_the_correction_averages_the_estimates_of_the_window() -> None:
+    """White jitter of +-0.2 m in y, alternating each step: the correction over a 1 s window is its
+    mean (0 for an even count of samples), not the last sample."""
+    jitter = lambda t: (0.0, 0.2 if int(round(t / DT)) % 2 else -0.2)  # noqa: E731
+    ctrl = _robust(anchor_window=1.0)
+    ctrl.follow(_path([(0.0, 0.0), (2.0, 0.0)]), GRID)
+    for k in range(20):  # stand still for 1 s before following (the window fills)
+        t = k * DT
+        ctrl.observe_odometry(Odometry(t, Pose2(0.0, 0.0, 0.0), 0.0, 0.0))
+        ctrl._recent.append(
+            tuple(map_from_odom(Pose2(0.0, jitter(t)[1], 0.0), Pose2(0.0, 0.0, 0.0)).as_array())
+        )
+    _drive(ctrl, 1, jitter)
+    assert ctrl.correction is not None and abs(ctrl.correction.y) <= 0.2 / 21 + 1e-12
+
+
+def test_without_odometry_it_is_the_paper_controller_step_for_step() -> None:
+    rng = np.random.default_rng(3)
+    noise = rng.normal(0.0, 0.05, (400, 2))
+    wobble = lambda t: tuple(noise[int(round(t / DT))])  # noqa: E731
+    path = _path([(0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.5, 2.5)])
+    a, b = make_tunnel({}, _ctx()), _robust()
+    a.follow(path, GRID)
+    b.follow(path, GRID)
+    _, outs_a = _drive(a, 400, wobble, odometry=False)
+    _, outs_b = _drive(b, 400, wobble, odometry=False)
+    assert [(o.command, o.status, _kinds(o)) for o in outs_a] == [
+        (o.command, o.status, _kinds(o)) for o in outs_b
+    ]
+    assert outs_a[-1].status == "done"
+
+
+def test_map_from_odom_and_mean_pose() -> None:
+    est, odom = Pose2(3.0, 1.0, 0.5), Pose2(1.0, -2.0, -0.3)
+    c = map_from_odom(est, odom)
+    back = c.compose(odom)
+    assert (back.x, back.y, back.theta) == pytest.approx((3.0, 1.0, 0.5))
+    m = mean_pose(np.array([[0.0, 1.0, math.pi - 0.1], [2.0, 3.0, -math.pi + 0.1]]))
+    assert (m.x, m.y) == (1.0, 2.0) and abs(abs(m.theta) - math.pi) < 1e-9
+
+
+def test_the_runner_feeds_the_odometry_to_an_odometry_aware_controller() -> None:
+    """A run of scene 1 with the robust stack and the truth as the localizer: the controller got one
+    odometry message per control step before each step, and the run reaches the goal."""
+    from gridnav_bullet.runner import run
+    from gridnav_bullet.scene import load_scene
+
+    calls: list[str] = []
+
+    class Spy(RobustTunnelController):
+        def observe_odometry(self, odom: Odometry) -> None:
+            calls.append("odom")
+            super().observe_odometry(odom)
+
+        def step(self, estimate, scan, t):
+            calls.append("step")
+            return super().step(estimate, scan, t)
+
+    scene = load_scene("scene1", {"stack": "robust", "localizer.type": "truth"})
+    params = scene.body.controller
+    spy = Spy(make_robust_tunnel({k: v for k, v in params.items() if k != "type"}, _ctx()).params, _ctx())
+    result = run(scene, seed=0, record=False, components={"controller": spy})
+    assert result.outcome == "reached", result.reason
+    steps = calls.count("step")
+    assert steps > 100 and calls.count("odom") >= steps
+    assert all(calls[i - 1] == "odom" for i, c in enumerate(calls) if c == "step")
