@@ -1,12 +1,35 @@
-# The headline result: success rate and contacts against localization error, the paper's stack against the
-# baseline, on the paper's three scenes. 3 scenes x 2 stacks x 5 error levels x 5 seeds = 150 runs.
-#   gridnav sweep sweeps/headline.yaml -o out/headline --workers 2 --plot out/headline.png
+# The headline result: how often each stack reaches the goal (truth within the tolerance) and arrives
+# (stops, believing it is at the goal), its contacts and its true final distance to the goal, under
+# localization error regimes like real localizers' (docs/localization.md), on held-out scenes and seeds
+# (tuning used office seeds 0-9 and run seeds 0-4; this sweep uses offices 100-107 and run seeds 100-104).
+# 13 scenes x 5 seeds = 65 runs per stack and regime; x 3 stacks x 8 regimes = 1560 runs.
+#   nice -n 10 gridnav sweep sweeps/headline.yaml -o out/headline --workers 2 --plot out/headline.png
+#   gridnav sweep sweeps/headline.yaml -o out/headline --resume     # after an interruption
 name: headline
-scenes: [scene1, scene2, scene3]
-seeds: 0-4
-set:
-  localizer.type: noisy          # truth plus the NoiseModel.level(<level>) error model
+scenes:
+  - scene1
+  - scene2
+  - scene3
+  - office:100
+  - office:101
+  - office:102
+  - office:103
+  - office:104
+  - office:105
+  - office:106
+  - office:107
+  - house
+  - warehouse
+seeds: 100-104
 grid:
-  stack: [paper, baseline]
-  localizer.level: [0.0, 0.05, 0.1, 0.2, 0.3]   # m, nominal position error
-group_by: [stack, localizer.level]
+  stack: [paper, robust, baseline]
+regimes:
+  pf: {localizer.type: particle_filter}
+  paper_hits: {localizer.type: particle_filter, localizer.model: paper_hits}
+  degraded: {localizer.type: particle_filter, localizer.preset: degraded}
+  ukf: {localizer.type: ukf}
+  noisy0.1: {localizer.type: noisy, localizer.level: 0.1}
+  noisy0.2: {localizer.type: noisy, localizer.level: 0.2}
+  noisy0.3: {localizer.type: noisy, localizer.level: 0.3}
+  noisy0.5: {localizer.type: noisy, localizer.level: 0.5}
+group_by: [stack, regime]

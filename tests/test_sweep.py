@@ -261,10 +261,21 @@ def test_plot_headline_against_named_regimes(tmp_path: Path) -> None:
 
 
 def test_headline_spec_is_valid() -> None:
+    """At least 60 runs per stack and regime, on held-out seeds (tuning used run seeds 0-4 and offices 0-9)."""
     spec = load_spec(REPO / "sweeps" / "headline.yaml")
     tasks = expand(spec, Path("/x"))
-    assert len(tasks) == 3 * 2 * 5 * 5
-    assert spec.grid["localizer.level"] == [0.0, 0.05, 0.1, 0.2, 0.3]
+    regimes = ["pf", "paper_hits", "degraded", "ukf", "noisy0.1", "noisy0.2", "noisy0.3", "noisy0.5"]
+    assert list(spec.regimes) == regimes and spec.grid["stack"] == ["paper", "robust", "baseline"]
+    per_cell: dict[tuple[str, str], int] = {}
+    for t in tasks:
+        key = (t.values["stack"], t.values["regime"])
+        per_cell[key] = per_cell.get(key, 0) + 1
+    assert len(per_cell) == 3 * 8 and min(per_cell.values()) >= 60
+    assert min(spec.seed_list()) >= 100
+    offices = [s for s in spec.scenes if s.startswith("office:")]
+    assert len(offices) >= 8 and all(int(s.split(":")[1]) >= 10 for s in offices)
+    noisy = next(t for t in tasks if t.values["regime"] == "noisy0.3")
+    assert noisy.overrides["localizer.type"] == "noisy" and noisy.overrides["localizer.level"] == 0.3
 
 
 @pytest.mark.parametrize(
