@@ -36,6 +36,7 @@ import numpy as np
 from ..geometry import Pose2, circular_mean
 from ..grid import OccupancyGrid
 from ..interfaces import ComponentContext, ControlOutput, Estimate, Odometry, Path, Scan
+from ..localization.scan_match import register_scan
 from ..registry import parse_params, require
 from .common import EventBuffer
 from .tunnel import TunnelController, TunnelParams
@@ -50,10 +51,15 @@ class RobustTunnelParams(TunnelParams):
       the estimate averages out; a slow error does not, and is taken as it is).
     correct_on_exit: when the odometry pose leaves the tunnel, also take a new correction from the
       estimate (False: re-anchor the tunnel on the odometry pose only).
+    register_stops: before an obstacle stop, register the scan on the follow() map near the tracked pose
+      (localization/scan_match.py) and count again the points that are not known obstacles, placed from
+      the registered pose: a known wall seen through an estimate off by more than the check's tolerance
+      then does not stop the robot; a new obstacle still does.
     """
 
     anchor_window: float = 1.0
     correct_on_exit: bool = False
+    register_stops: bool = True
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -170,6 +176,26 @@ class RobustTunnelController(TunnelController):
 
     def _left_tunnel(self, estimate: Estimate, t: float, ev: EventBuffer) -> ControlOutput:
         return super()._left_tunnel(self._pose_now(estimate), t, ev)
+
+    # --- the obstacle check, on registered scans -------------------------------------------------------
+    def _obstacle_count(self) -> int:
+        """The paper's count; when it would stop and register_stops is set, the count again with each scan
+        placed from the pose at which it fits the map (a scan that does not fit clearly better keeps its
+        pose and tolerance)."""
+        count = super()._obstacle_count()
+        if count <= self.params.obstacle_points or not self.params.register_stops or self._grid is None:
+            return count
+        heading_std = self._map_estimate.heading_std if self._map_estimate is not None else 0.0
+        kept = self._scans
+        registered = deque(maxlen=kept.maxlen)
+        for pts, pose, std in kept:
+            match = register_scan(self._grid, pts, pose, std, heading_std)
+            registered.append((pts, match.pose, 0.0) if match.accepted else (pts, pose, std))
+        self._scans = registered
+        try:
+            return super()._obstacle_count()
+        finally:
+            self._scans = kept
 
 
 def make_robust_tunnel(params: Mapping[str, Any], ctx: ComponentContext) -> RobustTunnelController:
