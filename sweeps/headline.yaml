@@ -1,8 +1,8 @@
 # The headline result: how often each stack reaches the goal (truth within the tolerance) and arrives
 # (stops, believing it is at the goal), its contacts and its true final distance to the goal, under
 # localization error regimes like real localizers' (docs/localization.md), on held-out scenes and seeds
-# (tuning used office seeds 0-9 and run seeds 0-4; this sweep uses offices 100-107 and run seeds 100-104).
-# 13 scenes x 5 seeds = 65 runs per stack and regime; x 3 stacks x 8 regimes = 1560 runs.
+# (tuning used office seeds 0-9 and run seeds 0-4; this sweep uses offices 100-107, fields 100-101 and run
+# seeds 100-103). 15 scenes x 4 seeds = 60 runs per stack and regime; x 3 stacks x 8 regimes = 1440 runs.
 #   nice -n 10 gridnav sweep sweeps/headline.yaml -o out/headline --workers 2 --plot out/headline.png
 #   gridnav sweep sweeps/headline.yaml -o out/headline --resume     # after an interruption
 name: headline
@@ -18,16 +18,19 @@ scenes:
   - office:105
   - office:106
   - office:107
+  - field:100
+  - field:101
   - house
   - warehouse
-seeds: 100-104
+seeds: 100-103
 grid:
   stack: [paper, robust, baseline]
 regimes:
   pf: {localizer.type: particle_filter}
   paper_hits: {localizer.type: particle_filter, localizer.model: paper_hits}
-  degraded: {localizer.type: particle_filter, localizer.preset: degraded}
-  ukf: {localizer.type: ukf}
+  # few particles and beams with the hit-count model (a degraded filter); docs/localization.md
+  degraded: {localizer.type: particle_filter, localizer.model: paper_hits, localizer.particles: 100, localizer.max_beams: 12}
+  ekf: {localizer.type: ekf}
   noisy0.1: {localizer.type: noisy, localizer.level: 0.1}
   noisy0.2: {localizer.type: noisy, localizer.level: 0.2}
   noisy0.3: {localizer.type: noisy, localizer.level: 0.3}

@@ -264,7 +264,7 @@ def test_headline_spec_is_valid() -> None:
     """At least 60 runs per stack and regime, on held-out seeds (tuning used run seeds 0-4 and offices 0-9)."""
     spec = load_spec(REPO / "sweeps" / "headline.yaml")
     tasks = expand(spec, Path("/x"))
-    regimes = ["pf", "paper_hits", "degraded", "ukf", "noisy0.1", "noisy0.2", "noisy0.3", "noisy0.5"]
+    regimes = ["pf", "paper_hits", "degraded", "ekf", "noisy0.1", "noisy0.2", "noisy0.3", "noisy0.5"]
     assert list(spec.regimes) == regimes and spec.grid["stack"] == ["paper", "robust", "baseline"]
     per_cell: dict[tuple[str, str], int] = {}
     for t in tasks:
