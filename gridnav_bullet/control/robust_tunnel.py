@@ -55,11 +55,15 @@ class RobustTunnelParams(TunnelParams):
       (localization/scan_match.py) and count again the points that are not known obstacles, placed from
       the registered pose: a known wall seen through an estimate off by more than the check's tolerance
       then does not stop the robot; a new obstacle still does.
+    register_anchor: the correction taken at a segment's start is refined by registering the newest scan
+      on the follow() map near the pose it gives (the same correlative matcher; kept when the fit is not
+      clearly better): where the lidar sees the walls decides where the robot is, not the estimate alone.
     """
 
     anchor_window: float = 1.0
     correct_on_exit: bool = False
     register_stops: bool = True
+    register_anchor: bool = True
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -94,6 +98,7 @@ class RobustTunnelController(TunnelController):
         self._recent: deque[tuple[float, float, float]] = deque(maxlen=window)  # corrections, newest last
         self._map_estimate: Estimate | None = None  # the localizer's estimate of this step
         self._current: Estimate | None = None  # what the tunnel logic sees this step
+        self._last_scan: tuple[np.ndarray, Pose2] | None = None  # newest end points (base) and odom there
 
     # --- the odometry hook ------------------------------------------------------------------------------
     def observe_odometry(self, odom: Odometry) -> None:
@@ -113,6 +118,8 @@ class RobustTunnelController(TunnelController):
     def step(self, estimate: Estimate, scan: Scan | None, t: float) -> ControlOutput:
         """Remember the estimate's correction, then run the paper's step on the corrected odometry pose."""
         self._map_estimate = estimate
+        if scan is not None and self._odom is not None:
+            self._last_scan = (scan.points_in_base(), self._odom.pose)
         if self._odom is not None and not estimate.lost:
             c = map_from_odom(estimate.pose, self._odom.pose)
             self._recent.append((c.x, c.y, c.theta))
@@ -133,7 +140,21 @@ class RobustTunnelController(TunnelController):
         if self._odom is None or not self._recent or self._map_estimate is None:
             return
         self._correction = mean_pose(np.asarray(self._recent, dtype=float))
+        if self.params.register_anchor:
+            self._correction = self._registered(self._correction)
         self._current = self._tracked(self._map_estimate)
+
+    def _registered(self, correction: Pose2) -> Pose2:
+        """The correction that puts the newest scan where it fits the map best, near where ``correction``
+        puts it; ``correction`` itself without a scan, a map, or a clearly better fit."""
+        if self._last_scan is None or self._grid is None or self._map_estimate is None:
+            return correction
+        pts, odom_there = self._last_scan
+        est = self._map_estimate
+        match = register_scan(
+            self._grid, pts, correction.compose(odom_there), est.position_std, est.heading_std
+        )
+        return map_from_odom(match.pose, odom_there) if match.accepted else correction
 
     def _pose_now(self, estimate: Estimate) -> Estimate:
         """What the tunnel logic compares: the tracked pose of this step (after any new correction)."""
