@@ -30,6 +30,7 @@ from gridnav_bullet.interfaces import (
     OdometryAware,
     Path,
     PathNode,
+    Scan,
 )
 
 DT = 0.05  # s, the 20 Hz control period
@@ -215,3 +216,44 @@ def test_the_runner_feeds_the_odometry_to_an_odometry_aware_controller() -> None
     steps = calls.count("step")
     assert steps > 100 and calls.count("odom") >= steps
     assert all(calls[i - 1] == "odom" for i, c in enumerate(calls) if c == "step")
+
+
+def _room() -> OccupancyGrid:
+    """A 6 m x 4 m room (0.05 m cells) with walls 0.1 m thick and a post, so that a scan fits one place."""
+    prob = np.zeros((80, 120))
+    prob[:2, :] = prob[-2:, :] = prob[:, :2] = prob[:, -2:] = 1.0
+    prob[50:60, 80:86] = 1.0  # a post at x 4.0-4.3, y 2.5-3.0
+    return OccupancyGrid(prob, 0.05)
+
+
+def _scan_from(grid: OccupancyGrid, pose: Pose2, stamp: float = 0.0) -> Scan:
+    """The occupied cells' centres within 5 m of ``pose`` as a scan seen from it (every 3rd cell)."""
+    rows, cols = np.nonzero(grid.prob > 0.5)
+    xy = np.stack([(cols + 0.5) * grid.resolution, (rows + 0.5) * grid.resolution], axis=-1)[::3]
+    d = xy - [pose.x, pose.y]
+    c, s = math.cos(pose.theta), math.sin(pose.theta)
+    base = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=-1)
+    base = base[np.hypot(base[:, 0], base[:, 1]) < 5.0]
+    order = np.argsort(np.arctan2(base[:, 1], base[:, 0]))
+    base = base[order]
+    return Scan(stamp, np.arctan2(base[:, 1], base[:, 0]), np.hypot(base[:, 0], base[:, 1]), 0.05, 8.0)
+
+
+@pytest.mark.parametrize("register", [True, False])
+def test_the_correction_at_a_segment_start_is_registered_on_the_scan(register: bool) -> None:
+    """The estimate is 0.2 m and 0.1 m off the truth; the scan seen from the truth fits the map there. With
+    register_anchor the correction puts the tracked pose on the truth (within a few cm), without it on the
+    estimate."""
+    grid = _room()
+    truth = Pose2(2.0, 2.0, 0.0)
+    ctrl = _robust(register_anchor=register)
+    ctrl.follow(_path([(2.2, 2.1), (4.5, 1.5)]), grid)
+    ctrl.observe_odometry(Odometry(0.0, truth, 0.0, 0.0))  # odom = map here
+    cov = np.diag([0.2**2, 0.2**2, 0.05**2])
+    ctrl.step(Estimate(0.0, Pose2(2.2, 2.1, 0.0), cov), _scan_from(grid, truth), 0.0)
+    c = ctrl.correction
+    assert c is not None
+    if register:
+        assert math.hypot(c.x, c.y) < 0.03 and abs(c.theta) < 0.02
+    else:
+        assert (c.x, c.y, c.theta) == pytest.approx((0.2, 0.1, 0.0))
