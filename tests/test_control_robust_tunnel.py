@@ -257,3 +257,24 @@ def test_the_correction_at_a_segment_start_is_registered_on_the_scan(register: b
         assert math.hypot(c.x, c.y) < 0.03 and abs(c.theta) < 0.02
     else:
         assert (c.x, c.y, c.theta) == pytest.approx((0.2, 0.1, 0.0))
+
+
+def test_robust_runs_are_bit_identical_from_their_seed(tmp_path) -> None:
+    """Scene 1 with the robust stack under the correlated noisy model at 0.3 m, twice with seed 2: the
+    same true and estimated poses, commands and events (the corrections included)."""
+    from gridnav_bullet.recording import read
+    from gridnav_bullet.runner import run
+    from gridnav_bullet.scene import load_scene
+
+    scene = load_scene("scene1", {"stack": "robust", "localizer.type": "noisy", "localizer.level": 0.3})
+    a = run(scene, seed=2, log_path=tmp_path / "a.mcap")
+    b = run(scene, seed=2, log_path=tmp_path / "b.mcap")
+    la, lb = read(a.log_path), read(b.log_path)
+    assert np.array_equal(la.pose_true.xyt, lb.pose_true.xyt)
+    assert np.array_equal(la.pose_estimate.xyt, lb.pose_estimate.xyt)
+    assert np.array_equal(la.cmd.v, lb.cmd.v) and np.array_equal(la.cmd.omega, lb.cmd.omega)
+    assert [(e.stamp, e.kind, e.message) for e in la.events] == [
+        (e.stamp, e.kind, e.message) for e in lb.events
+    ]
+    assert any(e.kind == "odom_correction" for e in la.events)
+    assert a.outcome == b.outcome and a.metrics.goal_distance == b.metrics.goal_distance
