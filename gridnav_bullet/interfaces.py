@@ -342,6 +342,14 @@ class OdometryAware(Protocol):
 
 
 @runtime_checkable
+class PlanStartSource(Protocol):
+    """Optional: a controller that knows a better start for a (re)plan than the map estimate (e.g. the
+    estimate registered on the lidar). None = use the estimate."""
+
+    def planning_pose(self) -> Pose2 | None: ...
+
+
+@runtime_checkable
 class Holdable(Protocol):
     """Optional: a controller told that the safety layer held the robot still for ``duration`` seconds
     this step (so its own deadlines do not count time it was not allowed to move)."""

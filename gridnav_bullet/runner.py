@@ -39,6 +39,7 @@ from .interfaces import (
     OdometryAware,
     ParticleSource,
     PlanningError,
+    PlanStartSource,
     Scan,
     StartBlocked,
     TruthAware,
@@ -421,7 +422,7 @@ class _Runner:
                     planner,
                     controller,
                     self.refined,
-                    est.pose,
+                    est.pose if k == 0 else self._plan_start(controller, est),
                     goal,
                     first=retry.first if retry is not None else True,
                     std=(est.position_std, est.heading_std),
@@ -725,11 +726,16 @@ class _Runner:
             planner,
             controller,
             self.refined,
-            est.pose,
+            self._plan_start(controller, est),
             goal,
             first=False,
             std=(est.position_std, est.heading_std),
         )
+
+    def _plan_start(self, controller: Any, est: Estimate) -> Pose2:
+        """Where a replan starts: a PlanStartSource controller's pose when it has one, else the estimate."""
+        pose = controller.planning_pose() if isinstance(controller, PlanStartSource) else None
+        return pose if pose is not None else est.pose
 
     def _registered(self, scan: Scan, est: Estimate) -> Pose2:
         """The pose a map update adds the scan from: the estimate, or with ``register_map_updates`` the pose

@@ -278,3 +278,46 @@ def test_robust_runs_are_bit_identical_from_their_seed(tmp_path) -> None:
     ]
     assert any(e.kind == "odom_correction" for e in la.events)
     assert a.outcome == b.outcome and a.metrics.goal_distance == b.metrics.goal_distance
+
+
+def test_a_replan_starts_from_the_registered_correction() -> None:
+    """planning_pose: the pose a new correction gives, registered on the newest scan: the truth, not the
+    estimate 0.2 m and 0.1 m off it; None with replan_from_correction off (the runner then uses the
+    estimate)."""
+    grid = _room()
+    truth = Pose2(2.0, 2.0, 0.0)
+    cov = np.diag([0.2**2, 0.2**2, 0.05**2])
+    poses = {}
+    for on in (True, False):
+        ctrl = _robust(replan_from_correction=on)
+        ctrl.follow(_path([(2.2, 2.1), (4.5, 1.5)]), grid)
+        ctrl.observe_odometry(Odometry(0.0, truth, 0.0, 0.0))
+        ctrl.step(Estimate(0.0, Pose2(2.2, 2.1, 0.0), cov), _scan_from(grid, truth), 0.0)
+        poses[on] = ctrl.planning_pose()
+    assert poses[False] is None
+    p = poses[True]
+    assert p is not None and math.hypot(p.x - 2.0, p.y - 2.0) < 0.03 and abs(p.theta) < 0.02
+
+
+def test_the_runner_replans_from_a_plan_start_source() -> None:
+    """Scene 2 (a box appears on the path: a replan) with the truth as the localizer: the runner asks the
+    controller for the replan's start once per replan and plans from it."""
+    from gridnav_bullet.interfaces import PlanStartSource
+    from gridnav_bullet.runner import run
+    from gridnav_bullet.scene import load_scene
+
+    asked: list[Pose2 | None] = []
+
+    class Spy(RobustTunnelController):
+        def planning_pose(self) -> Pose2 | None:
+            asked.append(pose := super().planning_pose())
+            return pose
+
+    scene = load_scene("scene2", {"stack": "robust", "localizer.type": "truth"})
+    params = {k: v for k, v in scene.body.controller.items() if k != "type"}
+    spy = Spy(make_robust_tunnel(params, _ctx()).params, _ctx())
+    assert isinstance(spy, PlanStartSource)
+    result = run(scene, seed=0, record=False, components={"controller": spy})
+    assert result.outcome == "reached", result.reason
+    assert result.metrics.replans >= 1 and len(asked) >= result.metrics.replans
+    assert all(p is not None for p in asked)

@@ -58,12 +58,16 @@ class RobustTunnelParams(TunnelParams):
     register_anchor: the correction taken at a segment's start is refined by registering the newest scan
       on the follow() map near the pose it gives (the same correlative matcher; kept when the fit is not
       clearly better): where the lidar sees the walls decides where the robot is, not the estimate alone.
+    replan_from_correction: a replan starts from the pose a new correction gives (averaged and, with
+      register_anchor, registered on the newest scan; interfaces.PlanStartSource) instead of the estimate:
+      an estimate inside a wall's clearance no longer blocks the start.
     """
 
     anchor_window: float = 1.0
     correct_on_exit: bool = False
     register_stops: bool = True
     register_anchor: bool = True
+    replan_from_correction: bool = True
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -104,6 +108,15 @@ class RobustTunnelController(TunnelController):
     def observe_odometry(self, odom: Odometry) -> None:
         """interfaces.OdometryAware: the wheel odometry of this control step (called before step())."""
         self._odom = odom
+
+    def planning_pose(self) -> Pose2 | None:
+        """interfaces.PlanStartSource: the pose a new correction gives (None without odometry or with
+        replan_from_correction off: the runner plans from the estimate)."""
+        if not self.params.replan_from_correction or self._odom is None or not self._recent:
+            return None
+        self._take_correction()
+        assert self._correction is not None
+        return self._correction.compose(self._odom.pose)
 
     @property
     def correction(self) -> Pose2 | None:
