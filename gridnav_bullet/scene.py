@@ -69,7 +69,9 @@ STACKS: dict[str, dict[str, Any]] = {
     },
 }
 #: the paper's stack with the changes the measurements support under a considerable localization error
-#: (docs/control.md): the tunnel is tracked in the odometry frame between nodes (control/robust_tunnel.py)
+#: (docs/control.md): the tunnel is tracked in the odometry frame between nodes, its correction and the
+#: replans' start registered on the lidar, obstacle stops confirmed on a registered scan
+#: (control/robust_tunnel.py)
 STACKS["robust"] = {
     **STACKS["paper"],
     "controller": {**STACKS["paper"]["controller"], "type": "robust_tunnel"},
