@@ -39,8 +39,10 @@ from .interfaces import (
     Localizer,
     MapAware,
     Odometry,
+    OdometryAware,
     ParticleSource,
     PlanningError,
+    PlanStartSource,
     Scan,
     StartBlocked,
     TruthAware,
@@ -70,7 +72,8 @@ PLAN_RETRY_PERIOD = 0.25
 @dataclass(frozen=True)
 class RunMetrics:
     """Figures of one run. Times in s, lengths in m. contacts: physics steps with a contact between the
-    robot and anything but the floor. loc_error_*: position error of the estimate against the truth."""
+    robot and anything but the floor. loc_error_*: position error of the estimate against the truth.
+    goal_distance: the true pose's distance to the goal when the run ended (m; NaN before the robot exists)."""
 
     sim_time: float = 0.0
     wall_time: float = 0.0
@@ -87,6 +90,7 @@ class RunMetrics:
     replans: int = 0
     stops: int = 0
     plan_time: float = 0.0
+    goal_distance: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -415,6 +419,7 @@ class _Runner:
         truth_aware = isinstance(localizer, TruthAware)
         self.particle_source = isinstance(localizer, ParticleSource)
         holdable = isinstance(controller, Holdable)
+        odometry_aware = isinstance(controller, OdometryAware)
         if truth_aware:
             localizer.observe_truth(truth0, 0.0)
         if rec is not None:
@@ -442,6 +447,8 @@ class _Runner:
                 self._emit(ev)
             odom = self._odometry(t)
             localizer.predict(odom)
+            if odometry_aware:
+                controller.observe_odometry(odom)
             if truth_aware:
                 localizer.observe_truth(truth, t)
             scan = self.lidar.scan(t) if k % self.controls_per_scan == 0 else None
@@ -458,7 +465,7 @@ class _Runner:
                     planner,
                     controller,
                     self.refined,
-                    est.pose,
+                    est.pose if k == 0 else self._plan_start(controller, est),
                     goal,
                     first=retry.first if retry is not None else True,
                     std=(est.position_std, est.heading_std),
@@ -763,11 +770,16 @@ class _Runner:
             planner,
             controller,
             self.refined,
-            est.pose,
+            self._plan_start(controller, est),
             goal,
             first=False,
             std=(est.position_std, est.heading_std),
         )
+
+    def _plan_start(self, controller: Any, est: Estimate) -> Pose2:
+        """Where a replan starts: a PlanStartSource controller's pose when it has one, else the estimate."""
+        pose = controller.planning_pose() if isinstance(controller, PlanStartSource) else None
+        return pose if pose is not None else est.pose
 
     def _registered(self, scan: Scan, est: Estimate) -> Pose2:
         """The pose a map update adds the scan from: the estimate, or with ``register_map_updates`` the pose
@@ -864,7 +876,12 @@ class _Runner:
             replans=getattr(self, "replans", 0),
             stops=getattr(self, "stops", 0),
             plan_time=getattr(self, "plan_time", 0.0),
+            goal_distance=self._goal_distance(),
         )
+
+    def _goal_distance(self) -> float:
+        robot = getattr(self, "robot", None)
+        return robot.true_pose().distance_to(self.scene.goal) if robot is not None else math.nan
 
 
 def _jsonable(d: dict[str, Any]) -> dict[str, Any]:
