@@ -58,6 +58,9 @@ class RobustTunnelParams(TunnelParams):
     register_anchor: the correction taken at a segment's start is refined by registering the newest scan
       on the follow() map near the pose it gives (the same correlative matcher; kept when the fit is not
       clearly better): where the lidar sees the walls decides where the robot is, not the estimate alone.
+    anchor_fit (m, 0 = off): and only when the scan then fits the map well, its mean (capped) end-point
+      distance to the nearest obstacle at most this; a better but poor fit (a corridor matched one door
+      off) keeps the averaged correction.
     replan_from_correction: a replan starts from the pose a new correction gives (averaged and, with
       register_anchor, registered on the newest scan; interfaces.PlanStartSource) instead of the estimate:
       an estimate inside a wall's clearance no longer blocks the start.
@@ -67,10 +70,12 @@ class RobustTunnelParams(TunnelParams):
     correct_on_exit: bool = False
     register_stops: bool = True
     register_anchor: bool = True
+    anchor_fit: float = 0.0
     replan_from_correction: bool = True
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        require(self.anchor_fit >= 0.0, "anchor_fit", "must be >= 0 (m)")
         require(
             math.isfinite(self.anchor_window) and self.anchor_window >= 0.0,
             "anchor_window",
@@ -167,7 +172,8 @@ class RobustTunnelController(TunnelController):
         match = register_scan(
             self._grid, pts, correction.compose(odom_there), est.position_std, est.heading_std
         )
-        return map_from_odom(match.pose, odom_there) if match.accepted else correction
+        good = self.params.anchor_fit <= 0.0 or match.fit_after <= self.params.anchor_fit
+        return map_from_odom(match.pose, odom_there) if match.accepted and good else correction
 
     def _pose_now(self, estimate: Estimate) -> Estimate:
         """What the tunnel logic compares: the tracked pose of this step (after any new correction)."""
