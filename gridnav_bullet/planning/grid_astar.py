@@ -1,10 +1,13 @@
-"""The baseline planner: 8-connected A* on the cells where the robot's body can drive, then line-of-sight
+"""The baseline planner: 8-connected A* on the cells where the robot's body can drive (guided by an
+obstacle-aware lower bound of the remaining length, fields.GoalDistance), then line-of-sight
 pruning of the cell path into waypoints that keep the clearance rule (gridnav_bullet/clearance.py).
 
 Registry: planner ``grid_astar`` -> :func:`make_grid_astar`. A pure-pursuit robot turns while driving, so
 every point of a segment needs the body's half width plus the margin, and every waypoint the half width of
 the footprint it sweeps for its turn there (the circumradius from 45 degrees on, where it may turn in place);
-cells below the twist circle cost more, so routes keep to the middle of passages. Within
+where the twist clearance connects start and goal the route keeps it everywhere (pure pursuit cuts corners);
+elsewhere cells below the twist circle cost more, so routes keep to the middle of passages, and the pruning
+keeps the twist clearance along a segment wherever some segment from that waypoint can. Within
 ``start_tolerance + 2 cells`` of the start and the goal the requirements drop by ``start_tolerance`` so a
 robot that stands slightly too close to a wall can still leave (see docs/planning.md).
 """
@@ -18,6 +21,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy import ndimage
 
 from ..clearance import ClearanceRule
 from ..geometry import Pose2
@@ -32,9 +36,10 @@ from ..interfaces import (
     StartBlocked,
 )
 from ..registry import parse_params, require
-from .cells import astar_cells, narrow_cost, prune_with_turns, widest_route
+from .cells import astar_cells, cell_heuristic, narrow_cost, prune_with_turns, widest_route
 from .fields import (
     ClearanceLookup,
+    GoalDistance,
     headings_of,
     passable_mask,
     polyline_length,
@@ -42,6 +47,9 @@ from .fields import (
     sample_spacing,
     segments_clear,
 )
+
+#: coarse cell (m) of the obstacle-aware lower bound that guides the search (fields.GoalDistance)
+HEURISTIC_CELL = 0.2
 
 
 @dataclass(frozen=True)
@@ -76,6 +84,12 @@ class GridAstarParams:
 def make_grid_astar(params: Mapping[str, Any], ctx: ComponentContext) -> GridAstar:
     """Registry factory."""
     return GridAstar(parse_params(GridAstarParams, params), ctx.robot)
+
+
+def joined(passable: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
+    """Cells a and b ((row, col)) lie in one 8-connected component of ``passable`` (H, W) bool."""
+    labels, _ = ndimage.label(passable, structure=np.ones((3, 3), dtype=bool))
+    return bool(labels[a[0], a[1]] and labels[a[0], a[1]] == labels[b[0], b[1]])
 
 
 class GridAstar:
@@ -120,20 +134,39 @@ class GridAstar:
             )
         relax_cells = p.start_tolerance / grid.resolution + 2.0
         anchors_rc = np.stack([s_rc, g_rc])
-        passable = passable_mask(
-            field,
-            segment,
-            relaxed=segment - p.start_tolerance,
-            anchors_rc=anchors_rc,
-            radius_cells=relax_cells,
+        # where the twist clearance connects start and goal, the route keeps it everywhere (pure pursuit
+        # cuts corners); elsewhere it takes the segment clearance where it must, at a cost
+        wide = passable_mask(field, twist, relaxed=relaxed, anchors_rc=anchors_rc, radius_cells=relax_cells)
+        roomy_route = joined(wide, s_rc, g_rc)
+        need = twist if roomy_route else segment
+        passable = (
+            wide
+            if roomy_route
+            else passable_mask(
+                field,
+                segment,
+                relaxed=segment - p.start_tolerance,
+                anchors_rc=anchors_rc,
+                radius_cells=relax_cells,
+            )
         )
         budget = int(p.budget_factor * grid.height * grid.width)
+        bound = GoalDistance.build(
+            grid,
+            (goal.x, goal.y),
+            need,
+            HEURISTIC_CELL,
+            relaxed=need - p.start_tolerance,
+            anchors=np.array([[start.x, start.y], [goal.x, goal.y]]),
+            relax_radius=relax_cells * grid.resolution,
+        )
         route = astar_cells(
             passable,
             (int(s_rc[0]), int(s_rc[1])),
             (int(g_rc[0]), int(g_rc[1])),
             budget,
-            cost=narrow_cost(field, segment, twist, p.narrow_weight),
+            cost=None if roomy_route else narrow_cost(field, segment, twist, p.narrow_weight),
+            heuristic=cell_heuristic(grid, bound),
             deadline=t0 + p.time_limit,
             name=self.name,
             failure=lambda: self.no_path_reason(grid, start, goal, segment),
@@ -163,13 +196,18 @@ class GridAstar:
                 relax_radius=relax_m,
             )
 
+        def roomy(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+            return segments_clear(
+                lookup, a, b, spacing, twist, relaxed=relaxed, anchors=anchors, relax_radius=relax_m
+            )
+
         node_lookup = lookup(xy)
         near = relaxed_requirement(xy, 0.0, p.start_tolerance, anchors, relax_m)  # tolerance near anchors
 
         def node_clear(i: int, turns: np.ndarray) -> np.ndarray:
             return rule.allows(node_lookup[i], rule.node(turns, std) - near[i])
 
-        pts = prune_with_turns(xy, clear, node_clear, None, p.los_window)
+        pts = prune_with_turns(xy, clear, node_clear, None, p.los_window, wide=roomy)
         heads = headings_of(pts, start.theta)
         speed = self.robot.max_speed
         nodes = tuple(
@@ -189,6 +227,7 @@ class GridAstar:
                 "node_clearance": twist,
                 "margin": rule.total_margin(std),
                 "time_limit": p.time_limit,
+                "route_clearance": need,
             },
         )
 
