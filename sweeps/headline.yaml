@@ -28,8 +28,7 @@ grid:
 regimes:
   pf: {localizer.type: particle_filter}
   paper_hits: {localizer.type: particle_filter, localizer.model: paper_hits}
-  # few particles and beams with the hit-count model (a degraded filter); docs/localization.md
-  degraded: {localizer.type: particle_filter, localizer.model: paper_hits, localizer.particles: 100, localizer.max_beams: 12}
+  degraded: {localizer.preset: degraded}   # docs/localization.md
   ekf: {localizer.type: ekf}
   noisy0.1: {localizer.type: noisy, localizer.level: 0.1}
   noisy0.2: {localizer.type: noisy, localizer.level: 0.2}
