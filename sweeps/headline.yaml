@@ -35,3 +35,4 @@ regimes:
   noisy0.3: {localizer.type: noisy, localizer.level: 0.3}
   noisy0.5: {localizer.type: noisy, localizer.level: 0.5}
 group_by: [stack, regime]
+record: false   # outcomes and metrics only (a run's log: gridnav run SCENE --seed N --set ...)
