@@ -49,6 +49,7 @@ def test_localizer_labels() -> None:
     assert localizer_overrides("truth") == {"localizer.type": "truth"}
     assert localizer_overrides("noisy0.05") == {"localizer.type": "noisy", "localizer.level": 0.05}
     assert localizer_overrides("pf") == {"localizer.type": "particle_filter"}
+    assert localizer_overrides("ekf") == {"localizer.type": "ekf"}
     for bad in ("noisy", "noisy-1", "particle", "noisy0.1x"):
         with pytest.raises(BadInput, match="localizer label"):
             localizer_overrides(bad)
@@ -59,10 +60,10 @@ def test_localizer_labels() -> None:
 def test_fast_subset_covers_every_scene_stack_and_localizer_kind() -> None:
     cases = select_cases()
     assert len(cases) == sum(len(b.cases()) for b in FAST) == len({c.id for c in cases})
-    assert {c.stack for c in cases} == {"paper", "baseline"}
+    assert {c.stack for c in cases} == {"paper", "robust", "baseline"}
     assert {"scene1", "scene2", "scene3"} <= {c.scene for c in cases}
     assert any(c.scene.startswith("office:") for c in cases)
-    assert {c.localizer[:5] for c in cases} == {"truth", "noisy", "pf"}
+    assert {c.localizer[:5] for c in cases} == {"truth", "noisy", "pf", "ekf"}
 
 
 def test_axes_are_replaced_and_duplicates_dropped() -> None:
@@ -70,10 +71,12 @@ def test_axes_are_replaced_and_duplicates_dropped() -> None:
     ids = [c.id for c in cases]
     assert len(ids) == len(set(ids))
     assert set(ids) == {
-        f"office3-baseline-{loc}-seed{s}" for loc in ("noisy0.1", "truth", "pf") for s in (4, 5)
+        f"office3-baseline-{loc}-seed{s}" for loc in ("noisy0.1", "truth", "pf", "ekf", "noisy0.2") for s in (4, 5)
     }
     full = select_cases(full=True)
-    assert len(full) == 10 * 2 * 5 * 3 + 10 * 2 * 3 + 4 * 2 * 3 and any(c.scene == "house" for c in full)
+    robust, ekf = 7 * 4 * 3, 4 * 2 * 3
+    assert len(full) == 10 * 2 * 5 * 3 + 10 * 2 * 3 + 4 * 2 * 3 + robust + ekf
+    assert any(c.scene == "house" for c in full)
     assert {"hall", "field:3"} <= {c.scene for c in full}
     assert sum(c.scene.startswith("scenes/faults/") for c in full) == 10 * 2 * 3
 

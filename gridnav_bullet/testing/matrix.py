@@ -48,15 +48,19 @@ class MatrixFailure(AssertionError):
 
 
 def localizer_overrides(label: str) -> dict[str, Any]:
-    """The scene overrides of a localizer label: truth, noisy<level> (m) or pf. BadInput otherwise."""
+    """The scene overrides of a localizer label: truth, noisy<level> (m), pf or ekf. BadInput otherwise."""
     if label == "truth":
         return {"localizer.type": "truth"}
     if label == "pf":
         return {"localizer.type": "particle_filter"}
+    if label == "ekf":
+        return {"localizer.type": "ekf"}
     m = _NOISY.match(label)
     if m:
         return {"localizer.type": "noisy", "localizer.level": float(m.group(1))}
-    raise BadInput("matrix", "localizer", f"unknown localizer label {label!r}; use truth, noisy<level> or pf")
+    raise BadInput(
+        "matrix", "localizer", f"unknown localizer label {label!r}; use truth, noisy<level>, pf or ekf"
+    )
 
 
 def scene_label(ref: str) -> str:
@@ -133,7 +137,8 @@ class Matrix:
 FAST: tuple[Matrix, ...] = (
     Matrix(("scene1", "scene2", "scene3"), ("paper", "baseline"), ("noisy0.1",), (0,)),
     Matrix(("office:1",), ("paper", "baseline"), ("truth",), (0,)),
-    Matrix(("scene1",), ("paper",), ("pf",), (0,)),
+    Matrix(("scene1",), ("paper",), ("pf", "ekf"), (0,)),
+    Matrix(("scene2",), ("robust",), ("noisy0.2",), (0,)),
     Matrix(("field:2",), ("paper", "baseline"), ("pf",), (0,)),
     Matrix(
         tuple(f"scenes/faults/{n}.yaml" for n in ("blackout_short", "kidnap", "spawn_ahead")),
@@ -165,7 +170,7 @@ FIELD_SCENES: tuple[str, ...] = ("hall", "field:3", "field:4", "field:5")
 
 #: Everything: the paper's scenes, the three real-map scenes (need ../shared), four generated offices; both
 #: stacks; five localizers; three seeds; the fault scenes, the hall and three fields with the particle
-#: filter (384 runs, 7 to 11 minutes with ``-n 2`` on 2 cores; docs/sweeps.md has the results; use
+#: filter; the robust stack and the EKF (492 runs, 9 to 14 minutes with ``-n 2`` on 2 cores; docs/sweeps.md has the results; use
 #: ``gridnav sweep`` for statistics).
 FULL: tuple[Matrix, ...] = (
     Matrix(
@@ -187,6 +192,13 @@ FULL: tuple[Matrix, ...] = (
     ),
     Matrix(FAULT_SCENES, ("paper", "baseline"), ("pf",), (0, 1, 2)),
     Matrix(FIELD_SCENES, ("paper", "baseline"), ("pf",), (0, 1, 2)),
+    Matrix(
+        ("scene1", "scene2", "scene3", "office:1", "office:2", "office:3", "office:4"),
+        ("robust",),
+        ("noisy0.1", "noisy0.2", "pf", "ekf"),
+        (0, 1, 2),
+    ),
+    Matrix(("scene1", "scene2", "scene3", "office:1"), ("paper", "baseline"), ("ekf",), (0, 1, 2)),
 )
 
 
