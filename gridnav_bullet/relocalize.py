@@ -149,11 +149,16 @@ class ReplayInputs:
 
 
 def _exact_truth(log: RunLog, n: int) -> np.ndarray:
-    """(n, 3) the logged true poses with each heading recovered exactly from its quaternion: a
-    TruthAware localizer (``noisy``) adds its error to the heading it is shown, so the replay must show
-    the same float."""
+    """(n, 3) the logged true poses with their exact headings: a TruthAware localizer (``noisy``) adds its
+    error to the heading it is shown, so the replay must show the same float. The heading comes from
+    /localization/error's ``true_heading`` (written with every /pose/true); older logs: recovered from the
+    quaternion of /pose/true (:func:`exact_headings`)."""
     truth = np.array(log.pose_true.xyt[:n], dtype=float)
-    truth[:, 2] = exact_headings(log.path, "/pose/true", truth[:, 2])
+    logged = log.localization_error.true_heading[:n]
+    if len(logged) == len(truth) and np.isfinite(logged).all():
+        truth[:, 2] = logged
+    else:
+        truth[:, 2] = exact_headings(log.path, "/pose/true", truth[:, 2])
     return truth
 
 

@@ -645,7 +645,7 @@ def test_state_writes_the_same_messages_as_the_single_topic_calls(tmp_path) -> N
                     rec.pose_true(t, truth)
                     rec.pose_estimate(t, est)
                     rec.odom(t, odom)
-                    rec.localization_error(t, err, err_th)
+                    rec.localization_error(t, err, err_th, truth.theta)
             rec.finish({"outcome": "reached"})
         with open(path, "rb") as f:
             messages = make_reader(f).iter_messages(log_time_order=False)

@@ -238,21 +238,21 @@ def test_replay_reproduces_the_filter_regimes_exactly(
     ],
     ids=["noisy", "noisy_white"],
 )
-def test_replay_of_the_error_models_is_exact_up_to_the_logged_true_heading(
+def test_replay_of_the_error_models_is_bit_for_bit(
     sets: list[str], tmp_path_factory: pytest.TempPathFactory
 ) -> None:
-    """The error models add their error to the TRUE pose, whose heading the log holds only as a
-    quaternion: each step's heading is recovered exactly where the quaternion determines it (most steps),
-    so x, y and the covariance replay bit for bit and the heading within an ulp."""
+    """The error models add their error to the TRUE pose; the log holds the exact true heading beside the
+    quaternion (/localization/error's true_heading), so the replay shows them the same floats and every
+    estimate and covariance replays bit for bit."""
     path = tmp_path_factory.mktemp("noisy") / "run.mcap"
     run(load_scene("scene1", ["time_limit=6", *sets]), seed=2, log_path=path)
     log = read(path)
+    assert np.isfinite(log.localization_error.true_heading).all()
     result = relocalize(log)
     est = log.pose_estimate.xyt
     assert len(result.replay.t) == len(est) > 100
     assert np.array_equal(result.replay.xyt[:, :2], est[:, :2])
     assert np.array_equal(result.replay.covariance, log.covariance.covariance)
-    heading = as_logged_heading(result.replay.xyt[:, 2])
-    assert np.abs(heading - est[:, 2]).max() <= 1e-15
-    assert np.mean(heading == est[:, 2]) > 0.95
+    assert np.array_equal(as_logged_heading(result.replay.xyt[:, 2]), est[:, 2])
+    assert result.identical
     assert result.replay.stats.position_rms > 0.05  # the model's error (level 0.2 m), not the truth

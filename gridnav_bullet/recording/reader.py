@@ -126,11 +126,13 @@ class MetricSeries:
 
 @dataclass(frozen=True, eq=False)
 class ErrorSeries:
-    """t: (N,) s; position: (N,) m; heading: (N,) rad (the writer's /localization/error topic)."""
+    """t: (N,) s; position: (N,) m; heading: (N,) rad (the writer's /localization/error topic);
+    true_heading: (N,) rad, the exact true heading the localizer was shown (nan in logs without it)."""
 
     t: np.ndarray
     position: np.ndarray
     heading: np.ndarray
+    true_heading: np.ndarray
 
     def __len__(self) -> int:
         return len(self.t)
@@ -413,8 +415,12 @@ def _metric_series(dec: _Decoder) -> MetricSeries:
 
 
 def _error_series(dec: _Decoder) -> ErrorSeries:
-    a = dec.columns("/localization/error", lambda ns, m: (_seconds(ns), m["position"], m["heading"]), 3)
-    return ErrorSeries(a[:, 0], a[:, 1], a[:, 2])
+    a = dec.columns(
+        "/localization/error",
+        lambda ns, m: (_seconds(ns), m["position"], m["heading"], m.get("true_heading", math.nan)),
+        4,
+    )
+    return ErrorSeries(a[:, 0], a[:, 1], a[:, 2], a[:, 3])
 
 
 def _scans(dec: _Decoder) -> list[Scan]:

@@ -312,9 +312,11 @@ def covariance_text(
     )
 
 
-def error_text(ns: int, position: float, heading: float) -> str:
-    """gridnav.LocalizationError: position (m) and heading (rad) error."""
-    return f'{{"timestamp":{_stamp_text(ns)},"position":{_num(position)},"heading":{_num(heading)}}}'
+def error_text(ns: int, position: float, heading: float, true_heading: float | None = None) -> str:
+    """gridnav.LocalizationError: position (m) and heading (rad) error; the exact true heading (rad) when
+    given."""
+    tail = "" if true_heading is None else f',"true_heading":{_num(true_heading)}'
+    return f'{{"timestamp":{_stamp_text(ns)},"position":{_num(position)},"heading":{_num(heading)}{tail}}}'
 
 
 def odom_text(ns: int, odom: Odometry) -> str:
@@ -560,7 +562,7 @@ class RunRecorder:
                     covariance_text(ns, est.covariance, bool(est.lost), est.position_std, est.heading_std),
                 ),
                 ("/odom", odom_text(ns, odom)),
-                ("/localization/error", error_text(ns, err_xy, err_theta)),
+                ("/localization/error", error_text(ns, err_xy, err_theta, truth.theta)),
             ),
         )
         self._maybe_flush(t)
@@ -597,10 +599,13 @@ class RunRecorder:
         )
         self._maybe_flush(t)
 
-    def localization_error(self, t: float, err_xy: float, err_theta: float) -> None:
-        """/localization/error: position error (m) and absolute heading error (rad) for Foxglove's plots."""
+    def localization_error(
+        self, t: float, err_xy: float, err_theta: float, true_heading: float | None = None
+    ) -> None:
+        """/localization/error: position error (m) and absolute heading error (rad) for Foxglove's plots,
+        and the exact true heading (rad) when given (what an offline replay shows a TruthAware localizer)."""
         ns = to_nanoseconds(t)
-        self._publish_text("/localization/error", ns, error_text(ns, err_xy, err_theta))
+        self._publish_text("/localization/error", ns, error_text(ns, err_xy, err_theta, true_heading))
         self._maybe_flush(t)
 
     def odom(self, t: float, odom: Odometry) -> None:
