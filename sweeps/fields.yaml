@@ -1,6 +1,6 @@
 # The cluttered-field result: every generated field field:0 .. field:49 (docs/scenes.md), both stacks, the
-# particle filter, one run each (run seed 0). 50 fields x 2 stacks = 100 runs, about 15 minutes on 1 worker.
-#   nice -n 10 gridnav sweep sweeps/fields.yaml -o out/fields --workers 1
+# particle filter, one run each (run seed 0). 50 fields x 3 stacks = 150 runs, about 4 minutes on 2 workers.
+#   gridnav sweep sweeps/fields.yaml -o out/fields --workers 2
 name: fields
 scenes: [
   'field:0', 'field:1', 'field:2', 'field:3', 'field:4', 'field:5', 'field:6', 'field:7', 'field:8',
@@ -15,6 +15,6 @@ seeds: [0]
 set:
   localizer.type: particle_filter
 grid:
-  stack: [paper, baseline]
+  stack: [paper, robust, baseline]
 group_by: [stack]
 record: false
