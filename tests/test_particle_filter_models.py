@@ -189,7 +189,8 @@ def test_paper_hits_weight_is_the_hit_count_of_a_hand_made_scan() -> None:
     assert np.exp(model.score(nowhere, end_points).log_likelihood)[0] == pytest.approx(1.0 / 6)
     # the printed formula with the map's +-1 values, |S| / sum M = |S| / (2h - |S|), ranks them the other
     # way round (and is negative below h = |S| / 2): the reason for the hit-count reading
-    literal = 6 / (2 * np.array([4, 1, 1, 3]) - 6)
+    with np.errstate(divide="ignore"):  # h = 3 = |S| / 2 puts a zero in the printed denominator
+        literal = 6 / (2 * np.array([4, 1, 1, 3]) - 6)
     assert literal[0] > 0 > literal[1] and np.argmax(w) == 0
 
 
