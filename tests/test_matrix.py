@@ -71,7 +71,9 @@ def test_axes_are_replaced_and_duplicates_dropped() -> None:
     ids = [c.id for c in cases]
     assert len(ids) == len(set(ids))
     assert set(ids) == {
-        f"office3-baseline-{loc}-seed{s}" for loc in ("noisy0.1", "truth", "pf", "ekf", "noisy0.2") for s in (4, 5)
+        f"office3-baseline-{loc}-seed{s}"
+        for loc in ("noisy0.1", "truth", "pf", "ekf", "noisy0.2")
+        for s in (4, 5)
     }
     full = select_cases(full=True)
     robust, ekf = 7 * 4 * 3, 4 * 2 * 3
