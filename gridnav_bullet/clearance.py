@@ -26,7 +26,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .interfaces import RobotGeometry
-from .registry import require
+from .params import require
 
 #: E_theta (rad): the largest heading change at a node that the paper's controller passes without twisting
 PASS_TURN = 0.1

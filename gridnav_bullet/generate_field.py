@@ -38,7 +38,7 @@ from scipy import ndimage
 
 from .errors import BadInput
 from .grid import rasterize_rects
-from .registry import parse_params, require
+from .params import parse_params, require
 
 Rect = tuple[float, float, float, float]  # (x_min, y_min, x_max, y_max), m
 

@@ -15,7 +15,7 @@ import numpy as np
 from scipy import ndimage
 
 from .grid import OccupancyGrid
-from .registry import require
+from .params import require
 
 
 @dataclass(frozen=True)

@@ -51,7 +51,8 @@ from .interfaces import (
 from .interfaces import Path as PlanPath
 from .localization.scan_match import register_scan
 from .map_update import WorkingMap
-from .registry import KINDS, parse_params
+from .params import parse_params
+from .registry import KINDS
 from .safety import apply_verdict, monitor_for
 from .scene import EventSpec, Scene, component_rng, resolve_path
 

@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from .interfaces import Command, ControlOutput, Estimate, Event, RobotGeometry, Scan
-from .registry import parse_params, require
+from .params import parse_params, require
 
 HAZARDS = ("obstacle", "blind", "lost")
 

@@ -27,8 +27,9 @@ from .errors import BadInput
 from .geometry import Pose2
 from .grid import OccupancyGrid, load_ros_map, rasterize_rects, resample
 from .interfaces import GOAL_TOLERANCE, ComponentContext, RobotGeometry
+from .params import parse_params, require
 from .prior import PriorNoise, add_noise
-from .registry import KINDS, create, parse_params, require
+from .registry import KINDS, create
 
 Rect = tuple[float, float, float, float]
 

@@ -34,8 +34,8 @@ import yaml
 
 from .errors import BadInput
 from .generate import load_scene_ref
-from .registry import parse_params, require
-from .testing.matrix import parse_seeds, scene_label
+from .params import parse_params, require
+from .selection import parse_seeds, scene_label
 
 #: z for a two-sided 95 % interval
 Z95 = 1.959963984540054

@@ -31,7 +31,7 @@ from ..interfaces import (
     Scan,
     goal_radius,
 )
-from ..registry import parse_params, require
+from ..params import parse_params, require
 from .common import EventBuffer, RetryCounter, count_points_ahead, heading_error, unmapped_points
 
 

@@ -37,7 +37,7 @@ from ..geometry import Pose2, circular_mean
 from ..grid import OccupancyGrid
 from ..interfaces import ComponentContext, ControlOutput, Estimate, Odometry, Path, Scan
 from ..localization.scan_match import register_scan
-from ..registry import parse_params, require
+from ..params import parse_params, require
 from .common import EventBuffer
 from .tunnel import TunnelController, TunnelParams
 

@@ -47,7 +47,7 @@ from ..interfaces import (
     Scan,
     goal_radius,
 )
-from ..registry import parse_params, require
+from ..params import parse_params, require
 from .common import (
     EventBuffer,
     RetryCounter,

@@ -16,7 +16,7 @@ import numpy as np
 from ..geometry import Pose2, wrap_angle
 from ..grid import OccupancyGrid
 from ..interfaces import ComponentContext, Estimate, Odometry, Scan
-from ..registry import parse_params, require
+from ..params import parse_params, require
 
 
 class TruthLocalizer:

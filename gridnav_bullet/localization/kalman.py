@@ -55,7 +55,7 @@ from scipy.stats import chi2
 from ..geometry import Pose2, wrap_angle
 from ..grid import OccupancyGrid
 from ..interfaces import ComponentContext, Estimate, Odometry, Scan
-from ..registry import parse_params, require
+from ..params import parse_params, require
 from .motion import OdometryDelta, OdometryNoise, motion_variances, odometry_delta
 from .scan_match import MatchParams, SearchPass, point_distances, search_scan, subsample_points
 

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry import Pose2, wrap_angle
-from ..registry import require
+from ..params import require
 
 #: Moves shorter than this (m) are treated as pure rotations: atan2 of a tiny displacement is noise.
 MIN_TRANSLATION = 0.01

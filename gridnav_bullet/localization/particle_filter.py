@@ -53,7 +53,7 @@ from scipy import ndimage
 from ..geometry import Pose2, circular_mean, wrap_angle
 from ..grid import OccupancyGrid
 from ..interfaces import ComponentContext, Estimate, Odometry, RobotGeometry, Scan
-from ..registry import parse_params, require
+from ..params import parse_params, require
 from .motion import (
     OdometryDelta,
     OdometryNoise,

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..geometry import Pose2, wrap_angle
 from ..grid import OccupancyGrid
-from ..registry import require
+from ..params import require
 
 
 @dataclass(frozen=True)

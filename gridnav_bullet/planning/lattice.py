@@ -37,7 +37,7 @@ from ..interfaces import (
     RobotGeometry,
     StartBlocked,
 )
-from ..registry import parse_params, require
+from ..params import parse_params, require
 from .cells import astar_cells, cell_heuristic, narrow_cost, prune_with_turns, widest_route
 from .children import ChildTable, Fan, PaddedField, padding_for
 from .fields import (

@@ -46,7 +46,7 @@ from scipy import ndimage
 from ..errors import BadInput
 from ..grid import PAPER_THRESHOLD, OccupancyGrid
 from ..interfaces import ComponentContext, RobotGeometry
-from ..registry import parse_params, require
+from ..params import parse_params, require
 from .threshold import as_binary_grid, threshold_cells
 
 PATTERN_NAMES = ("full", "empty", "top", "bottom", "left", "right")

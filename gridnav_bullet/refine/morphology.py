@@ -17,7 +17,7 @@ from scipy import ndimage
 
 from ..grid import PAPER_THRESHOLD, OccupancyGrid
 from ..interfaces import ComponentContext
-from ..registry import parse_params, require
+from ..params import parse_params, require
 from .threshold import as_binary_grid, threshold_cells
 
 

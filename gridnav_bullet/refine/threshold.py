@@ -15,7 +15,7 @@ import numpy as np
 from ..errors import BadInput
 from ..grid import PAPER_THRESHOLD, OccupancyGrid
 from ..interfaces import ComponentContext
-from ..registry import parse_params, require
+from ..params import parse_params, require
 
 
 def check_grid(grid: OccupancyGrid) -> None:

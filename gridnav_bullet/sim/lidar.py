@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import BadInput
 from ..geometry import Pose2
 from ..interfaces import Scan
-from ..registry import require
+from ..params import require
 from .robot import Robot
 from .world import World
 

@@ -20,7 +20,7 @@ import pybullet
 from ..errors import BadInput
 from ..geometry import Pose2, wrap_angle
 from ..interfaces import Command, Odometry, RobotGeometry
-from ..registry import require
+from ..params import require
 from .world import World
 
 #: The URDF shipped with the package's repository.

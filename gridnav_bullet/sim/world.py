@@ -21,7 +21,7 @@ from pybullet_utils.bullet_client import BulletClient
 
 from ..errors import BadInput
 from ..grid import OccupancyGrid, merge_cells_to_rects
-from ..registry import require
+from ..params import require
 
 Rect = tuple[float, float, float, float]  # (x_min, y_min, x_max, y_max), metres, map frame
 

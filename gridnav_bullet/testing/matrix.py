@@ -24,8 +24,9 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import BadInput
-from ..generate import OFFICE_PREFIX, load_scene_ref, parse_office_ref
-from ..generate_field import FIELD_PREFIX, parse_field_ref
+from ..generate import OFFICE_PREFIX, load_scene_ref
+from ..generate_field import FIELD_PREFIX
+from ..selection import parse_seeds, scene_label  # noqa: F401 (part of this module's API)
 
 #: m. The least true clearance (robot body to any obstacle, measured by the simulator) a run may have.
 #: At S_max = 0.5 m/s and 20 Hz control the base moves 2.5 cm between two decisions: a run that came closer
@@ -61,18 +62,6 @@ def localizer_overrides(label: str) -> dict[str, Any]:
     raise BadInput(
         "matrix", "localizer", f"unknown localizer label {label!r}; use truth, noisy<level>, pf or ekf"
     )
-
-
-def scene_label(ref: str) -> str:
-    """The id part of a scene reference: "office:7" -> "office7", "field:3" -> "field3",
-    "scenes/scene2.yaml" -> "scene2"."""
-    seed = parse_office_ref(ref)
-    if seed is not None:
-        return f"office{seed}"
-    seed = parse_field_ref(ref)
-    if seed is not None:
-        return f"field{seed}"
-    return Path(ref).stem if ref.endswith((".yaml", ".yml")) else ref
 
 
 @dataclass(frozen=True)
@@ -222,20 +211,6 @@ def select_cases(
         for case in block.cases():
             out.setdefault(case.id, case)
     return list(out.values())
-
-
-def parse_seeds(text: str, *, source: str | None = "--gridnav-seeds", field: str | None = None) -> list[int]:
-    """ "0,1,2" or "0-4" or "0-2,7" -> a sorted list of seeds. BadInput(source, field) on anything else."""
-    seeds: set[int] = set()
-    for part in (p.strip() for p in text.split(",")):
-        m = re.fullmatch(r"(\d+)(?:-(\d+))?", part)
-        if not m:
-            raise BadInput(source, field, f"{text!r}: use a list like 0,1,2 or a range like 0-4")
-        lo, hi = int(m.group(1)), int(m.group(2) or m.group(1))
-        if hi < lo:
-            raise BadInput(source, field, f"range {part} runs backwards")
-        seeds.update(range(lo, hi + 1))
-    return sorted(seeds)
 
 
 def parse_list(text: str | None) -> list[str] | None:

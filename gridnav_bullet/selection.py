@@ -1,0 +1,39 @@
+"""Scene references and seed lists as the scenario matrix, sweeps and the command line write them:
+``scene_label("office:7") == "office7"``, ``parse_seeds("0-2,7") == [0, 1, 2, 7]``. Shared by
+:mod:`gridnav_bullet.sweep` and :mod:`gridnav_bullet.testing.matrix`, so that neither imports the other.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from .errors import BadInput
+from .generate import parse_office_ref
+from .generate_field import parse_field_ref
+
+
+def scene_label(ref: str) -> str:
+    """The id part of a scene reference: "office:7" -> "office7", "field:3" -> "field3",
+    "scenes/scene2.yaml" -> "scene2"."""
+    seed = parse_office_ref(ref)
+    if seed is not None:
+        return f"office{seed}"
+    seed = parse_field_ref(ref)
+    if seed is not None:
+        return f"field{seed}"
+    return Path(ref).stem if ref.endswith((".yaml", ".yml")) else ref
+
+
+def parse_seeds(text: str, *, source: str | None = "--gridnav-seeds", field: str | None = None) -> list[int]:
+    """ "0,1,2" or "0-4" or "0-2,7" -> a sorted list of seeds. BadInput(source, field) on anything else."""
+    seeds: set[int] = set()
+    for part in (p.strip() for p in text.split(",")):
+        m = re.fullmatch(r"(\d+)(?:-(\d+))?", part)
+        if not m:
+            raise BadInput(source, field, f"{text!r}: use a list like 0,1,2 or a range like 0-4")
+        lo, hi = int(m.group(1)), int(m.group(2) or m.group(1))
+        if hi < lo:
+            raise BadInput(source, field, f"range {part} runs backwards")
+        seeds.update(range(lo, hi + 1))
+    return sorted(seeds)
