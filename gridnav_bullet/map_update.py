@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .clearance import std_widened
 from .geometry import Pose2
 from .grid import OccupancyGrid
 from .interfaces import Scan
@@ -39,7 +40,7 @@ def reobserved_tolerance(position_std: float) -> float:
     """The distance (m) within which a scan point re-observes an obstacle already in the map, for an
     estimate of this position std (m): a wall seen through a poor estimate lands off the wall by about the
     estimate's error."""
-    return min(REOBSERVED_DISTANCE + REOBSERVED_STD_FACTOR * position_std, REOBSERVED_MAX)
+    return std_widened(REOBSERVED_DISTANCE, REOBSERVED_STD_FACTOR, position_std, REOBSERVED_MAX)
 
 
 @dataclass(frozen=True)
