@@ -48,6 +48,10 @@ FIELD_PREFIX = "field:"
 FIELD_STREAM = 0xF1E1D
 
 
+#: the stack a generated field runs unless an override says otherwise (as for offices, the paper's)
+FIELD_STACK = "paper"
+
+
 @dataclass(frozen=True)
 class FieldParams:
     """What :func:`field` draws from; ranges are (low, high), drawn uniformly (see the module doc). Lengths
@@ -117,13 +121,15 @@ class FieldLayout:
     attempts: int
 
     def scene_dict(self) -> dict[str, Any]:
-        """The scene for scene_from_dict (no stack: the package default or an override chooses it)."""
+        """The scene for scene_from_dict, with the paper's stack like the generated offices (an override
+        chooses another)."""
         p = self.params
         width = self.corridor[3] - self.corridor[1]
         narrowest = min(min(g) for g in self.row_gaps)
         distance = math.hypot(self.goal[0] - self.start[0], self.goal[1] - self.start[1])
         return {
             "name": f"field{self.seed}",
+            "stack": FIELD_STACK,
             "description": (
                 f"generated field (seed {self.seed}): {len(self.posts)} posts in {len(self.row_gaps)} rows "
                 f"across a {width:.2f} m corridor, narrowest gap {narrowest:.2f} m, widest route's "

@@ -506,7 +506,11 @@ def _unknown_scene(name: str) -> BadInput:
         bare[c] for c in difflib.get_close_matches(name, list(bare), n=1)
     ]
     hint = f" (did you mean {close[0]!r}?)" if close else ""
-    return BadInput(name, None, f"no such scene file or name{hint}; names: {', '.join(names)}, office:<seed>")
+    return BadInput(
+        name,
+        None,
+        f"no such scene file or name{hint}; names: {', '.join(names)}, office:<seed>, field:<seed>",
+    )
 
 
 def load_scene(path: str | Path, overrides: Sequence[str] | Mapping[str, Any] = ()) -> Scene:

@@ -162,6 +162,8 @@ def test_a_generated_office_runs_the_paper_stack_and_the_line_names_it() -> None
     scene = load_scene_ref("office:7")
     assert scene.body.stack == "paper" and scene.component("planner")["type"] == "lattice"
     assert load_scene_ref("office:7", ["stack=baseline"]).body.stack == "baseline"
+    assert load_scene_ref("field:7").body.stack == "paper"  # a generated field too
+    assert load_scene_ref("field:7", ["stack=baseline"]).body.stack == "baseline"
     result = RunResult("office7", 0, scene.body.stack, "reached", "", RunMetrics(sim_time=1.0), None)
     assert result.line().startswith("reached | scene office7 | stack paper | seed 0 | time 1.0 s")
 
