@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from test_control_tunnel import DT, GRID, _ctx, _path
 
 from gridnav_bullet import registry
 from gridnav_bullet.control.common import integrate_unicycle
@@ -23,32 +24,16 @@ from gridnav_bullet.errors import BadInput
 from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.grid import OccupancyGrid
 from gridnav_bullet.interfaces import (
-    ComponentContext,
     ControlOutput,
     Estimate,
     Odometry,
     OdometryAware,
-    Path,
-    PathNode,
     Scan,
 )
-
-DT = 0.05  # s, the 20 Hz control period
-GRID = OccupancyGrid(np.zeros((10, 10)), 0.1)
-
-
-def _ctx() -> ComponentContext:
-    return ComponentContext(rng=np.random.default_rng(0))
 
 
 def _robust(**params: object) -> RobustTunnelController:
     return make_robust_tunnel(params, _ctx())
-
-
-def _path(points: list[tuple[float, float]], precision: float = 1.0, speed: float = 0.5) -> Path:
-    nodes = tuple(PathNode(x, y, 0.0, precision, speed) for x, y in points)
-    xy = np.array(points)
-    return Path(nodes, float(np.sum(np.hypot(*np.diff(xy, axis=0).T))))
 
 
 def _kinds(out: ControlOutput) -> list[str]:

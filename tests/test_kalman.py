@@ -21,6 +21,7 @@ from test_particle_filter_scenes import (
     errors,
     lidar,
     room,
+    roomiest_free_pose,
 )
 
 from gridnav_bullet import registry
@@ -405,10 +406,7 @@ def test_bad_parameters_raise_bad_input_naming_the_field(params: dict, field: st
 def test_converges_on_real_ros_maps(yaml_path) -> None:
     """On the shared ROS maps (binarized as the refined map would be), from the roomiest known-free cell."""
     grid = load_ros_map(yaml_path).binary()
-    field = np.where(grid.prob == 0.0, grid.distance_field(), 0.0)
-    row, col = np.unravel_index(int(np.argmax(field)), field.shape)
-    x, y = grid.cell_to_world(np.array([row, col]))
-    truth = Pose2(float(x), float(y), 0.7)
+    truth = roomiest_free_pose(grid, 0.7)
     rng = np.random.default_rng(6)
     kf = make()
     kf.reset(truth.compose(Pose2(0.1, -0.1, 0.05)), grid)

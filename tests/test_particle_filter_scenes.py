@@ -78,6 +78,14 @@ def lidar(grid: OccupancyGrid, pose: Pose2, stamp: float, rng: np.random.Generat
     return Scan(stamp, angles, ranges, RANGE_MIN, RANGE_MAX)
 
 
+def roomiest_free_pose(grid: OccupancyGrid, theta: float) -> Pose2:
+    """The centre of the known-free cell farthest from any obstacle, heading theta (rad)."""
+    field = np.where(grid.prob == 0.0, grid.distance_field(), 0.0)
+    row, col = np.unravel_index(int(np.argmax(field)), field.shape)
+    x, y = grid.cell_to_world(np.array([row, col]))
+    return Pose2(float(x), float(y), theta)
+
+
 def errors(estimate: Pose2, truth: Pose2) -> tuple[float, float]:
     dth = (estimate.theta - truth.theta + math.pi) % (2 * math.pi) - math.pi
     return estimate.distance_to(truth), abs(dth)
