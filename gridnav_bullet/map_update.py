@@ -19,6 +19,7 @@ Frames: poses and points in ``map``; units m. Grids are :class:`~gridnav_bullet.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +35,8 @@ REOBSERVED_DISTANCE = 0.1
 #: ...widened by this many times the estimate's position std, up to REOBSERVED_MAX (m)
 REOBSERVED_STD_FACTOR = 2.0
 REOBSERVED_MAX = 0.3
+#: the clear-map recovery (:meth:`WorkingMap.clear`) keeps the newest scan's end points within this (m)
+CLEAR_KEEP_DISTANCE = 1.0
 
 
 def reobserved_tolerance(position_std: float) -> float:
@@ -70,12 +73,15 @@ class WorkingMap:
         view.flags.writeable = False
         return view
 
-    def update(self, scan: Scan, pose: Pose2, position_std: float) -> MapUpdate:
-        """Free what the scan sees through, add its new end points (placed from ``pose``), free the body's
-        disc; ``position_std`` (m) is the estimate's, for the re-observation tolerance."""
+    def update(self, scan: Scan, pose: Pose2, position_std: float, within: float = math.inf) -> MapUpdate:
+        """Free what the scan sees through, add its new end points (placed from ``pose``; only those within
+        ``within`` m of it), free the body's disc; ``position_std`` (m) is the estimate's, for the
+        re-observation tolerance."""
         tol = reobserved_tolerance(position_std)
         cleared = self.clear_seen_through(scan, pose, short=tol)
         pts = scan.points_in_map(pose)
+        if math.isfinite(within):
+            pts = pts[np.hypot(pts[:, 0] - pose.x, pts[:, 1] - pose.y) <= within]
         if len(pts):
             pts = pts[self.grid.clearance_at(pts) > tol]
         self.grid = self.grid.mark_points(pts, 1.0)
@@ -84,6 +90,16 @@ class WorkingMap:
         self._added[rc[:, 0], rc[:, 1]] = True
         cleared += self.clear_footprint(pose)
         return MapUpdate(int(len(pts)), cleared)
+
+    def clear(self, scan: Scan, pose: Pose2, position_std: float, within: float) -> MapUpdate:
+        """Nav2's clear-costmap-except-region recovery: every added cell back to the prior, then this scan's
+        update (from ``pose``) with its end points within ``within`` m only (what stopped the robot stays
+        mapped). ``cleared`` counts the added cells taken back."""
+        freed = int(np.count_nonzero(self._added))
+        self.grid = self.prior
+        self._added = np.zeros(self.prior.shape, dtype=bool)
+        done = self.update(scan, pose, position_std, within)
+        return MapUpdate(done.points, freed + done.cleared)
 
     def clear_footprint(self, pose: Pose2) -> int:
         """Free the ADDED cells whose centres lie within ``body_radius`` plus one cell of ``pose``; returns

@@ -50,7 +50,7 @@ from .interfaces import (
 )
 from .interfaces import Path as PlanPath
 from .localization.scan_match import register_scan
-from .map_update import WorkingMap
+from .map_update import CLEAR_KEEP_DISTANCE, WorkingMap
 from .params import parse_params
 from .registry import KINDS
 from .safety import apply_verdict, monitor_for
@@ -760,6 +760,45 @@ class _Runner:
                 f"{done.points} new lidar points added to the map, {done.cleared} cells seen through "
                 f"cleared ({reason})",
                 "info",
+                {"points": done.points, "cleared": done.cleared},
+            )
+        )
+        if self.rec is not None:
+            self.rec.grid("/map/updated", self.t, self.refined)
+        if isinstance(localizer, MapAware):
+            localizer.update_map(self.refined)
+        result = self._plan(
+            planner,
+            controller,
+            self.refined,
+            self._plan_start(controller, est),
+            goal,
+            first=False,
+            std=(est.position_std, est.heading_std),
+        )
+        if result is None or result is WAITING or not self.scene.body.clear_map_on_no_path:
+            return result
+        if not self.map.added.any():  # nothing to clear
+            return result
+        return self._clear_and_plan(planner, controller, refiner, localizer, goal, scan)
+
+    def _clear_and_plan(
+        self, planner: Any, controller: Any, refiner: Any, localizer: Any, goal: Pose2, scan: Scan
+    ) -> tuple[str, str] | None:
+        """``clear_map_on_no_path``, Nav2's clear-costmap recovery after a replan found no path: the map
+        back to the prior plus the newest scan's points within CLEAR_KEEP_DISTANCE (registered), refined,
+        planned once more: None on a plan,
+        else what :meth:`_plan` returns."""
+        est = localizer.estimate()
+        done = self.map.clear(scan, self._registered(scan, est), est.position_std, CLEAR_KEEP_DISTANCE)
+        self.refined = refiner.refine(self.map.grid)
+        self._emit(
+            Event(
+                self.t,
+                "map_cleared",
+                f"no path: the map updates cleared, {done.cleared} cells back to the prior, "
+                f"{done.points} points of the newest scan added",
+                "warning",
                 {"points": done.points, "cleared": done.cleared},
             )
         )

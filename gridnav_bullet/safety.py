@@ -70,7 +70,10 @@ class SafetyParams:
     stop has held this long with a usable scan and a localized robot, the runner adds what the lidar sees to
     the map and plans again (a static obstacle is gone around instead of waited for; a moving one has
     usually passed before then). backup_after (s; 0 = never), backup_speed (m/s), backup_distance (m),
-    max_backups: backing up out of an obstacle stop (see the module docstring).
+    max_backups: backing up out of an obstacle stop (see the module docstring). stop_when_lost: a lost
+    estimate is a hazard (False: the controller decides what to do while lost, as the ``robust`` stack's
+    odometry-tracking controller does; the obstacle and blind checks, in base_link, do not use the
+    estimate and stay on).
     """
 
     enabled: bool = True
@@ -90,6 +93,7 @@ class SafetyParams:
     backup_speed: float = 0.1
     backup_distance: float = 0.25
     max_backups: int = 3
+    stop_when_lost: bool = True
 
     def __post_init__(self) -> None:
         require(math.isfinite(self.margin) and self.margin >= 0.0, "margin", "must be >= 0 (m)")
@@ -319,7 +323,7 @@ class SafetyMonitor:
         blind_for = t - self._last_usable
         if blind_for > p.blind_timeout:
             found["blind"] = {"blind_for": blind_for, "valid_share": self._valid_share}
-        if estimate.lost:
+        if estimate.lost and p.stop_when_lost:
             found["lost"] = {}
         zone = self._zone(command)
         n = zone.count(self._points) if "blind" not in found else 0

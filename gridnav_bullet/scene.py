@@ -78,7 +78,13 @@ STACKS: dict[str, dict[str, Any]] = {
 #: (control/robust_tunnel.py)
 STACKS["robust"] = {
     **STACKS["paper"],
-    "controller": {**STACKS["paper"]["controller"], "type": "robust_tunnel"},
+    # a replan that finds no path clears what the map updates added and plans once more (Nav2's recovery)
+    "clear_map_on_no_path": True,
+    # a start inside a margin is moved out of it, within 2 position std (the robot cannot be there)
+    "planner": {**STACKS["paper"]["planner"], "start_snap": 2.0},
+    "controller": {**STACKS["paper"]["controller"], "type": "robust_tunnel", "lost_drive": 3.0},
+    # while the localizer says lost, the controller drives on its odometry track (lost_drive)
+    "safety": {"stop_when_lost": False},
 }
 
 #: both stacks localize with the particle filter (the error is real); scenes and sweeps override it
@@ -278,6 +284,7 @@ class SceneBody:
     stop_on_collision: bool = True
     planner_patience: float = 5.0
     register_map_updates: bool = True
+    clear_map_on_no_path: bool = False
     prior: PriorSpec = PriorSpec()
     robot: RobotSpec = RobotSpec()
     rates: RatesSpec = RatesSpec()

@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -64,6 +64,12 @@ class RobustTunnelParams(TunnelParams):
     replan_from_correction: a replan starts from the pose a new correction gives (averaged and, with
       register_anchor, registered on the newest scan; interfaces.PlanStartSource) instead of the estimate:
       an estimate inside a wall's clearance no longer blocks the start.
+    lost_drive (m, 0 = stop as the paper does): while the localizer reports itself lost, go on for up to
+      this far (odometry, straight-line from where it was lost) on the held correction (+) odometry,
+      with the last localized estimate's covariance; the lidar-registered correction taken at the next
+      node re-localizes the tunnel. Beyond it, the paper's stop-and-wait (max_lost_time). The base_link
+      safety checks do not use the estimate and stay on (the ``safety.stop_when_lost`` a stack sets off
+      with it).
     """
 
     anchor_window: float = 1.0
@@ -72,9 +78,11 @@ class RobustTunnelParams(TunnelParams):
     register_anchor: bool = True
     anchor_fit: float = 0.0
     replan_from_correction: bool = True
+    lost_drive: float = 0.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        require(math.isfinite(self.lost_drive) and self.lost_drive >= 0.0, "lost_drive", "must be >= 0 (m)")
         require(self.anchor_fit >= 0.0, "anchor_fit", "must be >= 0 (m)")
         require(
             math.isfinite(self.anchor_window) and self.anchor_window >= 0.0,
@@ -108,6 +116,8 @@ class RobustTunnelController(TunnelController):
         self._map_estimate: Estimate | None = None  # the localizer's estimate of this step
         self._current: Estimate | None = None  # what the tunnel logic sees this step
         self._last_scan: tuple[np.ndarray, Pose2] | None = None  # newest end points (base) and odom there
+        self._good: Estimate | None = None  # the newest estimate that was not lost
+        self._lost_at: Pose2 | None = None  # odometry pose where the localizer was lost (lost_drive)
 
     # --- the odometry hook ------------------------------------------------------------------------------
     def observe_odometry(self, odom: Odometry) -> None:
@@ -141,11 +151,27 @@ class RobustTunnelController(TunnelController):
         if self._odom is not None and not estimate.lost:
             c = map_from_odom(estimate.pose, self._odom.pose)
             self._recent.append((c.x, c.y, c.theta))
-        if self._odom is None or self._correction is None or estimate.lost:
+        if self._drives_lost(estimate):
+            assert self._good is not None
+            self._current = self._tracked(replace(self._good, stamp=estimate.stamp))
+        elif self._odom is None or self._correction is None or estimate.lost:
             self._current = estimate
         else:
             self._current = self._tracked(estimate)
         return super().step(self._current, scan, t)
+
+    def _drives_lost(self, estimate: Estimate) -> bool:
+        """Whether this step goes on despite a lost localizer (lost_drive): lost, with a held correction
+        and a localized estimate before, and the odometry within lost_drive of where it was lost."""
+        if not estimate.lost:
+            self._good, self._lost_at = estimate, None
+            return False
+        p = self.params
+        if p.lost_drive <= 0.0 or self._odom is None or self._correction is None or self._good is None:
+            return False
+        if self._lost_at is None:
+            self._lost_at = self._odom.pose
+        return self._odom.pose.distance_to(self._lost_at) <= p.lost_drive
 
     def _tracked(self, estimate: Estimate) -> Estimate:
         """The estimate with its pose replaced by correction (+) odometry (covariance and lost kept)."""
@@ -168,7 +194,7 @@ class RobustTunnelController(TunnelController):
         if self._last_scan is None or self._grid is None or self._map_estimate is None:
             return correction
         pts, odom_there = self._last_scan
-        est = self._map_estimate
+        est = self._current if self._current is not None else self._map_estimate  # its covariance
         match = register_scan(
             self._grid, pts, correction.compose(odom_there), est.position_std, est.heading_std
         )

@@ -87,7 +87,10 @@ class LatticeParams:
     each plan), margin grows by min(std_factor * s, max_std_margin) and tunnel_margin is at least that (0 = off).
     max_segment: segments longer than this (m) are split by collinear nodes after the shortcut, so P_n (and
     the speed and tunnel width) follow the clearance along the way; the controller drives through a node it
-    already faces without stopping."""
+    already faces without stopping.
+    start_snap (0 = off): a start without the clearance it needs (StartBlocked) is moved to the nearest
+    point that has it within start_snap x the localizer's position std (set_uncertainty) of it: a robot
+    cannot stand inside an obstacle's margin, the estimate is off (:func:`snap_start`)."""
 
     robot_size: float = 0.5
     theta_m: float = 45.0
@@ -121,6 +124,7 @@ class LatticeParams:
     tunnel_margin: float = 0.0
     std_factor: float = 2.0
     max_std_margin: float = 0.25
+    start_snap: float = 0.0
 
     def __post_init__(self) -> None:
         require(self.robot_size > 0.0, "robot_size", "must be positive")
@@ -138,6 +142,7 @@ class LatticeParams:
             "start_tolerance",
             "tunnel_margin",
             "std_factor",
+            "start_snap",
         ):
             require(getattr(self, name) >= 0.0, name, "must be >= 0")
         require(0.0 < self.radii[0] < self.radii[1], "radii", "needs 0 < inner < outer")
@@ -264,6 +269,24 @@ def start_requirement(p: LatticeParams, robot: RobotGeometry, relaxed: float) ->
     return min(relaxed, robot.inradius + p.start_floor)
 
 
+def snap_start(lookup: ClearanceLookup, xy: np.ndarray, need: float, radius: float) -> np.ndarray | None:
+    """The point nearest ``xy`` (m) within ``radius`` (m) whose clearance is at least ``need`` (m), on the
+    lookup's cell lattice centred on ``xy``; None when there is none."""
+    res = lookup.resolution
+    n = int(math.floor(radius / res))
+    if n < 1:
+        return None
+    k = np.arange(-n, n + 1, dtype=float) * res
+    offsets = np.stack(np.meshgrid(k, k, indexing="ij"), axis=-1).reshape(-1, 2)
+    dist = np.hypot(offsets[:, 0], offsets[:, 1])
+    keep = (dist <= radius) & (lookup(xy[None] + offsets) >= need)
+    if not keep.any():
+        return None
+    order = np.lexsort((offsets[:, 1], offsets[:, 0], dist))  # nearest first, ties in a fixed order
+    first = order[keep[order]][0]
+    return xy + offsets[first]
+
+
 def state_budget(grid: OccupancyGrid, p: LatticeParams, spec: SearchSpec) -> int:
     """Expansions one search may make: the number of closed-set states (closed_xy squares x closed_heading
     sectors) over the cells that keep the search's segment clearance, the whole lattice on the free space.
@@ -300,12 +323,14 @@ class LatticePlanner:
         self.params = params
         self.robot = robot
         self.s_max = robot.max_speed if params.s_max is None else params.s_max
+        self.position_std = 0.0  # m, the localizer's (set_uncertainty): start_snap's radius
 
     def set_uncertainty(self, position_std: float, heading_std: float) -> None:
         """interfaces.UncertaintyAware: the localizer's current position std (m) adds the rule's uncertainty
         term min(std_factor std, max_std_margin) to the margin and raises tunnel_margin to at least that. The
         paper: the set of valid nodes depends on the localization precision and variance."""
         p = self.base_params
+        self.position_std = position_std
         rule = ClearanceRule.of(
             self.robot, p.margin, std_factor=p.std_factor, max_std_margin=p.max_std_margin
         )
@@ -318,6 +343,36 @@ class LatticePlanner:
         narrower than the body plus twice a large std, a start or goal squeezed by them), the path at the
         configured margins, with ``info["fallback"]`` saying why. The tunnel controller and the safety layer
         still guard the robot; refusing to move would strand it wherever the filter has not yet converged."""
+        try:
+            return self.plan_with_fallback(grid, start, goal)
+        except StartBlocked:
+            snapped = self.snapped_start(grid, start)
+            if snapped is None:
+                raise
+        path = self.plan_with_fallback(grid, snapped, goal)
+        note = (
+            f"start ({start.x:.2f}, {start.y:.2f}) moved {snapped.distance_to(start):.2f} m out of the margin"
+        )
+        return replace(path, info={**path.info, "start_snapped": note})
+
+    def snapped_start(self, grid: OccupancyGrid, start: Pose2) -> Pose2 | None:
+        """start_snap: the nearest start within start_snap x position_std that has the clearance the
+        uncertainty's margins ask for, else the configured margins'; None when off or there is none."""
+        radius = self.base_params.start_snap * self.position_std
+        if radius <= 0.0:
+            return None
+        lookup = ClearanceLookup.of(grid)
+        xy = np.array([start.x, start.y])
+        for p in (self.params, self.base_params):
+            specs = [search_spec(p, self.robot, pr, grid.resolution) for pr in p.precisions]
+            loosest = min(s.node_clearance for s in specs) - p.start_tolerance
+            found = snap_start(lookup, xy, start_requirement(p, self.robot, loosest) + EPS, radius)
+            if found is not None:
+                return Pose2(float(found[0]), float(found[1]), start.theta)
+        return None
+
+    def plan_with_fallback(self, grid: OccupancyGrid, start: Pose2, goal: Pose2) -> Path:
+        """The path at the uncertainty's margins, else at the configured ones (see :meth:`plan`)."""
         t0 = time.process_time()
         try:
             return self.plan_at_margins(grid, start, goal, self.params)
