@@ -1,0 +1,183 @@
+"""The robust stack's recoveries under a considerable localization error (docs/control.md, "Arriving under a
+considerable error"): a lost localizer no longer freezes the robust controller, a start the estimate puts
+inside a wall's margin is moved out of it, and a replan that finds no path clears what the map updates
+added and plans once more. Each is off by default (the paper and baseline stacks are unchanged)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from test_control_tunnel import DT, GRID, _ctx, _path
+from test_map_update import BOUNDS, INRADIUS, POSE, PRIOR, RES, WALLS, scan
+from test_planning import ROBOT, assert_valid, make_planner, rooms_map
+
+from gridnav_bullet.control.common import integrate_unicycle
+from gridnav_bullet.control.robust_tunnel import make_robust_tunnel
+from gridnav_bullet.errors import BadInput
+from gridnav_bullet.geometry import Pose2
+from gridnav_bullet.grid import rasterize_rects
+from gridnav_bullet.interfaces import Command, Estimate, NoPathFound, Odometry, StartBlocked
+from gridnav_bullet.map_update import WorkingMap
+from gridnav_bullet.planning.fields import ClearanceLookup
+from gridnav_bullet.planning.lattice import snap_start
+from gridnav_bullet.safety import SafetyMonitor, SafetyParams
+from gridnav_bullet.scene import STACKS
+
+COV = np.diag([0.01, 0.01, 0.001])  # the localized estimate's covariance (0.1 m, 0.03 rad)
+
+
+# --- a lost localizer ------------------------------------------------------------------------------------
+def _drive_lost(lost_drive: float, lost_from: float, steps: int = 400):
+    """The exact unicycle from the origin toward (4, 0); odometry = truth; the estimate is the truth and
+    reports itself lost (with a huge covariance, 2 m off) from ``lost_from`` s on."""
+    ctrl = make_robust_tunnel({"lost_drive": lost_drive}, _ctx())
+    ctrl.follow(_path([(0.0, 0.0), (4.0, 0.0)]), GRID)
+    pose, outs, poses = Pose2(0.0, 0.0, 0.0), [], []
+    for k in range(steps):
+        t = k * DT
+        ctrl.observe_odometry(Odometry(t, pose, 0.0, 0.0))
+        lost = t >= lost_from
+        est = (
+            Estimate(t, Pose2(pose.x, pose.y + 2.0, 1.0), np.eye(3) * 4.0, True)
+            if lost
+            else Estimate(t, pose, COV)
+        )
+        out = ctrl.step(est, None, t)
+        outs.append(out)
+        if out.status != "active":
+            break
+        pose = integrate_unicycle(pose, out.command.v, out.command.omega, DT)
+        poses.append(pose)
+    return poses, outs
+
+
+def test_a_lost_localizer_no_longer_freezes_the_robust_controller() -> None:
+    """Lost from 1 s on (0.5 m into a 4 m segment): with lost_drive the controller drives on along the
+    odometry to the node; without it (the paper's behaviour, today's default) it stops and gives up."""
+    poses, outs = _drive_lost(5.0, 1.0)
+    assert outs[-1].status == "done"
+    assert abs(poses[-1].x - 4.0) <= 0.25 and max(abs(p.y) for p in poses) < 1e-9
+    assert all("localizer_lost" not in [e.kind for e in o.events] for o in outs)
+
+    poses0, outs0 = _drive_lost(0.0, 1.0)
+    assert outs0[-1].status == "stuck" and "localizer lost" in outs0[-1].reason
+    assert poses0[-1].x < 1.0
+
+
+def test_lost_drive_is_bounded_by_the_odometry_distance() -> None:
+    """lost_drive 1 m: lost at x = 0.5 m, the robot stops about 1 m farther on and waits, as the paper's."""
+    poses, outs = _drive_lost(1.0, 1.0)
+    assert outs[-1].status == "stuck"
+    assert 1.4 <= max(p.x for p in poses) <= 1.7
+    with pytest.raises(BadInput) as err:
+        make_robust_tunnel({"lost_drive": -1.0}, _ctx())
+    assert err.value.field == "lost_drive"
+
+
+def test_the_safety_monitor_stops_for_a_lost_estimate_only_when_asked() -> None:
+    lost = Estimate(0.0, Pose2(1.0, 1.0, 0.0), lost=True)
+    go = Command(0.3, 0.0)
+    for stop_when_lost, overridden in ((True, True), (False, False)):
+        monitor = SafetyMonitor(SafetyParams(stop_when_lost=stop_when_lost), ROBOT, 1.0, DT)
+        assert monitor.check(0.0, None, lost, go).overridden is overridden
+    assert SafetyParams().stop_when_lost  # the default keeps the paper's stop
+
+
+# --- a start inside a margin -----------------------------------------------------------------------------
+def test_snap_start_finds_the_nearest_point_with_the_clearance() -> None:
+    """A wall at x <= 1 m: from (1.1, 2) the nearest point with 0.3 m of clearance is about 0.2 m to the
+    right; a radius below that finds none."""
+    grid = rasterize_rects([(0.0, 0.0, 1.0, 4.0)], RES, BOUNDS)
+    lookup = ClearanceLookup.of(grid)
+    found = snap_start(lookup, np.array([1.1, 2.0]), 0.3, 0.5)
+    assert found is not None and lookup(found[None])[0] >= 0.3
+    assert 0.14 <= found[0] - 1.1 <= 0.3 and abs(found[1] - 2.0) < 1e-9
+    assert snap_start(lookup, np.array([1.1, 2.0]), 0.3, 0.1) is None
+
+
+def test_a_start_the_estimate_puts_inside_a_wall_margin_is_snapped_out_of_it() -> None:
+    """A start 0.1 m from a wall (the robot cannot be there): StartBlocked without start_snap; with it
+    (2 x a 0.25 m std) the plan starts at the nearest point that is a valid start for the same planner."""
+    grid, goal = rooms_map(1.6), Pose2(8.5, 8.3)
+    start = Pose2(0.2, 1.5, 0.0)  # the outer wall's face is at x = 0.1
+    plain = make_planner("lattice")
+    plain.set_uncertainty(0.25, 0.05)
+    with pytest.raises(StartBlocked):
+        plain.plan(grid, start, goal)
+    planner = make_planner("lattice", start_snap=2.0)
+    planner.set_uncertainty(0.25, 0.05)
+    path = planner.plan(grid, start, goal)
+    first = Pose2(path.nodes[0].x, path.nodes[0].y, 0.0)
+    assert 0.0 < first.distance_to(start) <= 0.5 and "start_snapped" in path.info
+    again = plain.plan(grid, first, goal)  # not blocked for the planner without the snap either
+    assert again.nodes[0].x == pytest.approx(first.x) and again.nodes[0].y == pytest.approx(first.y)
+    assert math.hypot(path.nodes[-1].x - goal.x, path.nodes[-1].y - goal.y) <= path.info["goal_radius"] + 1e-9
+    with pytest.raises(StartBlocked):  # a std too small for the snap radius to reach out of the margin
+        planner.set_uncertainty(0.01, 0.01)
+        planner.plan(grid, start, goal)
+
+
+# --- a replan that finds no path --------------------------------------------------------------------------
+def test_clearing_the_map_frees_what_updates_added_beyond_the_kept_distance() -> None:
+    """Phantom cells an earlier update added across a doorway block every route; the clear-map recovery
+    takes them back to the prior, keeps the newest scan's points within the distance, and a plan exists."""
+    door = rasterize_rects([*WALLS, (3.0, 0.0, 3.1, 1.6), (3.0, 2.4, 3.1, 4.0)], RES, BOUNDS)
+    phantom = rasterize_rects([*WALLS, (3.0, 0.0, 3.1, 4.0)], RES, BOUNDS)  # the doorway closed
+    wm = WorkingMap(door, INRADIUS)
+    wm.update(scan(phantom), POSE, position_std=0.0)
+    planner = make_planner("lattice")
+    goal = Pose2(5.0, 2.0)
+    with pytest.raises(NoPathFound):
+        planner.plan(wm.grid, POSE, goal)
+    near = rasterize_rects(
+        [*WALLS, (3.0, 0.0, 3.1, 1.6), (3.0, 2.4, 3.1, 4.0), (2.0, 2.6, 2.1, 2.8)], RES, BOUNDS
+    )
+    done = wm.clear(scan(near), POSE, 0.0, within=1.0)
+    assert done.cleared > 0 and done.points > 0
+    added = wm.grid.cell_to_world(np.argwhere(wm.added))
+    assert np.hypot(added[:, 0] - POSE.x, added[:, 1] - POSE.y).max() <= 1.0 + RES
+    assert_valid(wm.grid, planner.plan(wm.grid, POSE, goal), POSE, goal)
+    assert PRIOR.shape == wm.grid.shape
+
+
+def test_the_runner_clears_the_map_and_plans_again_after_a_replan_without_path() -> None:
+    """Scene 2 (a box appears: a replan that maps it), the truth as the localizer, the paper stack's
+    components (the key is the scene's, any stack may set it), a planner that fails the first replan: with
+    clear_map_on_no_path the run plans once more on the cleared map and reaches the goal; without it the
+    run ends no_path."""
+    from gridnav_bullet.runner import run
+    from gridnav_bullet.scene import load_scene
+
+    class FailsFirstReplan:
+        def __init__(self, inner) -> None:
+            self.inner, self.calls = inner, 0
+
+        def plan(self, grid, start, goal):
+            self.calls += 1
+            if self.calls == 2:
+                raise NoPathFound("a route needs more clearance than the updated map offers")
+            return self.inner.plan(grid, start, goal)
+
+    outcomes = {}
+    for clear in (False, True):
+        scene = load_scene(
+            "scene2", {"stack": "paper", "localizer.type": "truth", "clear_map_on_no_path": clear}
+        )
+        planner = FailsFirstReplan(scene.build("planner"))
+        result = run(scene, seed=0, record=False, components={"planner": planner})
+        outcomes[clear] = (result.outcome, planner.calls)
+    assert outcomes[False] == ("no_path", 2)
+    assert outcomes[True][0] == "reached" and outcomes[True][1] >= 3
+
+
+def test_only_the_robust_stack_turns_the_recoveries_on() -> None:
+    for name in ("paper", "baseline"):
+        assert "clear_map_on_no_path" not in STACKS[name] and "safety" not in STACKS[name]
+        assert "start_snap" not in STACKS[name]["planner"]
+        assert "lost_drive" not in STACKS[name]["controller"]
+    robust = STACKS["robust"]
+    assert robust["clear_map_on_no_path"] and robust["safety"] == {"stop_when_lost": False}
+    assert robust["planner"]["start_snap"] > 0 and robust["controller"]["lost_drive"] > 0
+    assert math.isfinite(robust["controller"]["lost_drive"])
