@@ -35,8 +35,9 @@ REOBSERVED_DISTANCE = 0.1
 #: ...widened by this many times the estimate's position std, up to REOBSERVED_MAX (m)
 REOBSERVED_STD_FACTOR = 2.0
 REOBSERVED_MAX = 0.3
-#: the clear-map recovery (:meth:`WorkingMap.clear`) keeps the newest scan's end points within this (m)
-CLEAR_KEEP_DISTANCE = 1.0
+#: the clear-map recovery (:meth:`WorkingMap.clear`, the runner's ``clear_map_on_no_path``) keeps the newest
+#: scan's end points within this (m) of the robot, and if there is still no path, none (the prior map)
+CLEAR_KEEP_DISTANCES = (1.0, 0.0)
 
 
 def reobserved_tolerance(position_std: float) -> float:

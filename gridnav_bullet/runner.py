@@ -50,7 +50,7 @@ from .interfaces import (
 )
 from .interfaces import Path as PlanPath
 from .localization.scan_match import register_scan
-from .map_update import CLEAR_KEEP_DISTANCE, WorkingMap
+from .map_update import CLEAR_KEEP_DISTANCES, WorkingMap
 from .params import parse_params
 from .registry import KINDS
 from .safety import apply_verdict, monitor_for
@@ -776,21 +776,29 @@ class _Runner:
             first=False,
             std=(est.position_std, est.heading_std),
         )
-        if result is None or result is WAITING or not self.scene.body.clear_map_on_no_path:
+        if not self.scene.body.clear_map_on_no_path:
             return result
-        if not self.map.added.any():  # nothing to clear
-            return result
-        return self._clear_and_plan(planner, controller, refiner, localizer, goal, scan)
+        for within in CLEAR_KEEP_DISTANCES:  # the newest scan's near points kept, then none
+            if result is None or result is WAITING or not self.map.added.any():
+                break
+            result = self._clear_and_plan(planner, controller, refiner, localizer, goal, scan, within)
+        return result
 
     def _clear_and_plan(
-        self, planner: Any, controller: Any, refiner: Any, localizer: Any, goal: Pose2, scan: Scan
+        self,
+        planner: Any,
+        controller: Any,
+        refiner: Any,
+        localizer: Any,
+        goal: Pose2,
+        scan: Scan,
+        within: float,
     ) -> tuple[str, str] | None:
         """``clear_map_on_no_path``, Nav2's clear-costmap recovery after a replan found no path: the map
-        back to the prior plus the newest scan's points within CLEAR_KEEP_DISTANCE (registered), refined,
-        planned once more: None on a plan,
-        else what :meth:`_plan` returns."""
+        back to the prior plus the newest scan's points within ``within`` m (placed from the registered
+        pose), refined, planned once more: None on a plan, else what :meth:`_plan` returns."""
         est = localizer.estimate()
-        done = self.map.clear(scan, self._registered(scan, est), est.position_std, CLEAR_KEEP_DISTANCE)
+        done = self.map.clear(scan, self._registered(scan, est), est.position_std, within)
         self.refined = refiner.refine(self.map.grid)
         self._emit(
             Event(
