@@ -29,7 +29,8 @@ blocks forward, the disc its corners sweep blocks a twist), and neither controll
 obstacle stop (and nothing else) has held ``backup_after`` s and the strip behind the body is clear for
 ``backup_distance`` (by the same scan), the monitor itself backs the robot up that far at ``backup_speed``
 (event ``safety_backup``), at most ``max_backups`` times per stop; it stops backing at once if the strip's
-stopping zone fills, the scans stop or the localizer is lost. The runner's replans during the stop (see
+stopping zone fills, the scans stop or the localizer is lost. With ``escape_forward`` a robot whose strip
+behind is blocked moves forward the same way when the strip ahead is clear. The runner's replans during the stop (see
 ``replan_after``) then start from the new place.
 """
 
@@ -70,7 +71,9 @@ class SafetyParams:
     stop has held this long with a usable scan and a localized robot, the runner adds what the lidar sees to
     the map and plans again (a static obstacle is gone around instead of waited for; a moving one has
     usually passed before then). backup_after (s; 0 = never), backup_speed (m/s), backup_distance (m),
-    max_backups: backing up out of an obstacle stop (see the module docstring). stop_when_lost: a lost
+    max_backups: backing up out of an obstacle stop (see the module docstring). escape_forward: when the
+    strip behind is blocked, move the same way forward instead if the strip ahead is clear (a robot with a
+    wall at its back corner can neither back up nor twist; the ``robust`` stack sets it). stop_when_lost: a lost
     estimate is a hazard (False: the controller decides what to do while lost, as the ``robust`` stack's
     odometry-tracking controller does; the obstacle and blind checks, in base_link, do not use the
     estimate and stay on).
@@ -93,6 +96,7 @@ class SafetyParams:
     backup_speed: float = 0.1
     backup_distance: float = 0.25
     max_backups: int = 3
+    escape_forward: bool = False
     stop_when_lost: bool = True
 
     def __post_init__(self) -> None:
@@ -258,6 +262,7 @@ class SafetyMonitor:
     _held_since: float | None = field(default=None, init=False)  # s: the stop began or the last backup ended
     _backup_end: float | None = field(default=None, init=False)  # s: when the current backup ends
     _backups: int = field(default=0, init=False)  # backups during the current stop
+    _backup_sign: float = field(default=-1.0, init=False)  # -1 backing up, +1 escaping forward
 
     def __post_init__(self) -> None:
         require(self.decel > 0.0, "decel", "must be positive (m/s^2)")
@@ -295,8 +300,9 @@ class SafetyMonitor:
             self._clear_since = None
             if self._stopped_at is None:
                 self._stopped_at = self._held_since = t
-            if self._may_back_up(t, found):
-                return self._start_backup(t, events)
+            sign = self._may_back_up(t, found)
+            if sign:
+                return self._start_backup(t, events, sign)
             return self._verdict(Command.stop(), True, events)
         if self._stopped_at is not None and not self._release(t, events):
             return self._verdict(Command.stop(), True, events)
@@ -383,33 +389,48 @@ class SafetyMonitor:
         p = self.params
         return StopZone(-hl - p.margin - length, -hl, hw + p.margin)
 
-    def _may_back_up(self, t: float, found: Mapping[str, Any]) -> bool:
-        """An obstacle stop (nothing else) has held backup_after s since it began or since the last backup,
-        backups are left, and the strip behind is clear for the whole backup and its braking."""
+    def _ahead(self, length: float) -> StopZone:
+        """The strip ahead of the body's front face, ``length`` m long (plus the margin), as wide as the zone."""
+        hl, hw = self.geometry.half_extent
+        p = self.params
+        return StopZone(hl, hl + p.margin + length, hw + p.margin)
+
+    def _strip(self, sign: float, length: float) -> StopZone:
+        return self._ahead(length) if sign > 0 else self._behind(length)
+
+    def _may_back_up(self, t: float, found: Mapping[str, Any]) -> float:
+        """The direction to move out of the stop (-1 back, +1 forward, 0 none): an obstacle stop (nothing
+        else) has held backup_after s since it began or since the last backup, backups are left, and the
+        strip behind (else, with escape_forward, ahead) is clear for the whole move and its braking."""
         p = self.params
         if p.backup_after <= 0.0 or self._backups >= p.max_backups or set(found) != {"obstacle"}:
-            return False
+            return 0.0
         assert self._held_since is not None
         if t - self._held_since < p.backup_after - 1e-9:
-            return False
+            return 0.0
         reach = stopping_distance(p.backup_speed, p.latency, self.decel)
-        return self._behind(p.backup_distance + reach).count(self._points) < p.min_points
+        for sign in (-1.0, 1.0) if p.escape_forward else (-1.0,):
+            if self._strip(sign, p.backup_distance + reach).count(self._points) < p.min_points:
+                return sign
+        return 0.0
 
-    def _start_backup(self, t: float, events: list[Event]) -> Verdict:
+    def _start_backup(self, t: float, events: list[Event], sign: float = -1.0) -> Verdict:
         p = self.params
         self._backups += 1
+        self._backup_sign = sign
         self._backup_end = t + p.backup_distance / p.backup_speed
+        how = "backing up" if sign < 0 else "the strip behind is blocked: moving forward"
         events.append(
             Event(
                 t,
                 "safety_backup",
-                f"safety: stuck in front of an obstacle; backing up {p.backup_distance:g} m "
+                f"safety: stuck in front of an obstacle; {how} {p.backup_distance:g} m "
                 f"({self._backups} of {p.max_backups})",
                 "warning",
-                {"distance": p.backup_distance, "speed": p.backup_speed, "backup": self._backups},
+                {"distance": p.backup_distance, "speed": -sign * p.backup_speed, "backup": self._backups},
             )
         )
-        return self._verdict(Command(-p.backup_speed, 0.0), True, events)
+        return self._verdict(Command(sign * p.backup_speed, 0.0), True, events)
 
     def _backing(self, t: float, estimate: Estimate) -> Verdict | None:
         """Go on backing up, or end the backup (None: the step is judged as usual, the stop still holds)
@@ -418,13 +439,13 @@ class SafetyMonitor:
         p = self.params
         assert self._backup_end is not None and self._last_usable is not None
         reach = stopping_distance(p.backup_speed, p.latency, self.decel)
-        blocked = self._behind(reach).count(self._points) >= p.min_points
+        blocked = self._strip(self._backup_sign, reach).count(self._points) >= p.min_points
         blind = t - self._last_usable > p.blind_timeout
         if t >= self._backup_end - 1e-9 or blocked or blind or estimate.lost:
             self._backup_end = None
             self._held_since = t
             return None
-        return self._verdict(Command(-p.backup_speed, 0.0), True, [])
+        return self._verdict(Command(self._backup_sign * p.backup_speed, 0.0), True, [])
 
     def _release(self, t: float, events: list[Event]) -> bool:
         """True once every hazard has been absent for resume_delay (emits safety_resume)."""

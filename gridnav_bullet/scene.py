@@ -83,8 +83,9 @@ STACKS["robust"] = {
     # a start inside a margin is moved out of it, within 2 position std (the robot cannot be there)
     "planner": {**STACKS["paper"]["planner"], "start_snap": 2.0},
     "controller": {**STACKS["paper"]["controller"], "type": "robust_tunnel", "lost_drive": 3.0},
-    # while the localizer says lost, the controller drives on its odometry track (lost_drive)
-    "safety": {"stop_when_lost": False},
+    # while the localizer says lost, the controller drives on its odometry track (lost_drive); a robot
+    # that can neither back up nor twist out of a stop moves forward out of it
+    "safety": {"stop_when_lost": False, "escape_forward": True},
 }
 
 #: both stacks localize with the particle filter (the error is real); scenes and sweeps override it

@@ -178,6 +178,30 @@ def test_only_the_robust_stack_turns_the_recoveries_on() -> None:
         assert "start_snap" not in STACKS[name]["planner"]
         assert "lost_drive" not in STACKS[name]["controller"]
     robust = STACKS["robust"]
-    assert robust["clear_map_on_no_path"] and robust["safety"] == {"stop_when_lost": False}
+    assert robust["clear_map_on_no_path"] and robust["safety"] == {
+        "stop_when_lost": False,
+        "escape_forward": True,
+    }
     assert robust["planner"]["start_snap"] > 0 and robust["controller"]["lost_drive"] > 0
     assert math.isfinite(robust["controller"]["lost_drive"])
+
+
+# --- a stop the robot can neither back nor twist out of ----------------------------------------------------
+def test_a_robot_with_a_wall_at_its_back_escapes_forward_when_asked() -> None:
+    """A wall 0.32 m behind the centre (inside the twist disc and the strip behind), nothing ahead, a twist
+    asked for: the monitor stops; after backup_after it moves forward out of it with escape_forward, and
+    never moves without it (today's default)."""
+    from test_faults_safety import drive, monitor, ring_scan, with_object
+
+    wall_behind = lambda t: with_object(ring_scan(t), math.pi - 1e-3, 0.32)  # noqa: E731
+    twist = Command(0.0, 0.5)
+    for escape in (False, True):
+        verdicts = drive(monitor(escape_forward=escape), 0.0, 8.0, wall_behind, command=twist)
+        moving = [(t, v.command.v) for t, v in verdicts if v.command.v != 0.0]
+        if not escape:
+            assert moving == [] and all(v.overridden for _, v in verdicts)
+            continue
+        assert moving[0][0] == pytest.approx(5.0) and all(v == pytest.approx(0.1) for _, v in moving)
+        assert len(moving) == 50  # 0.25 m at 0.1 m/s
+        (event,) = [e for _, v in verdicts for e in v.events if e.kind == "safety_backup"]
+        assert "moving forward" in event.message
