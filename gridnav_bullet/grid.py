@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -248,6 +249,39 @@ def load_ros_map(yaml_path: str | Path) -> OccupancyGrid:
     The origin's yaw must be 0 (map_server ignores a rotated origin in most consumers; we refuse it).
     """
     yaml_path = Path(yaml_path)
+    doc = _read_map_yaml(yaml_path)
+    header = _ros_header(doc, str(yaml_path))
+    raw = _read_image(header.image_path(yaml_path), yaml_path)
+    alpha = None
+    if raw.ndim == 3:
+        raw, alpha = raw[..., 0], raw[..., 1]
+    if raw.shape[0] > 20000 or raw.shape[1] > 20000:
+        raise BadInput(
+            str(yaml_path), "image", f"image of {raw.shape[1]} x {raw.shape[0]} px is too large (limit 20000)"
+        )
+    v = raw[::-1, :]  # row 0 becomes the bottom
+    p = _pixel_probabilities(v, alpha[::-1, :] if alpha is not None else None, header)
+    return OccupancyGrid(p.astype(np.float32), header.resolution, header.origin)
+
+
+@dataclass(frozen=True)
+class _RosHeader:
+    """The checked fields of a ROS map YAML."""
+
+    image: str
+    resolution: float
+    origin: tuple[float, float]
+    occupied_thresh: float
+    free_thresh: float
+    negate: bool
+    mode: str
+
+    def image_path(self, yaml_path: Path) -> Path:
+        return Path(self.image) if Path(self.image).is_absolute() else yaml_path.parent / self.image
+
+
+def _read_map_yaml(yaml_path: Path) -> dict[str, Any]:
+    """The map file's YAML mapping, or one BadInput line naming the file (and the line of a syntax error)."""
     src = str(yaml_path)
     try:
         text = yaml_path.read_bytes()
@@ -265,6 +299,11 @@ def load_ros_map(yaml_path: str | Path) -> OccupancyGrid:
         raise BadInput(src, where, "not valid YAML") from None
     if not isinstance(doc, dict):
         raise BadInput(src, None, "a map file must be a YAML mapping with image, resolution, origin, ...")
+    return doc
+
+
+def _ros_header(doc: dict[str, Any], src: str) -> _RosHeader:
+    """Every field of a ROS map YAML checked; a bad one is a BadInput naming it."""
     for key in _ROS_REQUIRED:
         if key not in doc:
             raise BadInput(src, key, "missing (a ROS map needs " + ", ".join(_ROS_REQUIRED) + ")")
@@ -279,7 +318,14 @@ def load_ros_map(yaml_path: str | Path) -> OccupancyGrid:
     mode = doc.get("mode", "trinary")
     if mode not in ("trinary", "scale", "raw"):
         raise BadInput(src, "mode", f"unknown mode {mode!r}; available: trinary, scale, raw")
-    origin = doc["origin"]
+    origin = _ros_origin(doc["origin"], src)
+    image = doc["image"]
+    if not isinstance(image, str) or not image:
+        raise BadInput(src, "image", f"must be a file name, got {image!r}")
+    return _RosHeader(image, res, origin, occ_t, free_t, bool(negate), mode)
+
+
+def _ros_origin(origin: Any, src: str) -> tuple[float, float]:
     if not isinstance(origin, list) or len(origin) not in (2, 3):
         raise BadInput(src, "origin", f"must be a list [x, y, yaw], got {origin!r}")
     try:
@@ -291,35 +337,23 @@ def load_ros_map(yaml_path: str | Path) -> OccupancyGrid:
         raise BadInput(src, "origin", "must be finite")
     if abs(oyaw) > 1e-9:
         raise BadInput(src, "origin", "a rotated map origin (yaw != 0) is not supported")
-    image = doc["image"]
-    if not isinstance(image, str) or not image:
-        raise BadInput(src, "image", f"must be a file name, got {image!r}")
-    img_path = Path(image) if Path(image).is_absolute() else yaml_path.parent / image
-    raw = _read_image(img_path, yaml_path)
-    alpha = None
-    if raw.ndim == 3:
-        raw, alpha = raw[..., 0], raw[..., 1]
-    if raw.shape[0] > 20000 or raw.shape[1] > 20000:
-        raise BadInput(
-            src, "image", f"image of {raw.shape[1]} x {raw.shape[0]} px is too large (limit 20000)"
-        )
-    v = raw[::-1, :]  # row 0 becomes the bottom
+    return ox, oy
+
+
+def _pixel_probabilities(v: np.ndarray, alpha: np.ndarray | None, h: _RosHeader) -> np.ndarray:
+    """map_server's reading of the (bottom-up) pixel values as occupancy probabilities."""
+    if h.mode == "raw":
+        return v / 255.0
+    p = v / 255.0 if h.negate else (255.0 - v) / 255.0
+    out = np.full(p.shape, UNKNOWN_P, dtype=np.float64)
+    if h.mode == "scale":
+        span = max(h.occupied_thresh - h.free_thresh, 1e-9)
+        out = np.clip((p - h.free_thresh) / span, 0.0, 1.0)
+    out[p > h.occupied_thresh] = 1.0
+    out[p < h.free_thresh] = 0.0
     if alpha is not None:
-        alpha = alpha[::-1, :]
-    if mode == "raw":
-        p = v / 255.0
-    else:
-        p = v / 255.0 if negate else (255.0 - v) / 255.0
-        out = np.full(p.shape, UNKNOWN_P, dtype=np.float64)
-        if mode == "scale":
-            span = max(occ_t - free_t, 1e-9)
-            out = np.clip((p - free_t) / span, 0.0, 1.0)
-        out[p > occ_t] = 1.0
-        out[p < free_t] = 0.0
-        if alpha is not None:
-            out[alpha < 255] = UNKNOWN_P
-        p = out
-    return OccupancyGrid(p.astype(np.float32), res, (ox, oy))
+        out[alpha < 255] = UNKNOWN_P
+    return out
 
 
 def save_ros_map(grid: OccupancyGrid, yaml_path: str | Path, *, image_name: str | None = None) -> Path:
