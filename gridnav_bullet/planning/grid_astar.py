@@ -95,6 +95,27 @@ def joined(passable: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
     return bool(labels[a[0], a[1]] and labels[a[0], a[1]] == labels[b[0], b[1]])
 
 
+@dataclass(frozen=True)
+class _Query:
+    """One plan request: the grid, the ends, the segment and twist clearances (m), and the start
+    tolerance (m) by which the clearances are relaxed near the ends."""
+
+    grid: OccupancyGrid
+    start: Pose2
+    goal: Pose2
+    segment: float
+    twist: float
+    tolerance: float
+
+    @property
+    def relaxed(self) -> float:
+        return self.twist - self.tolerance
+
+    @property
+    def relax_cells(self) -> float:
+        return self.tolerance / self.grid.resolution + 2.0
+
+
 class GridAstar:
     """8-connected grid A* on the cells the body can drive through, with turn-aware line-of-sight pruning
     (a baseline). interfaces.UncertaintyAware: the localizer's position std widens the margin by
@@ -122,45 +143,13 @@ class GridAstar:
     def plan(self, grid: OccupancyGrid, start: Pose2, goal: Pose2) -> Path:
         t0 = time.process_time()
         p, rule, std = self.params, self.rule.on_grid(grid.resolution), self.position_std
-        segment, twist = rule.segment(std), rule.twist(std)
+        q = _Query(grid, start, goal, rule.segment(std), rule.twist(std), p.start_tolerance)
         field = grid.distance_field()
-        lookup = ClearanceLookup.of(grid)
-        relaxed = twist - p.start_tolerance
         # a start squeezed by a stop (closer than a twist needs) only needs the body's half width plus
         # start_floor: the route leaves it at that clearance (the lattice's start_floor does the same)
-        start_floor = min(relaxed, self.robot.inradius + p.start_floor)
-        s_rc, g_rc = grid.world_to_cell(np.array([[start.x, start.y], [goal.x, goal.y]]))
-        if not grid.in_bounds(s_rc) or field[s_rc[0], s_rc[1]] < start_floor:
-            raise StartBlocked(
-                f"grid_astar: start ({start.x:.2f}, {start.y:.2f}) is closer than {start_floor:.3f} m to an "
-                "obstacle"
-            )
-        if not grid.in_bounds(g_rc) or field[g_rc[0], g_rc[1]] < relaxed:
-            raise GoalBlocked(
-                f"grid_astar: goal ({goal.x:.2f}, {goal.y:.2f}) is closer than {relaxed:.3f} m to an obstacle"
-            )
-        relax_cells = p.start_tolerance / grid.resolution + 2.0
-        anchors_rc = np.stack([s_rc, g_rc])
-        # where the twist clearance connects start and goal, the route keeps it everywhere (pure pursuit
-        # cuts corners); elsewhere it takes the segment clearance where it must, at a cost
-        wide = passable_mask(field, twist, relaxed=relaxed, anchors_rc=anchors_rc, radius_cells=relax_cells)
-        if field[s_rc[0], s_rc[1]] < relaxed:  # squeezed start: its neighbourhood at the body's clearance
-            wide |= passable_mask(
-                field, math.inf, relaxed=start_floor, anchors_rc=s_rc[None], radius_cells=relax_cells
-            )
-        roomy_route = joined(wide, s_rc, g_rc)
-        need = twist if roomy_route else segment
-        passable = (
-            wide
-            if roomy_route
-            else passable_mask(
-                field,
-                segment,
-                relaxed=segment - p.start_tolerance,
-                anchors_rc=anchors_rc,
-                radius_cells=relax_cells,
-            )
-        )
+        start_floor = min(q.relaxed, self.robot.inradius + p.start_floor)
+        s_rc, g_rc = self._check_ends(q, field, start_floor)
+        passable, need, roomy_route = self._passable(q, field, s_rc, g_rc, start_floor)
         budget = int(p.budget_factor * grid.height * grid.width)
         bound = GoalDistance.build(
             grid,
@@ -169,56 +158,25 @@ class GridAstar:
             HEURISTIC_CELL,
             relaxed=need - p.start_tolerance,
             anchors=np.array([[start.x, start.y], [goal.x, goal.y]]),
-            relax_radius=relax_cells * grid.resolution,
+            relax_radius=q.relax_cells * grid.resolution,
         )
         route = astar_cells(
             passable,
             (int(s_rc[0]), int(s_rc[1])),
             (int(g_rc[0]), int(g_rc[1])),
             budget,
-            cost=None if roomy_route else narrow_cost(field, segment, twist, p.narrow_weight),
+            cost=None if roomy_route else narrow_cost(field, q.segment, q.twist, p.narrow_weight),
             heuristic=cell_heuristic(grid, bound),
             deadline=t0 + p.time_limit,
             name=self.name,
-            failure=lambda: self.no_path_reason(grid, start, goal, segment),
+            failure=lambda: self.no_path_reason(grid, start, goal, q.segment),
         )
         if route.cells is None:
             raise NoPathFound(
                 f"grid_astar: no path within the time limit of {p.time_limit:g} s of CPU",
                 expansions=route.expansions,
             )
-        cells = route.cells
-        xy = grid.cell_to_world(cells if len(cells) > 1 else np.repeat(cells, 2, axis=0))
-        xy[0] = (start.x, start.y)
-        xy[-1] = (goal.x, goal.y)
-        anchors = xy[[0, -1]]
-        relax_m = relax_cells * grid.resolution
-        spacing = sample_spacing(grid)
-
-        def clear(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-            return segments_clear(
-                lookup,
-                a,
-                b,
-                spacing,
-                segment,
-                relaxed=segment - p.start_tolerance,
-                anchors=anchors,
-                relax_radius=relax_m,
-            )
-
-        def roomy(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-            return segments_clear(
-                lookup, a, b, spacing, twist, relaxed=relaxed, anchors=anchors, relax_radius=relax_m
-            )
-
-        node_lookup = lookup(xy)
-        near = relaxed_requirement(xy, 0.0, p.start_tolerance, anchors, relax_m)  # tolerance near anchors
-
-        def node_clear(i: int, turns: np.ndarray) -> np.ndarray:
-            return rule.allows(node_lookup[i], rule.node(turns, std) - near[i])
-
-        pts = prune_with_turns(xy, clear, node_clear, None, p.los_window, wide=roomy)
+        pts = self._prune(q, route.cells, rule, std)
         heads = headings_of(pts, start.theta)
         speed = self.robot.max_speed
         nodes = tuple(
@@ -229,18 +187,95 @@ class GridAstar:
             length=polyline_length(pts),
             planner=self.name,
             precision=1.0,
-            clearance_radius=segment,
+            clearance_radius=q.segment,
             expansions=route.expansions,
             plan_time=time.process_time() - t0,
             info={
-                "cells": len(cells),
+                "cells": len(route.cells),
                 "budget": budget,
-                "node_clearance": twist,
+                "node_clearance": q.twist,
                 "margin": rule.total_margin(std),
                 "time_limit": p.time_limit,
                 "route_clearance": need,
             },
         )
+
+    def _check_ends(self, q: _Query, field: np.ndarray, start_floor: float) -> tuple[np.ndarray, np.ndarray]:
+        """The start's and the goal's cells; StartBlocked / GoalBlocked where they lack the clearance."""
+        start, goal = q.start, q.goal
+        s_rc, g_rc = q.grid.world_to_cell(np.array([[start.x, start.y], [goal.x, goal.y]]))
+        if not q.grid.in_bounds(s_rc) or field[s_rc[0], s_rc[1]] < start_floor:
+            raise StartBlocked(
+                f"grid_astar: start ({start.x:.2f}, {start.y:.2f}) is closer than {start_floor:.3f} m to an "
+                "obstacle"
+            )
+        if not q.grid.in_bounds(g_rc) or field[g_rc[0], g_rc[1]] < q.relaxed:
+            raise GoalBlocked(
+                f"grid_astar: goal ({goal.x:.2f}, {goal.y:.2f}) is closer than {q.relaxed:.3f} m to an obstacle"
+            )
+        return s_rc, g_rc
+
+    def _passable(
+        self, q: _Query, field: np.ndarray, s_rc: np.ndarray, g_rc: np.ndarray, start_floor: float
+    ) -> tuple[np.ndarray, float, bool]:
+        """The cells the search may use, the clearance it asks for, and whether that is the twist's.
+
+        Where the twist clearance connects start and goal, the route keeps it everywhere (pure pursuit
+        cuts corners); elsewhere it takes the segment clearance where it must, at a cost."""
+        anchors_rc = np.stack([s_rc, g_rc])
+        wide = passable_mask(
+            field, q.twist, relaxed=q.relaxed, anchors_rc=anchors_rc, radius_cells=q.relax_cells
+        )
+        if field[s_rc[0], s_rc[1]] < q.relaxed:  # squeezed start: its neighbourhood at the body's clearance
+            wide |= passable_mask(
+                field, math.inf, relaxed=start_floor, anchors_rc=s_rc[None], radius_cells=q.relax_cells
+            )
+        if joined(wide, s_rc, g_rc):
+            return wide, q.twist, True
+        narrow = passable_mask(
+            field,
+            q.segment,
+            relaxed=q.segment - q.tolerance,
+            anchors_rc=anchors_rc,
+            radius_cells=q.relax_cells,
+        )
+        return narrow, q.segment, False
+
+    def _prune(self, q: _Query, cells: np.ndarray, rule: Any, std: float) -> np.ndarray:
+        """The route's cells pruned to line-of-sight nodes that keep the segment, node and twist rules."""
+        grid = q.grid
+        lookup = ClearanceLookup.of(grid)
+        xy = grid.cell_to_world(cells if len(cells) > 1 else np.repeat(cells, 2, axis=0))
+        xy[0] = (q.start.x, q.start.y)
+        xy[-1] = (q.goal.x, q.goal.y)
+        anchors = xy[[0, -1]]
+        relax_m = q.relax_cells * grid.resolution
+        spacing = sample_spacing(grid)
+
+        def clear(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+            return segments_clear(
+                lookup,
+                a,
+                b,
+                spacing,
+                q.segment,
+                relaxed=q.segment - q.tolerance,
+                anchors=anchors,
+                relax_radius=relax_m,
+            )
+
+        def roomy(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+            return segments_clear(
+                lookup, a, b, spacing, q.twist, relaxed=q.relaxed, anchors=anchors, relax_radius=relax_m
+            )
+
+        node_lookup = lookup(xy)
+        near = relaxed_requirement(xy, 0.0, q.tolerance, anchors, relax_m)  # tolerance near anchors
+
+        def node_clear(i: int, turns: np.ndarray) -> np.ndarray:
+            return rule.allows(node_lookup[i], rule.node(turns, std) - near[i])
+
+        return prune_with_turns(xy, clear, node_clear, None, self.params.los_window, wide=roomy)
 
     def no_path_reason(self, grid: OccupancyGrid, start: Pose2, goal: Pose2, segment: float) -> str:
         """What a route would need and what the widest one offers (cells.widest_route)."""
