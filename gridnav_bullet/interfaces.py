@@ -208,6 +208,12 @@ class RobotGeometry:
     def inradius(self) -> float:
         return float(min(self.half_extent))
 
+    @property
+    def size(self) -> float:
+        """The body's largest dimension (m): the paper's robot size R (0.5 m for the shipped robot), which
+        the lattice planner's circles, the tunnel's width and the refiner's blocks scale with."""
+        return 2.0 * float(max(self.half_extent))
+
 
 #: m: the goal tolerance of a scene that sets none (scene.goal_tolerance); the controllers' own goal reach
 #: parameters are tuned for it

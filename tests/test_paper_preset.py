@@ -6,8 +6,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
+from gridnav_bullet.grid import OccupancyGrid
+from gridnav_bullet.interfaces import RobotGeometry
 from gridnav_bullet.scene import STACKS, load_scene
 
 #: Table 3 of the paper
@@ -51,3 +54,20 @@ def test_the_controller_has_table_3s_values(built: tuple) -> None:
     c = controller.params
     assert (c.radius, c.obstacle_points, c.obstacle_checks) == (TABLE_3["R"], TABLE_3["N_s"], TABLE_3["N_c"])
     assert c.radius == planner.params.robot_size  # one R for the plan's circles and the tunnel
+
+
+@pytest.mark.parametrize("half_extent", [(0.25, 0.25), (0.35, 0.2)])
+def test_one_r_for_planner_controller_and_refiner_from_the_robot(half_extent: tuple[float, float]) -> None:
+    """R is the robot's size, defined once (RobotGeometry.size) and read by all three components."""
+    robot = RobotGeometry(half_extent=half_extent)
+    scene = load_scene("scene1", {"stack": "paper"})
+    planner, controller = scene.build("planner", robot=robot), scene.build("controller", robot=robot)
+    r = 2.0 * max(half_extent)
+    assert planner.params.robot_size == controller.params.radius == robot.size == r
+    grid = OccupancyGrid(np.zeros((40, 40), np.float32), 0.05)
+    assert scene.build("refiner", robot=robot).block_size(grid) == round(r / 0.05)
+
+
+def test_an_explicit_r_still_wins() -> None:
+    scene = load_scene("scene1", {"stack": "paper", "planner.robot_size": 0.6, "controller.radius": 0.7})
+    assert (scene.build("planner").params.robot_size, scene.build("controller").params.radius) == (0.6, 0.7)

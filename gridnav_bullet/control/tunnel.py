@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -66,7 +66,8 @@ State = Literal["idle", "start", "twist", "forward", "lost", "halted"]
 class TunnelParams:
     """Parameters of the tunnel controller (Table 3 defaults where the paper gives one).
 
-    radius: R, the tunnel radius at P = 1 (m); a node's circles have radius P_n * R.
+    radius: R, the tunnel radius at P = 1 (m); a node's circles have radius P_n * R. None (the default) =
+      the robot's size (interfaces.RobotGeometry.size), the same R as the lattice planner's.
     reach_fraction: the node is reached at D <= reach_fraction * P_n * R (the paper: 0.5).
     goal_reach (m, 0 = off, the paper's): the LAST node is reached only within min(reach_fraction P_n R,
       goal_reach), so that the true pose ends within the scene's goal tolerance despite the estimate's error;
@@ -103,7 +104,7 @@ class TunnelParams:
       (segment length / speed) plus twist_timeout -> "stuck".
     """
 
-    radius: float = 0.5
+    radius: float | None = None
     reach_fraction: float = 0.5
     goal_reach: float = 0.0
     corridor_fraction: float = 0.5
@@ -132,7 +133,7 @@ class TunnelParams:
     forward_timeout_factor: float = 3.0
 
     def __post_init__(self) -> None:
-        require(self.radius > 0.0, "radius", "must be positive (m)")
+        require(self.radius is None or self.radius > 0.0, "radius", "must be positive (m)")
         require(0.0 < self.reach_fraction < 1.0, "reach_fraction", "must be in (0, 1)")
         require(self.goal_reach >= 0.0, "goal_reach", "must be >= 0 (m)")
         require(0.0 <= self.corridor_fraction < 1.0, "corridor_fraction", "must be in [0, 1)")
@@ -186,6 +187,8 @@ class TunnelController:
     """The paper's :class:`~gridnav_bullet.interfaces.Controller` (registry name ``tunnel``)."""
 
     def __init__(self, params: TunnelParams, ctx: ComponentContext) -> None:
+        if params.radius is None:
+            params = replace(params, radius=ctx.robot.size)
         self.params = params
         self.max_speed = ctx.robot.max_speed
         self.max_omega = ctx.robot.max_omega

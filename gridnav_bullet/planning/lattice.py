@@ -59,7 +59,8 @@ from .inflation import inflate_precisions, tunnel_precisions
 
 @dataclass(frozen=True)
 class LatticeParams:
-    """robot_size: R (m). theta_m: largest heading change per step (deg). precisions: one search per P.
+    """robot_size: R (m); None (the default) = the robot's size (interfaces.RobotGeometry.size, 0.5 m for
+    the shipped robot), the same R as the tunnel controller's. theta_m: largest heading change per step (deg). precisions: one search per P.
     cost: ``default`` or ``paper``. k_d, k_r, k_o, k_h: the gains of eqs. 2-3 (Table 3). step_cost: fixed
     cost per node (m) of the default cost (a stop and a twist). radii: the two circles' radii in units of R.
     angle_step: spacing of the children's headings at P = 1 (deg), times P at other P. margin: clearance (m)
@@ -89,7 +90,7 @@ class LatticeParams:
     the speed and tunnel width) follow the clearance along the way; the controller drives through a node it
     already faces without stopping."""
 
-    robot_size: float = 0.5
+    robot_size: float | None = None
     theta_m: float = 45.0
     precisions: tuple[float, ...] = (1.0, 0.5)
     cost: Literal["default", "paper"] = "default"
@@ -123,7 +124,7 @@ class LatticeParams:
     max_std_margin: float = 0.25
 
     def __post_init__(self) -> None:
-        require(self.robot_size > 0.0, "robot_size", "must be positive")
+        require(self.robot_size is None or self.robot_size > 0.0, "robot_size", "must be positive")
         require(0.0 < self.theta_m <= 180.0, "theta_m", "must be within (0, 180] degrees")
         require(len(self.precisions) > 0, "precisions", "needs at least one value")
         for i, p in enumerate(self.precisions):
@@ -296,6 +297,8 @@ class LatticePlanner:
     name = "lattice"
 
     def __init__(self, params: LatticeParams, robot: RobotGeometry) -> None:
+        if params.robot_size is None:
+            params = replace(params, robot_size=robot.size)
         self.base_params = params
         self.params = params
         self.robot = robot

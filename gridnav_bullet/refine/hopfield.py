@@ -477,7 +477,7 @@ class HopfieldRefiner:
         b = self.params.block_size
         how = "block_size"
         if b is None:
-            size = 2.0 * max(self.robot.half_extent)
+            size = self.robot.size
             b = int(round(size / grid.resolution))
             how = f"block size {b} (robot size {size:g} m / resolution {grid.resolution:g} m)"
             if b < 2:
@@ -516,7 +516,7 @@ class HopfieldRefiner:
         """The removable speckle cells of the thresholded map (see HopfieldParams.speckle_cells)."""
         isolation = self.params.speckle_isolation
         if isolation is None:
-            isolation = 2.0 * max(self.robot.half_extent)
+            isolation = self.robot.size
         if self.params.speckle_cells == 0:
             return np.zeros_like(occupied)
         return lone_cells(occupied, int(math.ceil(isolation / resolution - 1e-9)))
