@@ -1,0 +1,185 @@
+"""Compare two run logs message by message: the check that a change left a run's behaviour as it was.
+
+Two logs are identical when, for every topic, the sequences of (log time, message bytes) are equal; the
+metadata records are equal except the wall-clock entries (:data:`WALL_CLOCK_METADATA`: the start time);
+the attachments (the resolved scene) are equal; and the outcome record is equal except the wall-clock
+metrics (:data:`WALL_CLOCK_METRICS`: wall time, real-time factor and the planner's wall-clock time). The
+order of messages ACROSS topics is not compared (MCAP readers order by log time); within a topic it is.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..errors import BadInput
+from . import topics as tp
+from .reader import _check_format, _Raw, _scan_records
+from .writer import decode_record
+
+#: metadata entries that hold wall-clock readings, by record name
+WALL_CLOCK_METADATA: dict[str, tuple[str, ...]] = {tp.RUN_METADATA: ("started_utc",)}
+#: entries of the outcome record's metrics that are wall-clock figures
+WALL_CLOCK_METRICS = ("wall_time", "real_time_factor", "plan_time")
+
+
+@dataclass(frozen=True)
+class Difference:
+    """The first difference on one topic (or in a record): topic (or "metadata:<name>", "attachment:<name>",
+    "file"), the message's index within the topic and log time (ns) when it is a message, and what differs."""
+
+    topic: str
+    index: int | None
+    log_time: int | None
+    what: str
+
+    def line(self) -> str:
+        where = f" #{self.index}" if self.index is not None else ""
+        at = f" at {self.log_time / 1e9:.3f} s" if self.log_time is not None else ""
+        return f"{self.topic}{where}{at}: {self.what}"
+
+
+@dataclass(frozen=True)
+class LogComparison:
+    """Two logs compared: their paths, the topics and messages compared, and the differences found."""
+
+    a: Path
+    b: Path
+    topics: int
+    messages: int
+    differences: tuple[Difference, ...]
+
+    @property
+    def identical(self) -> bool:
+        return not self.differences
+
+
+def compare_logs(a: str | Path, b: str | Path) -> LogComparison:
+    """Compare two log files (see the module's docstring). BadInput when one is not a gridnav log."""
+    a, b = Path(a), Path(b)
+    raw_a, raw_b = _load(a), _load(b)
+    diffs = [*_record_differences(raw_a, raw_b), *_topic_differences(raw_a, raw_b)]
+    n = sum(min(len(raw_a.messages.get(k, ())), len(raw_b.messages.get(k, ()))) for k in raw_a.messages)
+    return LogComparison(a, b, len(set(raw_a.messages) | set(raw_b.messages)), n, tuple(diffs))
+
+
+def compare_paths(a: str | Path, b: str | Path) -> list[LogComparison]:
+    """Two files, or two folders whose .mcap files are matched by name (a file on one side only is a
+    difference). BadInput when a path does not exist, or one is a folder and the other not."""
+    a, b = Path(a), Path(b)
+    for p in (a, b):
+        if not p.exists():
+            raise BadInput(str(p), None, "does not exist")
+    if a.is_dir() != b.is_dir():
+        raise BadInput(str(b), None, "compare a folder with a folder and a file with a file")
+    if not a.is_dir():
+        return [compare_logs(a, b)]
+    names_a = {p.name for p in a.glob("*.mcap")}
+    names_b = {p.name for p in b.glob("*.mcap")}
+    if not names_a and not names_b:
+        raise BadInput(str(a), None, "no .mcap files in either folder")
+    out = []
+    for name in sorted(names_a | names_b):
+        if name in names_a and name in names_b:
+            out.append(compare_logs(a / name, b / name))
+        else:
+            missing = b if name in names_a else a
+            diff = Difference("file", None, None, f"{name} is missing in {missing}")
+            out.append(LogComparison(a / name, b / name, 0, 0, (diff,)))
+    return out
+
+
+def _load(path: Path) -> _Raw:
+    raw = _scan_records(path)
+    _check_format(path, raw)
+    if raw.error is not None:
+        raise BadInput(str(path), None, f"the log is damaged or truncated ({type(raw.error).__name__})")
+    return raw
+
+
+def _record_differences(a: _Raw, b: _Raw) -> Iterator[Difference]:
+    for name in sorted(set(a.metadata) | set(b.metadata)):
+        ra, rb = dict(a.metadata.get(name, {})), dict(b.metadata.get(name, {}))
+        if name == tp.OUTCOME_METADATA:
+            ra, rb = _without_wall_clock_metrics(ra), _without_wall_clock_metrics(rb)
+        for key in WALL_CLOCK_METADATA.get(name, ()):
+            ra.pop(key, None)
+            rb.pop(key, None)
+        first = _first_field(ra, rb)
+        if first is not None:
+            yield Difference(f"metadata:{name}", None, None, first)
+    for name in sorted(set(a.attachments) | set(b.attachments)):
+        if a.attachments.get(name) != b.attachments.get(name):
+            yield Difference(f"attachment:{name}", None, None, "contents differ")
+
+
+def _without_wall_clock_metrics(record: dict[str, str]) -> dict[str, Any]:
+    values = decode_record(record) if record else {}
+    metrics = values.get("metrics")
+    if isinstance(metrics, dict):
+        values["metrics"] = {k: v for k, v in metrics.items() if k not in WALL_CLOCK_METRICS}
+    return values
+
+
+def _topic_differences(a: _Raw, b: _Raw) -> Iterator[Difference]:
+    for topic in sorted(set(a.messages) | set(b.messages)):
+        ma, mb = a.messages.get(topic, []), b.messages.get(topic, [])
+        diff = _first_message_difference(topic, ma, mb)
+        if diff is not None:
+            yield diff
+
+
+def _first_message_difference(
+    topic: str, ma: Sequence[tuple[int, bytes]], mb: Sequence[tuple[int, bytes]]
+) -> Difference | None:
+    for i, ((ta, da), (tb, db)) in enumerate(zip(ma, mb, strict=False)):
+        if ta != tb:
+            return Difference(topic, i, ta, f"log time {ta} ns != {tb} ns")
+        if da != db:
+            return Difference(topic, i, ta, _message_field(da, db))
+    if len(ma) != len(mb):
+        i = min(len(ma), len(mb))
+        t = (ma if len(ma) > i else mb)[i][0]
+        return Difference(topic, i, t, f"{len(ma)} messages != {len(mb)} messages")
+    return None
+
+
+def _message_field(da: bytes, db: bytes) -> str:
+    """Which field of two JSON messages differs first (the bytes when they are not JSON)."""
+    try:
+        ja, jb = json.loads(da), json.loads(db)
+    except ValueError:
+        return "message bytes differ"
+    return _first_field(ja, jb) or "message bytes differ (same JSON values)"
+
+
+def _first_field(a: Any, b: Any, path: str = "") -> str | None:
+    """The dotted path of the first difference between two JSON values, with both values; None if equal."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for key in [*a, *(k for k in b if k not in a)]:
+            sub = f"{path}.{key}" if path else str(key)
+            if key not in a or key not in b:
+                return f"{sub}: only in {'the first' if key in a else 'the second'}"
+            found = _first_field(a[key], b[key], sub)
+            if found is not None:
+                return found
+        return None
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return f"{path or 'value'}: length {len(a)} != {len(b)}"
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            found = _first_field(x, y, f"{path}[{i}]")
+            if found is not None:
+                return found
+        return None
+    if a != b or type(a) is not type(b):
+        return f"{path or 'value'}: {_short(a)} != {_short(b)}"
+    return None
+
+
+def _short(v: Any) -> str:
+    text = json.dumps(v) if not isinstance(v, str) else repr(v)
+    return text if len(text) <= 60 else text[:57] + "..."
