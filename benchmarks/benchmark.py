@@ -111,12 +111,13 @@ def captured_commands(scene: Scene) -> tuple[list[tuple[Command, float]], runner
 
 
 def bare_physics(scene: Scene, commands: list[tuple[Command, float]]) -> tuple[float, float]:
-    """CPU seconds of the run's own physics without the stack: the same World and Robot (built by the
-    runner's own set-up code) given the run's commands open loop, each followed by one control period of
-    stepSimulation calls. Physics is deterministic, so this replays the run's trajectory (a run whose
+    """CPU seconds of the run's own physics without the stack: the same World and Robot (the run's
+    simulator session, sim/session.py) given the run's commands open loop, each followed by one control
+    period of stepSimulation calls. Physics is deterministic, so this replays the run's trajectory (a run whose
     scene spawns obstacles differs after the spawn). Returns (CPU s, final distance to the goal in m)."""
-    r = runner._Runner(scene, seed=scene.seed, gui=False, components={})
-    r._build_sim()
+    from gridnav_bullet.sim.session import SimSession
+
+    r = SimSession(scene, scene.seed)
     try:
         step, apply = r.world.client.stepSimulation, r.robot.apply
         per_control = round(scene.body.rates.physics / scene.body.rates.control)
@@ -128,7 +129,7 @@ def bare_physics(scene: Scene, commands: list[tuple[Command, float]]) -> tuple[f
         cpu = time.process_time() - t0
         return cpu, r.robot.true_pose().distance_to(scene.goal)
     finally:
-        r.world.close()
+        r.close()
 
 
 def section_run(quick: bool) -> None:

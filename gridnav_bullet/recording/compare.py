@@ -1,10 +1,12 @@
 """Compare two run logs message by message: the check that a change left a run's behaviour as it was.
 
-Two logs are identical when, for every topic, the sequences of (log time, message bytes) are equal; the
-metadata records are equal except the wall-clock entries (:data:`WALL_CLOCK_METADATA`: the start time);
-the attachments (the resolved scene) are equal; and the outcome record is equal except the wall-clock
-metrics (:data:`WALL_CLOCK_METRICS`: wall time, real-time factor and the planner's wall-clock time). The
-order of messages ACROSS topics is not compared (MCAP readers order by log time); within a topic it is.
+Two logs are identical when, for every topic, the sequences of (log time, message bytes) are equal, except
+the planner's CPU times in ``/plan/nodes`` (:data:`WALL_CLOCK_FIELDS`); the metadata records are equal
+except the start time (:data:`WALL_CLOCK_METADATA`) and the scene file's folder (``scene_file`` is compared
+by file name, so two checkouts in different folders compare); the attachments (the resolved scene) are
+equal; and the outcome record is equal except the wall-clock metrics (:data:`WALL_CLOCK_METRICS`: wall
+time, real-time factor, time spent planning). The order of messages ACROSS topics is not compared (MCAP
+readers order by log time); within a topic it is.
 """
 
 from __future__ import annotations
@@ -24,6 +26,11 @@ from .writer import decode_record
 WALL_CLOCK_METADATA: dict[str, tuple[str, ...]] = {tp.RUN_METADATA: ("started_utc",)}
 #: entries of the outcome record's metrics that are wall-clock figures
 WALL_CLOCK_METRICS = ("wall_time", "real_time_factor", "plan_time")
+#: per topic: message fields holding CPU times (a key of the JSON text field ``info`` is named info.KEY;
+#: "seconds" is dropped at any depth below it)
+WALL_CLOCK_FIELDS: dict[str, tuple[str, ...]] = {"/plan/nodes": ("plan_time", "info.seconds")}
+#: metadata entries naming a file, compared by file name only
+LOCATION_METADATA: dict[str, tuple[str, ...]] = {tp.RUN_METADATA: ("scene_file",)}
 
 
 @dataclass(frozen=True)
@@ -108,6 +115,10 @@ def _record_differences(a: _Raw, b: _Raw) -> Iterator[Difference]:
         for key in WALL_CLOCK_METADATA.get(name, ()):
             ra.pop(key, None)
             rb.pop(key, None)
+        for key in LOCATION_METADATA.get(name, ()):
+            for r in (ra, rb):
+                if key in r:
+                    r[key] = Path(r[key]).name
         first = _first_field(ra, rb)
         if first is not None:
             yield Difference(f"metadata:{name}", None, None, first)
@@ -139,7 +150,9 @@ def _first_message_difference(
         if ta != tb:
             return Difference(topic, i, ta, f"log time {ta} ns != {tb} ns")
         if da != db:
-            return Difference(topic, i, ta, _message_field(da, db))
+            what = _message_field(topic, da, db)
+            if what is not None:
+                return Difference(topic, i, ta, what)
     if len(ma) != len(mb):
         i = min(len(ma), len(mb))
         t = (ma if len(ma) > i else mb)[i][0]
@@ -147,13 +160,39 @@ def _first_message_difference(
     return None
 
 
-def _message_field(da: bytes, db: bytes) -> str:
-    """Which field of two JSON messages differs first (the bytes when they are not JSON)."""
+def _message_field(topic: str, da: bytes, db: bytes) -> str | None:
+    """Which field of two JSON messages differs first (the bytes when they are not JSON); None when only
+    wall-clock fields differ."""
     try:
         ja, jb = json.loads(da), json.loads(db)
     except ValueError:
         return "message bytes differ"
-    return _first_field(ja, jb) or "message bytes differ (same JSON values)"
+    masked = WALL_CLOCK_FIELDS.get(topic)
+    if masked is None:
+        return _first_field(ja, jb) or "message bytes differ (same JSON values)"
+    return _first_field(_without(ja, masked), _without(jb, masked))
+
+
+def _without(message: Any, fields: tuple[str, ...]) -> Any:
+    """A JSON message without its wall-clock ``fields`` (see WALL_CLOCK_FIELDS)."""
+    if not isinstance(message, dict):
+        return message
+    out = {k: v for k, v in message.items() if k not in fields}
+    inner = [f.split(".", 1)[1] for f in fields if f.startswith("info.")]
+    if inner and isinstance(out.get("info"), str):
+        try:
+            out["info"] = _drop_keys(json.loads(out["info"]), set(inner))
+        except ValueError:
+            pass
+    return out
+
+
+def _drop_keys(value: Any, keys: set[str]) -> Any:
+    if isinstance(value, dict):
+        return {k: _drop_keys(v, keys) for k, v in value.items() if k not in keys}
+    if isinstance(value, list):
+        return [_drop_keys(v, keys) for v in value]
+    return value
 
 
 def _first_field(a: Any, b: Any, path: str = "") -> str | None:
