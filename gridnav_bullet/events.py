@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from .faults import SPAWNS
 from .geometry import Pose2
 from .interfaces import Event
 from .scene import EventSpec
@@ -29,16 +30,8 @@ class _Pending:
 
 
 @dataclass
-class FaultState:
-    """Faults currently in force that the runner itself applies (the rest live in the sim objects)."""
-
-    odometry_bias: float = 0.0  # rad/s added to the odometry's heading rate
-    push_force: tuple[float, float] | None = None
-
-
-@dataclass
 class EventScheduler:
-    """Fires the scene's events. ``apply`` callbacks are the simulation hooks (see runner)."""
+    """Fires the scene's events. The callbacks are the simulator session's hooks (sim/session.py)."""
 
     specs: tuple[EventSpec, ...]
     spawn: Callable[[EventSpec, float], int]
@@ -67,7 +60,7 @@ class EventScheduler:
             )
             if not due:
                 continue
-            if s.type in ("spawn_obstacle", "moving_obstacle"):
+            if s.type in SPAWNS:
                 from .sim.world import ObstacleOverlap
 
                 try:

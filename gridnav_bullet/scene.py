@@ -24,6 +24,7 @@ import yaml
 
 from . import paths
 from .errors import BadInput
+from .faults import FAULTS, SPAWNS
 from .geometry import Pose2
 from .grid import OccupancyGrid, load_ros_map, rasterize_rects, resample
 from .interfaces import GOAL_TOLERANCE, ComponentContext, RobotGeometry
@@ -197,7 +198,7 @@ class EventSpec:
         require(self.at_time is None or self.at_time >= 0, "at_time", "must be >= 0")
         require(self.distance > 0, "distance", "must be positive")
         require(self.duration >= 0, "duration", "must be >= 0")
-        if self.type in ("spawn_obstacle", "moving_obstacle"):
+        if self.type in SPAWNS:
             require(self.rect is not None, "rect", f"a {self.type} needs a rect")
         if self.rect is not None:
             _check_rect(self.rect, "rect")
@@ -207,17 +208,8 @@ class EventSpec:
             require(self.pose is not None, "pose", "a kidnap needs the pose the robot is moved to")
 
 
-EVENT_TYPES = (
-    "spawn_obstacle",
-    "moving_obstacle",
-    "lidar_blackout",
-    "beam_dropout",
-    "spurious_returns",
-    "wheel_slip",
-    "odometry_bias",
-    "kidnap",
-    "push",
-)
+#: every event type: the spawns, then the faults of the fault table (faults.py)
+EVENT_TYPES = (*SPAWNS, *FAULTS)
 
 
 @dataclass(frozen=True)

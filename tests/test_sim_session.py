@@ -6,8 +6,9 @@ from collections.abc import Iterator
 
 import pytest
 
+from gridnav_bullet.faults import FAULTS, SPAWNS
 from gridnav_bullet.scene import EVENT_TYPES, EventSpec, load_scene
-from gridnav_bullet.sim.session import FAULTS, SPAWNS, SimSession
+from gridnav_bullet.sim.session import SimSession
 
 
 @pytest.fixture

@@ -3,16 +3,16 @@
 A :class:`SimSession` is everything of a run that is simulated: it builds the pybullet world of a scene, puts
 the robot at the start, reads its odometry (with the ``odometry_bias`` fault applied) and its lidar, applies
 a wheel command and steps physics for one control period (contacts counted per physics step, the true
-clearance measured after it). Scheduled faults are the :data:`FAULTS` table: one :class:`FaultHandler` (start
-and end) per fault type, so a new fault is one entry here plus its name in ``scene.EVENT_TYPES``.
+clearance measured after it). Scheduled faults are applied through the table :data:`gridnav_bullet.faults.FAULTS`
+(one start/end handler per fault type).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
 from ..events import EventScheduler, keep_clear_circle
+from ..faults import FAULTS
 from ..geometry import Pose2, wrap_angle
 from ..interfaces import Command, Odometry, Scan
 from ..params import parse_params
@@ -20,9 +20,6 @@ from ..scene import EventSpec, Scene, component_rng, resolve_path
 from .lidar import Lidar, LidarParams
 from .robot import DriveParams, Robot
 from .world import World, WorldParams
-
-#: the event types that put a box into the world (the rest are faults, :data:`FAULTS`)
-SPAWNS = ("spawn_obstacle", "moving_obstacle")
 
 
 @dataclass(frozen=True)
@@ -33,68 +30,6 @@ class PhysicsStep:
     contact_steps: int
     clearance: float
     speed: float
-
-
-def _nothing(session: SimSession, spec: EventSpec) -> None:
-    return None
-
-
-@dataclass(frozen=True)
-class FaultHandler:
-    """What a fault type does when it starts and when its duration ends."""
-
-    start: Callable[[SimSession, EventSpec], None]
-    end: Callable[[SimSession, EventSpec], None] = _nothing
-
-
-def _start_wheel_slip(s: SimSession, spec: EventSpec) -> None:
-    if s.wheel_friction is None:
-        s.wheel_friction = s.robot.wheel_friction()
-    s.robot.set_wheel_friction(spec.value)
-
-
-def _end_wheel_slip(s: SimSession, spec: EventSpec) -> None:
-    if s.wheel_friction is not None:
-        s.robot.set_wheel_friction(s.wheel_friction)
-
-
-def _start_kidnap(s: SimSession, spec: EventSpec) -> None:
-    assert spec.pose is not None  # EventSpec requires it
-    s.robot.teleport(Pose2(*spec.pose))
-
-
-def _start_push(s: SimSession, spec: EventSpec) -> None:
-    s.push_force = (spec.value, 0.0) if spec.velocity is None else tuple(spec.velocity)  # type: ignore[assignment]
-
-
-def _set(
-    name: str, value: Callable[[SimSession, EventSpec], object]
-) -> Callable[[SimSession, EventSpec], None]:
-    def handler(s: SimSession, spec: EventSpec) -> None:
-        setattr(s, name, value(s, spec))
-
-    return handler
-
-
-#: fault type -> its handler (docs/faults.md describes each)
-FAULTS: dict[str, FaultHandler] = {
-    "lidar_blackout": FaultHandler(
-        lambda s, e: s.lidar.set_fault(blackout=True), lambda s, e: s.lidar.set_fault(blackout=False)
-    ),
-    "beam_dropout": FaultHandler(
-        lambda s, e: s.lidar.set_fault(dropout=e.value),
-        lambda s, e: s.lidar.set_fault(dropout=s.lidar_params.dropout),
-    ),
-    "spurious_returns": FaultHandler(
-        lambda s, e: s.lidar.set_fault(spurious=e.value), lambda s, e: s.lidar.set_fault(spurious=0.0)
-    ),
-    "wheel_slip": FaultHandler(_start_wheel_slip, _end_wheel_slip),
-    "odometry_bias": FaultHandler(
-        _set("odometry_bias", lambda s, e: e.value), _set("odometry_bias", lambda s, e: 0.0)
-    ),
-    "kidnap": FaultHandler(_start_kidnap),
-    "push": FaultHandler(_start_push, _set("push_force", lambda s, e: None)),
-}
 
 
 class SimSession:
