@@ -1,5 +1,5 @@
 """planner_patience: a start that the estimate puts inside the planner's margin is retried, standing still,
-instead of ending the run at once (runner._wait_for_start)."""
+instead of ending the run at once (Navigator._wait_for_start)."""
 
 from __future__ import annotations
 
