@@ -24,12 +24,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from . import results
 from .errors import BadInput
 from .geometry import Pose2, wrap_angle
 from .interfaces import Estimate, Event, Odometry, ParticleSource, Scan
 from .navigator import MAX_REPLANS, PLAN_RETRY_PERIOD, Navigator, NavStep  # noqa: F401 (API)
 from .registry import KINDS
-from .results import OUTCOMES, RunMetrics, RunResult, default_log_path, jsonable, run_metadata, type_name  # noqa: F401 (API)
+from .results import OUTCOMES, RunMetrics, RunResult, default_log_path  # noqa: F401 (API)
 from .scene import Scene, component_rng
 
 if TYPE_CHECKING:
@@ -152,15 +153,14 @@ class _Runner:
                 self._abort(f"{type(exc).__name__}: {exc}", traceback.format_exc())
                 raise
             metrics = self._metrics(wall0)
-            names = {k: type_name(self.scene, self.user_components, k, self.nav.components) for k in KINDS}
+            own, comps = self.user_components, self.nav.components
+            names = {k: results.type_name(self.scene, own, k, comps) for k in KINDS}
             if self.rec is not None:
                 info = {"outcome": outcome, "reason": reason}
-                text, severity = (
-                    f"{outcome}: {reason}" if reason else outcome,
-                    "info" if outcome == "reached" else "error",
-                )
-                self.rec.event(Event(self.tally.t, "outcome", text, severity, info))
-                self.rec.finish({**info, "metrics": jsonable(asdict(metrics))})
+                text = f"{outcome}: {reason}" if reason else outcome
+                level = "info" if outcome == "reached" else "error"
+                self.rec.event(Event(self.tally.t, "outcome", text, level, info))
+                self.rec.finish({**info, "metrics": results.jsonable(asdict(metrics))})
             stack = self._stack_label()
             return RunResult(self.scene.name, self.seed, stack, outcome, reason, metrics, log_path, names)
         finally:
@@ -174,7 +174,7 @@ class _Runner:
         if log_path is not None:
             log_path.parent.mkdir(parents=True, exist_ok=True)
         own, comps = self.user_components, self.nav.components
-        metadata = run_metadata(self.scene, self.seed, self._stack_label(), own, comps, self.session)
+        metadata = results.run_metadata(self.scene, self.seed, self._stack_label(), own, comps, self.session)
         try:
             self.rec = RunRecorder(
                 log_path, metadata=metadata, scene_text=self.scene.to_yaml(), overwrite=overwrite, sink=sink
@@ -192,7 +192,7 @@ class _Runner:
             return
         self.rec.event(Event(self.tally.t, "aborted", reason, "error", {"traceback": tb}))
         try:
-            metrics = jsonable(asdict(self._metrics(None)))
+            metrics = results.jsonable(asdict(self._metrics(None)))
         except Exception:  # the metrics themselves may be what broke
             metrics = {}
         self.rec.finish({"outcome": "aborted", "reason": reason, "metrics": metrics})
