@@ -1,7 +1,7 @@
 # Behaviour reference: every stack with every kind of localizer on the fast matrix's scenes and on every fault
 # scene, one run each, logs recorded. Record it at two commits and compare the logs message by message; a
 # refactor that claims to change nothing must print "identical" (docs/architecture.md, "Behaviour checks").
-# 15 scenes x 9 variants = 135 runs, about 10 minutes on one worker.
+# 15 scenes x 9 variants = 135 runs, about 5 minutes on one worker. Run both sweeps from a checkout's root.
 #   nice -n 10 gridnav sweep sweeps/behaviour.yaml -o out/behaviour-before --workers 1
 #   nice -n 10 gridnav sweep sweeps/behaviour.yaml -o out/behaviour-after --workers 1
 #   gridnav diff out/behaviour-before/logs out/behaviour-after/logs

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -79,3 +80,16 @@ def test_diff_exit_codes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     assert "missing.mcap: does not exist" in capsys.readouterr().err
     (tmp_path / "junk.mcap").write_bytes(b"not a log")
     assert main(["diff", str(a), str(tmp_path / "junk.mcap")]) == 2
+
+
+def test_the_behaviour_reference_covers_the_fast_matrix_and_every_fault_scene(tmp_path: Path) -> None:
+    from gridnav_bullet.sweep import expand, load_spec
+    from gridnav_bullet.testing.matrix import FAULT_SCENES, select_cases
+
+    spec = load_spec(Path(__file__).resolve().parents[1] / "sweeps" / "behaviour.yaml")
+    assert spec.record
+    runs = {(t.scene, t.seed, json.dumps(t.overrides, sort_keys=True)) for t in expand(spec, tmp_path)}
+    for case in select_cases():
+        key = (case.scene, case.seed, json.dumps(case.scene_overrides(), sort_keys=True))
+        assert key in runs, case.id
+    assert set(FAULT_SCENES) <= {t.scene for t in expand(spec, tmp_path)}
