@@ -137,6 +137,20 @@ class _Pending:
 _WAITING = Decision("waiting")
 
 
+def localize(
+    localizer: Any, odometry: Odometry, scan: Scan | None, t: float, truth: Pose2 | None = None
+) -> Estimate:
+    """A localizer's part of one control step, in the one order the runner, the navigator and the offline
+    replays all use: predict with the odometry; show a TruthAware localizer the true pose (``truth``: give
+    it only to those); correct with the scan when one arrived; the estimate."""
+    localizer.predict(odometry)
+    if truth is not None:
+        localizer.observe_truth(truth, t)
+    if scan is not None:
+        localizer.correct(scan)
+    return localizer.estimate()
+
+
 class Navigator:
     """The whole navigation stack (see the module's docstring for the call protocol and the states).
 
@@ -306,6 +320,16 @@ class Navigator:
         self.state = "waiting_for_start" if self._retry is not None else "following"
         return self._result(est, acc, None, False, None)
 
+    def observe(
+        self, odometry: Odometry, scan: Scan | None, t: float, *, truth: Pose2 | None = None
+    ) -> NavStep:
+        """Localize only, for a control step someone else drives (a gymnasium agent): the localizer's step
+        and its health events, no planning, no command. The state stays what it was."""
+        self._t = t
+        acc = _Pending([])
+        est = self._localize(odometry, scan, t, truth, acc)
+        return self._result(est, acc, None, False, None)
+
     # --- counters (read-only) -------------------------------------------------------------------------------
     @property
     def replans(self) -> int:
@@ -331,17 +355,12 @@ class Navigator:
     def _localize(
         self, odom: Odometry, scan: Scan | None, t: float, truth: Pose2 | None, acc: _Pending
     ) -> Estimate:
-        """predict with the odometry, correct with the scan, and report the localizer's health."""
-        localizer = self.localizer
-        localizer.predict(odom)
+        """The localizer's step (:func:`localize`), the odometry to the controller, the localizer's health."""
+        est = self._est = localize(self.localizer, odom, scan, t, truth if self.truth_aware else None)
         if self._odometry_aware:
             self.controller.observe_odometry(odom)
-        if self.truth_aware and truth is not None:
-            localizer.observe_truth(truth, t)
         if scan is not None:
-            localizer.correct(scan)
             self.last_scan = scan
-        est = self._est = localizer.estimate()
         self._health_events(t, scan, est, acc.events)
         return est
 

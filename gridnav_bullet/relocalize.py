@@ -1,6 +1,8 @@
 """Offline re-localization: replay a run's logged odometry and scans through a localizer, without physics.
 
-The replay makes the runner's calls in the runner's order (see :mod:`gridnav_bullet.runner`):
+The replay is the localizer's part of :mod:`gridnav_bullet.replay` (which replays the whole stack): it makes
+the calls of :func:`gridnav_bullet.navigator.localize`, the one localization step the runner, the navigator
+and both replays share, in the runner's order:
 
 1. ``reset(start, refined)`` with the true start pose and the first ``/map/refined`` grid, at t = 0;
 2. per control step k (the ``/odom`` messages, in order): ``predict(odom)``; ``observe_truth`` for a
@@ -35,6 +37,7 @@ from .errors import BadInput
 from .geometry import Pose2, wrap_angle
 from .grid import OccupancyGrid
 from .interfaces import Estimate, Localizer, MapAware, Odometry, RobotGeometry, Scan, TruthAware
+from .navigator import localize
 from .recording import topics as tp
 from .recording.reader import RunLog
 from .recording.writer import yaw_quaternion
@@ -319,14 +322,10 @@ def replay(localizer: Localizer, inputs: ReplayInputs) -> Replay:
         localizer.observe_truth(inputs.start, 0.0)
     updates = list(inputs.updates)
     estimates: list[Estimate] = []
+    truth_aware = isinstance(localizer, TruthAware)
     for k, odom in enumerate(inputs.odometry):
-        localizer.predict(odom)
-        if isinstance(localizer, TruthAware):
-            localizer.observe_truth(Pose2(*truth[k]), odom.stamp)
-        scan = inputs.scans.get(odom.stamp)
-        if scan is not None:
-            localizer.correct(scan)
-        estimates.append(localizer.estimate())
+        shown = Pose2(*truth[k]) if truth_aware else None
+        estimates.append(localize(localizer, odom, inputs.scans.get(odom.stamp), odom.stamp, shown))
         while updates and updates[0][0] <= inputs.step_times[k]:
             _, grid = updates.pop(0)
             if isinstance(localizer, MapAware):
