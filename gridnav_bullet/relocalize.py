@@ -243,16 +243,20 @@ def exact_headings(path: Path, topic: str, decoded: np.ndarray) -> np.ndarray:
 # ----------------------------------------------------------------------------------------------------------
 
 
-def logged_scene(log: RunLog, overrides: Sequence[str] = ()) -> Scene:
+def logged_scene(
+    log: RunLog, overrides: Sequence[str] = (), *, kinds: Sequence[str] = ("localizer",)
+) -> Scene:
     """The run's resolved scene (the log's scene.yaml attachment) with ``--set`` overrides applied; only
-    ``localizer`` entries (and ``seed``) may be overridden, the rest of the run is fixed by the log."""
+    the entries of the components ``kinds`` may be overridden, the rest of the run is fixed by the log."""
     src = f"{log.path}#{tp.SCENE_ATTACHMENT}"
     if not log.scene_text.strip():
         raise BadInput(str(log.path), tp.SCENE_ATTACHMENT, "the log has no scene attachment")
     for item in overrides:
         key = item.partition("=")[0].strip()
-        if not key.startswith("localizer.") and key != "localizer":
-            raise BadInput("--set", key, "a replay can only change the localizer (localizer.KEY=VALUE)")
+        if key.partition(".")[0] not in kinds:
+            what = " or ".join(f"the {k}" for k in kinds) if len(kinds) < 3 else "its components"
+            allowed = ", ".join(f"{k}.KEY=VALUE" for k in kinds)
+            raise BadInput("--set", key, f"a replay can only change {what} ({allowed})")
     try:
         raw = yaml.safe_load(log.scene_text)
     except yaml.YAMLError:

@@ -238,7 +238,7 @@ class RatesSpec:
 @dataclass(frozen=True)
 class RobotSpec:
     """urdf: path relative to the repository (or absolute). drive and lidar parameters are those of
-    sim.robot.DriveParams and sim.lidar.LidarParams."""
+    robot_params.DriveParams and robot_params.LidarParams."""
 
     urdf: str = "urdf/diffbot.urdf"
     drive: dict[str, Any] = field(default_factory=dict)
@@ -684,11 +684,8 @@ def _with_localizer_preset(base: dict[str, Any], doc: dict[str, Any], source: st
 
 
 def _check_robot_sections(scene: Scene) -> None:
-    try:
-        from .sim.lidar import LidarParams
-        from .sim.robot import DriveParams
-    except ImportError:  # the simulation is optional for pure analysis use
-        return
+    from .robot_params import DriveParams, LidarParams
+
     parse_params(DriveParams, scene.body.robot.drive, prefix="robot.drive")
     parse_params(LidarParams, scene.body.robot.lidar, prefix="robot.lidar")
     urdf = resolve_path(scene.body.robot.urdf, scene.base_dir)

@@ -17,47 +17,11 @@ import numpy as np
 from ..errors import BadInput
 from ..geometry import Pose2
 from ..interfaces import Scan
-from ..params import require
+from ..robot_params import LidarParams
 from .robot import Robot
 from .world import World
 
-#: pybullet's largest usable rayTestBatch (a batch of 16384 returns nothing, without an error).
-MAX_RAYS_PER_BATCH = 16383
 _HIT_FRACTION = itemgetter(2)
-
-
-@dataclass(frozen=True)
-class LidarParams:
-    """beams_min, beams_max: beams per revolution, drawn uniformly per scan (the paper: 120 to 140).
-    range_min, range_max (m): returns closer than range_min are lost (blind zone: no reading, nan), nothing
-    beyond range_max is seen (no return: inf). noise_std (m): Gaussian noise on each range. dropout:
-    probability that a beam gives no reading (nan).
-    rate (Hz): scans per second (the runner schedules them). frame_offset: laser pose in base_link (x m,
-    y m, yaw rad). mount_height (m): height of the scan plane above the floor."""
-
-    beams_min: int = 120
-    beams_max: int = 140
-    range_min: float = 0.05
-    range_max: float = 8.0
-    noise_std: float = 0.01
-    dropout: float = 0.0
-    rate: float = 10.0
-    frame_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    mount_height: float = 0.3
-
-    def __post_init__(self) -> None:
-        require(self.beams_min >= 1, "beams_min", f"must be >= 1, got {self.beams_min}")
-        require(
-            self.beams_min <= self.beams_max <= MAX_RAYS_PER_BATCH,
-            "beams_max",
-            f"must be within [beams_min, {MAX_RAYS_PER_BATCH}], got {self.beams_max}",
-        )
-        require(self.range_min >= 0.0, "range_min", f"must be >= 0, got {self.range_min}")
-        require(self.range_max > self.range_min, "range_max", f"must exceed range_min, got {self.range_max}")
-        require(self.noise_std >= 0.0, "noise_std", f"must be >= 0, got {self.noise_std}")
-        require(0.0 <= self.dropout <= 1.0, "dropout", f"must be within [0, 1], got {self.dropout}")
-        require(self.rate > 0.0, "rate", f"must be positive, got {self.rate}")
-        require(self.mount_height > 0.0, "mount_height", f"must be positive, got {self.mount_height}")
 
 
 @dataclass(frozen=True)

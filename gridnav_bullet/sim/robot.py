@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 import pybullet
 
+from ..robot_params import DriveParams, robot_geometry
 from ..errors import BadInput
 from ..geometry import Pose2, wrap_angle
 from ..interfaces import Command, Odometry, RobotGeometry
-from ..params import require
 from .world import World
 
 #: The URDF shipped with the package's repository.
@@ -28,51 +28,10 @@ DEFAULT_URDF = Path(__file__).resolve().parents[2] / "urdf" / "diffbot.urdf"
 # implicit cylinders roll smoothly (the default turns URDF cylinders into convex meshes)
 URDF_FLAGS = pybullet.URDF_USE_INERTIA_FROM_FILE | pybullet.URDF_USE_IMPLICIT_CYLINDER
 WHEEL_TORQUE = 20.0  # N m, motor limit of each wheel's velocity controller
-# Effective track / URDF track, measured for urdf/diffbot.urdf on square drives at 0.5 to 2 rad/s
-# (docs/simulation.md): 0.9999 to 1.0000. The implicit-cylinder wheels touch the floor at one point, so
-# there is no measurable tyre scrub and the nominal track is the calibrated one.
-CALIBRATED_TRACK_SCALE = 1.0
 #: min_clearance first asks pybullet for the points within the previous clearance plus this much (m): the
 #: body moves far less than that between two calls, and a query within 0.1 m of the nearest wall costs a
 #: tenth of one within 2 m (docs/performance.md). Nothing found within it: asked again within max_distance.
 CLEARANCE_SLACK = 0.1
-
-
-@dataclass(frozen=True)
-class DriveParams:
-    """Drive limits and the wheel-odometry error model.
-
-    max_speed (m/s), max_omega (rad/s): command limits. max_accel (m/s^2), max_alpha (rad/s^2): how fast the
-    wheel targets follow a new command. encoder_noise: std of a multiplicative error on each wheel's angle
-    increment. slip: std of an extra multiplicative slip on each increment (odometry only). track_scale:
-    effective track / URDF track used by the odometry (scrub calibration). left_joint, right_joint: URDF
-    joint names of the wheels.
-    """
-
-    max_speed: float = 0.6
-    max_omega: float = 2.0
-    max_accel: float = 1.0
-    max_alpha: float = 3.0
-    encoder_noise: float = 0.0
-    slip: float = 0.0
-    track_scale: float = CALIBRATED_TRACK_SCALE
-    left_joint: str = "left_wheel_joint"
-    right_joint: str = "right_wheel_joint"
-
-    def __post_init__(self) -> None:
-        for name in ("max_speed", "max_omega", "max_accel", "max_alpha"):
-            value = getattr(self, name)
-            require(value > 0.0, name, f"must be positive, got {value}")
-        require(
-            0.0 <= self.encoder_noise < 0.5,
-            "encoder_noise",
-            f"must be within [0, 0.5), got {self.encoder_noise}",
-        )
-        require(0.0 <= self.slip < 0.5, "slip", f"must be within [0, 0.5), got {self.slip}")
-        require(
-            0.5 <= self.track_scale <= 2.0, "track_scale", f"must be within [0.5, 2], got {self.track_scale}"
-        )
-        require(self.left_joint != self.right_joint, "right_joint", "must differ from left_joint")
 
 
 @dataclass(frozen=True)
@@ -164,11 +123,7 @@ class Robot:
         if not boxes:
             raise BadInput(None, "urdf", "the base link has no collision box")
         size = boxes[0][3]  # full extents (m)
-        return RobotGeometry(
-            half_extent=(float(size[0]) / 2.0, float(size[1]) / 2.0),
-            max_speed=self.params.max_speed,
-            max_omega=self.params.max_omega,
-        )
+        return robot_geometry((float(size[0]) / 2.0, float(size[1]) / 2.0), self.params)
 
     # --- driving ----------------------------------------------------------------------------------------------
     def apply(self, cmd: Command, dt: float) -> None:
