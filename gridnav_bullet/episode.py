@@ -63,7 +63,8 @@ class Episode:
 
     :meth:`begin` resets the navigator and makes the first control step; each :meth:`advance` finishes the
     current control step (command, physics, a replan) and makes the next one, until :attr:`outcome` is set.
-    :attr:`step` is the navigator's step of the current control step, :attr:`physics` the last physics step.
+    :attr:`step` is the navigator's step of the current control step, :attr:`physics` the last physics step,
+    :attr:`odometry` and :attr:`scan` the current odometry and the latest scan.
     """
 
     def __init__(self, scene: Scene, seed: int, session: SimSession, nav: Navigator, rec: Any = None) -> None:
@@ -77,6 +78,8 @@ class Episode:
         self.k = 0
         self.step: NavStep | None = None
         self.physics: PhysicsStep | None = None
+        self.odometry: Odometry | None = None  # the current control step's odometry
+        self.scan: Scan | None = None  # the latest scan (taken at this or an earlier control step)
         self._agent_cmd: Command | None = None  # the last command an agent gave (issued = it changed)
 
     # --- the clock ------------------------------------------------------------------------------------------
@@ -116,8 +119,9 @@ class Episode:
         t = self.tally.t = k * self.dt_control
         truth = self._truth = session.true_pose()
         self._record_events(self._scheduler.poll(t, truth))
-        odom = session.odometry(t)
+        odom = self.odometry = session.odometry(t)
         scan = session.scan(t) if k % self.controls_per_scan == 0 else None
+        self.scan = scan if scan is not None else self.scan
         observe = self.nav.step if drive else self.nav.observe
         step = self.step = observe(odom, scan, t, truth=truth)
         self._record_state(t, truth, step.estimate, odom, scan)
