@@ -1,6 +1,8 @@
 """Offline re-localization: replay a run's logged odometry and scans through a localizer, without physics.
 
-The replay makes the runner's calls in the runner's order (see :mod:`gridnav_bullet.runner`):
+The replay is the localizer's part of :mod:`gridnav_bullet.replay` (which replays the whole stack): it makes
+the calls of :func:`gridnav_bullet.navigator.localize`, the one localization step the runner, the navigator
+and both replays share, in the runner's order:
 
 1. ``reset(start, refined)`` with the true start pose and the first ``/map/refined`` grid, at t = 0;
 2. per control step k (the ``/odom`` messages, in order): ``predict(odom)``; ``observe_truth`` for a
@@ -35,6 +37,7 @@ from .errors import BadInput
 from .geometry import Pose2, wrap_angle
 from .grid import OccupancyGrid
 from .interfaces import Estimate, Localizer, MapAware, Odometry, RobotGeometry, Scan, TruthAware
+from .navigator import localize
 from .recording import topics as tp
 from .recording.reader import RunLog
 from .recording.writer import yaw_quaternion
@@ -243,16 +246,20 @@ def exact_headings(path: Path, topic: str, decoded: np.ndarray) -> np.ndarray:
 # ----------------------------------------------------------------------------------------------------------
 
 
-def logged_scene(log: RunLog, overrides: Sequence[str] = ()) -> Scene:
+def logged_scene(
+    log: RunLog, overrides: Sequence[str] = (), *, kinds: Sequence[str] = ("localizer",)
+) -> Scene:
     """The run's resolved scene (the log's scene.yaml attachment) with ``--set`` overrides applied; only
-    ``localizer`` entries (and ``seed``) may be overridden, the rest of the run is fixed by the log."""
+    the entries of the components ``kinds`` may be overridden, the rest of the run is fixed by the log."""
     src = f"{log.path}#{tp.SCENE_ATTACHMENT}"
     if not log.scene_text.strip():
         raise BadInput(str(log.path), tp.SCENE_ATTACHMENT, "the log has no scene attachment")
     for item in overrides:
         key = item.partition("=")[0].strip()
-        if not key.startswith("localizer.") and key != "localizer":
-            raise BadInput("--set", key, "a replay can only change the localizer (localizer.KEY=VALUE)")
+        if key.partition(".")[0] not in kinds:
+            what = " or ".join(f"the {k}" for k in kinds) if len(kinds) < 3 else "its components"
+            allowed = ", ".join(f"{k}.KEY=VALUE" for k in kinds)
+            raise BadInput("--set", key, f"a replay can only change {what} ({allowed})")
     try:
         raw = yaml.safe_load(log.scene_text)
     except yaml.YAMLError:
@@ -319,14 +326,10 @@ def replay(localizer: Localizer, inputs: ReplayInputs) -> Replay:
         localizer.observe_truth(inputs.start, 0.0)
     updates = list(inputs.updates)
     estimates: list[Estimate] = []
+    truth_aware = isinstance(localizer, TruthAware)
     for k, odom in enumerate(inputs.odometry):
-        localizer.predict(odom)
-        if isinstance(localizer, TruthAware):
-            localizer.observe_truth(Pose2(*truth[k]), odom.stamp)
-        scan = inputs.scans.get(odom.stamp)
-        if scan is not None:
-            localizer.correct(scan)
-        estimates.append(localizer.estimate())
+        shown = Pose2(*truth[k]) if truth_aware else None
+        estimates.append(localize(localizer, odom, inputs.scans.get(odom.stamp), odom.stamp, shown))
         while updates and updates[0][0] <= inputs.step_times[k]:
             _, grid = updates.pop(0)
             if isinstance(localizer, MapAware):
