@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 import pybullet
 
-from ..robot_params import DriveParams, robot_geometry
 from ..errors import BadInput
 from ..geometry import Pose2, wrap_angle
 from ..interfaces import Command, Odometry, RobotGeometry
+from ..robot_params import DriveParams, robot_geometry
 from .world import World
 
 #: The URDF shipped with the package's repository.
