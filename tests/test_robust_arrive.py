@@ -142,7 +142,7 @@ def test_clearing_the_map_frees_what_updates_added_beyond_the_kept_distance() ->
     assert PRIOR.shape == wm.grid.shape
 
 
-def test_the_runner_clears_the_map_and_plans_again_after_a_replan_without_path() -> None:
+def test_the_navigator_clears_the_map_and_plans_again_after_a_replan_without_path() -> None:
     """Scene 2 (a box appears: a replan that maps it), the truth as the localizer, the paper stack's
     components (the key is the scene's, any stack may set it), a planner that fails the first replan: with
     clear_map_on_no_path the run plans once more on the cleared map and reaches the goal; without it the
