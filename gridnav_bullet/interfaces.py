@@ -356,6 +356,17 @@ class PlanStartSource(Protocol):
 
 
 @runtime_checkable
+class PoseTracker(Protocol):
+    """Optional: a controller that tracks the robot on its own odometry track (a held map -> odom
+    correction composed with the odometry). tracked_pose: the track's pose now (map frame; None while it has
+    none). reanchor: put the track at ``pose`` (map frame, now), e.g. after the localizer was reset there."""
+
+    def tracked_pose(self) -> Pose2 | None: ...
+
+    def reanchor(self, pose: Pose2) -> None: ...
+
+
+@runtime_checkable
 class Holdable(Protocol):
     """Optional: a controller told that the safety layer held the robot still for ``duration`` seconds
     this step (so its own deadlines do not count time it was not allowed to move)."""

@@ -40,7 +40,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .errors import BadInput
-from .geometry import Pose2
+from .geometry import Pose2, wrap_angle
 from .grid import OccupancyGrid
 from .interfaces import (
     Command,
@@ -54,6 +54,7 @@ from .interfaces import (
     OdometryAware,
     PlanningError,
     PlanStartSource,
+    PoseTracker,
     RobotGeometry,
     Scan,
     StartBlocked,
@@ -61,7 +62,7 @@ from .interfaces import (
     UncertaintyAware,
 )
 from .interfaces import Path as PlanPath
-from .localization.scan_match import register_scan
+from .localization.scan_match import WideMatch, register_scan, wide_match
 from .map_update import CLEAR_KEEP_DISTANCES, WorkingMap
 from .registry import KINDS
 from .safety import SafetyMonitor, Verdict, apply_verdict, monitor_for
@@ -73,6 +74,16 @@ if TYPE_CHECKING:
 MAX_REPLANS = 60
 #: while a blocked start is retried (planner_patience), one plan attempt every this many simulated seconds
 PLAN_RETRY_PERIOD = 0.25
+
+#: relocalize: the localizer's estimate and the controller's odometry track disagree when they are more than
+#: this far apart (m) and more than RESEED_SIGMAS position std of the estimate
+RESEED_DISAGREE = 0.5
+RESEED_SIGMAS = 3.0
+#: relocalize: an estimate this far (m) from the odometry track (the wide match's reach) is a divergence:
+#: without a good wide match the localizer is reset on the track itself
+RESEED_JUMP = 1.5
+#: relocalize: at most one wide match every this many simulated seconds (a jump: at once)
+RESEED_PERIOD = 1.0
 
 STATES = ("planning", "waiting_for_start", "following", "stopping", "finished")
 
@@ -161,7 +172,8 @@ class Navigator:
     control_period / scan_period: s between two steps / two scans. planner_patience: s a blocked start is
     waited on. register_map_updates: map a scan from the pose where it fits the prior map, not the estimate.
     clear_map_on_no_path: a replan that finds no path clears what the map updates added and plans again
-    (:meth:`_clear_recovery`).
+    (:meth:`_clear_recovery`). relocalize: when the localizer is lost or far from a PoseTracker
+    controller's odometry track, re-localize it by a wide scan match around the track (:meth:`_reseed`).
     """
 
     def __init__(
@@ -181,6 +193,7 @@ class Navigator:
         planner_patience: float = 0.0,
         register_map_updates: bool = False,
         clear_map_on_no_path: bool = False,
+        relocalize: bool = False,
     ) -> None:
         self.localizer, self.planner, self.controller, self.refiner = localizer, planner, controller, refiner
         self.geometry = geometry
@@ -193,10 +206,12 @@ class Navigator:
         self.planner_patience = planner_patience
         self.register_map_updates = register_map_updates
         self.clear_map_on_no_path = clear_map_on_no_path
+        self.relocalize = relocalize
         # optional protocols, checked once (a runtime_checkable isinstance costs tens of microseconds)
         self.truth_aware = isinstance(localizer, TruthAware)
         self._holdable = isinstance(controller, Holdable)
         self._odometry_aware = isinstance(controller, OdometryAware)
+        self._tracker = isinstance(controller, PoseTracker)
         self.state = "finished"  # until reset
 
     @classmethod
@@ -234,6 +249,7 @@ class Navigator:
             planner_patience=body.planner_patience,
             register_map_updates=body.register_map_updates,
             clear_map_on_no_path=body.clear_map_on_no_path,
+            relocalize=body.relocalize,
         )
 
     @property
@@ -265,6 +281,7 @@ class Navigator:
         self._gave_up_after: float | None = None  # s waited on a start that stayed blocked
         self._safety_hold = 0.0  # s the safety monitor has kept the robot still without a break
         self._lost_reported = False
+        self._next_reseed = t  # relocalize: the earliest time of the next wide match
         self._replan_reason = ""
         self._t = t
         self._replans = self._stops = 0
@@ -368,8 +385,33 @@ class Navigator:
             self.controller.observe_odometry(odom)
         if scan is not None:
             self.last_scan = scan
+            if self.relocalize and self._tracker and self.state in ("following", "waiting_for_start"):
+                est = self._est = self._reseed(scan, est, t, acc.events)
         self._health_events(t, scan, est, acc.events)
         return est
+
+    def _reseed(self, scan: Scan, est: Estimate, t: float, events: list[Event]) -> Estimate:
+        """``relocalize`` (AMCL's initial pose, set by the stack itself): when the localizer is lost or its
+        estimate is far from the controller's odometry track (RESEED_DISAGREE, RESEED_SIGMAS), match the
+        scan widely on the refined map around the track; a good fit resets the localizer there and
+        re-anchors the track (event ``relocalized``). Returns the estimate the step goes on with."""
+        track = self.controller.tracked_pose()
+        if track is None:
+            return est
+        apart = track.distance_to(est.pose)
+        if not est.lost and apart <= max(RESEED_DISAGREE, RESEED_SIGMAS * est.position_std):
+            return est
+        if apart <= RESEED_JUMP and t < self._next_reseed - 1e-9:  # a jump is acted on at once
+            return est
+        self._next_reseed = t + RESEED_PERIOD
+        match = wide_match(self.refined, scan.points_in_base(), track, est.pose)
+        if not match.good and apart <= RESEED_JUMP:
+            return est
+        pose = match.best if match.good else track
+        self.localizer.reset(pose, self.refined, t)
+        self.controller.reanchor(pose)
+        events.append(_relocalized_event(t, est, pose, match, apart))
+        return replace(self.localizer.estimate(), stamp=est.stamp)
 
     def _health_events(self, t: float, scan: Scan | None, est: Estimate, events: list[Event]) -> None:
         health = getattr(self.localizer, "health", None)
@@ -627,6 +669,27 @@ class Navigator:
                 )
             )
         return match.pose
+
+
+def _relocalized_event(t: float, est: Estimate, pose: Pose2, match: WideMatch, apart: float) -> Event:
+    dx, dy = pose.x - est.pose.x, pose.y - est.pose.y
+    why = "lost" if est.lost else f"{apart:.2f} m from the odometry track"
+    where = "where the scan fits the map" if match.good else "on the odometry track (no clear scan match)"
+    return Event(
+        t,
+        "relocalized",
+        f"localizer {why}: reset {where}, {math.hypot(dx, dy):.2f} m from its estimate "
+        f"(mean end-point distance {match.claimed_fit:.3f} -> {match.fit:.3f} m, {match.on_map:.0%} on the map)",
+        "warning",
+        {
+            "shift": [dx, dy, float(wrap_angle(pose.theta - est.pose.theta))],
+            "matched": match.good,
+            "fit": match.fit,
+            "claimed_fit": match.claimed_fit,
+            "on_map": match.on_map,
+            "lost": est.lost,
+        },
+    )
 
 
 def _plan_events(t: float, path: PlanPath, first: bool) -> list[Event]:

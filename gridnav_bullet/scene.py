@@ -81,6 +81,9 @@ STACKS["robust"] = {
     **STACKS["paper"],
     # a replan that finds no path clears what the map updates added and plans once more (Nav2's recovery)
     "clear_map_on_no_path": True,
+    # a lost localizer, or one far from the controller's odometry track, is reset where a wide scan match
+    # around the track fits the map well (navigator.Navigator._reseed)
+    "relocalize": True,
     # a start inside a margin is moved out of it, within 2 position std (the robot cannot be there)
     "planner": {**STACKS["paper"]["planner"], "start_snap": 2.0},
     "controller": {**STACKS["paper"]["controller"], "type": "robust_tunnel", "lost_drive": 3.0},
@@ -278,6 +281,7 @@ class SceneBody:
     planner_patience: float = 5.0
     register_map_updates: bool = True
     clear_map_on_no_path: bool = False
+    relocalize: bool = False
     prior: PriorSpec = PriorSpec()
     robot: RobotSpec = RobotSpec()
     rates: RatesSpec = RatesSpec()

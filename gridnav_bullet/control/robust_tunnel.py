@@ -103,7 +103,7 @@ def mean_pose(poses: np.ndarray) -> Pose2:
 
 class RobustTunnelController(TunnelController):
     """:class:`TunnelController` that tracks the corrected odometry pose within a segment; also
-    :class:`~gridnav_bullet.interfaces.OdometryAware`."""
+    :class:`~gridnav_bullet.interfaces.OdometryAware` and :class:`~gridnav_bullet.interfaces.PoseTracker`."""
 
     params: RobustTunnelParams
 
@@ -132,6 +132,24 @@ class RobustTunnelController(TunnelController):
         self._take_correction()
         assert self._correction is not None
         return self._correction.compose(self._odom.pose)
+
+    def tracked_pose(self) -> Pose2 | None:
+        """interfaces.PoseTracker: the held correction (+) the odometry now; None before the first segment
+        or without odometry."""
+        if self._odom is None or self._correction is None:
+            return None
+        return self._correction.compose(self._odom.pose)
+
+    def reanchor(self, pose: Pose2) -> None:
+        """interfaces.PoseTracker: the correction that puts the track at ``pose`` now; the recent
+        corrections (taken from the estimates before) are replaced by it."""
+        if self._odom is None:
+            return
+        self._correction = map_from_odom(pose, self._odom.pose)
+        c = self._correction
+        self._recent.clear()
+        self._recent.append((c.x, c.y, c.theta))
+        self._lost_at = None
 
     @property
     def correction(self) -> Pose2 | None:

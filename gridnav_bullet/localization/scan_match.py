@@ -221,3 +221,100 @@ def register_scan(
     accepted = found.fit_after <= (1.0 - params.min_gain) * found.fit_before
     pose = found.best if accepted else estimate
     return Match(pose, estimate, found.best, accepted, found.fit_before, found.fit_after, n)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# The wide match: re-localizing a lost or diverged localizer
+# ----------------------------------------------------------------------------------------------------------
+
+#: the wide search of :func:`wide_match`: +-1.5 m and +-0.6 rad at 0.1 m / 0.04 rad, then one coarse cell
+#: at 0.02 m / 0.01 rad (about 30 000 poses of 60 end points, then 1 000)
+WIDE_SEARCH = MatchParams(
+    reach_factor=0.0,
+    reach_min=1.5,
+    reach_max=1.5,
+    turn_factor=0.0,
+    turn_min=0.6,
+    turn_max=0.6,
+    coarse_step=0.1,
+    coarse_turn=0.04,
+    fine_step=0.02,
+    fine_turn=0.01,
+    max_points=60,
+)
+
+
+@dataclass(frozen=True)
+class WideMatchParams:
+    """When :func:`wide_match` calls a wide match good. max_fit (m): the mean capped end-point distance at
+    the best pose at most this; min_on_map: at least this share of the end points within on_map (m) of a
+    mapped obstacle; max_ratio: the best fit at most this share of the fit at the pose the localizer
+    claims (its estimate clearly worse); unique_ratio: and at most this share of the best fit at least
+    apart (m) from it (the scan does not fit another place about as well: a corridor, a row of desks);
+    search: the correlative search's window and steps."""
+
+    max_fit: float = 0.14
+    min_on_map: float = 0.5
+    on_map: float = 0.1
+    max_ratio: float = 0.75
+    unique_ratio: float = 0.8
+    apart: float = 0.5
+    search: MatchParams = WIDE_SEARCH
+
+    def __post_init__(self) -> None:
+        require(self.max_fit > 0, "max_fit", "must be > 0 (m)")
+        require(0.0 <= self.min_on_map <= 1.0, "min_on_map", "must be in [0, 1]")
+        require(self.on_map > 0, "on_map", "must be > 0 (m)")
+        require(self.max_ratio > 0, "max_ratio", "must be > 0")
+        require(self.unique_ratio > 0, "unique_ratio", "must be > 0")
+        require(self.apart >= 0, "apart", "must be >= 0 (m)")
+
+
+@dataclass(frozen=True)
+class WideMatch:
+    """The result of :func:`wide_match`: the best pose around ``around``, its fit (mean capped end-point
+    distance, m) and share of end points on the map, the fit at the localizer's ``claimed`` pose, the best
+    fit at least ``apart`` from the best pose (``runner_up``; the cap when the window has none), and
+    whether the match is good enough to reset the localizer at ``best``."""
+
+    around: Pose2
+    claimed: Pose2
+    best: Pose2
+    fit: float
+    on_map: float
+    claimed_fit: float
+    runner_up: float
+    good: bool
+
+
+def wide_match(
+    grid: OccupancyGrid,
+    points: np.ndarray,
+    around: Pose2,
+    claimed: Pose2,
+    params: WideMatchParams = WideMatchParams(),
+) -> WideMatch:
+    """A wide correlative match of the end points ``points`` (K, 2, base frame) on ``grid`` around the pose
+    ``around`` (e.g. an odometry track), judged against the localizer's ``claimed`` pose (the module's
+    search, :data:`WIDE_SEARCH`, then :class:`WideMatchParams`'s tests)."""
+    p = params
+    found = search_scan(grid, points, around, 0.0, 0.0, p.search)
+    cap = p.search.cap
+    if found.coarse is None:
+        return WideMatch(around, claimed, around, found.fit_before, 0.0, cap, cap, False)
+    on_map = float(np.mean(point_distances(grid, found.points, found.best, cap) <= p.on_map))
+    claimed_fit = float(point_distances(grid, found.points, claimed, cap).mean())
+    runner_up = _runner_up(found.coarse, found.best, p.apart, cap)
+    good = (
+        found.fit_after <= p.max_fit
+        and on_map >= p.min_on_map
+        and found.fit_after <= p.max_ratio * claimed_fit
+        and found.fit_after <= p.unique_ratio * runner_up
+    )
+    return WideMatch(around, claimed, found.best, found.fit_after, on_map, claimed_fit, runner_up, good)
+
+
+def _runner_up(coarse: SearchPass, best: Pose2, apart: float, cap: float) -> float:
+    """The lowest fit of the coarse pass at positions at least ``apart`` (m) from ``best`` (any heading)."""
+    far = np.hypot(coarse.xy[:, 0] - best.x, coarse.xy[:, 1] - best.y) >= apart
+    return float(coarse.fits[:, far].min()) if far.any() else cap
