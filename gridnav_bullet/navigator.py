@@ -82,6 +82,9 @@ RESEED_SIGMAS = 3.0
 #: relocalize: an estimate this far (m) from the odometry track (the wide match's reach) is a divergence:
 #: without a good wide match the localizer is reset on the track itself
 RESEED_JUMP = 1.5
+#: relocalize: a good wide match resets the localizer only this far (m) or farther from its estimate (nearer,
+#: the estimate is kept, whatever its lost flag says: a reset would only spread the filter again)
+RESEED_MIN_SHIFT = 0.25
 #: relocalize: at most one wide match every this many simulated seconds (a jump: at once)
 RESEED_PERIOD = 1.0
 
@@ -173,7 +176,8 @@ class Navigator:
     waited on. register_map_updates: map a scan from the pose where it fits the prior map, not the estimate.
     clear_map_on_no_path: a replan that finds no path clears what the map updates added and plans again
     (:meth:`_clear_recovery`). relocalize: when the localizer is lost or far from a PoseTracker
-    controller's odometry track, re-localize it by a wide scan match around the track (:meth:`_reseed`).
+    controller's odometry track, re-localize it by a wide scan match around the track (:meth:`_reseed`;
+    not for a TruthAware localizer).
     """
 
     def __init__(
@@ -211,7 +215,9 @@ class Navigator:
         self.truth_aware = isinstance(localizer, TruthAware)
         self._holdable = isinstance(controller, Holdable)
         self._odometry_aware = isinstance(controller, OdometryAware)
-        self._tracker = isinstance(controller, PoseTracker)
+        # relocalize needs the controller's odometry track and a localizer a reset re-seeds (a TruthAware
+        # error model draws its error around the truth whatever it is reset to)
+        self._reseeds = relocalize and isinstance(controller, PoseTracker) and not self.truth_aware
         self.state = "finished"  # until reset
 
     @classmethod
@@ -385,7 +391,7 @@ class Navigator:
             self.controller.observe_odometry(odom)
         if scan is not None:
             self.last_scan = scan
-            if self.relocalize and self._tracker and self.state in ("following", "waiting_for_start"):
+            if self._reseeds and self.state in ("following", "waiting_for_start"):
                 est = self._est = self._reseed(scan, est, t, acc.events)
         self._health_events(t, scan, est, acc.events)
         return est
@@ -405,7 +411,7 @@ class Navigator:
             return est
         self._next_reseed = t + RESEED_PERIOD
         match = wide_match(self.refined, scan.points_in_base(), track, est.pose)
-        if not match.good and apart <= RESEED_JUMP:
+        if apart <= RESEED_JUMP and (not match.good or match.best.distance_to(est.pose) < RESEED_MIN_SHIFT):
             return est
         pose = match.best if match.good else track
         self.localizer.reset(pose, self.refined, t)
