@@ -165,6 +165,14 @@ def localize(
     return localizer.estimate()
 
 
+def reseed(localizer: Any, pose: Pose2, grid: OccupancyGrid, t: float, stamp: float) -> Estimate:
+    """A localizer's part of a re-localization (``relocalize``), made after that step's :func:`localize`
+    and shared with the offline replay: ``reset(pose, grid, t)`` on the current refined map, then the
+    estimate the step goes on with (and logs), stamped ``stamp`` (the step's estimate's)."""
+    localizer.reset(pose, grid, t)
+    return replace(localizer.estimate(), stamp=stamp)
+
+
 class Navigator:
     """The whole navigation stack (see the module's docstring for the call protocol and the states).
 
@@ -414,10 +422,10 @@ class Navigator:
         if apart <= RESEED_JUMP and (not match.good or match.best.distance_to(est.pose) < RESEED_MIN_SHIFT):
             return est
         pose = match.best if match.good else track
-        self.localizer.reset(pose, self.refined, t)
+        reset = reseed(self.localizer, pose, self.refined, t, est.stamp)
         self.controller.reanchor(pose)
         events.append(_relocalized_event(t, est, pose, match, apart))
-        return replace(self.localizer.estimate(), stamp=est.stamp)
+        return reset
 
     def _health_events(self, t: float, scan: Scan | None, est: Estimate, events: list[Event]) -> None:
         health = getattr(self.localizer, "health", None)
@@ -688,6 +696,7 @@ def _relocalized_event(t: float, est: Estimate, pose: Pose2, match: WideMatch, a
         f"(mean end-point distance {match.claimed_fit:.3f} -> {match.fit:.3f} m, {match.on_map:.0%} on the map)",
         "warning",
         {
+            "pose": [float(pose.x), float(pose.y), float(pose.theta)],  # exact: the replay resets there
             "shift": [dx, dy, float(wrap_angle(pose.theta - est.pose.theta))],
             "matched": match.good,
             "fit": match.fit,

@@ -8,8 +8,17 @@ and both replays share, in the runner's order:
 2. per control step k (the ``/odom`` messages, in order): ``predict(odom)``; ``observe_truth`` for a
    :class:`~gridnav_bullet.interfaces.TruthAware` localizer; ``correct(scan)`` when a scan's stamp equals
    the step's odometry stamp; ``estimate()``;
-3. after the estimate of the step at which the run logged a ``/map/updated`` grid (a replan), that grid
-   goes to ``update_map`` (:class:`~gridnav_bullet.interfaces.MapAware` localizers).
+3. at a step whose time carries a ``relocalized`` event (the robust stack's ``relocalize``, which
+   :meth:`Navigator._reseed <gridnav_bullet.navigator.Navigator._reseed>` makes after that step's
+   estimate): :func:`gridnav_bullet.navigator.reseed`, i.e. ``reset(pose, map, t)`` with the event's
+   ``pose`` (exact floats) and the map in use (the last ``/map/updated`` grid of an earlier step, else the
+   refined map), then ``estimate()``: the step's logged ``/pose/estimate`` is this one, after the reset;
+4. after that, when the run logged a ``/map/updated`` grid at the step's time (the replan that follows the
+   step), that grid goes to ``update_map`` (:class:`~gridnav_bullet.interfaces.MapAware` localizers).
+
+A replayed localizer other than the run's gets the run's resets at the run's times too (a TruthAware one
+none: the navigator never resets those). Logs written before the event carried its ``pose`` give the
+reset pose as the replayed estimate plus the logged ``shift`` (to within rounding, so rarely bit for bit).
 
 The localizer is built from the log's scene attachment with :meth:`Scene.build` and the run's seed, so it
 draws from the same RNG stream (``scene.component_rng(seed, "localizer")``) as in the run: replaying the
@@ -25,7 +34,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -37,7 +46,7 @@ from .errors import BadInput
 from .geometry import Pose2, wrap_angle
 from .grid import OccupancyGrid
 from .interfaces import Estimate, Localizer, MapAware, Odometry, RobotGeometry, Scan, TruthAware
-from .navigator import localize
+from .navigator import localize, reseed
 from .recording import topics as tp
 from .recording.reader import RunLog
 from .recording.writer import yaw_quaternion
@@ -101,7 +110,8 @@ class ReplayInputs:
     """The localizer's inputs of one run. start: the true start pose (map); refined: the first refined map;
     updates: [(t, grid)] the /map/updated grids (log time, s); odometry: one Odometry per control step;
     step_times: (N,) their log times (s); scans: stamp (s) -> Scan; truth: (N, 3) the logged true pose per
-    control step (headings via their quaternions)."""
+    control step (headings via their quaternions); resets: step stamp (s) -> the ``relocalized`` reset
+    made at that step."""
 
     start: Pose2
     refined: OccupancyGrid
@@ -110,6 +120,7 @@ class ReplayInputs:
     step_times: np.ndarray
     scans: dict[float, Scan]
     truth: np.ndarray
+    resets: dict[float, LoggedReset] = field(default_factory=dict)
 
     @staticmethod
     def from_log(log: RunLog) -> ReplayInputs:
@@ -148,7 +159,43 @@ class ReplayInputs:
             step_times=log.odom.t[:n],
             scans=scans,
             truth=_exact_truth(log, n),
+            resets=_logged_resets(log, stamps),
         )
+
+
+@dataclass(frozen=True)
+class LoggedReset:
+    """A ``relocalized`` event's reset: pose, the pose the localizer was reset to (exact; None in logs
+    from before the event carried it); shift: [dx, dy, dtheta] from the step's estimate to it (m, rad)."""
+
+    pose: Pose2 | None
+    shift: tuple[float, float, float]
+
+    def pose_from(self, estimate: Pose2) -> Pose2:
+        """The reset pose; without a logged one, ``estimate`` (the step's estimate) moved by the shift."""
+        if self.pose is not None:
+            return self.pose
+        dx, dy, dth = self.shift
+        return Pose2(estimate.x + dx, estimate.y + dy, float(wrap_angle(estimate.theta + dth)))
+
+
+def _logged_resets(log: RunLog, stamps: set[float]) -> dict[float, LoggedReset]:
+    """step stamp (s) -> the reset of the ``relocalized`` event logged at it; BadInput for an event that
+    matches no control step, two in one step, or data without a pose and a shift."""
+    src, out = str(log.path), {}
+    for ev in (e for e in log.events if e.kind == "relocalized"):
+        if ev.stamp not in stamps or ev.stamp in out:
+            what = "matches no control step" if ev.stamp not in stamps else "is the second in its step"
+            raise BadInput(src, "/events/data", f"the relocalized event at {ev.stamp:g} s {what}")
+        try:
+            pose = Pose2(*(float(v) for v in ev.data["pose"])) if "pose" in ev.data else None
+            dx, dy, dth = (float(v) for v in ev.data["shift"])
+        except (KeyError, TypeError, ValueError):
+            raise BadInput(
+                src, "/events/data", f"the relocalized event at {ev.stamp:g} s has no pose or shift"
+            ) from None
+        out[ev.stamp] = LoggedReset(pose, (dx, dy, dth))
+    return out
 
 
 def _exact_truth(log: RunLog, n: int) -> np.ndarray:
@@ -327,9 +374,14 @@ def replay(localizer: Localizer, inputs: ReplayInputs) -> Replay:
     updates = list(inputs.updates)
     estimates: list[Estimate] = []
     truth_aware = isinstance(localizer, TruthAware)
+    resets = {} if truth_aware else inputs.resets
+    grid = inputs.refined  # the map in use: the navigator's refined map
     for k, odom in enumerate(inputs.odometry):
         shown = Pose2(*truth[k]) if truth_aware else None
-        estimates.append(localize(localizer, odom, inputs.scans.get(odom.stamp), odom.stamp, shown))
+        est = localize(localizer, odom, inputs.scans.get(odom.stamp), odom.stamp, shown)
+        if odom.stamp in resets:
+            est = reseed(localizer, resets[odom.stamp].pose_from(est.pose), grid, odom.stamp, est.stamp)
+        estimates.append(est)
         while updates and updates[0][0] <= inputs.step_times[k]:
             _, grid = updates.pop(0)
             if isinstance(localizer, MapAware):

@@ -21,11 +21,16 @@ from gridnav_bullet.recording.reader import OdomSeries
 from gridnav_bullet.recording.writer import yaw_quaternion
 from gridnav_bullet.relocalize import (
     ErrorStats,
+    LoggedReset,
     ReplayInputs,
     as_logged_heading,
     heading_from_quaternion,
+    logged_robot,
+    logged_scene,
+    logged_seed,
     relocalize,
     replay,
+    reproduces,
 )
 from gridnav_bullet.runner import run
 from gridnav_bullet.scene import load_scene
@@ -204,6 +209,88 @@ def test_replay_keeps_the_runners_call_order() -> None:
         ("estimate", 0.15),
     ]
     assert np.array_equal(result.position_error, np.zeros(4))  # the fake's estimate is the truth
+
+
+class _ResetRecorder(_Recorder):
+    """The fake, recording also which map a reset got (its first cell)."""
+
+    def reset(self, initial: Pose2, grid: OccupancyGrid, stamp: float = 0.0) -> None:
+        self.calls.append(("reset", initial.x))
+        self.calls.append(("reset_map", float(grid.prob[0, 0])))
+
+
+def test_a_logged_reset_comes_after_the_steps_estimate_and_before_its_map_update() -> None:
+    """Navigator._reseed's order: the step's localize, then reset(pose, map in use, t) and the estimate the
+    step logs; the replan's map update after it. The map in use is the one updated at an earlier step."""
+    maps = [OccupancyGrid(np.full((4, 4), v, np.float32), 0.5, (0.0, 0.0)) for v in (0.0, 1.0, 0.5)]
+    stamps = [0.0, 0.05, 0.1]
+    inputs = ReplayInputs(
+        start=Pose2(7.0, 0.0, 0.0),
+        refined=maps[0],
+        updates=((0.05, maps[1]), (0.1, maps[2])),
+        odometry=tuple(Odometry(s, Pose2(0.0, 0.0, 0.0), 0.0, 0.0) for s in stamps),
+        step_times=np.array(stamps),
+        scans={},
+        truth=np.zeros((3, 3)),
+        resets={0.1: LoggedReset(Pose2(9.0, 0.0, 0.0), (0.0, 0.0, 0.0))},
+    )
+    fake = _ResetRecorder()
+    replay(fake, inputs)  # type: ignore[arg-type]
+    assert fake.calls[-6:] == [
+        ("predict", 0.1),
+        ("estimate", 0.1),
+        ("reset", 9.0),
+        ("reset_map", 1.0),
+        ("estimate", 0.1),
+        ("update_map", 0.5),
+    ]
+
+
+def test_a_reset_without_a_logged_pose_is_the_estimate_moved_by_the_shift() -> None:
+    """Logs from before the event carried its pose: the reset pose is the step's estimate plus the shift."""
+    old = LoggedReset(None, (0.5, -0.25, 0.5))
+    assert old.pose_from(Pose2(1.0, 2.0, 3.0)) == Pose2(1.5, 1.75, float(wrap_angle(3.5)))
+    assert LoggedReset(Pose2(4.0, 5.0, 0.1), (0.5, -0.25, 0.5)).pose_from(Pose2(1.0, 2.0, 3.0)) == Pose2(
+        4.0, 5.0, 0.1
+    )
+
+
+@pytest.fixture(scope="module")
+def relocalized_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """12 s of the kidnap fault with the robust stack and the particle filter: carried off at 10 s, the
+    filter is re-localized by the stack itself (event relocalized)."""
+    path = tmp_path_factory.mktemp("reloc_reseed") / "kidnap_robust.mcap"
+    overrides = ["stack=robust", "localizer.type=particle_filter", "time_limit=12"]
+    run(load_scene("faults/kidnap", overrides), seed=0, log_path=path)
+    return path
+
+
+def test_replay_applies_the_runs_own_relocalizations(relocalized_run: Path) -> None:
+    """The logged resets are made where the run made them: bit for bit over the whole run; skipping them
+    (the replay of before) reproduces the run only up to the first reset."""
+    log = read(relocalized_run)
+    events = [e for e in log.events if e.kind == "relocalized"]
+    assert events and all(len(e.data["pose"]) == 3 for e in events)
+    result = relocalize(log)
+    assert result.identical and len(result.replay.t) == len(log.pose_estimate) > 200
+    scene = logged_scene(log)
+    inputs = ReplayInputs.from_log(log)
+    assert sorted(inputs.resets) == [e.stamp for e in events]
+    build = lambda: scene.build("localizer", robot=logged_robot(log), seed=logged_seed(log))  # noqa: E731
+    skipped = replay(build(), dataclasses.replace(inputs, resets={}))
+    assert not reproduces(log, skipped)
+    first = int(np.searchsorted(skipped.t, events[0].stamp))
+    assert np.array_equal(skipped.xyt[:first], result.replay.xyt[:first])
+    assert skipped.position_error[first:].max() > 1.0  # without the reset the filter stays lost
+
+
+def test_gridnav_replay_of_a_relocalized_run_is_identical(
+    relocalized_run: Path, capsys: pytest.CaptureFixture
+) -> None:
+    assert cli.main(["replay", str(relocalized_run)]) == 0
+    assert "identical to the log" in capsys.readouterr().out
+    assert cli.main(["relocalize", str(relocalized_run), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["identical_to_recorded"] is True
 
 
 def test_error_stats_against_a_direct_computation() -> None:
