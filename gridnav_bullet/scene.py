@@ -81,9 +81,10 @@ STACKS["robust"] = {
     **STACKS["paper"],
     # a replan that finds no path clears what the map updates added and plans once more (Nav2's recovery)
     "clear_map_on_no_path": True,
-    # a lost localizer, or one far from the controller's odometry track, is reset where a wide scan match
-    # around the track fits the map well (navigator.Navigator._reseed)
-    "relocalize": True,
+    # not set here: "relocalize" (a lost or diverged localizer reset where a wide scan match around the
+    # controller's odometry track fits) raised degraded from 83 to 93 % arrived on the held-out headline
+    # but relocalized a working paper_hits filter to the wrong room of the house twice (100 -> 97 %);
+    # opt in with --set relocalize=true (docs/control.md, "Re-localization")
     # a start inside a margin is moved out of it, within 2 position std (the robot cannot be there)
     "planner": {**STACKS["paper"]["planner"], "start_snap": 2.0},
     "controller": {**STACKS["paper"]["controller"], "type": "robust_tunnel", "lost_drive": 3.0},

@@ -260,7 +260,7 @@ def relocalized_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """12 s of the kidnap fault with the robust stack and the particle filter: carried off at 10 s, the
     filter is re-localized by the stack itself (event relocalized)."""
     path = tmp_path_factory.mktemp("reloc_reseed") / "kidnap_robust.mcap"
-    overrides = ["stack=robust", "localizer.type=particle_filter", "time_limit=12"]
+    overrides = ["stack=robust", "relocalize=true", "localizer.type=particle_filter", "time_limit=12"]
     run(load_scene("faults/kidnap", overrides), seed=0, log_path=path)
     return path
 

@@ -17,7 +17,7 @@ from gridnav_bullet.grid import OccupancyGrid, rasterize_rects
 from gridnav_bullet.localization.raycast import synthesize_scan
 from gridnav_bullet.localization.scan_match import wide_match
 from gridnav_bullet.navigator import Decision
-from gridnav_bullet.scene import STACKS
+from gridnav_bullet.scene import STACKS, load_scene
 
 # a room with an L of furniture: no two places in it look alike
 FEATURED = [
@@ -129,10 +129,12 @@ def test_a_filter_reset_far_off_is_brought_back(relocalize: bool) -> None:
         assert not (steps[-1].decision == Decision("arrived") and truth.distance_to(GOAL) <= 0.3)
 
 
-def test_only_the_robust_stack_relocalizes() -> None:
-    """Opt-in: the robust preset sets it, the paper and baseline stacks do not (they stay bit-identical)."""
-    assert STACKS["robust"]["relocalize"] is True
-    assert "relocalize" not in STACKS["paper"] and "relocalize" not in STACKS["baseline"]
+def test_relocalize_is_opt_in() -> None:
+    """No stack preset sets it (on the held-out headline it relocalized a working filter to the wrong room
+    of the house, docs/control.md); a scene or --set turns it on, and the navigator gets it."""
+    assert all("relocalize" not in stack for stack in STACKS.values())
+    scene = load_scene("scene1", ["stack=robust", "relocalize=true"])
+    assert scene.body.relocalize is True and load_scene("scene1", ["stack=robust"]).body.relocalize is False
 
 
 def test_an_undisturbed_run_does_not_relocalize() -> None:
