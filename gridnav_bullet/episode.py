@@ -28,7 +28,6 @@ import numpy as np
 from . import results
 from .errors import BadInput
 from .geometry import Pose2, wrap_angle
-from .grid import OccupancyGrid
 from .interfaces import Command, Estimate, Event, Odometry, ParticleSource, Scan
 from .navigator import Navigator, NavStep
 from .registry import KINDS
@@ -226,10 +225,6 @@ class Episode:
         self.rec = None
 
     # --- figures --------------------------------------------------------------------------------------------
-    @property
-    def refined(self) -> OccupancyGrid:
-        return self.nav.refined
-
     def metrics(self, wall0: float | None) -> RunMetrics:
         """The run's figures so far (wall0: perf_counter at the start, None for no wall time)."""
         tally, nav = self.tally, self.nav

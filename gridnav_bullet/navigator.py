@@ -612,7 +612,7 @@ class Navigator:
     def _update_map(self, scan: Scan, est: Estimate, acc: _Pending) -> None:
         """Mark the scan's new points in the working map, refine it, hand it to a MapAware localizer."""
         done = self.map.update(scan, self._registered(scan, est, acc.events), est.position_std)
-        self.refined = self.refiner.refine(self.map.grid)
+        self._refine_working_map(acc)
         acc.events.append(
             Event(
                 self._t,
@@ -623,7 +623,11 @@ class Navigator:
                 {"points": done.points, "cleared": done.cleared},
             )
         )
-        acc.map = self.refined
+
+    def _refine_working_map(self, acc: _Pending) -> None:
+        """The working map refined: what the planner uses from now on, the step's new map, and a MapAware
+        localizer's map."""
+        self.refined = acc.map = self.refiner.refine(self.map.grid)
         if isinstance(self.localizer, MapAware):
             self.localizer.update_map(self.refined)
 
@@ -637,7 +641,7 @@ class Navigator:
             done = self.map.clear(
                 self.last_scan, self._registered(self.last_scan, est, acc.events), est.position_std, within
             )
-            self.refined = self.refiner.refine(self.map.grid)
+            self._refine_working_map(acc)
             acc.events.append(
                 Event(
                     self._t,
@@ -648,9 +652,6 @@ class Navigator:
                     {"points": done.points, "cleared": done.cleared},
                 )
             )
-            acc.map = self.refined
-            if isinstance(self.localizer, MapAware):
-                self.localizer.update_map(self.refined)
             std = (est.position_std, est.heading_std)
             status = self._plan(self.refined, self._plan_start(est), first=False, std=std, acc=acc)
         return status

@@ -32,10 +32,11 @@ import numpy as np
 
 from .errors import BadInput
 from .geometry import Pose2
-from .interfaces import Estimate, Event, RobotGeometry
+from .interfaces import Estimate, Event
 from .navigator import Navigator, NavStep
 from .params import parse_params
 from .recording.reader import RunLog
+from .registry import KINDS
 from .relocalize import ReplayInputs, as_logged_heading, logged_robot, logged_scene, logged_seed
 from .robot_params import DriveParams, robot_geometry
 from .scene import Scene, component_rng
@@ -53,25 +54,19 @@ _DECIDED = {"reached": "arrived", "missed": "arrived", "stuck": "stuck", "no_pat
 # ----------------------------------------------------------------------------------------------------------
 
 
-def logged_geometry(log: RunLog, scene: Scene) -> RobotGeometry:
-    """The body the run's components saw: the logged footprint and the scene's drive limits."""
-    drive = parse_params(DriveParams, scene.body.robot.drive, prefix="robot.drive")
-    return robot_geometry(logged_robot(log).half_extent, drive)
-
-
 def navigator_for_log(
     log: RunLog, overrides: Sequence[str] = (), seed: int | None = None
 ) -> tuple[Navigator, Scene, int]:
     """The run's stack (its scene from the log's attachment, with ``--set`` overrides of any component),
-    built with the run's seed unless ``seed`` is given; also the scene and the seed."""
-    scene = logged_scene(log, overrides, kinds=("localizer", "planner", "controller", "refiner"))
+    built with the run's seed unless ``seed`` is given, on the body the run's components saw (the logged
+    footprint, the scene's drive limits); also the scene and the seed."""
+    scene = logged_scene(log, overrides, kinds=KINDS)
     run_seed = logged_seed(log) if seed is None else int(seed)
     if run_seed < 0:
         raise BadInput("--seed", None, "must be >= 0")
     drive = parse_params(DriveParams, scene.body.robot.drive, prefix="robot.drive")
-    nav = Navigator.from_scene(
-        scene, seed=run_seed, geometry=logged_geometry(log, scene), braking=drive.max_accel
-    )
+    geometry = robot_geometry(logged_robot(log).half_extent, drive)
+    nav = Navigator.from_scene(scene, seed=run_seed, geometry=geometry, braking=drive.max_accel)
     return nav, scene, run_seed
 
 
