@@ -73,7 +73,10 @@ class SafetyParams:
     usually passed before then). backup_after (s; 0 = never), backup_speed (m/s), backup_distance (m),
     max_backups: backing up out of an obstacle stop (see the module docstring). escape_forward: when the
     strip behind is blocked, move the same way forward instead if the strip ahead is clear (a robot with a
-    wall at its back corner can neither back up nor twist; the ``robust`` stack sets it). stop_when_lost: a lost
+    wall at its back corner can neither back up nor twist; the ``robust`` stack sets it). careful_backup:
+    the strip of a backup (or forward escape) also runs along the body's flanks, grown by side_margin, and
+    a single scan point in it refuses or ends the move (a post at the body's corner shows one or two
+    returns; backing past it within a centimetre touched it: the ``robust`` stack sets it). stop_when_lost: a lost
     estimate is a hazard (False: the controller decides what to do while lost, as the ``robust`` stack's
     odometry-tracking controller does; the obstacle and blind checks, in base_link, do not use the
     estimate and stay on).
@@ -97,6 +100,7 @@ class SafetyParams:
     backup_distance: float = 0.25
     max_backups: int = 3
     escape_forward: bool = False
+    careful_backup: bool = False
     stop_when_lost: bool = True
 
     def __post_init__(self) -> None:
@@ -396,7 +400,20 @@ class SafetyMonitor:
         return StopZone(hl, hl + p.margin + length, hw + p.margin)
 
     def _strip(self, sign: float, length: float) -> StopZone:
-        return self._ahead(length) if sign > 0 else self._behind(length)
+        """The zone a straight move of ``length`` m (sign +1 ahead, -1 back) must find clear; with
+        careful_backup it also covers the body's flanks, grown by side_margin."""
+        zone = self._ahead(length) if sign > 0 else self._behind(length)
+        if not self.params.careful_backup:
+            return zone
+        hl, hw = self.geometry.half_extent
+        x_min, x_max = (-hl, zone.x_max) if sign > 0 else (zone.x_min, hl)
+        return StopZone(x_min, x_max, zone.half_y, flank_x=hl, flank_y=hw + self.params.side_margin)
+
+    def _strip_blocked(self, sign: float, length: float) -> bool:
+        """Whether enough scan points lie in the strip (:meth:`_strip`) to refuse or end a move: min_points,
+        or one with careful_backup."""
+        need = 1 if self.params.careful_backup else self.params.min_points
+        return self._strip(sign, length).count(self._points) >= need
 
     def _may_back_up(self, t: float, found: Mapping[str, Any]) -> float:
         """The direction to move out of the stop (-1 back, +1 forward, 0 none): an obstacle stop (nothing
@@ -410,7 +427,7 @@ class SafetyMonitor:
             return 0.0
         reach = stopping_distance(p.backup_speed, p.latency, self.decel)
         for sign in (-1.0, 1.0) if p.escape_forward else (-1.0,):
-            if self._strip(sign, p.backup_distance + reach).count(self._points) < p.min_points:
+            if not self._strip_blocked(sign, p.backup_distance + reach):
                 return sign
         return 0.0
 
@@ -439,7 +456,7 @@ class SafetyMonitor:
         p = self.params
         assert self._backup_end is not None and self._last_usable is not None
         reach = stopping_distance(p.backup_speed, p.latency, self.decel)
-        blocked = self._strip(self._backup_sign, reach).count(self._points) >= p.min_points
+        blocked = self._strip_blocked(self._backup_sign, reach)
         blind = t - self._last_usable > p.blind_timeout
         if t >= self._backup_end - 1e-9 or blocked or blind or estimate.lost:
             self._backup_end = None

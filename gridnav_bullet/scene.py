@@ -87,10 +87,20 @@ STACKS["robust"] = {
     # opt in with --set relocalize=true (docs/control.md, "Re-localization")
     # a start inside a margin is moved out of it, within 2 position std (the robot cannot be there)
     "planner": {**STACKS["paper"]["planner"], "start_snap": 2.0},
-    "controller": {**STACKS["paper"]["controller"], "type": "robust_tunnel", "lost_drive": 3.0},
+    "controller": {
+        **STACKS["paper"]["controller"],
+        "type": "robust_tunnel",
+        "lost_drive": 3.0,
+        "pass_nodes": True,
+    },
     # while the localizer says lost, the controller drives on its odometry track (lost_drive); a robot
-    # that can neither back up nor twist out of a stop moves forward out of it
-    "safety": {"stop_when_lost": False, "escape_forward": True},
+    # that can neither back up nor twist out of a stop moves forward out of it, and keeps its flanks clear
+    # doing so; two scan points make an obstacle (a table leg's corner shows two)
+    "safety": {
+        "stop_when_lost": False,
+        "escape_forward": True,
+        "careful_backup": True,
+    },
 }
 
 #: both stacks localize with the particle filter (the error is real); scenes and sweeps override it

@@ -306,3 +306,54 @@ def test_the_runner_replans_from_a_plan_start_source() -> None:
     assert result.outcome == "reached", result.reason
     assert result.metrics.replans >= 1 and len(asked) >= result.metrics.replans
     assert all(p is not None for p in asked)
+
+
+def _drive_from(ctrl, start: Pose2, steps: int):
+    """The exact unicycle from ``start``, odometry and estimate = the truth. Returns poses and outputs."""
+    pose, poses, outs = start, [start], []
+    for k in range(steps):
+        t = k * DT
+        ctrl.observe_odometry(Odometry(t, pose, 0.0, 0.0))
+        out = ctrl.step(Estimate(t, pose), None, t)
+        outs.append(out)
+        if out.status != "active":
+            break
+        pose = integrate_unicycle(pose, out.command.v, out.command.omega, DT)
+        poses.append(pose)
+    return poses, outs
+
+
+@pytest.mark.parametrize("pass_nodes", [False, True])
+def test_a_node_passed_inside_its_circle_is_reached(pass_nodes: bool) -> None:
+    """A heading 0.18 rad off, inside a wide E (0.2 rad): the straight run passes node 1 (P = 0.5, circle
+    0.25 m) 0.18 m to its side, outside the reach circle (0.125 m). The paper's rule drives on, leaves the
+    tunnel and turns back to the node; pass_nodes takes the node as reached once the robot is past it
+    inside its circle, and goes on to the next without turning back."""
+    ctrl = _robust(heading_tolerance=0.2, heading_tolerance_min=0.2, pass_nodes=pass_nodes)
+    ctrl.follow(_path([(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)], precision=0.5), GRID)
+    poses, outs = _drive_from(ctrl, Pose2(0.0, 0.0, 0.18), 400)
+    node1 = next(
+        k
+        for k, out in enumerate(outs)
+        if any(e.kind == "node_reached" and e.data["node"] == 1 for e in out.events)
+    )
+    before = [e for out in outs[: node1 + 1] for e in out.events]
+    exits = [e for e in before if e.kind == "left_tunnel"]
+    turned_back = [e for e in before if e.kind == "twist" and abs(e.data["error"]) > math.pi / 2]
+    at = poses[node1]
+    if pass_nodes:
+        reach = ctrl.params.reach_fraction * 0.25
+        assert reach < math.hypot(at.x - 1.0, at.y) <= 0.25 and at.x >= 1.0
+        assert not exits and not turned_back
+    else:
+        assert exits and turned_back  # the paper's rule: past the node, out of the tunnel, back
+    assert outs[-1].status == "done"
+
+
+def test_the_last_node_is_not_passed() -> None:
+    """The goal keeps its reach circle: passing it to the side does not finish the run."""
+    ctrl = _robust(heading_tolerance=0.2, heading_tolerance_min=0.2, pass_nodes=True)
+    ctrl.follow(_path([(0.0, 0.0), (1.0, 0.0)], precision=0.5), GRID)
+    poses, outs = _drive_from(ctrl, Pose2(0.0, 0.0, 0.18), 400)
+    done = next(k for k, out in enumerate(outs) if out.status == "done")
+    assert math.hypot(poses[done].x - 1.0, poses[done].y) <= ctrl.params.reach_fraction * 0.25 + 1e-9

@@ -181,6 +181,8 @@ def test_only_the_robust_stack_turns_the_recoveries_on() -> None:
     assert robust["clear_map_on_no_path"] and robust["safety"] == {
         "stop_when_lost": False,
         "escape_forward": True,
+        "careful_backup": True,
+        "min_points": 2,
     }
     assert robust["planner"]["start_snap"] > 0 and robust["controller"]["lost_drive"] > 0
     assert math.isfinite(robust["controller"]["lost_drive"])
@@ -205,3 +207,37 @@ def test_a_robot_with_a_wall_at_its_back_escapes_forward_when_asked() -> None:
         assert len(moving) == 50  # 0.25 m at 0.1 m/s
         (event,) = [e for _, v in verdicts for e in v.events if e.kind == "safety_backup"]
         assert "moving forward" in event.message
+
+
+def test_a_careful_backup_keeps_the_flanks_clear() -> None:
+    """A wall 0.32 m ahead (the twist disc and the strip ahead blocked) and a post's corner 1 cm beside the
+    body's rear flank, two beams of it (one just behind the rear face): the monitor backs up past the
+    corner (the strip behind sees one point, fewer than min_points); with careful_backup the flank band
+    counts and one point refuses the move: the robot stays."""
+    from test_faults_safety import drive, monitor, ring_scan, with_object
+
+    hl, hw = 0.25, 0.25  # the default body
+
+    def post_beside(t: float):
+        scan = with_object(ring_scan(t), 0.0, 0.32)
+        ranges = scan.ranges.copy()
+        for x, y in ((-0.24, hw + 0.012), (-0.257, hw + 0.008)):
+            k = int(np.argmin(np.abs(scan.angles - math.atan2(y, x))))
+            ranges[k] = math.hypot(x, y)
+        return type(scan)(scan.stamp, scan.angles, ranges, scan.range_min, scan.range_max)
+
+    pts = post_beside(0.0).points_in_base()
+    corner = pts[(pts[:, 0] < 0.0) & (np.hypot(pts[:, 0], pts[:, 1]) < 0.5)]
+    assert len(corner) == 2 and np.all(np.abs(corner[:, 1]) > hw) and np.all(np.abs(corner[:, 1]) < hw + 0.02)
+    assert np.sum(corner[:, 0] < -hl) == 1  # one point in the strip behind, one beside the flank
+    twist = Command(0.0, 0.5)
+    for careful in (False, True):
+        verdicts = drive(
+            monitor(escape_forward=True, careful_backup=careful), 0.0, 8.0, post_beside, command=twist
+        )
+        moving = [v.command.v for _, v in verdicts if v.command.v != 0.0]
+        assert all(v.overridden for _, v in verdicts)
+        if careful:
+            assert moving == []
+        else:
+            assert moving and all(v == pytest.approx(-0.1) for v in moving)

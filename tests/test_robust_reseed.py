@@ -79,6 +79,30 @@ def test_an_ambiguous_match_is_refused() -> None:
     assert m.fit < 0.05 and not m.good and m.runner_up < m.fit / 0.8
 
 
+def _room(dx: float) -> list[tuple[float, float, float, float]]:
+    """A 1.2 m room with a box in one corner, shifted dx m along x."""
+    walls = [(0.0, 0.0, 1.2, 0.1), (0.0, 1.1, 1.2, 1.2), (0.0, 0.0, 0.1, 1.2), (1.1, 0.0, 1.2, 1.2)]
+    walls.append((0.8, 0.8, 1.1, 1.1))
+    return [(x0 + dx, y0, x1 + dx, y1) for x0, y0, x1, y1 in walls]
+
+
+def test_a_look_alike_room_the_coarse_grid_favours_is_not_taken() -> None:
+    """Two identical rooms 1.35 m apart; the robot is in the first, its track 5 cm and 0.02 rad off. The
+    coarse grid (0.1 m, 0.04 rad around the track) hits the second room's copy of the pose in x and
+    straddles the true one: a fine pass around the coarse winner alone would call the copy unique and
+    reset the filter into the wrong room. Each candidate place gets its fine pass: both fit alike, and the
+    match is refused as ambiguous."""
+    grid = rasterize_rects(_room(0.0) + _room(1.35), 0.01, (0.0, 0.0, 2.6, 1.2))
+    truth = Pose2(0.45, 0.5, 0.3)
+    pts = synthesize_scan(grid, truth, ANGLES, range_max=3.0).points_in_base()
+    track = Pose2(truth.x + 0.05, truth.y, truth.theta + 0.02)
+    m = wide_match(grid, pts, track, Pose2(2.0, 0.3, 2.0))
+    copy = Pose2(truth.x + 1.35, truth.y, truth.theta)
+    assert min(m.best.distance_to(truth), m.best.distance_to(copy)) < 0.02
+    assert m.fit < 0.01 and m.runner_up < m.fit / 0.8 + 1e-9
+    assert not m.good
+
+
 # --- the stack ------------------------------------------------------------------------------------------------
 class Kidnapped:
     """A localizer that is reset far off (2 m, a wrong heading) at step ``at``: a diverged filter."""
@@ -117,8 +141,8 @@ def _kidnapped_run(relocalize: bool) -> tuple[list[Any], Pose2]:
 
 @pytest.mark.parametrize("relocalize", [True, False])
 def test_a_filter_reset_far_off_is_brought_back(relocalize: bool) -> None:
-    """The filter is thrown 2 m off 3 s into the run. With relocalize the stack resets it where the scan
-    fits (event relocalized) and arrives; without it (today's robust stack) the run does not arrive."""
+    """The filter is thrown 2 m off 3 s into the run. With relocalize (the robust preset) the stack resets it where the
+    scan fits (event relocalized) and arrives; without it the run does not arrive."""
     steps, truth = _kidnapped_run(relocalize)
     kinds = [e.kind for s in steps for e in s.events]
     if relocalize:
@@ -129,12 +153,14 @@ def test_a_filter_reset_far_off_is_brought_back(relocalize: bool) -> None:
         assert not (steps[-1].decision == Decision("arrived") and truth.distance_to(GOAL) <= 0.3)
 
 
-def test_relocalize_is_opt_in() -> None:
-    """No stack preset sets it (on the held-out headline it relocalized a working filter to the wrong room
-    of the house, docs/control.md); a scene or --set turns it on, and the navigator gets it."""
-    assert all("relocalize" not in stack for stack in STACKS.values())
-    scene = load_scene("scene1", ["stack=robust", "relocalize=true"])
-    assert scene.body.relocalize is True and load_scene("scene1", ["stack=robust"]).body.relocalize is False
+def test_only_the_robust_stack_relocalizes() -> None:
+    """The robust preset sets it; the paper and baseline stacks do not; a scene or --set turns it off (or
+    on), and the navigator gets it."""
+    assert STACKS["robust"]["relocalize"] is True
+    assert all("relocalize" not in stack for name, stack in STACKS.items() if name != "robust")
+    assert load_scene("scene1", ["stack=robust"]).body.relocalize is True
+    assert load_scene("scene1", ["stack=robust", "relocalize=false"]).body.relocalize is False
+    assert load_scene("scene1", ["stack=paper"]).body.relocalize is False
 
 
 def test_an_undisturbed_run_does_not_relocalize() -> None:

@@ -70,6 +70,11 @@ class RobustTunnelParams(TunnelParams):
       node re-localizes the tunnel. Beyond it, the paper's stop-and-wait (max_lost_time). The base_link
       safety checks do not use the estimate and stay on (the ``safety.stop_when_lost`` a stack sets off
       with it).
+    pass_nodes: an intermediate node also counts as reached once the tracked pose is inside the node's
+      circle (P_n R) and past the line through the node square to the planned step (previous node ->
+      node). The paper's reach circle (reach_fraction P_n R) alone makes a robot whose heading is off by
+      more than the aim bound drive past the node, leave the tunnel, turn back to the node and turn again
+      to the next one. The last node keeps the reach circle (goal_reach).
     """
 
     anchor_window: float = 1.0
@@ -79,6 +84,7 @@ class RobustTunnelParams(TunnelParams):
     anchor_fit: float = 0.0
     replan_from_correction: bool = True
     lost_drive: float = 0.0
+    pass_nodes: bool = False
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -242,7 +248,20 @@ class RobustTunnelController(TunnelController):
 
     # --- the paper's checks, on the tracked pose ----------------------------------------------------
     def _reached(self, estimate: Estimate) -> bool:
-        return super()._reached(self._pose_now(estimate))
+        now = self._pose_now(estimate)
+        return super()._reached(now) or (self.params.pass_nodes and self._passed(now.pose))
+
+    def _passed(self, pose: Pose2) -> bool:
+        """pass_nodes: an intermediate node's circle entered beyond the line square to the planned step."""
+        seg, path = self._segment, self._path
+        assert seg is not None and path is not None
+        if seg.index == 0 or seg.index >= len(path.nodes) - 1:
+            return False
+        prev = path.nodes[seg.index - 1]
+        dx, dy = pose.x - seg.node.x, pose.y - seg.node.y
+        if math.hypot(dx, dy) > seg.radius:
+            return False
+        return dx * (seg.node.x - prev.x) + dy * (seg.node.y - prev.y) >= 0.0
 
     def _tolerance(self, estimate: Estimate) -> float:
         return super()._tolerance(self._pose_now(estimate))

@@ -251,7 +251,8 @@ class WideMatchParams:
     mapped obstacle; max_ratio: the best fit at most this share of the fit at the pose the localizer
     claims (its estimate clearly worse); unique_ratio: and at most this share of the best fit at least
     apart (m) from it (the scan does not fit another place about as well: a corridor, a row of desks);
-    search: the correlative search's window and steps."""
+    candidates: how many coarse places (besides the pose searched around) get a fine pass; search: the
+    correlative search's window and steps."""
 
     max_fit: float = 0.14
     min_on_map: float = 0.5
@@ -259,6 +260,7 @@ class WideMatchParams:
     max_ratio: float = 0.75
     unique_ratio: float = 0.8
     apart: float = 0.5
+    candidates: int = 4
     search: MatchParams = WIDE_SEARCH
 
     def __post_init__(self) -> None:
@@ -268,6 +270,7 @@ class WideMatchParams:
         require(self.max_ratio > 0, "max_ratio", "must be > 0")
         require(self.unique_ratio > 0, "unique_ratio", "must be > 0")
         require(self.apart >= 0, "apart", "must be >= 0 (m)")
+        require(self.candidates >= 1, "candidates", "must be >= 1")
 
 
 @dataclass(frozen=True)
@@ -295,23 +298,57 @@ def wide_match(
     params: WideMatchParams = WideMatchParams(),
 ) -> WideMatch:
     """A wide correlative match of the end points ``points`` (K, 2, base frame) on ``grid`` around the pose
-    ``around`` (e.g. an odometry track), judged against the localizer's ``claimed`` pose (the module's
-    search, :data:`WIDE_SEARCH`, then :class:`WideMatchParams`'s tests)."""
+    ``around`` (e.g. an odometry track), judged against the localizer's ``claimed`` pose: the coarse pass of
+    the module's search (:data:`WIDE_SEARCH`), a fine pass around ``around`` itself and around each of the
+    ``candidates`` best coarse places at least ``apart`` from each other, the best fine fit wins, then
+    :class:`WideMatchParams`'s tests (the runner-up is the best fine fit of the other places)."""
     p = params
     found = search_scan(grid, points, around, 0.0, 0.0, p.search)
     cap = p.search.cap
     if found.coarse is None:
         return WideMatch(around, claimed, around, found.fit_before, 0.0, cap, cap, False)
-    on_map = float(np.mean(point_distances(grid, found.points, found.best, cap) <= p.on_map))
+    refined = [
+        _fine_pass(grid, found.points, pose, p.search) for pose in _candidates(found.coarse, around, p)
+    ]
+    best, fit = min(refined, key=lambda r: r[1])
+    others = [f for pose, f in refined if pose.distance_to(best) >= p.apart]
+    runner_up = min(others) if others else _runner_up(found.coarse, best, p.apart, cap)
+    on_map = float(np.mean(point_distances(grid, found.points, best, cap) <= p.on_map))
     claimed_fit = float(point_distances(grid, found.points, claimed, cap).mean())
-    runner_up = _runner_up(found.coarse, found.best, p.apart, cap)
     good = (
-        found.fit_after <= p.max_fit
+        fit <= p.max_fit
         and on_map >= p.min_on_map
-        and found.fit_after <= p.max_ratio * claimed_fit
-        and found.fit_after <= p.unique_ratio * runner_up
+        and fit <= p.max_ratio * claimed_fit
+        and fit <= p.unique_ratio * runner_up
     )
-    return WideMatch(around, claimed, found.best, found.fit_after, on_map, claimed_fit, runner_up, good)
+    return WideMatch(around, claimed, best, fit, on_map, claimed_fit, runner_up, good)
+
+
+def _candidates(coarse: SearchPass, around: Pose2, p: WideMatchParams) -> list[Pose2]:
+    """``around`` and the ``p.candidates`` coarse places of lowest fit (each at its best heading), every
+    two at least ``p.apart`` apart: a narrow true optimum the coarse grid straddles is refined too."""
+    per_place = coarse.fits.min(axis=0)  # (P,)
+    heading = coarse.thetas[coarse.fits.argmin(axis=0)]
+    chosen = [around]
+    for i in np.argsort(per_place, kind="stable"):
+        if len(chosen) > p.candidates:
+            break
+        x, y = coarse.xy[i]
+        if all(math.hypot(x - c.x, y - c.y) >= p.apart for c in chosen[1:]):
+            chosen.append(Pose2(float(x), float(y), float(heading[i])))
+    return chosen
+
+
+def _fine_pass(grid: OccupancyGrid, pts: np.ndarray, centre: Pose2, p: MatchParams) -> tuple[Pose2, float]:
+    """The best pose and fit on the fine grid over one coarse cell around ``centre``."""
+    offsets = _window(p.coarse_step, p.fine_step)
+    ox, oy = np.meshgrid(offsets, offsets, indexing="ij")
+    xy = np.array([centre.x, centre.y]) + np.stack([ox.ravel(), oy.ravel()], axis=-1)
+    thetas = centre.theta + _window(p.coarse_turn, p.fine_turn)
+    fits = _fits(grid, pts, xy, thetas, p.cap)
+    t_i, p_i = np.unravel_index(int(np.argmin(fits)), fits.shape)
+    pose = Pose2(float(xy[p_i, 0]), float(xy[p_i, 1]), float(wrap_angle(thetas[t_i])))
+    return pose, float(fits[t_i, p_i])
 
 
 def _runner_up(coarse: SearchPass, best: Pose2, apart: float, cap: float) -> float:
