@@ -76,7 +76,10 @@ class SafetyParams:
     wall at its back corner can neither back up nor twist; the ``robust`` stack sets it). careful_backup:
     the strip of a backup (or forward escape) also runs along the body's flanks, grown by side_margin, and
     a single scan point in it refuses or ends the move (a post at the body's corner shows one or two
-    returns; backing past it within a centimetre touched it: the ``robust`` stack sets it). stop_when_lost: a lost
+    returns; backing past it within a centimetre touched it: the ``robust`` stack sets it). near_points
+    (0 = off), near (m): fewer points make an obstacle close to the body: near_points points of the stop
+    zone within near of the body's rectangle (a table leg's corner 8 cm ahead of the front corner is hit
+    by two beams; min_points = 3 let the body touch it: the ``robust`` stack sets 2). stop_when_lost: a lost
     estimate is a hazard (False: the controller decides what to do while lost, as the ``robust`` stack's
     odometry-tracking controller does; the obstacle and blind checks, in base_link, do not use the
     estimate and stay on).
@@ -101,6 +104,8 @@ class SafetyParams:
     max_backups: int = 3
     escape_forward: bool = False
     careful_backup: bool = False
+    near_points: int = 0
+    near: float = 0.1
     stop_when_lost: bool = True
 
     def __post_init__(self) -> None:
@@ -109,6 +114,8 @@ class SafetyParams:
             math.isfinite(self.side_margin) and self.side_margin >= 0.0, "side_margin", "must be >= 0 (m)"
         )
         require(self.min_points >= 1, "min_points", "must be >= 1")
+        require(self.near_points >= 0, "near_points", "must be >= 0 (0 = off)")
+        require(math.isfinite(self.near) and self.near >= 0.0, "near", "must be >= 0 (m)")
         require(math.isfinite(self.latency) and self.latency >= 0.0, "latency", "must be >= 0 (s)")
         require(0.0 <= self.min_valid_share <= 1.0, "min_valid_share", "must be within [0, 1]")
         for name in ("blind_timeout", "resume_delay", "twist_speed", "replan_after", "backup_after"):
@@ -337,12 +344,22 @@ class SafetyMonitor:
             found["lost"] = {}
         zone = self._zone(command)
         n = zone.count(self._points) if "blind" not in found else 0
-        if n >= p.min_points:
+        if n >= p.min_points or (n and self._near_obstacle(zone)):
             found["obstacle"] = {
                 "points": n,
                 "zone": [zone.x_min, zone.x_max, zone.half_y, zone.disc, zone.flank_y],
             }
         return found
+
+    def _near_obstacle(self, zone: StopZone) -> bool:
+        """near_points: whether that many points of the stop zone lie within near of the body."""
+        p = self.params
+        if p.near_points <= 0:
+            return False
+        hl, hw = self.geometry.half_extent
+        pts = self._points
+        close = pts[(np.abs(pts[:, 0]) <= hl + p.near) & (np.abs(pts[:, 1]) <= hw + p.near)]
+        return zone.count(close) >= p.near_points
 
     def _zone(self, command: Command) -> StopZone:
         """The stop zone for the faster of the speed the base has and the one it is asked for (a held stop

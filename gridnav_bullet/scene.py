@@ -81,10 +81,9 @@ STACKS["robust"] = {
     **STACKS["paper"],
     # a replan that finds no path clears what the map updates added and plans once more (Nav2's recovery)
     "clear_map_on_no_path": True,
-    # not set here: "relocalize" (a lost or diverged localizer reset where a wide scan match around the
-    # controller's odometry track fits) raised degraded from 83 to 93 % arrived on the held-out headline
-    # but relocalized a working paper_hits filter to the wrong room of the house twice (100 -> 97 %);
-    # opt in with --set relocalize=true (docs/control.md, "Re-localization")
+    # a lost or diverged localizer is reset where a wide scan match around the controller's odometry track
+    # fits (docs/control.md, "Re-localization")
+    "relocalize": True,
     # a start inside a margin is moved out of it, within 2 position std (the robot cannot be there)
     "planner": {**STACKS["paper"]["planner"], "start_snap": 2.0},
     "controller": {
@@ -94,12 +93,13 @@ STACKS["robust"] = {
         "pass_nodes": True,
     },
     # while the localizer says lost, the controller drives on its odometry track (lost_drive); a robot
-    # that can neither back up nor twist out of a stop moves forward out of it, and keeps its flanks clear
-    # doing so; two scan points make an obstacle (a table leg's corner shows two)
+    # that can neither back up nor twist out of a stop moves forward out of it, keeping its flanks clear;
+    # two points of the stop zone within 0.1 m of the body are an obstacle (a table leg's corner)
     "safety": {
         "stop_when_lost": False,
         "escape_forward": True,
         "careful_backup": True,
+        "near_points": 2,
     },
 }
 

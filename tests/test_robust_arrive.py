@@ -182,7 +182,7 @@ def test_only_the_robust_stack_turns_the_recoveries_on() -> None:
         "stop_when_lost": False,
         "escape_forward": True,
         "careful_backup": True,
-        "min_points": 2,
+        "near_points": 2,
     }
     assert robust["planner"]["start_snap"] > 0 and robust["controller"]["lost_drive"] > 0
     assert math.isfinite(robust["controller"]["lost_drive"])
@@ -241,3 +241,31 @@ def test_a_careful_backup_keeps_the_flanks_clear() -> None:
             assert moving == []
         else:
             assert moving and all(v == pytest.approx(-0.1) for v in moving)
+
+
+def _corner(scan, x: float, bearing: float):
+    """``scan`` with two neighbouring beams from ``bearing`` (rad) on returning on the line x = ``x`` (m, base
+    link): the two points a small object's face square to the heading shows."""
+    ranges = scan.ranges.copy()
+    k = int(np.argmin(np.abs(scan.angles - bearing)))
+    for j in (k, k + 1):
+        ranges[j] = x / math.cos(scan.angles[j])
+    return type(scan)(scan.stamp, scan.angles, ranges, scan.range_min, scan.range_max)
+
+
+@pytest.mark.parametrize("ahead", [0.08, 0.2])
+def test_two_points_close_to_the_body_are_an_obstacle(ahead: float) -> None:
+    """Two beams on a table leg's corner ``ahead`` m beyond the front face, in front of the front-left
+    corner, driving at 0.5 m/s (the stop zone reaches 0.25 m beyond the face): min_points = 3 drives on
+    either way; near_points = 2 stops for the corner 8 cm ahead, not for the one 20 cm ahead."""
+    from test_faults_safety import drive, monitor, ring_scan
+
+    x = 0.25 + ahead
+    corner = lambda t: _corner(ring_scan(t), x, math.atan2(0.2, x))  # noqa: E731
+    pts = corner(0.0).points_in_base()
+    near = pts[np.hypot(pts[:, 0], pts[:, 1]) < 1.0]
+    assert len(near) == 2 and np.all((near[:, 1] > 0.15) & (near[:, 1] < 0.3))
+    plain = drive(monitor(), 0.0, 0.5, corner)
+    assert not any(v.overridden for _, v in plain)
+    careful = drive(monitor(near_points=2), 0.0, 0.5, corner)
+    assert any(v.overridden for _, v in careful) == (ahead < 0.1)

@@ -15,7 +15,7 @@ from test_navigator import GOAL, _navigator, _stack, drive
 from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.grid import OccupancyGrid, rasterize_rects
 from gridnav_bullet.localization.raycast import synthesize_scan
-from gridnav_bullet.localization.scan_match import wide_match
+from gridnav_bullet.localization.scan_match import WideMatchParams, wide_match
 from gridnav_bullet.navigator import Decision
 from gridnav_bullet.scene import STACKS, load_scene
 
@@ -70,13 +70,15 @@ def test_a_match_no_better_than_the_claimed_pose_is_refused() -> None:
     assert not m.good and m.best.distance_to(TRUTH) < 0.06
 
 
-def test_an_ambiguous_match_is_refused() -> None:
-    """In an empty corridor every position along it fits alike: no unique pose, refused."""
+def test_along_an_empty_corridor_the_match_stays_at_the_track() -> None:
+    """In an empty corridor every position along it fits alike (the runner-up's raw fit equals the best):
+    the ranking by distance from the track keeps the match at the track instead of sliding along."""
     grid = rasterize_rects([(0.0, 1.0, 12.0, 1.1), (0.0, 2.5, 12.0, 2.6)], 0.05, (0.0, 0.0, 12.0, 4.0))
     truth = Pose2(6.0, 1.8, 0.0)
     pts = synthesize_scan(grid, truth, ANGLES, range_max=3.0).points_in_base()
-    m = wide_match(grid, pts, Pose2(6.6, 1.8, 0.0), Pose2(9.0, 3.5, 1.0))
-    assert m.fit < 0.05 and not m.good and m.runner_up < m.fit / 0.8
+    track = Pose2(6.6, 1.8, 0.0)
+    m = wide_match(grid, pts, track, Pose2(9.0, 3.5, 1.0))
+    assert m.fit < 0.05 and m.best.distance_to(track) < 0.15
 
 
 def _room(dx: float) -> list[tuple[float, float, float, float]]:
@@ -89,18 +91,31 @@ def _room(dx: float) -> list[tuple[float, float, float, float]]:
 def test_a_look_alike_room_the_coarse_grid_favours_is_not_taken() -> None:
     """Two identical rooms 1.35 m apart; the robot is in the first, its track 5 cm and 0.02 rad off. The
     coarse grid (0.1 m, 0.04 rad around the track) hits the second room's copy of the pose in x and
-    straddles the true one: a fine pass around the coarse winner alone would call the copy unique and
-    reset the filter into the wrong room. Each candidate place gets its fine pass: both fit alike, and the
-    match is refused as ambiguous."""
+    straddles the true one: a fine pass around the coarse winner alone resets the filter into the wrong
+    room. Each candidate place gets its fine pass, and of two that fit alike the one nearer the track
+    wins: the match lands on the truth."""
     grid = rasterize_rects(_room(0.0) + _room(1.35), 0.01, (0.0, 0.0, 2.6, 1.2))
     truth = Pose2(0.45, 0.5, 0.3)
     pts = synthesize_scan(grid, truth, ANGLES, range_max=3.0).points_in_base()
     track = Pose2(truth.x + 0.05, truth.y, truth.theta + 0.02)
     m = wide_match(grid, pts, track, Pose2(2.0, 0.3, 2.0))
-    copy = Pose2(truth.x + 1.35, truth.y, truth.theta)
-    assert min(m.best.distance_to(truth), m.best.distance_to(copy)) < 0.02
-    assert m.fit < 0.01 and m.runner_up < m.fit / 0.8 + 1e-9
-    assert not m.good
+    assert m.good and m.fit < 0.01
+    assert m.best.distance_to(truth) < 0.02 and abs(m.best.theta - truth.theta) < 0.02
+
+
+def test_a_place_inside_the_walls_is_no_candidate() -> None:
+    """Beyond the room's top wall the map is solid (a SLAM map's unknown, filled in). The scan is short
+    (1.2 m) and the track 0.67 m off, toward the solid: a pose inside it puts every end point on an
+    occupied cell, a perfect fit (min_clearance = 0 takes it). Places without 0.1 m of clearance are no
+    candidates: the match lands on the truth."""
+    grid = rasterize_rects(FEATURED + [(0.0, 4.0, 6.0, 8.0)], 0.05, (0.0, 0.0, 6.0, 8.0))
+    truth = Pose2(2.0, 3.3, 0.4)
+    pts = synthesize_scan(grid, truth, ANGLES, range_max=1.2).points_in_base()
+    track, claimed = Pose2(truth.x + 0.3, truth.y + 0.6, truth.theta), Pose2(4.5, 2.0, 2.0)
+    walled = wide_match(grid, pts, track, claimed, WideMatchParams(min_clearance=0.0))
+    assert walled.fit == 0.0 and walled.best.y > 4.0  # inside the solid
+    m = wide_match(grid, pts, track, claimed)
+    assert m.good and m.best.distance_to(truth) < 0.06 and m.fit < 0.02
 
 
 # --- the stack ------------------------------------------------------------------------------------------------

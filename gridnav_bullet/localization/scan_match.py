@@ -15,7 +15,7 @@ estimate is kept unless the best pose fits clearly better (:attr:`MatchParams.mi
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -251,8 +251,12 @@ class WideMatchParams:
     mapped obstacle; max_ratio: the best fit at most this share of the fit at the pose the localizer
     claims (its estimate clearly worse); unique_ratio: and at most this share of the best fit at least
     apart (m) from it (the scan does not fit another place about as well: a corridor, a row of desks);
-    candidates: how many coarse places (besides the pose searched around) get a fine pass; search: the
-    correlative search's window and steps."""
+    candidates: how many coarse places (besides the pose searched around and the best place near it) get
+    a fine pass; min_clearance (m): a place with less clearance on the map is no candidate (the robot
+    stands in free space); prior_scale (m): the places are ranked by fit x (1 + d / prior_scale), d their
+    distance from the pose searched around (the odometry track drifts slowly: a place 1.5 m from it must
+    fit twice as well), and the uniqueness test compares those scores; search: the correlative search's
+    window and steps."""
 
     max_fit: float = 0.14
     min_on_map: float = 0.5
@@ -261,6 +265,8 @@ class WideMatchParams:
     unique_ratio: float = 0.8
     apart: float = 0.5
     candidates: int = 4
+    min_clearance: float = 0.1
+    prior_scale: float = 1.5
     search: MatchParams = WIDE_SEARCH
 
     def __post_init__(self) -> None:
@@ -271,6 +277,8 @@ class WideMatchParams:
         require(self.unique_ratio > 0, "unique_ratio", "must be > 0")
         require(self.apart >= 0, "apart", "must be >= 0 (m)")
         require(self.candidates >= 1, "candidates", "must be >= 1")
+        require(self.min_clearance >= 0, "min_clearance", "must be >= 0 (m)")
+        require(self.prior_scale > 0, "prior_scale", "must be > 0 (m)")
 
 
 @dataclass(frozen=True)
@@ -299,53 +307,82 @@ def wide_match(
 ) -> WideMatch:
     """A wide correlative match of the end points ``points`` (K, 2, base frame) on ``grid`` around the pose
     ``around`` (e.g. an odometry track), judged against the localizer's ``claimed`` pose: the coarse pass of
-    the module's search (:data:`WIDE_SEARCH`), a fine pass around ``around`` itself and around each of the
-    ``candidates`` best coarse places at least ``apart`` from each other, the best fine fit wins, then
+    the module's search (:data:`WIDE_SEARCH`) over the places with ``min_clearance`` on the map, a fine pass
+    around ``around`` itself, around the best coarse place near it and around each of the ``candidates``
+    best coarse places at least ``apart`` from each other; the best fine fit wins, then
     :class:`WideMatchParams`'s tests (the runner-up is the best fine fit of the other places)."""
     p = params
     found = search_scan(grid, points, around, 0.0, 0.0, p.search)
     cap = p.search.cap
     if found.coarse is None:
         return WideMatch(around, claimed, around, found.fit_before, 0.0, cap, cap, False)
-    refined = [
-        _fine_pass(grid, found.points, pose, p.search) for pose in _candidates(found.coarse, around, p)
-    ]
-    best, fit = min(refined, key=lambda r: r[1])
-    others = [f for pose, f in refined if pose.distance_to(best) >= p.apart]
-    runner_up = min(others) if others else _runner_up(found.coarse, best, p.apart, cap)
+    coarse = _free_only(grid, found.coarse, p.min_clearance)
+    places = _candidates(coarse, around, p)
+    refined = [r for r in (_fine_pass(grid, found.points, q, p) for q in places) if math.isfinite(r[1])]
+    if not refined:
+        return WideMatch(around, claimed, around, cap, 0.0, cap, cap, False)
+    score = lambda r: r[1] * (1.0 + r[0].distance_to(around) / p.prior_scale)  # noqa: E731
+    best, fit = min(refined, key=score)
+    others = [score(r) for r in refined if r[0].distance_to(best) >= p.apart]
+    runner_up = min(others) if others else _runner_up(coarse, best, p.apart, cap)
+    fit_score = score((best, fit))
     on_map = float(np.mean(point_distances(grid, found.points, best, cap) <= p.on_map))
     claimed_fit = float(point_distances(grid, found.points, claimed, cap).mean())
     good = (
         fit <= p.max_fit
         and on_map >= p.min_on_map
         and fit <= p.max_ratio * claimed_fit
-        and fit <= p.unique_ratio * runner_up
+        and fit_score <= p.unique_ratio * runner_up
     )
     return WideMatch(around, claimed, best, fit, on_map, claimed_fit, runner_up, good)
 
 
+def _free_only(grid: OccupancyGrid, coarse: SearchPass, min_clearance: float) -> SearchPass:
+    """The coarse pass with the places that have less than ``min_clearance`` (m) on the map scored inf: a
+    robot is not inside a wall, nor in the unknown beyond the map's walls (where every end point lands on
+    an occupied cell and fits perfectly)."""
+    blocked = grid.clearance_at(coarse.xy) < min_clearance
+    if not blocked.any():
+        return coarse
+    fits = np.where(blocked[None, :], np.inf, coarse.fits)
+    return replace(coarse, fits=fits)
+
+
 def _candidates(coarse: SearchPass, around: Pose2, p: WideMatchParams) -> list[Pose2]:
-    """``around`` and the ``p.candidates`` coarse places of lowest fit (each at its best heading), every
-    two at least ``p.apart`` apart: a narrow true optimum the coarse grid straddles is refined too."""
+    """``around``, the coarse place of lowest fit within ``p.apart`` of it, and the ``p.candidates`` coarse
+    places of lowest fit (each at its best heading), every two of those at least ``p.apart`` apart: a
+    narrow true optimum the coarse grid straddles is refined too."""
     per_place = coarse.fits.min(axis=0)  # (P,)
     heading = coarse.thetas[coarse.fits.argmin(axis=0)]
+    order = np.argsort(per_place, kind="stable")
+    order = order[np.isfinite(per_place[order])]
     chosen = [around]
-    for i in np.argsort(per_place, kind="stable"):
-        if len(chosen) > p.candidates:
+    near = order[np.hypot(coarse.xy[order, 0] - around.x, coarse.xy[order, 1] - around.y) < p.apart]
+    if len(near):
+        i = near[0]
+        chosen.append(Pose2(float(coarse.xy[i, 0]), float(coarse.xy[i, 1]), float(heading[i])))
+    spread: list[Pose2] = []
+    for i in order:
+        if len(spread) >= p.candidates:
             break
         x, y = coarse.xy[i]
-        if all(math.hypot(x - c.x, y - c.y) >= p.apart for c in chosen[1:]):
-            chosen.append(Pose2(float(x), float(y), float(heading[i])))
-    return chosen
+        if all(math.hypot(x - c.x, y - c.y) >= p.apart for c in spread):
+            spread.append(Pose2(float(x), float(y), float(heading[i])))
+    return chosen + spread
 
 
-def _fine_pass(grid: OccupancyGrid, pts: np.ndarray, centre: Pose2, p: MatchParams) -> tuple[Pose2, float]:
-    """The best pose and fit on the fine grid over one coarse cell around ``centre``."""
-    offsets = _window(p.coarse_step, p.fine_step)
+def _fine_pass(
+    grid: OccupancyGrid, pts: np.ndarray, centre: Pose2, p: WideMatchParams
+) -> tuple[Pose2, float]:
+    """The best pose and fit on the fine grid over one coarse cell around ``centre``, over the places with
+    ``p.min_clearance`` (inf when there is none)."""
+    s = p.search
+    offsets = _window(s.coarse_step, s.fine_step)
     ox, oy = np.meshgrid(offsets, offsets, indexing="ij")
     xy = np.array([centre.x, centre.y]) + np.stack([ox.ravel(), oy.ravel()], axis=-1)
-    thetas = centre.theta + _window(p.coarse_turn, p.fine_turn)
-    fits = _fits(grid, pts, xy, thetas, p.cap)
+    thetas = centre.theta + _window(s.coarse_turn, s.fine_turn)
+    fits = _fits(grid, pts, xy, thetas, s.cap)
+    fits[:, grid.clearance_at(xy) < p.min_clearance] = np.inf
     t_i, p_i = np.unravel_index(int(np.argmin(fits)), fits.shape)
     pose = Pose2(float(xy[p_i, 0]), float(xy[p_i, 1]), float(wrap_angle(thetas[t_i])))
     return pose, float(fits[t_i, p_i])
