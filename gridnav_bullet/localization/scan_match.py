@@ -249,8 +249,8 @@ class WideMatchParams:
     """When :func:`wide_match` calls a wide match good. max_fit (m): the mean capped end-point distance at
     the best pose at most this; min_on_map: at least this share of the end points within on_map (m) of a
     mapped obstacle; max_ratio: the best fit at most this share of the fit at the pose the localizer
-    claims (its estimate clearly worse); unique_ratio: and at most this share of the best fit at least
-    apart (m) from it (the scan does not fit another place about as well: a corridor, a row of desks);
+    claims (its estimate clearly worse); unique_ratio: and its score at most this share of the best score
+    at least apart (m) from it (the scan does not fit another place about as well: a row of desks);
     candidates: how many coarse places (besides the pose searched around and the best place near it) get
     a fine pass; min_clearance (m): a place with less clearance on the map is no candidate (the robot
     stands in free space); prior_scale (m): the places are ranked by fit x (1 + d / prior_scale), d their
@@ -285,7 +285,7 @@ class WideMatchParams:
 class WideMatch:
     """The result of :func:`wide_match`: the best pose around ``around``, its fit (mean capped end-point
     distance, m) and share of end points on the map, the fit at the localizer's ``claimed`` pose, the best
-    fit at least ``apart`` from the best pose (``runner_up``; the cap when the window has none), and
+    score at least ``apart`` from the best pose (``runner_up``, see :func:`wide_match`), and
     whether the match is good enough to reset the localizer at ``best``."""
 
     around: Pose2
@@ -309,8 +309,9 @@ def wide_match(
     ``around`` (e.g. an odometry track), judged against the localizer's ``claimed`` pose: the coarse pass of
     the module's search (:data:`WIDE_SEARCH`) over the places with ``min_clearance`` on the map, a fine pass
     around ``around`` itself, around the best coarse place near it and around each of the ``candidates``
-    best coarse places at least ``apart`` from each other; the best fine fit wins, then
-    :class:`WideMatchParams`'s tests (the runner-up is the best fine fit of the other places)."""
+    best coarse places at least ``apart`` from each other; the candidate of the lowest score (fit x (1 + d /
+    prior_scale), d from ``around``) wins, then :class:`WideMatchParams`'s tests (``runner_up``: the lowest
+    score of the candidates at least ``apart`` from the winner, else the lowest coarse fit that far)."""
     p = params
     found = search_scan(grid, points, around, 0.0, 0.0, p.search)
     cap = p.search.cap
@@ -321,18 +322,20 @@ def wide_match(
     refined = [r for r in (_fine_pass(grid, found.points, q, p) for q in places) if math.isfinite(r[1])]
     if not refined:
         return WideMatch(around, claimed, around, cap, 0.0, cap, cap, False)
-    score = lambda r: r[1] * (1.0 + r[0].distance_to(around) / p.prior_scale)  # noqa: E731
-    best, fit = min(refined, key=score)
-    others = [score(r) for r in refined if r[0].distance_to(best) >= p.apart]
+
+    def score(pose: Pose2, fit: float) -> float:
+        return fit * (1.0 + pose.distance_to(around) / p.prior_scale)
+
+    best, fit = min(refined, key=lambda r: score(*r))
+    others = [score(*r) for r in refined if r[0].distance_to(best) >= p.apart]
     runner_up = min(others) if others else _runner_up(coarse, best, p.apart, cap)
-    fit_score = score((best, fit))
     on_map = float(np.mean(point_distances(grid, found.points, best, cap) <= p.on_map))
     claimed_fit = float(point_distances(grid, found.points, claimed, cap).mean())
     good = (
         fit <= p.max_fit
         and on_map >= p.min_on_map
         and fit <= p.max_ratio * claimed_fit
-        and fit_score <= p.unique_ratio * runner_up
+        and score(best, fit) <= p.unique_ratio * runner_up
     )
     return WideMatch(around, claimed, best, fit, on_map, claimed_fit, runner_up, good)
 
@@ -389,6 +392,7 @@ def _fine_pass(
 
 
 def _runner_up(coarse: SearchPass, best: Pose2, apart: float, cap: float) -> float:
-    """The lowest fit of the coarse pass at positions at least ``apart`` (m) from ``best`` (any heading)."""
+    """The lowest coarse fit at positions at least ``apart`` (m) from ``best`` (any heading): the runner-up
+    when no other candidate is that far."""
     far = np.hypot(coarse.xy[:, 0] - best.x, coarse.xy[:, 1] - best.y) >= apart
     return float(coarse.fits[:, far].min()) if far.any() else cap
