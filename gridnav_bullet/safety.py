@@ -77,9 +77,10 @@ class SafetyParams:
     the strip of a backup (or forward escape) also runs along the body's flanks, grown by side_margin, and
     a single scan point in it refuses or ends the move (a post at the body's corner shows one or two
     returns; backing past it within a centimetre touched it: the ``robust`` stack sets it). near_points
-    (0 = off), near (m): fewer points make an obstacle close to the body: near_points points of the stop
-    zone within near of the body's rectangle (a table leg's corner 8 cm ahead of the front corner is hit
-    by two beams; min_points = 3 let the body touch it: the ``robust`` stack sets 2). stop_when_lost: a lost
+    (0 = off), near (m): fewer points make an obstacle close ahead: near_points points of the stop zone
+    within near ahead of the face the body drives toward, while it drives (a table leg's corner 8 cm ahead
+    of the front corner is hit by two beams; min_points = 3 let the body touch it: the ``robust`` stack
+    sets 2). stop_when_lost: a lost
     estimate is a hazard (False: the controller decides what to do while lost, as the ``robust`` stack's
     odometry-tracking controller does; the obstacle and blind checks, in base_link, do not use the
     estimate and stay on).
@@ -344,21 +345,23 @@ class SafetyMonitor:
             found["lost"] = {}
         zone = self._zone(command)
         n = zone.count(self._points) if "blind" not in found else 0
-        if n >= p.min_points or (n and self._near_obstacle(zone)):
+        if n >= p.min_points or (n and self._near_obstacle(zone, command)):
             found["obstacle"] = {
                 "points": n,
                 "zone": [zone.x_min, zone.x_max, zone.half_y, zone.disc, zone.flank_y],
             }
         return found
 
-    def _near_obstacle(self, zone: StopZone) -> bool:
-        """near_points: whether that many points of the stop zone lie within near of the body."""
+    def _near_obstacle(self, zone: StopZone, command: Command) -> bool:
+        """near_points: whether that many points of the stop zone lie ahead of the face the body drives
+        toward, within near of it (not for a twist in place, whose disc already holds the corners' sweep)."""
         p = self.params
-        if p.near_points <= 0:
+        if p.near_points <= 0 or abs(command.v) < p.twist_speed:
             return False
-        hl, hw = self.geometry.half_extent
+        hl, _ = self.geometry.half_extent
         pts = self._points
-        close = pts[(np.abs(pts[:, 0]) <= hl + p.near) & (np.abs(pts[:, 1]) <= hw + p.near)]
+        ahead = pts[:, 0] * math.copysign(1.0, command.v)
+        close = pts[(ahead > hl) & (ahead <= hl + p.near)]
         return zone.count(close) >= p.near_points
 
     def _zone(self, command: Command) -> StopZone:

@@ -269,3 +269,15 @@ def test_two_points_close_to_the_body_are_an_obstacle(ahead: float) -> None:
     assert not any(v.overridden for _, v in plain)
     careful = drive(monitor(near_points=2), 0.0, 0.5, corner)
     assert any(v.overridden for _, v in careful) == (ahead < 0.1)
+
+
+def test_the_near_points_do_not_stop_a_twist() -> None:
+    """A twist in place is judged on its disc (the corners' sweep) with min_points: two points of a post
+    just inside the disc, by the front corner, do not stop it (they stopped the robust stack between two
+    posts of fields 11 and 43 for good)."""
+    from test_faults_safety import drive, monitor, ring_scan
+
+    corner = lambda t: _corner(ring_scan(t), 0.27, math.atan2(0.26, 0.27))  # noqa: E731
+    twist = Command(0.0, 0.5)
+    verdicts = drive(monitor(near_points=2), 0.0, 0.5, corner, command=twist)
+    assert not any(v.overridden for _, v in verdicts)
