@@ -40,10 +40,13 @@ def _kinds(out: ControlOutput) -> list[str]:
     return [e.kind for e in out.events]
 
 
-def _drive(ctrl, steps: int, offset_at, *, odometry: bool = True):
-    """Drive the exact unicycle from the origin; odometry = the true pose (the odom frame is the map frame
+ORIGIN = Pose2(0.0, 0.0, 0.0)
+
+
+def _drive(ctrl, steps: int, offset_at=lambda t: (0.0, 0.0), *, odometry: bool = True, start=ORIGIN):
+    """Drive the exact unicycle from ``start``; odometry = the true pose (the odom frame is the map frame
     here), the estimate = the truth shifted by ``offset_at(t)`` (x, y). Returns the true poses and outputs."""
-    pose = Pose2(0.0, 0.0, 0.0)
+    pose = start
     poses, outs = [pose], []
     for k in range(steps):
         t = k * DT
@@ -308,21 +311,6 @@ def test_the_runner_replans_from_a_plan_start_source() -> None:
     assert all(p is not None for p in asked)
 
 
-def _drive_from(ctrl, start: Pose2, steps: int):
-    """The exact unicycle from ``start``, odometry and estimate = the truth. Returns poses and outputs."""
-    pose, poses, outs = start, [start], []
-    for k in range(steps):
-        t = k * DT
-        ctrl.observe_odometry(Odometry(t, pose, 0.0, 0.0))
-        out = ctrl.step(Estimate(t, pose), None, t)
-        outs.append(out)
-        if out.status != "active":
-            break
-        pose = integrate_unicycle(pose, out.command.v, out.command.omega, DT)
-        poses.append(pose)
-    return poses, outs
-
-
 @pytest.mark.parametrize("pass_nodes", [False, True])
 def test_a_node_passed_inside_its_circle_is_reached(pass_nodes: bool) -> None:
     """A heading 0.18 rad off, inside a wide E (0.2 rad): the straight run passes node 1 (P = 0.5, circle
@@ -331,7 +319,7 @@ def test_a_node_passed_inside_its_circle_is_reached(pass_nodes: bool) -> None:
     inside its circle, and goes on to the next without turning back."""
     ctrl = _robust(heading_tolerance=0.2, heading_tolerance_min=0.2, pass_nodes=pass_nodes)
     ctrl.follow(_path([(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)], precision=0.5), GRID)
-    poses, outs = _drive_from(ctrl, Pose2(0.0, 0.0, 0.18), 400)
+    poses, outs = _drive(ctrl, 400, start=Pose2(0.0, 0.0, 0.18))
     node1 = next(
         k
         for k, out in enumerate(outs)
@@ -354,6 +342,6 @@ def test_the_last_node_is_not_passed() -> None:
     """The goal keeps its reach circle: passing it to the side does not finish the run."""
     ctrl = _robust(heading_tolerance=0.2, heading_tolerance_min=0.2, pass_nodes=True)
     ctrl.follow(_path([(0.0, 0.0), (1.0, 0.0)], precision=0.5), GRID)
-    poses, outs = _drive_from(ctrl, Pose2(0.0, 0.0, 0.18), 400)
+    poses, outs = _drive(ctrl, 400, start=Pose2(0.0, 0.0, 0.18))
     done = next(k for k, out in enumerate(outs) if out.status == "done")
     assert math.hypot(poses[done].x - 1.0, poses[done].y) <= ctrl.params.reach_fraction * 0.25 + 1e-9
