@@ -7,6 +7,7 @@ existing file without ``--overwrite``) is a :class:`~gridnav_bullet.errors.BadIn
 
 from __future__ import annotations
 
+import argparse
 import os
 from pathlib import Path
 
@@ -40,3 +41,10 @@ def prepare_file(path: Path, option: str, *, overwrite: bool) -> Path:
     if path.exists() and not os.access(path, os.W_OK):
         raise BadInput(option, None, f"{path} is not writable")
     return path
+
+
+def add_overrides(parser: argparse.ArgumentParser, help: str) -> None:
+    """The repeatable ``--set KEY=VALUE`` option, collected in ``args.overrides``."""
+    parser.add_argument(
+        "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help=help
+    )

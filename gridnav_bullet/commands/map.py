@@ -8,6 +8,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from ._output import add_overrides
+
 DEFAULT_REFINER = "hopfield"
 
 
@@ -50,13 +52,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="NAME",
         help="refiner to draw (repeatable; default: the scene's refiner, or hopfield for a ROS map)",
     )
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scene entry by its dotted path (scenes only), e.g. --set refiner.block_size=8",
+    add_overrides(
+        p,
+        "override a scene entry by its dotted path (scenes only), e.g. --set refiner.block_size=8",
     )
     p.add_argument("--title", default=None, help="figure title (default: the input's name)")
     p.add_argument(

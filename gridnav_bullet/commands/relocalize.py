@@ -7,6 +7,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from ._output import add_overrides
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -28,13 +30,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("log", type=Path, metavar="LOG", help="MCAP log written by gridnav run")
     p.add_argument("--localizer", default=None, metavar="NAME", help="localizer type (default: the run's)")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a localizer parameter, e.g. --set localizer.particles=500 (repeatable)",
+    add_overrides(
+        p,
+        "override a localizer parameter, e.g. --set localizer.particles=500 (repeatable)",
     )
     p.add_argument("--seed", type=int, default=None, help="localizer seed (default: the run's)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")

@@ -8,6 +8,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from ._output import add_overrides
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -30,13 +32,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("log", type=Path, metavar="LOG", help="MCAP log written by gridnav run")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a component's entry, e.g. --set planner.precisions=[1.0] (repeatable; localizer, "
+    add_overrides(
+        p,
+        "override a component's entry, e.g. --set planner.precisions=[1.0] (repeatable; localizer, "
         "planner, controller and refiner entries only)",
     )
     p.add_argument("--seed", type=int, default=None, help="the components' seed (default: the run's)")

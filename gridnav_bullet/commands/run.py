@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from .. import live, paths
+from ._output import add_overrides
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -47,13 +48,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--overwrite", action="store_true", help="replace an existing log file given with --out")
     p.add_argument("--no-log", action="store_true", help="do not write a log")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scene entry by its dotted path, value parsed as YAML (repeatable), "
+    add_overrides(
+        p,
+        "override a scene entry by its dotted path, value parsed as YAML (repeatable), "
         "e.g. --set planner.type=lattice --set localizer.noise.bias=0.1",
     )
     p.add_argument("--json", action="store_true", help="print the result as JSON instead of one line")
