@@ -43,17 +43,30 @@ def _kinds(out: ControlOutput) -> list[str]:
 ORIGIN = Pose2(0.0, 0.0, 0.0)
 
 
-def _drive(ctrl, steps: int, offset_at=lambda t: (0.0, 0.0), *, odometry: bool = True, start=ORIGIN):
+def _drive(
+    ctrl,
+    steps: int,
+    offset_at=lambda t: (0.0, 0.0),
+    *,
+    odometry: bool = True,
+    start=ORIGIN,
+    estimate_at=None,
+):
     """Drive the exact unicycle from ``start``; odometry = the true pose (the odom frame is the map frame
-    here), the estimate = the truth shifted by ``offset_at(t)`` (x, y). Returns the true poses and outputs."""
+    here), the estimate = the truth shifted by ``offset_at(t)`` (x, y), or ``estimate_at(t, truth)``.
+    Returns the true poses and outputs."""
     pose = start
     poses, outs = [pose], []
     for k in range(steps):
         t = k * DT
         if odometry:
             ctrl.observe_odometry(Odometry(t, pose, 0.0, 0.0))
-        dx, dy = offset_at(t)
-        out = ctrl.step(Estimate(t, Pose2(pose.x + dx, pose.y + dy, pose.theta)), None, t)
+        if estimate_at is None:
+            dx, dy = offset_at(t)
+            est = Estimate(t, Pose2(pose.x + dx, pose.y + dy, pose.theta))
+        else:
+            est = estimate_at(t, pose)
+        out = ctrl.step(est, None, t)
         outs.append(out)
         if out.status != "active":
             break

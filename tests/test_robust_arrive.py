@@ -9,16 +9,16 @@ import math
 
 import numpy as np
 import pytest
+from test_control_robust_tunnel import _drive
 from test_control_tunnel import DT, GRID, _ctx, _path
 from test_map_update import BOUNDS, INRADIUS, POSE, PRIOR, RES, WALLS, scan
 from test_planning import ROBOT, assert_valid, make_planner, rooms_map
 
-from gridnav_bullet.control.common import integrate_unicycle
 from gridnav_bullet.control.robust_tunnel import make_robust_tunnel
 from gridnav_bullet.errors import BadInput
 from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.grid import rasterize_rects
-from gridnav_bullet.interfaces import Command, Estimate, NoPathFound, Odometry, StartBlocked
+from gridnav_bullet.interfaces import Command, Estimate, NoPathFound, StartBlocked
 from gridnav_bullet.map_update import WorkingMap
 from gridnav_bullet.planning.fields import ClearanceLookup
 from gridnav_bullet.planning.lattice import snap_start
@@ -34,23 +34,13 @@ def _drive_lost(lost_drive: float, lost_from: float, steps: int = 400):
     reports itself lost (with a huge covariance, 2 m off) from ``lost_from`` s on."""
     ctrl = make_robust_tunnel({"lost_drive": lost_drive}, _ctx())
     ctrl.follow(_path([(0.0, 0.0), (4.0, 0.0)]), GRID)
-    pose, outs, poses = Pose2(0.0, 0.0, 0.0), [], []
-    for k in range(steps):
-        t = k * DT
-        ctrl.observe_odometry(Odometry(t, pose, 0.0, 0.0))
-        lost = t >= lost_from
-        est = (
-            Estimate(t, Pose2(pose.x, pose.y + 2.0, 1.0), np.eye(3) * 4.0, True)
-            if lost
-            else Estimate(t, pose, COV)
-        )
-        out = ctrl.step(est, None, t)
-        outs.append(out)
-        if out.status != "active":
-            break
-        pose = integrate_unicycle(pose, out.command.v, out.command.omega, DT)
-        poses.append(pose)
-    return poses, outs
+
+    def estimate_at(t: float, pose: Pose2) -> Estimate:
+        if t >= lost_from:
+            return Estimate(t, Pose2(pose.x, pose.y + 2.0, 1.0), np.eye(3) * 4.0, True)
+        return Estimate(t, pose, COV)
+
+    return _drive(ctrl, steps, estimate_at=estimate_at)
 
 
 def test_a_lost_localizer_no_longer_freezes_the_robust_controller() -> None:
