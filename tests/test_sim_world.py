@@ -30,14 +30,27 @@ def cast(world: World, start: tuple[float, float], angles: np.ndarray, length: f
 def march(
     grid: OccupancyGrid, start: tuple[float, float], angle: float, length: float, threshold: float
 ) -> float:
-    """Oracle: distance along a ray to the first grid cell with p >= threshold, in 1 mm steps."""
-    d = np.arange(0.0, length, 0.001)
-    xy = np.stack([start[0] + d * math.cos(angle), start[1] + d * math.sin(angle)], axis=-1)
-    rc = grid.world_to_cell(xy)
+    """Oracle: exact distance along a ray to where it enters the first grid cell with p >= threshold.
+
+    The ray is cut at every crossing of a cell edge; each piece lies in one cell (its midpoint's), so a corner
+    clipped by a fraction of a millimetre counts as it does for the wall mesh.
+    """
+    dx, dy = math.cos(angle), math.sin(angle)
+    x0, y0 = grid.origin
+    res = grid.resolution
+    cuts = [np.array([0.0, length])]
+    for o, s, d in ((x0, start[0], dx), (y0, start[1], dy)):
+        if abs(d) > 1e-12:
+            lo, hi = sorted((s, s + length * d))
+            k = np.arange(math.ceil((lo - o) / res), math.floor((hi - o) / res) + 1)
+            cuts.append((o + k * res - s) / d)
+    t = np.unique(np.clip(np.concatenate(cuts), 0.0, length))
+    mid = 0.5 * (t[:-1] + t[1:])
+    rc = grid.world_to_cell(np.stack([start[0] + mid * dx, start[1] + mid * dy], axis=-1))
     inside = grid.in_bounds(rc)
-    occ = np.zeros(len(d), bool)
+    occ = np.zeros(len(mid), bool)
     occ[inside] = grid.prob[rc[inside, 0], rc[inside, 1]] >= threshold
-    return float(d[np.argmax(occ)]) if occ.any() else math.inf
+    return float(t[:-1][np.argmax(occ)]) if occ.any() else math.inf
 
 
 @pytest.fixture
@@ -103,17 +116,21 @@ def test_rays_hit_grid_walls_where_the_grid_says(yaml_path) -> None:
     grid = load_ros_map(yaml_path)
     with World(truth_grid=grid, grid_threshold=0.65) as w:
         assert len(w.wall_ids) == 1
-        # start from the known-free cell farthest from any wall
-        dist = np.where(grid.prob == 0.0, grid.distance_field(0.65), 0.0)
-        r, c = np.unravel_index(np.argmax(dist), dist.shape)
-        start = tuple(grid.cell_to_world(np.array([r, c])))
+        # starts: known-free cells 0.4-1.5 m from the nearest wall, drawn with a fixed seed. (The cell farthest
+        # from any wall is a poor start on a large map: in MIT CSAIL it lies 4.7 m from every wall and 32 of
+        # 36 rays of 8 m hit nothing.)
+        clearance = np.where(grid.prob == 0.0, grid.distance_field(0.65), 0.0)
+        rows, cols = np.nonzero((clearance >= 0.4) & (clearance <= 1.5))
+        pick = np.random.default_rng(0).choice(len(rows), size=4, replace=False)
         angles = np.linspace(-math.pi, math.pi, 36, endpoint=False)
-        got = cast(w, start, angles, 8.0)
-        want = np.array([march(grid, start, a, 8.0, 0.65) for a in angles])
-        np.testing.assert_array_equal(np.isinf(got), np.isinf(want))
-        hit = np.isfinite(want)
-        assert hit.sum() >= 12
-        np.testing.assert_allclose(got[hit], want[hit], atol=0.002)
+        for r, c in zip(rows[pick], cols[pick], strict=True):
+            start = tuple(grid.cell_to_world(np.array([r, c])))
+            got = cast(w, start, angles, 8.0)
+            want = np.array([march(grid, start, a, 8.0, 0.65) for a in angles])
+            np.testing.assert_array_equal(np.isinf(got), np.isinf(want), err_msg=f"start {start}")
+            hit = np.isfinite(want)
+            assert hit.sum() >= 12, f"start {start}: only {hit.sum()} of 36 rays hit a wall within 8 m"
+            np.testing.assert_allclose(got[hit], want[hit], atol=0.002, err_msg=f"start {start}")
 
 
 def test_spawned_box_is_seen_at_once_and_removed(world: World) -> None:
