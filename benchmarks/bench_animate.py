@@ -24,7 +24,7 @@ sys.path.insert(0, str(REPO))  # run from a checkout, not installed
 
 from gridnav_bullet.analysis import animate  # noqa: E402
 from gridnav_bullet.recording import read  # noqa: E402
-from gridnav_bullet.runner import run  # noqa: E402
+from gridnav_bullet.run.runner import run  # noqa: E402
 from gridnav_bullet.scene import load_scene  # noqa: E402
 
 

@@ -28,8 +28,8 @@ from typing import Any
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from gridnav_bullet.live import Address, LiveServer  # noqa: E402
-from gridnav_bullet.runner import run  # noqa: E402
+from gridnav_bullet.recording.live import Address, LiveServer  # noqa: E402
+from gridnav_bullet.run.runner import run  # noqa: E402
 from gridnav_bullet.scene import load_scene  # noqa: E402
 
 LOOPBACK_ANY_PORT = Address("127.0.0.1", 0)

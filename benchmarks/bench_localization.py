@@ -60,7 +60,7 @@ from gridnav_bullet.localization.kalman import make_ekf  # noqa: E402
 from gridnav_bullet.localization.particle_filter import ParticleFilter, make_particle_filter  # noqa: E402
 from gridnav_bullet.localization.raycast import synthesize_scan  # noqa: E402
 from gridnav_bullet.recording import read  # noqa: E402
-from gridnav_bullet.runner import run  # noqa: E402
+from gridnav_bullet.run.runner import run  # noqa: E402
 from gridnav_bullet.scene import load_scene  # noqa: E402
 
 BEAMS = 140

@@ -8,7 +8,7 @@ asynchronous sweep (the straightforward vectorization: b*b numpy steps over all 
 the same process.
 
 Cleaning (--cleaning): rasterized buildings and the shared ROS maps as ground truth, synthetic noise
-from gridnav_bullet.prior.add_noise, and for each refiner the share of noise cells put right, the share
+from gridnav_bullet.scene.prior.add_noise, and for each refiner the share of noise cells put right, the share
 of true free space lost, and the true obstacle cells left free (passages opened). Prints Markdown tables.
 
 Run:  python benchmarks/bench_refine.py [--repeats 15] [--cleaning] [--seeds 3]
@@ -30,9 +30,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout, not installed
 
 from gridnav_bullet.grid import OccupancyGrid, load_ros_map, rasterize_rects  # noqa: E402
-from gridnav_bullet.prior import PriorNoise, add_noise  # noqa: E402
 from gridnav_bullet.refine import HopfieldParams, HopfieldRefiner, MorphologyRefiner, ThresholdRefiner  # noqa: E402
 from gridnav_bullet.refine.hopfield import RunTable, run_form, settle_runs, stored_patterns  # noqa: E402
+from gridnav_bullet.scene.prior import PriorNoise, add_noise  # noqa: E402
 
 RES = 0.05  # m
 BUDGET_MS = {(400, 400): 20.0, (1000, 1700): 200.0}

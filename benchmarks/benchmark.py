@@ -186,10 +186,10 @@ def _piece_methods() -> tuple[tuple[str, type, tuple[str, ...]], ...]:
     from gridnav_bullet.localization.particle_filter import ParticleFilter
     from gridnav_bullet.planning.lattice import LatticePlanner
     from gridnav_bullet.recording.writer import RunRecorder
-    from gridnav_bullet.safety import SafetyMonitor
     from gridnav_bullet.sim.lidar import Lidar
     from gridnav_bullet.sim.robot import Robot
     from gridnav_bullet.sim.world import World
+    from gridnav_bullet.stack.safety import SafetyMonitor
 
     return (
         ("physics (World.step)", World, ("step",)),
@@ -504,7 +504,7 @@ def sweep_spec(seeds: int, quick: bool) -> object:
     """scene1 runs without logs: the default stack (paper, particle filter; about 3 s a run, so that the
     second or so a spawned worker spends importing is small beside them), or for --quick short baseline
     runs with the noisy localizer."""
-    from gridnav_bullet.sweep import spec_from_dict
+    from gridnav_bullet.experiments.spec import spec_from_dict
 
     quick_set = {"stack": "baseline", "localizer.type": "noisy", "localizer.level": 0.05, "time_limit": 3.0}
     return spec_from_dict(
@@ -514,7 +514,7 @@ def sweep_spec(seeds: int, quick: bool) -> object:
 
 
 def section_sweep(quick: bool) -> None:
-    from gridnav_bullet.sweep import run_sweep
+    from gridnav_bullet.experiments.sweep import run_sweep
 
     seeds = 2 if quick else 16
     spec = sweep_spec(seeds, quick)

@@ -109,7 +109,7 @@ def place(fault: str, traj: tuple[tuple[float, float, float], ...]) -> dict[str,
 def execute(job: Job) -> Row:
     from gridnav_bullet.errors import BadInput
     from gridnav_bullet.recording import read
-    from gridnav_bullet.runner import run
+    from gridnav_bullet.run.runner import run
     from gridnav_bullet.scene import load_scene
 
     overrides: dict[str, Any] = {"stack": job.stack, "safety.enabled": job.safety}

@@ -63,13 +63,13 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))  # run from a checkout, not installed
 
-from gridnav_bullet.generate import load_scene_ref  # noqa: E402
 from gridnav_bullet.geometry import Pose2, wrap_angle  # noqa: E402
 from gridnav_bullet.grid import OccupancyGrid  # noqa: E402
 from gridnav_bullet.interfaces import Estimate, Odometry, Scan  # noqa: E402
 from gridnav_bullet.localization.particle_filter import ParticleFilter  # noqa: E402
-from gridnav_bullet.runner import run  # noqa: E402
+from gridnav_bullet.run.runner import run  # noqa: E402
 from gridnav_bullet.scene import Scene, load_scene  # noqa: E402
+from gridnav_bullet.scene.refs import load_scene_ref  # noqa: E402
 
 
 @dataclass

@@ -37,10 +37,10 @@ from scipy import ndimage
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout, not installed
 
 from gridnav_bullet.errors import BadInput  # noqa: E402
-from gridnav_bullet.generate import load_scene_ref  # noqa: E402
 from gridnav_bullet.grid import OccupancyGrid, load_ros_map  # noqa: E402
 from gridnav_bullet.refine import HopfieldParams, HopfieldRefiner, HopfieldResult, make_hopfield  # noqa: E402
 from gridnav_bullet.scene import component_rng, parse_override  # noqa: E402
+from gridnav_bullet.scene.refs import load_scene_ref  # noqa: E402
 
 SCENES = ("scene1", "scene2", "scene3", "house", "warehouse", "maze", "hall")
 SHARED_MAPS = Path(__file__).resolve().parents[2] / "shared" / "maps"

@@ -23,13 +23,7 @@ from gridnav_bullet.control.tunnel import make_tunnel
 from gridnav_bullet.errors import BadInput
 from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.grid import OccupancyGrid
-from gridnav_bullet.interfaces import (
-    ControlOutput,
-    Estimate,
-    Odometry,
-    OdometryAware,
-    Scan,
-)
+from gridnav_bullet.interfaces import ControlOutput, Estimate, Odometry, OdometryAware, Scan
 
 
 def _robust(**params: object) -> RobustTunnelController:
@@ -195,7 +189,7 @@ def test_map_from_odom_and_mean_pose() -> None:
 def test_the_runner_feeds_the_odometry_to_an_odometry_aware_controller() -> None:
     """A run of scene 1 with the robust stack and the truth as the localizer: the controller got one
     odometry message per control step before each step, and the run reaches the goal."""
-    from gridnav_bullet.runner import run
+    from gridnav_bullet.run.runner import run
     from gridnav_bullet.scene import load_scene
 
     calls: list[str] = []
@@ -264,7 +258,7 @@ def test_robust_runs_are_bit_identical_from_their_seed(tmp_path) -> None:
     """Scene 1 with the robust stack under the correlated noisy model at 0.3 m, twice with seed 2: the
     same true and estimated poses, commands and events (the corrections included)."""
     from gridnav_bullet.recording import read
-    from gridnav_bullet.runner import run
+    from gridnav_bullet.run.runner import run
     from gridnav_bullet.scene import load_scene
 
     scene = load_scene("scene1", {"stack": "robust", "localizer.type": "noisy", "localizer.level": 0.3})
@@ -304,7 +298,7 @@ def test_the_runner_replans_from_a_plan_start_source() -> None:
     """Scene 2 (a box appears on the path: a replan) with the truth as the localizer: the runner asks the
     controller for the replan's start once per replan and plans from it."""
     from gridnav_bullet.interfaces import PlanStartSource
-    from gridnav_bullet.runner import run
+    from gridnav_bullet.run.runner import run
     from gridnav_bullet.scene import load_scene
 
     asked: list[Pose2 | None] = []

@@ -83,7 +83,7 @@ def test_diff_exit_codes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
 
 
 def test_the_behaviour_reference_covers_the_fast_matrix_and_every_fault_scene(tmp_path: Path) -> None:
-    from gridnav_bullet.sweep import expand, load_spec
+    from gridnav_bullet.experiments.spec import expand, load_spec
     from gridnav_bullet.testing.matrix import FAULT_SCENES, select_cases
 
     spec = load_spec(Path(__file__).resolve().parents[1] / "sweeps" / "behaviour.yaml")

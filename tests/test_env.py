@@ -13,12 +13,12 @@ gym = pytest.importorskip("gymnasium")
 
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
-from gridnav_bullet.env import ENV_ID, NavigateEnv, bin_scan  # noqa: E402
 from gridnav_bullet.errors import BadInput  # noqa: E402
 from gridnav_bullet.geometry import Pose2  # noqa: E402
 from gridnav_bullet.interfaces import Scan  # noqa: E402
 from gridnav_bullet.recording.compare import compare_logs  # noqa: E402
-from gridnav_bullet.runner import run  # noqa: E402
+from gridnav_bullet.run.env import ENV_ID, NavigateEnv, bin_scan  # noqa: E402
+from gridnav_bullet.run.runner import run  # noqa: E402
 from gridnav_bullet.scene import load_scene  # noqa: E402
 
 

@@ -17,9 +17,9 @@ import pytest
 from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.recording import read
 from gridnav_bullet.recording.reader import RunLog
-from gridnav_bullet.runner import run
-from gridnav_bullet.safety import SafetyParams
+from gridnav_bullet.run.runner import run
 from gridnav_bullet.scene import load_scene
+from gridnav_bullet.stack.safety import SafetyParams
 
 TIME_LIMIT = 6.0  # s of simulated time per run: the robot is in the open first room throughout
 

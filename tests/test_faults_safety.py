@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from gridnav_bullet.errors import BadInput
 from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.interfaces import Command, Estimate, RobotGeometry, Scan
-from gridnav_bullet.safety import (
+from gridnav_bullet.stack.safety import (
     SWEEP_SLACK,
     SafetyMonitor,
     SafetyParams,

@@ -22,11 +22,11 @@ from gridnav_bullet.analysis import animate
 from gridnav_bullet.analysis.report import report_dict, report_from_log
 from gridnav_bullet.cli import main
 from gridnav_bullet.errors import BadInput
-from gridnav_bullet.generate import load_scene_ref
 from gridnav_bullet.grid import load_ros_map
 from gridnav_bullet.recording import read
-from gridnav_bullet.runner import RunMetrics, RunResult, run
+from gridnav_bullet.run.runner import RunMetrics, RunResult, run
 from gridnav_bullet.scene import load_scene, scene_from_dict
+from gridnav_bullet.scene.refs import load_scene_ref
 
 REPO = Path(__file__).resolve().parents[1]
 SHORT = ["--set", "time_limit=1.0"]

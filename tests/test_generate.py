@@ -12,14 +12,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from gridnav_bullet.errors import BadInput
-from gridnav_bullet.generate import (
-    OfficeParams,
-    load_scene_ref,
-    office,
-    office_layout,
-    parse_office_ref,
-)
-from gridnav_bullet.generate_field import (
+from gridnav_bullet.scene import scene_from_dict
+from gridnav_bullet.scene.field import (
     FieldParams,
     bottleneck,
     clearance_map,
@@ -28,7 +22,8 @@ from gridnav_bullet.generate_field import (
     field_scene,
     parse_field_ref,
 )
-from gridnav_bullet.scene import scene_from_dict
+from gridnav_bullet.scene.office import OfficeParams, office, office_layout, parse_office_ref
+from gridnav_bullet.scene.refs import load_scene_ref
 
 PARAMS = OfficeParams()
 

@@ -14,7 +14,7 @@ from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.grid import OccupancyGrid
 from gridnav_bullet.interfaces import GOAL_TOLERANCE, ComponentContext, Estimate, Path, PathNode, goal_radius
 from gridnav_bullet.recording import read
-from gridnav_bullet.runner import run
+from gridnav_bullet.run.runner import run
 from gridnav_bullet.scene import scene_from_dict
 
 DT = 0.05

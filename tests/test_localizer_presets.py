@@ -7,8 +7,8 @@ import pytest
 
 from gridnav_bullet.errors import BadInput
 from gridnav_bullet.grid import OccupancyGrid
-from gridnav_bullet.prior import PriorNoise, add_noise, furniture_pieces
 from gridnav_bullet.scene import LOCALIZER_PRESETS, load_scene, scene_from_dict
+from gridnav_bullet.scene.prior import PriorNoise, add_noise, furniture_pieces
 
 
 def furnished_room() -> OccupancyGrid:

@@ -28,7 +28,7 @@ CHILD = textwrap.dedent(
     """
     import sys
     import time
-    from gridnav_bullet.runner import run
+    from gridnav_bullet.run.runner import run
     from gridnav_bullet.scene import load_scene
 
     log_path, raise_at, pause_at = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])

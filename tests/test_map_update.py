@@ -13,7 +13,7 @@ import pytest
 from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.grid import rasterize_rects
 from gridnav_bullet.localization.raycast import synthesize_scan
-from gridnav_bullet.map_update import REOBSERVED_MAX, WorkingMap, reobserved_tolerance
+from gridnav_bullet.stack.map_update import REOBSERVED_MAX, WorkingMap, reobserved_tolerance
 
 #: a 6 x 4 m room with a 0.15 m wall all round; the new box stands 1.5 m ahead of the robot
 WALLS = [(0.0, 0.0, 6.0, 0.15), (0.0, 3.85, 6.0, 4.0), (0.0, 0.0, 0.15, 4.0), (5.85, 0.0, 6.0, 4.0)]

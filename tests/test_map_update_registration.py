@@ -14,7 +14,7 @@ from gridnav_bullet.grid import OccupancyGrid
 from gridnav_bullet.interfaces import Estimate
 from gridnav_bullet.localization.baselines import TruthLocalizer
 from gridnav_bullet.recording import read
-from gridnav_bullet.runner import run
+from gridnav_bullet.run.runner import run
 from gridnav_bullet.scene import load_scene
 
 SCENE = "scenes/faults/spawn_ahead.yaml"

@@ -32,9 +32,9 @@ from gridnav_bullet.interfaces import (
 )
 from gridnav_bullet.interfaces import Path as PlanPath
 from gridnav_bullet.localization.raycast import synthesize_scan
-from gridnav_bullet.navigator import PLAN_RETRY_PERIOD, Decision, Navigator, NavStep
 from gridnav_bullet.registry import create
 from gridnav_bullet.scene import STACKS, component_rng
+from gridnav_bullet.stack.navigator import PLAN_RETRY_PERIOD, Decision, Navigator, NavStep
 
 GEOMETRY = RobotGeometry()
 ROOM = [(0.0, 0.0, 6.0, 0.1), (0.0, 3.9, 6.0, 4.0), (0.0, 0.0, 0.1, 4.0), (5.9, 0.0, 6.0, 4.0)]

@@ -14,11 +14,7 @@ from test_particle_filter_scenes import RANGE_MAX, lidar, room
 from gridnav_bullet.geometry import Pose2, wrap_angle
 from gridnav_bullet.grid import OccupancyGrid
 from gridnav_bullet.interfaces import Scan
-from gridnav_bullet.localization.motion import (
-    OdometryNoise,
-    odometry_delta,
-    sample_motion_model_odometry,
-)
+from gridnav_bullet.localization.motion import OdometryNoise, odometry_delta, sample_motion_model_odometry
 from gridnav_bullet.localization.particle_filter import (
     RESAMPLERS,
     main_mode,

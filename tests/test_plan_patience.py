@@ -15,7 +15,7 @@ from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.interfaces import Estimate
 from gridnav_bullet.localization.baselines import TruthLocalizer
 from gridnav_bullet.recording import read
-from gridnav_bullet.runner import PLAN_RETRY_PERIOD, run
+from gridnav_bullet.run.runner import PLAN_RETRY_PERIOD, run
 from gridnav_bullet.scene import load_scene
 
 #: scene1's start is (1.2, 1.2); this offset puts the estimate 0.15 m from the west wall's face

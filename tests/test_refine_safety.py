@@ -17,9 +17,9 @@ from skimage import measure, morphology
 
 from gridnav_bullet.grid import OccupancyGrid, load_ros_map, rasterize_rects
 from gridnav_bullet.interfaces import RobotGeometry
-from gridnav_bullet.prior import PriorNoise, add_noise
 from gridnav_bullet.refine.hopfield import HopfieldParams, HopfieldRefiner
 from gridnav_bullet.refine.morphology import MorphologyRefiner
+from gridnav_bullet.scene.prior import PriorNoise, add_noise
 
 RES = 0.05  # m per cell; block 10 cells for the 0.5 m robot; speckles <= 4 cells (0.01 m^2)
 

@@ -16,10 +16,7 @@ from gridnav_bullet.errors import BadInput
 from gridnav_bullet.geometry import Pose2, wrap_angle
 from gridnav_bullet.grid import OccupancyGrid
 from gridnav_bullet.interfaces import Estimate, Odometry, Scan
-from gridnav_bullet.recording import read
-from gridnav_bullet.recording.reader import OdomSeries
-from gridnav_bullet.recording.writer import yaw_quaternion
-from gridnav_bullet.relocalize import (
+from gridnav_bullet.offline.relocalize import (
     ErrorStats,
     LoggedReset,
     ReplayInputs,
@@ -32,7 +29,10 @@ from gridnav_bullet.relocalize import (
     replay,
     reproduces,
 )
-from gridnav_bullet.runner import run
+from gridnav_bullet.recording import read
+from gridnav_bullet.recording.reader import OdomSeries
+from gridnav_bullet.recording.writer import yaw_quaternion
+from gridnav_bullet.run.runner import run
 from gridnav_bullet.scene import load_scene
 
 

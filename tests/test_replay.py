@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 from gridnav_bullet import cli
+from gridnav_bullet.offline.replay import WORLD_EVENTS, compare, replay_log
 from gridnav_bullet.recording import read
 from gridnav_bullet.recording.reader import CommandSeries
-from gridnav_bullet.replay import WORLD_EVENTS, compare, replay_log
-from gridnav_bullet.runner import run
+from gridnav_bullet.run.runner import run
 from gridnav_bullet.scene import load_scene
 
 
@@ -88,11 +88,11 @@ def test_a_changed_logged_command_is_found_where_it_is(robust_run: Path) -> None
 def test_the_stack_runs_on_a_log_without_pybullet(robust_run: Path) -> None:
     code = (
         "import sys\n"
-        "import gridnav_bullet.navigator, gridnav_bullet.replay\n"
+        "import gridnav_bullet.stack.navigator, gridnav_bullet.offline.replay\n"
         "heavy = [m for m in ('pybullet', 'matplotlib') if m in sys.modules]\n"
         "assert not heavy, heavy\n"
         "from gridnav_bullet.recording import read\n"
-        "from gridnav_bullet.replay import replay_log\n"
+        "from gridnav_bullet.offline.replay import replay_log\n"
         f"report = replay_log(read({str(robust_run)!r}))\n"
         "assert report.identical, report.lines()\n"
         "assert 'pybullet' not in sys.modules, 'the replay imported pybullet'\n"
@@ -106,7 +106,7 @@ def test_the_stack_runs_on_a_log_without_pybullet(robust_run: Path) -> None:
 def test_the_navigator_imports_neither_the_simulator_nor_the_log() -> None:
     code = (
         "import sys\n"
-        "import gridnav_bullet.navigator\n"
+        "import gridnav_bullet.stack.navigator\n"
         "print(sorted(m for m in ('pybullet', 'mcap', 'matplotlib') if m in sys.modules))\n"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)

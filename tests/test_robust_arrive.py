@@ -19,11 +19,11 @@ from gridnav_bullet.errors import BadInput
 from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.grid import rasterize_rects
 from gridnav_bullet.interfaces import Command, Estimate, NoPathFound, StartBlocked
-from gridnav_bullet.map_update import WorkingMap
 from gridnav_bullet.planning.fields import ClearanceLookup
 from gridnav_bullet.planning.lattice import snap_start
-from gridnav_bullet.safety import SafetyMonitor, SafetyParams
 from gridnav_bullet.scene import STACKS
+from gridnav_bullet.stack.map_update import WorkingMap
+from gridnav_bullet.stack.safety import SafetyMonitor, SafetyParams
 
 COV = np.diag([0.01, 0.01, 0.001])  # the localized estimate's covariance (0.1 m, 0.03 rad)
 
@@ -137,7 +137,7 @@ def test_the_navigator_clears_the_map_and_plans_again_after_a_replan_without_pat
     components (the key is the scene's, any stack may set it), a planner that fails the first replan: with
     clear_map_on_no_path the run plans once more on the cleared map and reaches the goal; without it the
     run ends no_path."""
-    from gridnav_bullet.runner import run
+    from gridnav_bullet.run.runner import run
     from gridnav_bullet.scene import load_scene
 
     class FailsFirstReplan:

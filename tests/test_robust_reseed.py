@@ -16,8 +16,8 @@ from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.grid import OccupancyGrid, rasterize_rects
 from gridnav_bullet.localization.raycast import synthesize_scan
 from gridnav_bullet.localization.scan_match import WideMatchParams, wide_match
-from gridnav_bullet.navigator import Decision
 from gridnav_bullet.scene import STACKS, load_scene
+from gridnav_bullet.stack.navigator import Decision
 
 # a room with an L of furniture: no two places in it look alike
 FEATURED = [

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gridnav_bullet.runner import run
+from gridnav_bullet.run.runner import run
 from gridnav_bullet.scene import load_scene, scene_from_dict
 
 REPO = Path(__file__).resolve().parents[1]

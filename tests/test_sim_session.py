@@ -6,8 +6,8 @@ from collections.abc import Iterator
 
 import pytest
 
-from gridnav_bullet.faults import FAULTS, SPAWNS
-from gridnav_bullet.scene import EVENT_TYPES, EventSpec, load_scene
+from gridnav_bullet.scene import EVENT_TYPES, SPAWNS, EventSpec, load_scene
+from gridnav_bullet.sim.faults import FAULTS
 from gridnav_bullet.sim.session import SimSession
 
 

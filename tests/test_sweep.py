@@ -13,17 +13,12 @@ import yaml
 from PIL import Image
 from scipy.stats import binomtest
 
+from gridnav_bullet.analysis.headline_plot import plot_headline
+from gridnav_bullet.analysis.sweep_stats import summarize, wilson_interval
 from gridnav_bullet.cli import main
 from gridnav_bullet.errors import BadInput
-from gridnav_bullet.sweep import (
-    expand,
-    load_spec,
-    plot_headline,
-    run_sweep,
-    spec_from_dict,
-    summarize,
-    wilson_interval,
-)
+from gridnav_bullet.experiments.spec import expand, load_spec, spec_from_dict
+from gridnav_bullet.experiments.sweep import run_sweep
 
 REPO = Path(__file__).resolve().parents[1]
 CLEAN = {"prior.noise.prob_sigma": 0.0, "prior.noise.speckles": 0.0, "prior.noise.holes": 0.0}

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from ..recording.reader import RunLog
-    from ..runner import RunResult
+    from ..run.runner import RunResult
 
 #: decimals of every float in the record (0.1 mm, 0.1 ms)
 REPORT_DECIMALS = 4

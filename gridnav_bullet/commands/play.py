@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from .. import live
+from ..recording import live
 
 #: (field, heading, format) of the one-row-per-run table
 _COLUMNS: tuple[tuple[str, str, str], ...] = (

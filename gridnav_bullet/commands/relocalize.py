@@ -42,8 +42,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from .. import registry
     from ..errors import BadInput
+    from ..offline.relocalize import relocalize
     from ..recording import read
-    from ..relocalize import relocalize
 
     if args.seed is not None and args.seed < 0:
         raise BadInput("--seed", None, "must be >= 0")

@@ -44,8 +44,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..errors import BadInput
+    from ..offline.replay import replay_log
     from ..recording import read
-    from ..replay import replay_log
 
     if args.seed is not None and args.seed < 0:
         raise BadInput("--seed", None, "must be >= 0")

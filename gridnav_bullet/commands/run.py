@@ -8,7 +8,8 @@ import os
 import sys
 from pathlib import Path
 
-from .. import live, paths
+from .. import paths
+from ..recording import live
 from ._output import add_overrides
 
 
@@ -81,8 +82,8 @@ def _output(args: argparse.Namespace) -> tuple[Path | None, Path | None]:
 
 def run(args: argparse.Namespace) -> int:
     from ..errors import BadInput
-    from ..generate import load_scene_ref
-    from ..runner import run as run_scene
+    from ..run.runner import run as run_scene
+    from ..scene.refs import load_scene_ref
 
     if args.seed is not None and args.seed < 0:
         raise BadInput("--seed", None, "must be >= 0")

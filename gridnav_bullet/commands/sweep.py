@@ -42,7 +42,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..sweep import arrived, load_spec, plot_headline, run_sweep
+    from ..analysis.headline_plot import plot_headline
+    from ..analysis.sweep_stats import arrived
+    from ..experiments.spec import load_spec
+    from ..experiments.sweep import run_sweep
     from ._output import make_folder, prepare_file
 
     spec = load_spec(args.spec)

@@ -71,7 +71,7 @@ class RecorderClosed(RuntimeError):
 
 class MessageSink(Protocol):
     """Where a :class:`RunRecorder` sends every message besides (or instead of) its file: a live viewer
-    (:mod:`gridnav_bullet.live`). It gets each topic's channel once, before any message, and then each
+    (:mod:`gridnav_bullet.recording.live`). It gets each topic's channel once, before any message, and then each
     message's log time (simulated ns) and the very bytes the log gets, in the order they are written."""
 
     def add_channel(

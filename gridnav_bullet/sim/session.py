@@ -3,7 +3,7 @@
 A :class:`SimSession` is everything of a run that is simulated: it builds the pybullet world of a scene, puts
 the robot at the start, reads its odometry (with the ``odometry_bias`` fault applied) and its lidar, applies
 a wheel command and steps physics for one control period (contacts counted per physics step, the true
-clearance measured after it). Scheduled faults are applied through the table :data:`gridnav_bullet.faults.FAULTS`
+clearance measured after it). Scheduled faults are applied through the table :data:`gridnav_bullet.sim.faults.FAULTS`
 (one start/end handler per fault type).
 """
 
@@ -11,12 +11,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..events import EventScheduler, keep_clear_circle
-from ..faults import FAULTS
 from ..geometry import Pose2, wrap_angle
 from ..interfaces import Command, Odometry, Scan
 from ..params import parse_params
 from ..scene import EventSpec, Scene, component_rng, resolve_path
+from .events import EventScheduler, keep_clear_circle
+from .faults import FAULTS
 from .lidar import Lidar, LidarParams
 from .robot import DriveParams, Robot
 from .world import World, WorldParams

@@ -24,9 +24,9 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import BadInput
-from ..generate import OFFICE_PREFIX, load_scene_ref
-from ..generate_field import FIELD_PREFIX
-from ..selection import parse_seeds, scene_label  # noqa: F401 (part of this module's API)
+from ..scene.field import FIELD_PREFIX
+from ..scene.office import OFFICE_PREFIX
+from ..scene.refs import load_scene_ref, parse_seeds, scene_label  # noqa: F401 (part of this module's API)
 
 #: m. The least true clearance (robot body to any obstacle, measured by the simulator) a run may have.
 #: At S_max = 0.5 m/s and 20 Hz control the base moves 2.5 cm between two decisions: a run that came closer
@@ -264,7 +264,7 @@ def run_case(
 ) -> Any:
     """Run one case and return the runner's RunResult. log_dir: where its MCAP log goes (the log is named
     after the case id)."""
-    from ..runner import run
+    from ..run.runner import run
 
     _, objects = split_components(components)
     scene = load_case_scene(case, components)

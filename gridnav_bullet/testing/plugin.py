@@ -31,15 +31,7 @@ from typing import Any
 import pytest
 
 from ..errors import BadInput
-from .matrix import (
-    Case,
-    load_case_scene,
-    missing_component,
-    parse_list,
-    parse_seeds,
-    run_case,
-    select_cases,
-)
+from .matrix import Case, load_case_scene, missing_component, parse_list, parse_seeds, run_case, select_cases
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:

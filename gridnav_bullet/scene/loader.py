@@ -1,4 +1,4 @@
-"""Scenes: YAML files (or dicts built in code) that say what the world is, what the robot is given, and which
+"""Scenes: the resolved :class:`Scene` and its loading: YAML files (or dicts built in code) that say what the world is, what the robot is given, and which
 components drive it.
 
 Resolution order (later wins): package defaults < the named ``stack`` preset < the scene file < ``--set``
@@ -13,314 +13,26 @@ from __future__ import annotations
 
 import copy
 import difflib
-import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
 
-from . import paths
-from .errors import BadInput
-from .faults import FAULTS, SPAWNS
-from .geometry import Pose2
-from .grid import OccupancyGrid, load_ros_map, rasterize_rects, resample
-from .interfaces import GOAL_TOLERANCE, ComponentContext, RobotGeometry
-from .params import parse_params, require
-from .prior import PriorNoise, add_noise
-from .registry import KINDS, create
-
-Rect = tuple[float, float, float, float]
-
-# ----------------------------------------------------------------------------------------------------------
-# Stack presets and defaults (each default written once, here)
-# ----------------------------------------------------------------------------------------------------------
-
-#: Table 3 of the paper: R = 0.5 m, theta_m = 45 deg, K_d = 1, K_r = 0.05, K_o = 1, K_h = 0.1,
-#: S_max = 0.5 m/s, N_s = 4, N_c = 1.
-STACKS: dict[str, dict[str, Any]] = {
-    "baseline": {
-        "localizer": {"type": "particle_filter"},
-        "refiner": {"type": "threshold"},
-        "planner": {"type": "grid_astar"},
-        "controller": {"type": "pure_pursuit"},
-    },
-    "paper": {
-        "localizer": {"type": "particle_filter"},
-        "refiner": {"type": "hopfield"},
-        "planner": {
-            "type": "lattice",
-            "s_max": 0.5,
-            "full_speed_precision": 0.5,
-            "tunnel_margin": 0.05,
-            "start_tolerance": 0.2,
-        },
-        # the safety layer we add to the paper's all-round check at P*R (docs/architecture.md): stop for
-        # points in a box 0.45 m ahead of the front face or within 0.5 m of the centre, and only for points
-        # that are not already in the map (0.15 m plus twice the estimate's position std)
-        "controller": {
-            "type": "tunnel",
-            "forward_stop_distance": 0.45,
-            "min_stop_radius": 0.45,
-            "ignore_mapped_within": 0.15,
-            "ignore_std_factor": 2.0,
-            "slow_twist_angle": 0.2,
-            "exit_debounce": 3,
-            "max_tunnel_exits": 30,
-            "goal_reach": 0.1,
-        },
-    },
-}
-#: the paper's stack with the changes the measurements support under a considerable localization error
-#: (docs/control.md): the tunnel is tracked in the odometry frame between nodes, its correction and the
-#: replans' start registered on the lidar, obstacle stops confirmed on a registered scan
-#: (control/robust_tunnel.py)
-STACKS["robust"] = {
-    **STACKS["paper"],
-    # a replan that finds no path clears what the map updates added and plans once more (Nav2's recovery)
-    "clear_map_on_no_path": True,
-    # a lost or diverged localizer is reset where a wide scan match around the controller's odometry track
-    # fits (docs/control.md, "Re-localization")
-    "relocalize": True,
-    # a start inside a margin is moved out of it, within 2 position std (the robot cannot be there)
-    "planner": {**STACKS["paper"]["planner"], "start_snap": 2.0},
-    "controller": {
-        **STACKS["paper"]["controller"],
-        "type": "robust_tunnel",
-        "lost_drive": 3.0,
-        "pass_nodes": True,
-    },
-    # while the localizer says lost, the controller drives on its odometry track (lost_drive); a robot
-    # that can neither back up nor twist out of a stop moves forward out of it, keeping its flanks clear;
-    # two points of the stop zone within 0.1 m of the body are an obstacle (a table leg's corner)
-    "safety": {
-        "stop_when_lost": False,
-        "escape_forward": True,
-        "careful_backup": True,
-        "near_points": 2,
-    },
-}
-
-#: both stacks localize with the particle filter (the error is real); scenes and sweeps override it
-DEFAULT_LOCALIZER: dict[str, Any] = {"type": "particle_filter"}
-
-#: ``localizer.preset: NAME``: a localization regime, as scene sections merged over the stack and under the
-#: scene file (docs/localization.md, "Error regimes"). ``degraded``: a particle filter with 50 particles and
-#: 8 beams that believes its odometry is poor (alphas 0.5), updates only every 0.5 m or 0.5 rad whatever
-#: its spread, on an outdated map (free-standing furniture moved 0.4 m or missing) with slipping,
-#: noisy wheel odometry; its error is about 0.1-0.2 m RMS, correlated over seconds, and it sometimes
-#: diverges.
-LOCALIZER_PRESETS: dict[str, dict[str, Any]] = {
-    "degraded": {
-        "localizer": {
-            "type": "particle_filter",
-            "particles": 50,
-            "max_beams": 8,
-            "motion": {"alpha1": 0.5, "alpha2": 0.5, "alpha3": 0.5, "alpha4": 0.5},
-            "update_min_d": 0.5,
-            "update_min_a": 0.5,
-            "update_max_std": 1.0,
-        },
-        "prior": {"noise": {"furniture_missing": 0.3, "furniture_shift": 0.4}},
-        "robot": {"drive": {"encoder_noise": 0.1, "slip": 0.3}},
-    },
-}
-
-
-@dataclass(frozen=True)
-class Obstacle:
-    """An axis-aligned box in the world. rect: (x_min, y_min, x_max, y_max) m. known: drawn in the robot's
-    prior map. height: m (None = the world's wall height)."""
-
-    rect: tuple[float, float, float, float]
-    name: str = ""
-    known: bool = True
-    height: float | None = None
-
-    def __post_init__(self) -> None:
-        _check_rect(self.rect, "rect")
-
-
-@dataclass(frozen=True)
-class WorldSpec:
-    """bounds: (x_min, y_min, x_max, y_max) m of the scene; optional when a map is given. walls: rectangles
-    (all known). obstacles: furniture, possibly unknown to the robot. map: a ROS map_server YAML whose
-    occupied cells become walls ("shared:maps/..." resolves to the shared folder). solver_iterations:
-    pybullet's constraint-solver iterations per physics step (its default, 50; fewer are cheaper but let
-    the wheels slip more, see docs/simulation.md)."""
-
-    bounds: tuple[float, float, float, float] | None = None
-    walls: tuple[tuple[float, float, float, float], ...] = ()
-    obstacles: tuple[Obstacle, ...] = ()
-    map: str | None = None
-    map_occupied: float = 0.65
-    wall_height: float = 0.6
-    solver_iterations: int = 50
-
-    def __post_init__(self) -> None:
-        if self.bounds is not None:
-            _check_rect(self.bounds, "bounds")
-        for i, w in enumerate(self.walls):
-            _check_rect(w, f"walls[{i}]")
-        require(self.wall_height > 0, "wall_height", "must be positive")
-        require(
-            isinstance(self.solver_iterations, int) and self.solver_iterations >= 1,
-            "solver_iterations",
-            "must be an integer >= 1",
-        )
-        require(0 < self.map_occupied <= 1, "map_occupied", "must be within (0, 1]")
-        require(self.bounds is not None or self.map is not None, "bounds", "give bounds or a map")
-
-
-@dataclass(frozen=True)
-class PriorSpec:
-    """The map the robot is given: ground truth rasterized at ``resolution`` (m), obstacles with known: false
-    left out, then ``noise`` (see prior.PriorNoise)."""
-
-    resolution: float = 0.05
-    noise: PriorNoise = PriorNoise()
-
-    def __post_init__(self) -> None:
-        require(self.resolution > 0, "resolution", "must be positive")
-        require(self.resolution <= 1.0, "resolution", "must be at most 1 m per cell")
-
-
-@dataclass(frozen=True)
-class EventSpec:
-    """A scheduled event. type: spawn_obstacle (a box appears in the world, not in the robot's map) or a
-    fault (see docs). Trigger: at_time (s) or when the TRUE pose first comes within ``distance`` (m) of
-    ``when_near`` (x, y). rect: the obstacle; velocity: (vx, vy) m/s for a moving obstacle; duration: s
-    for faults; value: the fault's magnitude."""
-
-    type: str
-    at_time: float | None = None
-    when_near: tuple[float, float] | None = None
-    distance: float = 1.5
-    rect: tuple[float, float, float, float] | None = None
-    velocity: tuple[float, float] | None = None
-    duration: float = 0.0
-    value: float = 0.0
-    pose: tuple[float, float, float] | None = None
-    name: str = ""
-
-    def __post_init__(self) -> None:
-        require(
-            self.type in EVENT_TYPES,
-            "type",
-            f"unknown event {self.type!r}; available: {', '.join(EVENT_TYPES)}",
-        )
-        require(
-            (self.at_time is None) != (self.when_near is None),
-            "at_time",
-            "give exactly one of at_time, when_near",
-        )
-        require(self.at_time is None or self.at_time >= 0, "at_time", "must be >= 0")
-        require(self.distance > 0, "distance", "must be positive")
-        require(self.duration >= 0, "duration", "must be >= 0")
-        if self.type in SPAWNS:
-            require(self.rect is not None, "rect", f"a {self.type} needs a rect")
-        if self.rect is not None:
-            _check_rect(self.rect, "rect")
-        if self.type == "moving_obstacle":
-            require(self.velocity is not None, "velocity", "a moving_obstacle needs a velocity")
-        if self.type == "kidnap":
-            require(self.pose is not None, "pose", "a kidnap needs the pose the robot is moved to")
-
-
-#: every event type: the spawns, then the faults of the fault table (faults.py)
-EVENT_TYPES = (*SPAWNS, *FAULTS)
-
-
-@dataclass(frozen=True)
-class RatesSpec:
-    """Loop rates (Hz). The control and lidar rates must divide the physics rate."""
-
-    physics: float = 240.0
-    control: float = 20.0
-    lidar: float = 10.0
-
-    def __post_init__(self) -> None:
-        for name in ("physics", "control", "lidar"):
-            require(getattr(self, name) > 0, name, "must be positive")
-        require(_divides(self.control, self.physics), "control", "must divide the physics rate")
-        require(_divides(self.lidar, self.control), "lidar", "must divide the control rate")
-
-
-@dataclass(frozen=True)
-class RobotSpec:
-    """urdf: path relative to the repository (or absolute). drive and lidar parameters are those of
-    robot_params.DriveParams and robot_params.LidarParams."""
-
-    urdf: str = "urdf/diffbot.urdf"
-    drive: dict[str, Any] = field(default_factory=dict)
-    lidar: dict[str, Any] = field(default_factory=dict)
-
-
-def _divides(a: float, b: float) -> bool:
-    q = b / a
-    return abs(q - round(q)) < 1e-9 and round(q) >= 1
-
-
-def _check_rect(r: Sequence[float], name: str) -> None:
-    require(len(r) == 4, name, "a rectangle is [x_min, y_min, x_max, y_max]")
-    require(all(math.isfinite(v) for v in r), name, "must be finite")
-    require(r[2] > r[0] and r[3] > r[1], name, f"needs x_max > x_min and y_max > y_min, got {list(r)}")
-
-
-# ----------------------------------------------------------------------------------------------------------
-# The scene
-# ----------------------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class SceneBody:
-    """The validated top-level fields of a scene (components are kept as dicts and validated by their
-    factories)."""
-
-    name: str
-    world: WorldSpec
-    start: tuple[float, float, float]
-    goal: tuple[float, float] | tuple[float, float, float]
-    description: str = ""
-    seed: int = 0
-    stack: str = "baseline"
-    goal_tolerance: float = GOAL_TOLERANCE
-    time_limit: float = 120.0
-    stop_on_collision: bool = True
-    planner_patience: float = 5.0
-    register_map_updates: bool = True
-    clear_map_on_no_path: bool = False
-    relocalize: bool = False
-    prior: PriorSpec = PriorSpec()
-    robot: RobotSpec = RobotSpec()
-    rates: RatesSpec = RatesSpec()
-    events: tuple[EventSpec, ...] = ()
-    expect: str = "reached"
-    localizer: dict[str, Any] = field(default_factory=dict)
-    planner: dict[str, Any] = field(default_factory=dict)
-    controller: dict[str, Any] = field(default_factory=dict)
-    refiner: dict[str, Any] = field(default_factory=dict)
-    safety: dict[str, Any] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        require(bool(self.name), "name", "must not be empty")
-        require(
-            self.stack in STACKS, "stack", f"unknown stack {self.stack!r}; available: {', '.join(STACKS)}"
-        )
-        require(self.goal_tolerance > 0, "goal_tolerance", "must be positive")
-        require(self.time_limit > 0, "time_limit", "must be positive")
-        require(
-            math.isfinite(self.planner_patience) and self.planner_patience >= 0,
-            "planner_patience",
-            "must be a number of seconds >= 0 (0 = give up at the first blocked start)",
-        )
-        require(len(self.goal) in (2, 3), "goal", "is [x, y] or [x, y, theta]")
-        require(
-            self.expect in ("reached", "no_path", "stuck", "any"), "expect", "reached, no_path, stuck or any"
-        )
-        require(self.seed >= 0, "seed", "must be >= 0")
+from .. import paths
+from ..errors import BadInput
+from ..geometry import Pose2
+from ..grid import OccupancyGrid, load_ros_map, rasterize_rects, resample
+from ..interfaces import ComponentContext, RobotGeometry
+from ..params import parse_params
+from ..registry import KINDS, create
+from ..robot_params import DriveParams, LidarParams
+from ..stack.safety import parse_safety
+from .presets import DEFAULT_LOCALIZER, LOCALIZER_PRESETS, STACKS
+from .prior import add_noise
+from .schema import Rect, SceneBody
 
 
 @dataclass(frozen=True, eq=False)
@@ -669,7 +381,6 @@ def _validate(doc: dict[str, Any], source: str, base_dir: Path) -> Scene:
     for kind in KINDS:
         scene.build(kind)
     _check_robot_sections(scene)
-    from .safety import parse_safety
 
     try:
         parse_safety(scene.body.safety)
@@ -699,7 +410,6 @@ def _with_localizer_preset(base: dict[str, Any], doc: dict[str, Any], source: st
 
 
 def _check_robot_sections(scene: Scene) -> None:
-    from .robot_params import DriveParams, LidarParams
 
     parse_params(DriveParams, scene.body.robot.drive, prefix="robot.drive")
     parse_params(LidarParams, scene.body.robot.lidar, prefix="robot.lidar")

@@ -28,9 +28,9 @@ from typing import Any, Literal
 import numpy as np
 from scipy import ndimage
 
-from .errors import BadInput
-from .grid import OccupancyGrid, rasterize_rects
-from .params import parse_params, require
+from ..errors import BadInput
+from ..grid import OccupancyGrid, rasterize_rects
+from ..params import parse_params, require
 
 Rect = tuple[float, float, float, float]  # (x_min, y_min, x_max, y_max), m
 
@@ -214,21 +214,6 @@ def parse_office_ref(ref: str) -> int | None:
     if not text.isdigit():
         raise BadInput(ref, None, "a generated scene is office:<seed> with an integer seed >= 0")
     return int(text)
-
-
-def load_scene_ref(ref: str, overrides: Sequence[str] | Mapping[str, Any] = ()) -> Any:
-    """A scene by reference: ``office:<seed>`` or ``field:<seed>`` (generated), else a scene file or a
-    name from scenes/."""
-    from .generate_field import field_scene, parse_field_ref
-    from .scene import load_scene, scene_from_dict
-
-    seed = parse_office_ref(ref)
-    if seed is not None:
-        return scene_from_dict(office(seed), overrides)
-    seed = parse_field_ref(ref)
-    if seed is not None:
-        return scene_from_dict(field_scene(seed), overrides)
-    return load_scene(ref, overrides)
 
 
 def truth_grid(

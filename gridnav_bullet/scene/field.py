@@ -36,9 +36,9 @@ from typing import Any
 import numpy as np
 from scipy import ndimage
 
-from .errors import BadInput
-from .grid import rasterize_rects
-from .params import parse_params, require
+from ..errors import BadInput
+from ..grid import rasterize_rects
+from ..params import parse_params, require
 
 Rect = tuple[float, float, float, float]  # (x_min, y_min, x_max, y_max), m
 

@@ -43,8 +43,8 @@ from typing import Any
 
 import numpy as np
 
-from .interfaces import Command, ControlOutput, Estimate, Event, RobotGeometry, Scan
-from .params import parse_params, require
+from ..interfaces import Command, ControlOutput, Estimate, Event, RobotGeometry, Scan
+from ..params import parse_params, require
 
 HAZARDS = ("obstacle", "blind", "lost")
 

@@ -13,12 +13,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from . import __version__
-from .registry import KINDS
-from .scene import Scene
+from .. import __version__
+from ..registry import KINDS
+from ..scene import Scene
 
 if TYPE_CHECKING:
-    from .sim.session import SimSession
+    from ..sim.session import SimSession
 
 OUTCOMES = ("reached", "collision", "timeout", "no_path", "stuck", "missed", "aborted")
 

@@ -2,13 +2,13 @@
 
 Per control step (default 20 Hz) an :class:`Episode` fires the scene's scheduled events into the simulator
 session (:mod:`gridnav_bullet.sim.session`), reads the odometry and, every lidar period (10 Hz), a scan,
-hands them to the :class:`~gridnav_bullet.navigator.Navigator` (the whole stack), records what it did,
+hands them to the :class:`~gridnav_bullet.stack.navigator.Navigator` (the whole stack), records what it did,
 applies its command and steps physics for one control period (240 Hz, contacts counted per physics step,
 the true clearance measured after it). After a stop for a replan the navigator replans once that period is
 over. The run's outcome is decided in one place, :func:`outcome_of`.
 
-Two drivers use it: :func:`gridnav_bullet.runner.run` (``begin``, then ``advance`` until an outcome) and the
-gymnasium environment (:mod:`gridnav_bullet.env`), which calls ``advance`` once per ``env.step`` and may
+Two drivers use it: :func:`gridnav_bullet.run.runner.run` (``begin``, then ``advance`` until an outcome) and the
+gymnasium environment (:mod:`gridnav_bullet.run.env`), which calls ``advance`` once per ``env.step`` and may
 give the command itself: then the navigator only localizes (:meth:`Navigator.observe`) and the agent drives.
 Both make the same calls in the same order, so the environment with the navigator driving is the runner,
 step for step.
@@ -25,18 +25,18 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..errors import BadInput
+from ..geometry import Pose2, wrap_angle
+from ..interfaces import Command, Estimate, Event, Odometry, ParticleSource, Scan
+from ..registry import KINDS
+from ..scene import Scene, component_rng
+from ..stack.navigator import Navigator, NavStep
 from . import results
-from .errors import BadInput
-from .geometry import Pose2, wrap_angle
-from .interfaces import Command, Estimate, Event, Odometry, ParticleSource, Scan
-from .navigator import Navigator, NavStep
-from .registry import KINDS
 from .results import RunMetrics
-from .scene import Scene, component_rng
 
 if TYPE_CHECKING:
-    from .recording.writer import MessageSink, RunRecorder
-    from .sim.session import PhysicsStep, SimSession
+    from ..recording.writer import MessageSink, RunRecorder
+    from ..sim.session import PhysicsStep, SimSession
 
 #: s between two /particles messages: the filter's particles are the largest message by far (about 8,000
 #: floats a second at the lidar rate), and 2 Hz is plenty to watch them (docs/performance.md)
@@ -272,7 +272,7 @@ def open_recorder(
     """The run's log (and/or live sink) with its metadata and scene attachment; None for neither."""
     if log_path is None and sink is None:
         return None
-    from .recording.writer import RunRecorder
+    from ..recording.writer import RunRecorder
 
     if log_path is not None:
         log_path.parent.mkdir(parents=True, exist_ok=True)
@@ -299,7 +299,7 @@ def outcome_of(
 ) -> tuple[str, str] | None:
     """The run's (outcome, reason) once a control step ends it, else None: the one place outcomes are
     decided (the time limit, a timeout, is the clock's: :meth:`Episode.advance`; an exception ends a run
-    as aborted: :func:`gridnav_bullet.runner.run`). truth: the true pose the outcome is judged at (after
+    as aborted: :func:`gridnav_bullet.run.runner.run`). truth: the true pose the outcome is judged at (after
     the physics for a contact). The stack's "arrived" is reached or missed by the TRUE pose; its stuck /
     no_path are the navigator's; a contact (with stop_on_collision) is a collision. agent: an outside
     controller drives, and the run is reached once the true pose is within the goal tolerance."""

@@ -11,10 +11,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from .faults import SPAWNS
-from .geometry import Pose2
-from .interfaces import Event
-from .scene import EventSpec
+from ..geometry import Pose2
+from ..interfaces import Event
+from ..scene.schema import SPAWNS, EventSpec
 
 #: metres added to the robot's circumradius when checking that a new obstacle does not overlap it
 SPAWN_CLEARANCE = 0.05
@@ -61,7 +60,7 @@ class EventScheduler:
             if not due:
                 continue
             if s.type in SPAWNS:
-                from .sim.world import ObstacleOverlap
+                from .world import ObstacleOverlap
 
                 try:
                     body = self.spawn(s, t)

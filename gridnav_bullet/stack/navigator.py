@@ -1,7 +1,7 @@
 """The navigation stack behind one object: localize, plan, follow, keep safe, map and replan.
 
 A :class:`Navigator` owns a scene's four components (localizer, planner, controller, refiner), the safety layer
-(:mod:`gridnav_bullet.safety`) and the robot's working map (:mod:`gridnav_bullet.map_update`). It never touches
+(:mod:`gridnav_bullet.stack.safety`) and the robot's working map (:mod:`gridnav_bullet.stack.map_update`). It never touches
 a simulator, a log or a plot: whoever owns the clock (the runner, an offline replay of a log, a gymnasium
 environment, a real robot's loop) hands it odometry and scans and applies the commands it returns.
 
@@ -39,10 +39,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .errors import BadInput
-from .geometry import Pose2, wrap_angle
-from .grid import OccupancyGrid
-from .interfaces import (
+from ..errors import BadInput
+from ..geometry import Pose2, wrap_angle
+from ..grid import OccupancyGrid
+from ..interfaces import (
     Command,
     ControlOutput,
     Estimate,
@@ -61,14 +61,14 @@ from .interfaces import (
     TruthAware,
     UncertaintyAware,
 )
-from .interfaces import Path as PlanPath
-from .localization.scan_match import WideMatch, register_scan, wide_match
+from ..interfaces import Path as PlanPath
+from ..localization.scan_match import WideMatch, register_scan, wide_match
+from ..registry import KINDS
 from .map_update import CLEAR_KEEP_DISTANCES, WorkingMap
-from .registry import KINDS
 from .safety import SafetyMonitor, Verdict, apply_verdict, monitor_for
 
 if TYPE_CHECKING:
-    from .scene import Scene
+    from ..scene import Scene
 
 #: hard bound on replans per run, whatever the controller's own bounds
 MAX_REPLANS = 60

@@ -1,16 +1,19 @@
 """Scene references and seed lists as the scenario matrix, sweeps and the command line write them:
 ``scene_label("office:7") == "office7"``, ``parse_seeds("0-2,7") == [0, 1, 2, 7]``. Shared by
-:mod:`gridnav_bullet.sweep` and :mod:`gridnav_bullet.testing.matrix`, so that neither imports the other.
+:mod:`gridnav_bullet.experiments.sweep` and :mod:`gridnav_bullet.testing.matrix`, so that neither imports the other.
 """
 
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
-from .errors import BadInput
-from .generate import parse_office_ref
-from .generate_field import parse_field_ref
+from ..errors import BadInput
+from .field import field_scene, parse_field_ref
+from .loader import Scene, load_scene, scene_from_dict
+from .office import office, parse_office_ref
 
 
 def scene_label(ref: str) -> str:
@@ -37,3 +40,15 @@ def parse_seeds(text: str, *, source: str | None = "--gridnav-seeds", field: str
             raise BadInput(source, field, f"range {part} runs backwards")
         seeds.update(range(lo, hi + 1))
     return sorted(seeds)
+
+
+def load_scene_ref(ref: str, overrides: Sequence[str] | Mapping[str, Any] = ()) -> Scene:
+    """A scene by reference: ``office:<seed>`` or ``field:<seed>`` (generated), else a scene file or a
+    name from scenes/."""
+    seed = parse_office_ref(ref)
+    if seed is not None:
+        return scene_from_dict(office(seed), overrides)
+    seed = parse_field_ref(ref)
+    if seed is not None:
+        return scene_from_dict(field_scene(seed), overrides)
+    return load_scene(ref, overrides)

@@ -24,10 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .clearance import std_widened
-from .geometry import Pose2
-from .grid import OccupancyGrid
-from .interfaces import Scan
+from ..clearance import std_widened
+from ..geometry import Pose2
+from ..grid import OccupancyGrid
+from ..interfaces import Scan
 
 #: a scan point within this distance (m) of an obstacle already in the map re-observes it; only points
 #: farther away are added to the map on a replan

@@ -2,7 +2,7 @@
 
 ``gymnasium.make("gridnav_bullet/Navigate-v0", scene="scene1", overrides=["localizer.type=ekf"])`` builds a
 scene exactly as ``gridnav run`` does (``overrides`` are its ``--set KEY=VALUE`` items) and steps the same
-clock (:class:`gridnav_bullet.episode.Episode`): one ``env.step`` is one control period (1/20 s by
+clock (:class:`gridnav_bullet.run.episode.Episode`): one ``env.step`` is one control period (1/20 s by
 default). Two modes:
 
 - ``driver="agent"`` (default): the action is the wheel command ``[v, omega]`` (m/s, rad/s, within the
@@ -40,14 +40,14 @@ from typing import Any
 
 import numpy as np
 
-from .errors import BadInput
-from .interfaces import Command, Scan
+from ..errors import BadInput
+from ..interfaces import Command, Scan
 
 try:
     import gymnasium as gym
     from gymnasium import spaces
 except ImportError as exc:  # pragma: no cover - exercised where gymnasium is absent
-    raise ImportError("gridnav_bullet.env needs gymnasium: pip install 'gridnav_bullet[gym]'") from exc
+    raise ImportError("gridnav_bullet.run.env needs gymnasium: pip install 'gridnav_bullet[gym]'") from exc
 
 ENV_ID = "gridnav_bullet/Navigate-v0"
 DRIVERS = ("agent", "navigator")
@@ -84,7 +84,7 @@ class NavigateEnv(gym.Env):
         render_mode: str | None = None,
         live: str = "127.0.0.1:8765",
     ) -> None:
-        from .scene import load_scene
+        from ..scene import load_scene
 
         if driver not in DRIVERS:
             raise BadInput("<env>", "driver", f"unknown driver {driver!r}; drivers: {', '.join(DRIVERS)}")
@@ -108,8 +108,8 @@ class NavigateEnv(gym.Env):
 
     # --- spaces ----------------------------------------------------------------------------------------------
     def _spaces(self) -> tuple[spaces.Dict, spaces.Box]:
-        from .params import parse_params
-        from .robot_params import DriveParams, LidarParams
+        from ..params import parse_params
+        from ..robot_params import DriveParams, LidarParams
 
         body = self.scene.body
         drive = parse_params(DriveParams, body.robot.drive, prefix="robot.drive")
@@ -173,10 +173,10 @@ class NavigateEnv(gym.Env):
 
     # --- episodes --------------------------------------------------------------------------------------------
     def _start(self, seed: int) -> Any:
+        from ..sim.session import SimSession
+        from ..stack.navigator import Navigator
         from .episode import Episode, open_recorder, stack_label
-        from .navigator import Navigator
         from .results import default_log_path
-        from .sim.session import SimSession
 
         scene = self.scene
         session = self._session = SimSession(scene, seed)
@@ -189,7 +189,7 @@ class NavigateEnv(gym.Env):
         if self.render_mode != "foxglove":
             return None
         if self._server is None:
-            from .live import LiveServer, parse_address
+            from ..recording.live import LiveServer, parse_address
 
             self._server = LiveServer(parse_address(self.live, "live"), 1.0).start()
         return self._server

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from .grid import OccupancyGrid
-from .params import require
+from ..grid import OccupancyGrid
+from ..params import require
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""Replay a run's log through a :class:`~gridnav_bullet.navigator.Navigator`, open loop, without physics.
+"""Replay a run's log through a :class:`~gridnav_bullet.stack.navigator.Navigator`, open loop, without physics.
 
 The log holds every input the stack had: the wheel odometry and the true pose of every control step, every
 scan (all logged exactly), the run's resolved scene and its seed. The replay rebuilds the stack from the
@@ -19,7 +19,7 @@ scene's defaults changed since the run (what ``gridnav replay`` is for). With ``
 component it shows what another component would have done on the same data; the trajectory stays the
 run's (open loop), so its commands were never applied.
 
-:mod:`gridnav_bullet.relocalize` is the special case that replays the localizer alone.
+:mod:`gridnav_bullet.offline.relocalize` is the special case that replays the localizer alone.
 """
 
 from __future__ import annotations
@@ -30,16 +30,16 @@ from typing import Any
 
 import numpy as np
 
-from .errors import BadInput
-from .geometry import Pose2
-from .interfaces import Estimate, Event
-from .navigator import Navigator, NavStep
-from .params import parse_params
-from .recording.reader import RunLog
-from .registry import KINDS
+from ..errors import BadInput
+from ..geometry import Pose2
+from ..interfaces import Estimate, Event
+from ..params import parse_params
+from ..recording.reader import RunLog
+from ..registry import KINDS
+from ..robot_params import DriveParams, robot_geometry
+from ..scene import Scene, component_rng
+from ..stack.navigator import Navigator, NavStep
 from .relocalize import ReplayInputs, as_logged_heading, logged_robot, logged_scene, logged_seed
-from .robot_params import DriveParams, robot_geometry
-from .scene import Scene, component_rng
 
 #: events the runner and the simulated world log (faults, spawns, the run's end): not the stack's, so a
 #: replay neither makes nor compares them

@@ -1,9 +1,9 @@
 """A run of a scene, start to end: :func:`run`.
 
 The runner builds the simulator session (:mod:`gridnav_bullet.sim.session`), the stack
-(:class:`~gridnav_bullet.navigator.Navigator`) and the log, then steps the clock (:class:`~gridnav_bullet.
+(:class:`~gridnav_bullet.stack.navigator.Navigator`) and the log, then steps the clock (:class:`~gridnav_bullet.
 episode.Episode`: per control step the session's events, odometry and scan, the navigator's step, the
-command, physics) until the one outcome function (:func:`gridnav_bullet.episode.outcome_of`) or the time
+command, physics) until the one outcome function (:func:`gridnav_bullet.run.episode.outcome_of`) or the time
 limit ends the run. It turns Ctrl-C, SIGTERM and exceptions into an ``aborted`` log that stays readable,
 and returns the outcome with the metrics.
 """
@@ -19,15 +19,15 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ..registry import KINDS
+from ..scene import Scene
+from ..stack.navigator import MAX_REPLANS, PLAN_RETRY_PERIOD, Navigator  # noqa: F401 (API)
 from . import results
 from .episode import PARTICLE_LOG_PERIOD, Episode, open_recorder, stack_label  # noqa: F401 (API)
-from .navigator import MAX_REPLANS, PLAN_RETRY_PERIOD, Navigator  # noqa: F401 (API)
-from .registry import KINDS
 from .results import OUTCOMES, RunMetrics, RunResult, default_log_path  # noqa: F401 (API)
-from .scene import Scene
 
 if TYPE_CHECKING:
-    from .recording.writer import MessageSink
+    from ..recording.writer import MessageSink
 
 
 class RunAborted(Exception):
@@ -72,7 +72,7 @@ def run(
     seed: overrides the scene's seed (every random stream derives from it). log_path / out_dir: where the
     MCAP log goes (default logs/<scene>/seed<N>-<stack>-<utc>.mcap). components: objects of your own that
     satisfy the protocols, by kind ("planner": MyPlanner(), ...), used instead of the scene's entries.
-    sink: gets every logged message too, also with record=False (a live viewer, :mod:`gridnav_bullet.live`).
+    sink: gets every logged message too, also with record=False (a live viewer, :mod:`gridnav_bullet.recording.live`).
     """
     runner = _Runner(
         scene, seed=scene.seed if seed is None else int(seed), gui=gui, components=components or {}
@@ -97,7 +97,7 @@ class _Runner:
         self, log_path: Path | None, *, overwrite: bool, sink: MessageSink | None = None
     ) -> RunResult:
         wall0 = time.perf_counter()
-        from .sim.session import SimSession
+        from ..sim.session import SimSession
 
         session = SimSession(self.scene, self.seed, gui=self.gui)
         try:

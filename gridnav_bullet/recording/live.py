@@ -35,7 +35,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import IO, Any
 
-from .errors import BadInput
+from ..errors import BadInput
 
 #: where the server listens unless --live says otherwise (Foxglove's default connection string)
 DEFAULT_HOST = "127.0.0.1"
@@ -97,7 +97,7 @@ def check_rate(rate: float, option: str = "--rate") -> float:
 def latched_topics() -> frozenset[str]:
     """LATCHED_TOPICS and the maps (importing the topic table imports the recording package: not at start-up,
     so ``gridnav --help`` stays quick)."""
-    from .recording.topics import GRID_TOPICS
+    from .topics import GRID_TOPICS
 
     return LATCHED_TOPICS | frozenset(GRID_TOPICS)
 
@@ -391,7 +391,7 @@ def log_records(path: Path) -> Iterator[tuple[str, Any]]:
     from mcap.records import Channel, Message, Schema
     from mcap.stream_reader import StreamReader
 
-    from .recording.reader import _READ_ERRORS, _RECORD_SIZE_LIMIT
+    from .reader import _READ_ERRORS, _RECORD_SIZE_LIMIT
 
     schemas: dict[int, Schema] = {}
     topics: dict[int, str] = {}

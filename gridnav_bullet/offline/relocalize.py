@@ -1,7 +1,7 @@
 """Offline re-localization: replay a run's logged odometry and scans through a localizer, without physics.
 
-The replay is the localizer's part of :mod:`gridnav_bullet.replay` (which replays the whole stack): it makes
-the calls of :func:`gridnav_bullet.navigator.localize`, the one localization step the runner, the navigator
+The replay is the localizer's part of :mod:`gridnav_bullet.offline.replay` (which replays the whole stack): it makes
+the calls of :func:`gridnav_bullet.stack.navigator.localize`, the one localization step the runner, the navigator
 and both replays share, in the runner's order:
 
 1. ``reset(start, refined)`` with the true start pose and the first ``/map/refined`` grid, at t = 0;
@@ -9,8 +9,8 @@ and both replays share, in the runner's order:
    :class:`~gridnav_bullet.interfaces.TruthAware` localizer; ``correct(scan)`` when a scan's stamp equals
    the step's odometry stamp; ``estimate()``;
 3. at a step whose time carries a ``relocalized`` event (the robust stack's ``relocalize``, which
-   :meth:`Navigator._reseed <gridnav_bullet.navigator.Navigator._reseed>` makes after that step's
-   estimate): :func:`gridnav_bullet.navigator.reseed`, i.e. ``reset(pose, map, t)`` with the event's
+   :meth:`Navigator._reseed <gridnav_bullet.stack.navigator.Navigator._reseed>` makes after that step's
+   estimate): :func:`gridnav_bullet.stack.navigator.reseed`, i.e. ``reset(pose, map, t)`` with the event's
    ``pose`` (exact floats) and the map in use (the last ``/map/updated`` grid of an earlier step, else the
    refined map), then ``estimate()``: the step's logged ``/pose/estimate`` is this one, after the reset;
 4. after that, when the run logged a ``/map/updated`` grid at the step's time (the replan that follows the
@@ -41,16 +41,16 @@ from typing import Any
 import numpy as np
 import yaml
 
-from . import paths
-from .errors import BadInput
-from .geometry import Pose2, wrap_angle
-from .grid import OccupancyGrid
-from .interfaces import Estimate, Localizer, MapAware, Odometry, RobotGeometry, Scan, TruthAware
-from .navigator import localize, reseed
-from .recording import topics as tp
-from .recording.reader import RunLog
-from .recording.writer import yaw_quaternion
-from .scene import Scene, build_scene
+from .. import paths
+from ..errors import BadInput
+from ..geometry import Pose2, wrap_angle
+from ..grid import OccupancyGrid
+from ..interfaces import Estimate, Localizer, MapAware, Odometry, RobotGeometry, Scan, TruthAware
+from ..recording import topics as tp
+from ..recording.reader import RunLog
+from ..recording.writer import yaw_quaternion
+from ..scene import Scene, build_scene
+from ..stack.navigator import localize, reseed
 
 #: how many float steps (ulps) either side of the decoded heading :func:`exact_heading` searches
 HEADING_SEARCH_ULPS = 64

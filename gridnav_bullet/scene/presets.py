@@ -1,0 +1,101 @@
+"""Stack presets and localizer presets: the overlays a scene's ``stack:`` and ``localizer.preset:`` name.
+
+Resolution order (later wins): the component dataclasses' own defaults < the named ``stack`` preset < the
+``localizer.preset`` regime < the scene file < ``--set`` overrides (:mod:`gridnav_bullet.scene.loader`). A preset
+holds only what differs from the defaults, so every default is written once, in its component's dataclass; this
+module is the one place that lists what each stack changes.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+#: Table 3 of the paper: R = 0.5 m, theta_m = 45 deg, K_d = 1, K_r = 0.05, K_o = 1, K_h = 0.1,
+#: S_max = 0.5 m/s, N_s = 4, N_c = 1.
+STACKS: dict[str, dict[str, Any]] = {
+    "baseline": {
+        "localizer": {"type": "particle_filter"},
+        "refiner": {"type": "threshold"},
+        "planner": {"type": "grid_astar"},
+        "controller": {"type": "pure_pursuit"},
+    },
+    "paper": {
+        "localizer": {"type": "particle_filter"},
+        "refiner": {"type": "hopfield"},
+        "planner": {
+            "type": "lattice",
+            "s_max": 0.5,
+            "full_speed_precision": 0.5,
+            "tunnel_margin": 0.05,
+            "start_tolerance": 0.2,
+        },
+        # the safety layer we add to the paper's all-round check at P*R (docs/architecture.md): stop for
+        # points in a box 0.45 m ahead of the front face or within 0.5 m of the centre, and only for points
+        # that are not already in the map (0.15 m plus twice the estimate's position std)
+        "controller": {
+            "type": "tunnel",
+            "forward_stop_distance": 0.45,
+            "min_stop_radius": 0.45,
+            "ignore_mapped_within": 0.15,
+            "ignore_std_factor": 2.0,
+            "slow_twist_angle": 0.2,
+            "exit_debounce": 3,
+            "max_tunnel_exits": 30,
+            "goal_reach": 0.1,
+        },
+    },
+}
+#: the paper's stack with the changes the measurements support under a considerable localization error
+#: (docs/control.md): the tunnel is tracked in the odometry frame between nodes, its correction and the
+#: replans' start registered on the lidar, obstacle stops confirmed on a registered scan
+#: (control/robust_tunnel.py)
+STACKS["robust"] = {
+    **STACKS["paper"],
+    # a replan that finds no path clears what the map updates added and plans once more (Nav2's recovery)
+    "clear_map_on_no_path": True,
+    # a lost or diverged localizer is reset where a wide scan match around the controller's odometry track
+    # fits (docs/control.md, "Re-localization")
+    "relocalize": True,
+    # a start inside a margin is moved out of it, within 2 position std (the robot cannot be there)
+    "planner": {**STACKS["paper"]["planner"], "start_snap": 2.0},
+    "controller": {
+        **STACKS["paper"]["controller"],
+        "type": "robust_tunnel",
+        "lost_drive": 3.0,
+        "pass_nodes": True,
+    },
+    # while the localizer says lost, the controller drives on its odometry track (lost_drive); a robot
+    # that can neither back up nor twist out of a stop moves forward out of it, keeping its flanks clear;
+    # two points of the stop zone within 0.1 m of the body are an obstacle (a table leg's corner)
+    "safety": {
+        "stop_when_lost": False,
+        "escape_forward": True,
+        "careful_backup": True,
+        "near_points": 2,
+    },
+}
+
+#: both stacks localize with the particle filter (the error is real); scenes and sweeps override it
+DEFAULT_LOCALIZER: dict[str, Any] = {"type": "particle_filter"}
+
+#: ``localizer.preset: NAME``: a localization regime, as scene sections merged over the stack and under the
+#: scene file (docs/localization.md, "Error regimes"). ``degraded``: a particle filter with 50 particles and
+#: 8 beams that believes its odometry is poor (alphas 0.5), updates only every 0.5 m or 0.5 rad whatever
+#: its spread, on an outdated map (free-standing furniture moved 0.4 m or missing) with slipping,
+#: noisy wheel odometry; its error is about 0.1-0.2 m RMS, correlated over seconds, and it sometimes
+#: diverges.
+LOCALIZER_PRESETS: dict[str, dict[str, Any]] = {
+    "degraded": {
+        "localizer": {
+            "type": "particle_filter",
+            "particles": 50,
+            "max_beams": 8,
+            "motion": {"alpha1": 0.5, "alpha2": 0.5, "alpha3": 0.5, "alpha4": 0.5},
+            "update_min_d": 0.5,
+            "update_min_a": 0.5,
+            "update_max_std": 1.0,
+        },
+        "prior": {"noise": {"furniture_missing": 0.3, "furniture_shift": 0.4}},
+        "robot": {"drive": {"encoder_noise": 0.1, "slip": 0.3}},
+    },
+}
