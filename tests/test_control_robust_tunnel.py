@@ -1,7 +1,7 @@
 """The robust tunnel controller: the paper's tunnel tracked in the odometry frame between nodes. A jump of
 the map estimate inside a segment changes neither the command nor the tunnel; the correction is taken
 again where the next segment begins; without odometry it is the paper's controller, step for step; the
-runner feeds it the odometry."""
+runner feeds it the odometry; an obstacle stop is confirmed on the scan registered on the map."""
 
 from __future__ import annotations
 
@@ -358,3 +358,25 @@ def test_the_last_node_is_not_passed() -> None:
     poses, outs = _drive(ctrl, 400, start=Pose2(0.0, 0.0, 0.18))
     done = next(k for k, out in enumerate(outs) if out.status == "done")
     assert math.hypot(poses[done].x - 1.0, poses[done].y) <= ctrl.params.reach_fraction * 0.25 + 1e-9
+
+
+@pytest.mark.parametrize("register", [True, False])
+def test_an_obstacle_stop_is_confirmed_on_the_registered_scan(register: bool) -> None:
+    """The robot drives 0.4 m above the room's bottom wall, its estimate 0.25 m higher (std 0.25 m): the
+    scan of the wall, placed from the estimate, lands 0.25 m off the wall, more than the check's 0.1 m, and
+    counts as an obstacle. register_stops places the scan where it fits the map (the truth): the wall is a
+    known wall, the robot drives on; a new box ahead still stops it."""
+    grid = _room()
+    truth = Pose2(1.0, 0.45, 0.0)
+    cov = np.diag([0.25**2, 0.25**2, 0.05**2])
+    box = np.stack([np.full(6, 0.3), np.linspace(-0.1, 0.1, 6)], axis=-1)  # base_link, 0.3 m ahead
+    statuses = []
+    for extra in (np.zeros((0, 2)), box):
+        ctrl = _robust(ignore_mapped_within=0.1, register_stops=register)
+        ctrl.follow(_path([(1.0, 0.7), (3.0, 0.7)]), grid)
+        assert _kinds(ctrl.step(Estimate(0.0, Pose2(1.0, 0.7, 0.0), cov), None, 0.0))[-1] == "forward"
+        wall = _scan_from(grid, truth, DT)
+        pts = np.vstack([wall.points_in_base(), extra])
+        scan = Scan(DT, np.arctan2(pts[:, 1], pts[:, 0]), np.hypot(pts[:, 0], pts[:, 1]), 0.05, 8.0)
+        statuses.append(ctrl.step(Estimate(DT, Pose2(1.0, 0.7, 0.0), cov), scan, DT).status)
+    assert statuses == (["active", "replan"] if register else ["replan", "replan"])

@@ -347,3 +347,70 @@ def test_ignore_mapped_counts_only_points_off_the_known_walls() -> None:
     ctrl.step(_est(1.0, 0.9, 0.0), None, 0.0)
     box = np.stack([np.full(6, 0.3), np.linspace(-0.1, 0.1, 6)], axis=-1)  # a new obstacle ahead
     assert ctrl.step(_est(1.1, 0.9, 0.0), _scan(np.vstack([wall_pts, box])), 0.1).status == "replan"
+
+
+class _Hooked(TunnelController):
+    """The paper's controller whose pose hook returns ``script`` (set before each step), whatever step() is
+    given."""
+
+    script: Estimate
+
+    def _control_pose(self, estimate: Estimate, anchor=None, ev=None) -> Estimate:
+        return self.script
+
+
+def _summary(out: ControlOutput) -> tuple:
+    events = [(e.kind, e.message, e.level, repr(e.data)) for e in out.events]
+    tunnel = None if out.tunnel is None else out.tunnel.tolist()
+    return (out.command, out.status, out.reason, out.issued, events, tunnel)
+
+
+def test_the_controller_reads_the_pose_only_through_its_hook() -> None:
+    """A controller stepped with a decoy (far off, the opposite ``lost``, a huge covariance) whose hook
+    returns the real estimate decides exactly as the plain controller stepped with the real estimate:
+    through twists, a jump out of the tunnel, a lost spell, nodes, wall scans placed with the estimate and
+    its std, and a new obstacle."""
+    prob = np.zeros((40, 60))
+    prob[25, :] = 1.0  # a known wall along y = 1.25 m (0.05 m cells)
+    grid = OccupancyGrid(prob, 0.05)
+    wall = np.stack([np.arange(0.0, 3.0, 0.05), np.full(60, 1.275)], axis=-1)
+    params = {
+        "ignore_mapped_within": 0.1,
+        "ignore_std_factor": 1.0,
+        "ignore_max": 1.0,
+        "heading_std_factor": 4.0,
+    }
+    plain = _ctrl(**params)
+    hooked = _Hooked(plain.params, _ctx())
+    path = _path([(0.5, 0.5), (2.0, 0.5), (2.0, 0.9)])
+    plain.follow(path, grid)
+    hooked.follow(path, grid)
+    rng = np.random.default_rng(3)
+    pose, kinds = Pose2(0.5, 0.5, 1.2), set()
+    for k in range(400):
+        t = k * DT
+        n = rng.normal(0.0, 0.02, 3)
+        jump = 0.6 if k == 50 else 0.0  # one estimate far off the line: a tunnel exit
+        seen = Pose2(pose.x + n[0], pose.y + n[1] + jump, pose.theta + n[2])
+        std = 0.02 * (1 + k % 3)
+        est = Estimate(t, seen, np.diag([std**2, std**2, (std / 2) ** 2]), 70 <= k < 80)
+        scan = None
+        if k % 2 == 0:
+            c, s = math.cos(pose.theta), math.sin(pose.theta)
+            d = wall - [pose.x, pose.y]
+            pts = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=-1)
+            pts = pts[np.hypot(pts[:, 0], pts[:, 1]) < 2.0]
+            if plain.segment_index == 2 and plain.state == "forward":  # a new obstacle 0.3 m ahead
+                pts = np.vstack([pts, np.stack([np.full(6, 0.3), np.linspace(-0.1, 0.1, 6)], axis=-1)])
+            scan = _scan(pts, t)
+        want = plain.step(est, scan, t)
+        hooked.script = est
+        decoy = Estimate(t, Pose2(-5.0, 7.0, -2.0), 4.0 * np.eye(3), not est.lost)
+        got = hooked.step(decoy, scan, t)
+        assert _summary(got) == _summary(want), f"step {k}"
+        kinds.update(_kinds(want))
+        if want.status != "active":
+            break
+        pose = integrate_unicycle(pose, want.command.v, want.command.omega, DT)
+    assert want.status == "replan"
+    assert {"twist", "left_tunnel", "localizer_lost", "localizer_recovered", "node_reached"} <= kinds

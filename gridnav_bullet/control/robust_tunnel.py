@@ -15,9 +15,12 @@ reached, the localizer is found again, a new path is followed), where the robot 
 Leaving the tunnel then means the wheels really went off the line (slip, a push, a bad twist): the tunnel
 is re-anchored on the odometry pose without a new correction (``correct_on_exit`` takes one).
 
-Everything else (twist then drive, held commands, the obstacle checks, the bounds) is the paper
-controller's, inherited. A controller that is not given odometry (no :meth:`observe_odometry` call) falls
-back on the map estimate, i.e. behaves exactly as ``tunnel``.
+The tracked pose reaches the paper's logic only through the parent's pose hook, ``_control_pose``: the
+override returns the step's tracked pose, and takes the new correction where the parent says a tunnel is
+about to be built. ``pass_nodes`` overrides the parent's ``_node_passed`` hook,
+``register_stops`` its ``_recount_obstacles`` hook. Everything else (twist then drive, held commands, the
+obstacle checks, the bounds) is the paper controller's, inherited. A controller that is not given odometry
+(no :meth:`observe_odometry` call) falls back on the map estimate, i.e. behaves exactly as ``tunnel``.
 
 Frames: estimates, tunnel circles and the corrected odometry pose in ``map``; odometry in ``odom``.
 Units: m, s, rad.
@@ -39,7 +42,7 @@ from ..interfaces import ComponentContext, ControlOutput, Estimate, Odometry, Pa
 from ..localization.scan_match import register_scan
 from ..params import parse_params, require
 from .common import EventBuffer
-from .tunnel import TunnelController, TunnelParams
+from .tunnel import Anchor, KeptScan, TunnelController, TunnelParams
 
 
 @dataclass(frozen=True)
@@ -120,7 +123,7 @@ class RobustTunnelController(TunnelController):
         window = max(1, int(round(params.anchor_window * ctx.control_rate)) + 1)
         self._recent: deque[tuple[float, float, float]] = deque(maxlen=window)  # corrections, newest last
         self._map_estimate: Estimate | None = None  # the localizer's estimate of this step
-        self._current: Estimate | None = None  # what the tunnel logic sees this step
+        self._current: Estimate | None = None  # what the tunnel logic sees this step (_control_pose)
         self._last_scan: tuple[np.ndarray, Pose2] | None = None  # newest end points (base) and odom there
         self._good: Estimate | None = None  # the newest estimate that was not lost
         self._lost_at: Pose2 | None = None  # odometry pose where the localizer was lost (lost_drive)
@@ -182,7 +185,7 @@ class RobustTunnelController(TunnelController):
             self._current = estimate
         else:
             self._current = self._tracked(estimate)
-        return super().step(self._current, scan, t)
+        return super().step(estimate, scan, t)
 
     def _drives_lost(self, estimate: Estimate) -> bool:
         """Whether this step goes on despite a lost localizer (lost_drive): lost, with a held correction
@@ -225,18 +228,15 @@ class RobustTunnelController(TunnelController):
         good = self.params.anchor_fit <= 0.0 or match.fit_after <= self.params.anchor_fit
         return map_from_odom(match.pose, odom_there) if match.accepted and good else correction
 
-    def _pose_now(self, estimate: Estimate) -> Estimate:
-        """What the tunnel logic compares: the tracked pose of this step (after any new correction)."""
-        return self._current if self._current is not None else estimate
-
-    # --- where the correction is taken -----------------------------------------------------------------
-    def _begin_segment(
-        self, index: int, estimate: Estimate, ev: EventBuffer, *, new: bool = True
-    ) -> np.ndarray:
-        """A new node, or the localizer found again (new=False while lost): take a new correction. A
-        tunnel exit (new=False) keeps the correction unless correct_on_exit."""
-        exit_ = not new and self._state != "lost"
-        if not exit_ or self.params.correct_on_exit:
+    # --- the parent's hooks -----------------------------------------------------------------------------
+    def _control_pose(
+        self, estimate: Estimate, anchor: Anchor | None = None, ev: EventBuffer | None = None
+    ) -> Estimate:
+        """The pose hook: the tracked pose of this step (after any new correction). A tunnel built for a new
+        node ("segment") or after the localizer was found again ("recovered") first takes a new
+        correction; a tunnel exit ("exit") keeps the held one unless correct_on_exit."""
+        if anchor is not None and (anchor != "exit" or self.params.correct_on_exit):
+            assert ev is not None
             self._take_correction()
             if self._correction is not None:
                 ev.add(
@@ -244,18 +244,13 @@ class RobustTunnelController(TunnelController):
                     "map -> odom correction taken from the estimate",
                     correction=[self._correction.x, self._correction.y, self._correction.theta],
                 )
-        return super()._begin_segment(index, self._pose_now(estimate), ev, new=new)
+        return self._current if self._current is not None else estimate
 
-    # --- the paper's checks, on the tracked pose ----------------------------------------------------
-    def _reached(self, estimate: Estimate) -> bool:
-        now = self._pose_now(estimate)
-        return super()._reached(now) or (self.params.pass_nodes and self._passed(now.pose))
-
-    def _passed(self, pose: Pose2) -> bool:
+    def _node_passed(self, pose: Pose2) -> bool:
         """pass_nodes: an intermediate node's circle entered beyond the line square to the planned step."""
         seg, path = self._segment, self._path
         assert seg is not None and path is not None
-        if seg.index == 0 or seg.index >= len(path.nodes) - 1:
+        if not self.params.pass_nodes or seg.index == 0 or seg.index >= len(path.nodes) - 1:
             return False
         prev = path.nodes[seg.index - 1]
         dx, dy = pose.x - seg.node.x, pose.y - seg.node.y
@@ -263,42 +258,17 @@ class RobustTunnelController(TunnelController):
             return False
         return dx * (seg.node.x - prev.x) + dy * (seg.node.y - prev.y) >= 0.0
 
-    def _tolerance(self, estimate: Estimate) -> float:
-        return super()._tolerance(self._pose_now(estimate))
-
-    def _error(self, estimate: Estimate) -> float:
-        return super()._error(self._pose_now(estimate))
-
-    def _start_forward(
-        self, estimate: Estimate, t: float, ev: EventBuffer, tunnel: np.ndarray | None
-    ) -> ControlOutput:
-        return super()._start_forward(self._pose_now(estimate), t, ev, tunnel)
-
-    def _forward(self, estimate: Estimate, new_scan: bool, t: float, ev: EventBuffer) -> ControlOutput:
-        return super()._forward(self._pose_now(estimate), new_scan, t, ev)
-
-    def _left_tunnel(self, estimate: Estimate, t: float, ev: EventBuffer) -> ControlOutput:
-        return super()._left_tunnel(self._pose_now(estimate), t, ev)
-
-    # --- the obstacle check, on registered scans -------------------------------------------------------
-    def _obstacle_count(self) -> int:
-        """The paper's count; when it would stop and register_stops is set, the count again with each scan
-        placed from the pose at which it fits the map (a scan that does not fit clearly better keeps its
-        pose and tolerance)."""
-        count = super()._obstacle_count()
-        if count <= self.params.obstacle_points or not self.params.register_stops or self._grid is None:
+    def _recount_obstacles(self, count: int) -> int:
+        """register_stops: the count again with each kept scan placed from the pose at which it fits the
+        follow() map (a scan that does not fit clearly better keeps its pose and tolerance)."""
+        if not self.params.register_stops or self._grid is None:
             return count
         heading_std = self._map_estimate.heading_std if self._map_estimate is not None else 0.0
-        kept = self._scans
-        registered = deque(maxlen=kept.maxlen)
-        for pts, pose, std in kept:
+        registered: list[KeptScan] = []
+        for pts, pose, std in self._scans:
             match = register_scan(self._grid, pts, pose, std, heading_std)
             registered.append((pts, match.pose, 0.0) if match.accepted else (pts, pose, std))
-        self._scans = registered
-        try:
-            return super()._obstacle_count()
-        finally:
-            self._scans = kept
+        return self._count_obstacles(registered)
 
 
 def make_robust_tunnel(params: Mapping[str, Any], ctx: ComponentContext) -> RobustTunnelController:

@@ -20,6 +20,12 @@ forward    more than N_s scan points closer than P R       halted, status "repla
 any        estimate.lost                                   lost (stop), back to start when found
 =========  =============================================  ======================================
 
+Subclass hooks. The controller reads the pose (its std, ``lost``) only through ``_control_pose``: the
+step's estimate here; a subclass that tracks the robot otherwise (control/robust_tunnel.py: a held map ->
+odom correction (+) odometry) overrides that one method, and its ``anchor`` argument says where a tunnel is
+about to be built (the place to take a new correction). Two more hooks do nothing here: ``_node_passed`` (a
+node reached outside the reach circle), ``_recount_obstacles`` (a second look before an obstacle stop).
+
 Frames: estimates and circles in ``map``; scan points in ``base_link``. Units: m, s, rad, m/s, rad/s.
 """
 
@@ -27,7 +33,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, replace
 from typing import Any, Literal
 
@@ -60,6 +66,12 @@ from .common import (
 )
 
 State = Literal["idle", "start", "twist", "forward", "lost", "halted"]
+#: Why a tunnel is being built (TunnelController._control_pose's ``anchor``): "segment" = toward a new node
+#: (the first one after follow(), or the next one after a node is reached), "exit" = re-anchored on the
+#: same node after the pose left the tunnel, "recovered" = re-anchored after the localizer was found again.
+Anchor = Literal["segment", "exit", "recovered"]
+#: One kept scan: end points (K, 2) in base_link (m), the pose they were seen from, its position std (m).
+KeptScan = tuple[np.ndarray, Pose2, float]
 
 
 @dataclass(frozen=True)
@@ -184,7 +196,8 @@ class _Segment:
 
 
 class TunnelController:
-    """The paper's :class:`~gridnav_bullet.interfaces.Controller` (registry name ``tunnel``)."""
+    """The paper's :class:`~gridnav_bullet.interfaces.Controller` (registry name ``tunnel``); subclasses
+    override the hooks :meth:`_control_pose`, :meth:`_node_passed`, :meth:`_recount_obstacles` only."""
 
     def __init__(self, params: TunnelParams, ctx: ComponentContext) -> None:
         if params.radius is None:
@@ -203,8 +216,8 @@ class TunnelController:
         self._command = Command.stop()
         self._segment: _Segment | None = None
         self._grid: OccupancyGrid | None = None
-        # the N_c newest scans: (K, 2) end points in base_link and the estimate they were seen from
-        self._scans: deque[tuple[np.ndarray, Pose2, float]] = deque(maxlen=params.obstacle_checks)
+        # the N_c newest scans, each with the control pose it was seen from
+        self._scans: deque[KeptScan] = deque(maxlen=params.obstacle_checks)
         self._since = 0.0  # s: when the current twist / forward motion / loss began
         self._twist_dir = 0.0  # +1 CCW, -1 CW
         self._twist_slow = False
@@ -242,9 +255,10 @@ class TunnelController:
         ev = EventBuffer(t)
         if self._state == "halted":
             return self._output(Command.stop(), ev, *self._halted)
+        here = self._control_pose(estimate)
         if scan is not None:
-            self._scans.append((scan.points_in_base(), estimate.pose, estimate.position_std))
-        if estimate.lost or self._state == "lost":
+            self._scans.append((scan.points_in_base(), here.pose, here.position_std))
+        if here.lost or self._state == "lost":
             out = self._handle_lost(estimate, t, ev)
             if out is not None:
                 return out
@@ -257,24 +271,49 @@ class TunnelController:
             return self._forward(estimate, scan is not None, t, ev)
         return self._twist(estimate, t, ev)
 
+    # --- the hooks --------------------------------------------------------------------------------------
+    def _control_pose(
+        self, estimate: Estimate, anchor: Anchor | None = None, ev: EventBuffer | None = None
+    ) -> Estimate:
+        """The pose hook: the estimate (pose, its covariance, ``lost``; map frame) that every check and
+        decision of this step compares with the tunnel and the node; ``estimate`` is the step's estimate
+        from the localizer. Here: ``estimate`` itself.
+
+        ``anchor`` is set (with ``ev``, the step's events) only when a tunnel is about to be built from the
+        returned pose (see :data:`Anchor`): an override may take a new correction there and record it in
+        ``ev``. Called again at every use, so a correction taken mid-step holds for the rest of the step."""
+        return estimate
+
+    def _node_passed(self, pose: Pose2) -> bool:
+        """Hook: whether the segment's node counts as reached at ``pose`` (map, m) although the pose is
+        outside the reach circle (the paper's: never)."""
+        return False
+
+    def _recount_obstacles(self, count: int) -> int:
+        """Hook: the obstacle count to act on when ``count`` (from :meth:`_count_obstacles` on the kept
+        scans) exceeds N_s and would stop the robot (the paper's: ``count`` itself)."""
+        return count
+
     # --- segments ---------------------------------------------------------------------------------------
     def _first_index(self) -> int:
         assert self._path is not None
         return 1 if len(self._path.nodes) > 1 else 0
 
     def _begin_segment(
-        self, index: int, estimate: Estimate, ev: EventBuffer, *, new: bool = True
+        self, index: int, estimate: Estimate, ev: EventBuffer, *, anchor: Anchor = "segment"
     ) -> np.ndarray:
-        """Build the tunnel from the estimate to node ``index``; ``new`` = a new node (counters start over),
-        else a re-anchoring of the same node. Returns the circles for ControlOutput.tunnel."""
+        """Build the tunnel from the control pose to node ``index``; ``anchor`` "segment" = a new node
+        (counters start over), else a re-anchoring of the same node. Returns the circles for
+        ControlOutput.tunnel."""
         assert self._path is not None
+        here = self._control_pose(estimate, anchor, ev)
         self._outside = 0
         node = self._path.nodes[index]
         radius = node.precision * self.params.radius
-        start = (estimate.pose.x, estimate.pose.y)
+        start = (here.pose.x, here.pose.y)
         circles = tunnel_circles(start, (node.x, node.y), radius, self.params.corridor_fraction)
         self._segment = _Segment(index, node, radius, start, circles)
-        if new:
+        if anchor == "segment":
             self.exits.reset()
             self.twist_retries.reset()
             ev.add(
@@ -297,10 +336,12 @@ class TunnelController:
         return self._start_twist(estimate, t, ev, tunnel)
 
     def _reached(self, estimate: Estimate) -> bool:
+        """The control pose is within the reach radius of the node (or has passed it, _node_passed)."""
         seg = self._segment
         assert seg is not None
-        d = math.hypot(seg.node.x - estimate.pose.x, seg.node.y - estimate.pose.y)
-        return d <= self._reach_radius()
+        pose = self._control_pose(estimate).pose
+        d = math.hypot(seg.node.x - pose.x, seg.node.y - pose.y)
+        return d <= self._reach_radius() or self._node_passed(pose)
 
     def _reach_radius(self) -> float:
         """reach_fraction * P_n R; for the last node at most goal_reach (when set)."""
@@ -315,7 +356,7 @@ class TunnelController:
         self, estimate: Estimate, t: float, ev: EventBuffer, tunnel: np.ndarray | None = None
     ) -> ControlOutput:
         """Stop at the node; go on with the next one, or finish. Consecutive nodes already within reach of
-        the estimate are passed in the same step (at most once each)."""
+        the control pose are passed in the same step (at most once each)."""
         assert self._path is not None and self._segment is not None
         last = len(self._path.nodes) - 1
         while True:
@@ -337,10 +378,9 @@ class TunnelController:
         p = self.params
         seg = self._segment
         assert seg is not None
-        band = min(
-            max(p.heading_tolerance, p.heading_std_factor * estimate.heading_std), p.heading_tolerance_max
-        )
-        d = math.hypot(seg.node.x - estimate.pose.x, seg.node.y - estimate.pose.y)
+        here = self._control_pose(estimate)
+        band = min(max(p.heading_tolerance, p.heading_std_factor * here.heading_std), p.heading_tolerance_max)
+        d = math.hypot(seg.node.x - here.pose.x, seg.node.y - here.pose.y)
         aim_offset = p.aim_fraction * self._reach_radius()
         aim = math.asin(min(1.0, aim_offset / d)) if d > 0.0 else math.pi / 2
         return max(min(band, aim), p.heading_tolerance_min)
@@ -348,7 +388,7 @@ class TunnelController:
     def _error(self, estimate: Estimate) -> float:
         seg = self._segment
         assert seg is not None
-        pose = estimate.pose
+        pose = self._control_pose(estimate).pose
         return float(heading_error(pose.x, pose.y, pose.theta, seg.node.x, seg.node.y))
 
     def _twist_command(self) -> Command:
@@ -400,7 +440,8 @@ class TunnelController:
             speed = seg.node.precision * self.max_speed
         self._state = "forward"
         self._since = t
-        remaining = math.hypot(seg.node.x - estimate.pose.x, seg.node.y - estimate.pose.y)
+        pose = self._control_pose(estimate).pose
+        remaining = math.hypot(seg.node.x - pose.x, seg.node.y - pose.y)
         self._forward_deadline = (
             t + self.params.forward_timeout_factor * remaining / speed + self.params.twist_timeout
         )
@@ -414,7 +455,8 @@ class TunnelController:
             count = self._obstacle_count()
             if count > self.params.obstacle_points:
                 return self._obstacle_stop(count, ev)
-        if inside_tunnel(seg.circles, estimate.pose.x, estimate.pose.y):
+        pose = self._control_pose(estimate).pose
+        if inside_tunnel(seg.circles, pose.x, pose.y):
             self._outside = 0
         else:
             self._outside += 1
@@ -426,20 +468,22 @@ class TunnelController:
         return self._output(self._command, ev)
 
     def _left_tunnel(self, estimate: Estimate, t: float, ev: EventBuffer) -> ControlOutput:
-        """Stop, re-anchor the tunnel at the estimate, twist toward the node, go on (bounded per segment)."""
+        """Stop, re-anchor the tunnel at the control pose, twist toward the node, go on (bounded per
+        segment)."""
         seg = self._segment
         assert seg is not None
         if self.exits.hit():
             return self._stuck("tunnel exit bound hit", self.exits, ev)
+        pose = self._control_pose(estimate).pose
         ev.add(
             "left_tunnel",
             f"estimate left the tunnel of node {seg.index}",
             "warning",
             node=seg.index,
-            position=[estimate.pose.x, estimate.pose.y],
+            position=[pose.x, pose.y],
             **self.exits.data(),
         )
-        tunnel = self._begin_segment(seg.index, estimate, ev, new=False)
+        tunnel = self._begin_segment(seg.index, estimate, ev, anchor="exit")
         return self._start_twist(estimate, t, ev, tunnel)
 
     def hold(self, duration: float) -> None:
@@ -449,12 +493,21 @@ class TunnelController:
         self._forward_deadline += duration
 
     def _obstacle_count(self) -> int:
-        """The most points any of the N_c newest scans has closer than P_n R (or in the forward box)."""
+        """The count of the kept scans (:meth:`_count_obstacles`), looked at again (_recount_obstacles) when
+        it exceeds N_s."""
+        count = self._count_obstacles(self._scans)
+        if count > self.params.obstacle_points:
+            count = self._recount_obstacles(count)
+        return count
+
+    def _count_obstacles(self, scans: Iterable[KeptScan]) -> int:
+        """The most points any of ``scans`` (each placed in the map from its pose) has closer than P_n R
+        (or in the forward box), known walls of the follow() grid excepted (ignore_mapped_within)."""
         seg = self._segment
         assert seg is not None
         p = self.params
         best = 0
-        for pts_all, pose, std in self._scans:  # at most N_c scans (1 by default); each count is vectorized
+        for pts_all, pose, std in scans:  # at most N_c scans (1 by default); each count is vectorized
             tol = (
                 std_widened(p.ignore_mapped_within, p.ignore_std_factor, std, p.ignore_max)
                 if p.ignore_mapped_within > 0
@@ -492,8 +545,8 @@ class TunnelController:
     # --- localization loss -----------------------------------------------------------------------------
     def _handle_lost(self, estimate: Estimate, t: float, ev: EventBuffer) -> ControlOutput | None:
         """Stop and hold while lost (one event), bounded; when found again, restart the segment from the new
-        estimate. Returns None when stepping should go on normally."""
-        if estimate.lost:
+        control pose. Returns None when stepping should go on normally."""
+        if self._control_pose(estimate).lost:
             if self._state != "lost":
                 self._resume_state = "start" if self._segment is None else "resume"
                 self._state = "lost"
@@ -507,7 +560,7 @@ class TunnelController:
             self._state = "start"
             return None
         assert self._segment is not None
-        tunnel = self._begin_segment(self._segment.index, estimate, ev, new=False)
+        tunnel = self._begin_segment(self._segment.index, estimate, ev, anchor="recovered")
         return self._decide_after_start(estimate, t, ev, tunnel)
 
     # --- outputs ---------------------------------------------------------------------------------------
