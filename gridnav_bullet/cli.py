@@ -15,7 +15,7 @@ from . import __version__
 from .errors import BadInput
 
 #: sub-command modules, in the order ``gridnav --help`` lists them
-COMMANDS = ("run", "map", "play", "plot", "animate", "replay", "relocalize", "sweep", "diff")
+COMMANDS = ("run", "map", "play", "plot", "animate", "replay", "relocalize", "sweep", "diff", "params")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -78,6 +78,12 @@ def names(kind: str) -> list[str]:
     return sorted(builtin | set(_REGISTERED[kind]) | set(_entry_points(kind)))
 
 
+def builtin_names(kind: str) -> list[str]:
+    """The type names the package itself provides for a kind, in its table's order (no plugins, nothing
+    registered at run time): what the parameter reference documents."""
+    return [n for n, spec in _BUILTIN[kind].items() if _importable(spec)]
+
+
 def factory(
     kind: str, name: str, *, source: str | None = None, field: str | None = None
 ) -> Callable[..., Any]:

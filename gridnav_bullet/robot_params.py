@@ -68,7 +68,7 @@ class LidarParams:
     range_min, range_max (m): returns closer than range_min are lost (blind zone: no reading, nan), nothing
     beyond range_max is seen (no return: inf). noise_std (m): Gaussian noise on each range. dropout:
     probability that a beam gives no reading (nan).
-    rate (Hz): scans per second (the runner schedules them). frame_offset: laser pose in base_link (x m,
+    rate (Hz): checked but not read (the scans follow the scene's rates.lidar). frame_offset: laser pose in base_link (x m,
     y m, yaw rad). mount_height (m): height of the scan plane above the floor."""
 
     beams_min: int = 120

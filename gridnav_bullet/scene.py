@@ -131,8 +131,9 @@ LOCALIZER_PRESETS: dict[str, dict[str, Any]] = {
 
 @dataclass(frozen=True)
 class Obstacle:
-    """An axis-aligned box in the world. rect: (x_min, y_min, x_max, y_max) m. known: drawn in the robot's
-    prior map. height: m (None = the world's wall height)."""
+    """An axis-aligned box in the world. rect: (x_min, y_min, x_max, y_max) m. name: a label for the
+    scene's reader. known: drawn in the robot's prior map. height: m (None = the world's wall
+    height)."""
 
     rect: tuple[float, float, float, float]
     name: str = ""
@@ -147,7 +148,9 @@ class Obstacle:
 class WorldSpec:
     """bounds: (x_min, y_min, x_max, y_max) m of the scene; optional when a map is given. walls: rectangles
     (all known). obstacles: furniture, possibly unknown to the robot. map: a ROS map_server YAML whose
-    occupied cells become walls ("shared:maps/..." resolves to the shared folder). solver_iterations:
+    occupied cells become walls ("shared:maps/..." resolves to the shared folder). map_occupied: a map cell
+    of at least this probability is a wall in the world. wall_height (m): the height of the walls (and of
+    obstacles without their own). solver_iterations:
     pybullet's constraint-solver iterations per physics step (its default, 50; fewer are cheaper but let
     the wheels slip more, see docs/simulation.md)."""
 
@@ -177,7 +180,10 @@ class WorldSpec:
 @dataclass(frozen=True)
 class PriorSpec:
     """The map the robot is given: ground truth rasterized at ``resolution`` (m), obstacles with known: false
-    left out, then ``noise`` (see prior.PriorNoise)."""
+    left out, then ``noise`` (see prior.PriorNoise).
+
+    resolution (m): the robot's map cell edge. noise: the synthetic SLAM error and outdated furniture of
+    that map (prior.PriorNoise; zero = the clean map)."""
 
     resolution: float = 0.05
     noise: PriorNoise = PriorNoise()
@@ -189,10 +195,14 @@ class PriorSpec:
 
 @dataclass(frozen=True)
 class EventSpec:
-    """A scheduled event. type: spawn_obstacle (a box appears in the world, not in the robot's map) or a
-    fault (see docs). Trigger: at_time (s) or when the TRUE pose first comes within ``distance`` (m) of
-    ``when_near`` (x, y). rect: the obstacle; velocity: (vx, vy) m/s for a moving obstacle; duration: s
-    for faults; value: the fault's magnitude."""
+    """A scheduled event, with exactly one trigger (at_time or when_near).
+
+    type: spawn_obstacle or moving_obstacle (a box appears in the world, not in the robot's map) or a
+    fault (docs/faults.md). at_time (s): fire at this simulated time. when_near: (x, y) m, fire when the
+    TRUE pose first comes within ``distance`` of this point. distance (m): that radius. rect: the obstacle
+    (x_min, y_min, x_max, y_max) m. velocity: (vx, vy) m/s for a moving obstacle; for push, the force
+    (fx, fy) N. duration: s for faults. value: the fault's magnitude. pose: (x, y, theta) the robot is
+    moved to by a kidnap. name: how the event's messages call it ("" = its type or index)."""
 
     type: str
     at_time: float | None = None
@@ -235,7 +245,11 @@ EVENT_TYPES = (*SPAWNS, *FAULTS)
 
 @dataclass(frozen=True)
 class RatesSpec:
-    """Loop rates (Hz). The control and lidar rates must divide the physics rate."""
+    """Loop rates (Hz). The control and lidar rates must divide the physics rate.
+
+    physics (Hz): pybullet steps per simulated second. control (Hz): controller and safety steps per
+    second. lidar (Hz): scans per second, one every control / lidar control steps (this, not
+    robot.lidar.rate, schedules the scans)."""
 
     physics: float = 240.0
     control: float = 20.0
@@ -250,8 +264,8 @@ class RatesSpec:
 
 @dataclass(frozen=True)
 class RobotSpec:
-    """urdf: path relative to the repository (or absolute). drive and lidar parameters are those of
-    robot_params.DriveParams and robot_params.LidarParams."""
+    """urdf: path relative to the repository (or absolute). drive: the drive's limits and wheel-odometry
+    error (robot_params.DriveParams). lidar: the simulated lidar (robot_params.LidarParams)."""
 
     urdf: str = "urdf/diffbot.urdf"
     drive: dict[str, Any] = field(default_factory=dict)
@@ -277,7 +291,25 @@ def _check_rect(r: Sequence[float], name: str) -> None:
 @dataclass(frozen=True)
 class SceneBody:
     """The validated top-level fields of a scene (components are kept as dicts and validated by their
-    factories)."""
+    factories).
+
+    name: the scene's name; logs go to logs/<name>/. world: what the simulated world holds. start:
+    (x, y, theta) the true start pose; the localizer starts from it. goal: (x, y) or (x, y, theta).
+    description: free text. seed: the run seed; every random stream (prior noise, lidar, odometry,
+    localizer, ...) derives from it. stack: the component preset (``STACKS``). goal_tolerance (m):
+    reached = the TRUE pose within this distance when the controller finishes (interfaces.goal_radius).
+    time_limit (s): simulated time before the outcome is ``timeout``. stop_on_collision: end the run
+    (outcome ``collision``) at the first contact. planner_patience (s): when the planner finds the start
+    blocked, stand still and plan again for this long before the outcome is ``no_path`` (0 = at once).
+    register_map_updates: a replan adds the scan to the map from the pose near the estimate where it fits
+    the prior map (false: from the estimate, as the paper does). clear_map_on_no_path: a replan that finds
+    no path takes back what the map updates added and plans once more (event ``map_cleared``).
+    relocalize: a lost or diverged localizer is reset where a wide scan match around the controller's
+    odometry track fits (event ``relocalized``; needs ``robust_tunnel``). prior: the map the robot is
+    given. robot: the robot's body, drive and lidar. rates: the loop rates. events: scheduled obstacles and
+    faults. expect: the outcome the scenario matrix expects. localizer, planner, controller, refiner:
+    the components, ``{type: NAME, ...parameters}`` (registry.py). safety: the safety monitor
+    (safety.SafetyParams)."""
 
     name: str
     world: WorldSpec

@@ -40,9 +40,9 @@ class PurePursuitParams:
     """lookahead: distance along the path to the pursued point (m). goal_tolerance: "done" when the estimate
     is this close to the last node (m) under the default scene tolerance; it follows the scene's
     (interfaces.goal_radius). slowdown_distance: the speed falls linearly to ``min_speed`` (m/s)
-    over the last metres to the goal (m). slow_angle: the speed falls linearly to zero as the heading error
+    over the last metres to the goal (m). min_speed (m/s): the speed at the goal. slow_angle: the speed falls linearly to zero as the heading error
     grows to this angle (rad). rotate_angle: beyond this heading error the robot turns in place (rad) at
-    ``rotate_rate`` (rad/s). stop_distance (m), stop_margin (m): the safety box reaches stop_distance
+    ``rotate_rate`` (rad/s). rotate_rate (rad/s): the turn rate in place. stop_distance (m), stop_margin (m): the safety box reaches stop_distance
     beyond the robot's front face and the robot's half width + stop_margin to each side. stop_points: more points than this in the box ->
     "replan"; checked only while the command drives forward. ignore_mapped_within (m, 0 = off): points (placed
     with the estimate) this close to an occupied cell of the followed map are known walls, not new obstacles.

@@ -78,8 +78,13 @@ class TunnelParams:
       heading_std), E_theta, heading_tolerance_max), narrowed to the aim bound asin(aim_fraction *
       reach_fraction * P R / D) (D: distance to the node) so the straight run ends inside the node's reach
       circle, but never below heading_tolerance_min (rad).
+    heading_std_factor: how many heading std of the estimate widen the twist's stop band.
+    heading_tolerance_max (rad): the widest that band gets.
+    heading_tolerance_min (rad): the narrowest the aim bound makes it.
+    aim_fraction: the straight run after the twist passes within this share of the node's reach radius.
     twist_rate, twist_rate_slow (rad/s): the two held twist rates; the slow one is used once the error is
       below slow_twist_angle (rad) and after a reversal. Both are capped by the robot's max_omega.
+    slow_twist_angle (rad): the heading error below which a twist uses twist_rate_slow.
     obstacle_points: N_s; more scan points than this closer than P_n * R -> stop and replan.
     obstacle_checks: N_c; the check looks at the N_c newest scans (one check per scan; the paper's loop
       re-reads the sensor N_c times per iteration).
@@ -88,8 +93,8 @@ class TunnelParams:
       each side, with the same N_s.
     ignore_mapped_within (m, 0 = off, the paper's): scan points (placed with the estimate) closer than this
       to an occupied cell of the follow() grid are known walls, not counted: only new obstacles stop.
-      ignore_std_factor widens that tolerance by this many times the estimate's position std (m): a wall
-      seen through a poor estimate lands off the wall by about that much. ignore_max (m) caps the widened
+      ignore_std_factor: widens that tolerance by this many times the estimate's position std (m): a wall
+      seen through a poor estimate lands off the wall by about that much. ignore_max (m): caps the widened
       tolerance: a localizer reporting a huge spread must not make the robot blind to new obstacles.
     min_stop_radius (m, 0 = off, the paper's): the all-round check uses max(P_n * R, min_stop_radius), so a
       small P never lets an obstacle come closer than the body can turn away from (the paper's 0.5 R = 0.25 m
@@ -97,8 +102,9 @@ class TunnelParams:
     exit_debounce: the estimate must be outside the tunnel on this many consecutive forward steps before
       the robot reacts (1 = the paper's: at once); white jitter of the estimate then does not stop the robot,
       a real drift (which persists) still does.
-    max_tunnel_exits: per segment; one more -> "stuck". max_twist_retries: twists longer than
-      twist_timeout (s) per segment; one more -> "stuck". max_replans: obstacle stops over the controller's
+    max_tunnel_exits: per segment; one more -> "stuck". twist_timeout (s): a twist that lasts longer is
+      retried or ends the run. max_twist_retries: twists longer than twist_timeout (s) per segment; one
+      more -> "stuck". max_replans: obstacle stops over the controller's
       life (across follow() calls); one more -> "stuck". max_lost_time: how long (s) to wait for a lost
       localizer. forward_timeout_factor: a forward motion lasting more than this times its nominal duration
       (segment length / speed) plus twist_timeout -> "stuck".

@@ -86,8 +86,9 @@ class NoiseModel:
     """Error added to the true pose by the ``noisy_white`` localizer (all independent, from the component's RNG).
 
     bias: m, a constant offset of this length in a direction drawn once per run; bias_heading: rad, constant.
-    walk: m per sqrt(s), a random walk of the position error, reflected at walk_limit (m);
-    walk_heading: rad per sqrt(s), the same for heading, reflected at walk_heading_limit (rad).
+    walk: m per sqrt(s), a random walk of the position error, reflected at walk_limit.
+    walk_limit (m): the random walk's bound. walk_heading: rad per sqrt(s), the same for heading,
+    reflected at walk_heading_limit. walk_heading_limit (rad): the heading walk's bound.
     jitter: m, white Gaussian noise per estimate (std); jitter_heading: rad.
     """
 
@@ -331,7 +332,9 @@ def _reflect(x: np.ndarray, limit: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class TruthParams:
-    std: float = 0.01  # m, the reported (not applied) standard deviation
+    """std (m): the position standard deviation the ``truth`` localizer reports (not applied)."""
+
+    std: float = 0.01
 
     def __post_init__(self) -> None:
         require(self.std > 0, "std", "must be positive")
@@ -339,6 +342,9 @@ class TruthParams:
 
 @dataclass(frozen=True)
 class OdometryParams:
+    """drift: m per m, the reported position std grows by this per metre travelled. drift_heading: rad
+    per m, the same for the heading."""
+
     drift: float = 0.02
     drift_heading: float = 0.02
 

@@ -31,7 +31,11 @@ MIN_TRANSLATION = 0.01
 
 @dataclass(frozen=True)
 class OdometryNoise:
-    """The four noise parameters of the odometry motion model (see the module docstring for units)."""
+    """The four noise parameters of the odometry motion model (see the module docstring for units).
+
+    alpha1: rotation variance per squared rotation. alpha2: rotation variance per squared translation.
+    alpha3: translation variance per squared translation. alpha4: translation variance per squared
+    rotation."""
 
     alpha1: float = 0.05
     alpha2: float = 0.05

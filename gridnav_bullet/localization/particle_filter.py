@@ -87,7 +87,8 @@ class ParticleFilterParams:
     a scan (0 = all). z_hit, z_rand, sigma_hit (m): the likelihood field.
     max_distance: distances are capped here; also the distance of an end point off the map (m).
     occupied_weight: the factor applied to particles whose centre cell is occupied or off the map.
-    resampler, resample_threshold (fraction of N for N_eff). roughening: std of the Gaussian jitter added
+    resampler: the resampling algorithm. resample_threshold: resample when N_eff falls below this
+    fraction of N. roughening: std of the Gaussian jitter added
     to resampled particles when they did not move since the previous resampling (m, m, rad), so that a
     robot standing still keeps a diverse set. alpha_slow, alpha_fast: the averaging rates of
     w_slow and w_fast per scan (0 < alpha_slow < alpha_fast <= 1). lost_distance: the best particle's median

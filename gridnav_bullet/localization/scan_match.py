@@ -32,7 +32,7 @@ class MatchParams:
     fine_turn: the second pass's, over one coarse cell around the first pass's best. cap (m): an end point
     counts at most this far from the map. max_points: end points used (evenly spread over the scan).
     min_gain: the match replaces the estimate only when it lowers the mean distance by at least this share
-    of it (0.3 = 30 % lower), and min_points: only with at least this many end points."""
+    of it (0.3 = 30 % lower). min_points: and only with at least this many end points."""
 
     reach_factor: float = 2.5
     reach_min: float = 0.1

@@ -78,14 +78,19 @@ class LatticeParams:
     a path, plan on the fine grid under the same rule. closed_xy (m), closed_heading (deg): the closed set's discretization of
     (x, y, heading). heuristic_cell: coarse cell (m) of the goal-distance field.
     shortcut: drop nodes that the line of sight between their neighbours makes redundant.
+    heuristic_weight: the default cost's heuristic is multiplied by this (1 = admissible A*; more expands
+    fewer nodes for a possibly longer path).
     inflation: ``body`` (default): P_n R is the tunnel's slack for the robot's centre, so P_n R plus the
     body's half width plus tunnel_margin (m, for localization error) must be free along the segment ending
     at the node (inflation.tunnel_precisions); ``paper``: Table 1 as printed (corrected), a free circle of
     radius P_n R around the node (inflation.inflate_precisions), which lets the body reach the obstacle.
     start_floor: the start needs at most the body's half width plus this (m), however large the relaxed
     node clearance (see start_requirement).
+    tunnel_margin (m): the slack for localization error that ``body`` inflation adds to the body's half
+    width.
     std_factor: with the localizer's position std s (m) known (set_uncertainty, called by the runner before
     each plan), margin grows by min(std_factor * s, max_std_margin) and tunnel_margin is at least that (0 = off).
+    max_std_margin (m): the largest growth the uncertainty term gives.
     max_segment: segments longer than this (m) are split by collinear nodes after the shortcut, so P_n (and
     the speed and tunnel width) follow the clearance along the way; the controller drives through a node it
     already faces without stopping.
