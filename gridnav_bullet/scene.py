@@ -293,22 +293,22 @@ class SceneBody:
     """The validated top-level fields of a scene (components are kept as dicts and validated by their
     factories).
 
-    name: the scene's name; logs go to logs/<name>/. world: what the simulated world holds. start:
-    (x, y, theta) the true start pose; the localizer starts from it. goal: (x, y) or (x, y, theta).
-    description: free text. seed: the run seed; every random stream (prior noise, lidar, odometry,
-    localizer, ...) derives from it. stack: the component preset (``STACKS``). goal_tolerance (m):
-    reached = the TRUE pose within this distance when the controller finishes (interfaces.goal_radius).
-    time_limit (s): simulated time before the outcome is ``timeout``. stop_on_collision: end the run
-    (outcome ``collision``) at the first contact. planner_patience (s): when the planner finds the start
-    blocked, stand still and plan again for this long before the outcome is ``no_path`` (0 = at once).
-    register_map_updates: a replan adds the scan to the map from the pose near the estimate where it fits
-    the prior map (false: from the estimate, as the paper does). clear_map_on_no_path: a replan that finds
-    no path takes back what the map updates added and plans once more (event ``map_cleared``).
-    relocalize: a lost or diverged localizer is reset where a wide scan match around the controller's
-    odometry track fits (event ``relocalized``; needs ``robust_tunnel``). prior: the map the robot is
+    name: the scene's name; logs go to logs/<name>/. world: what the simulated world holds. start: (x, y,
+    theta) the true start pose; the localizer starts from it. goal: (x, y) or (x, y, theta). description: free
+    text. seed: the run seed; every random stream (prior noise, lidar, odometry, localizer, ...) derives from
+    it. stack: the component preset (``STACKS``). goal_tolerance (m): reached = the TRUE pose within this
+    distance when the controller finishes (interfaces.goal_radius). time_limit (s): simulated time before the
+    outcome is ``timeout``. stop_on_collision: end the run (outcome ``collision``) at the first contact.
+    planner_patience (s): when the planner finds the start blocked, stand still and plan again (every
+    navigator.PLAN_RETRY_PERIOD) for this long before the outcome is ``no_path`` (0 = at once).
+    register_map_updates: a replan adds the scan to the map from the pose near the estimate where it fits the
+    prior map (false: from the estimate, as the paper does). clear_map_on_no_path: a replan that finds no path
+    takes back what the map updates added and plans once more (event ``map_cleared``; docs/control.md).
+    relocalize: a lost or diverged localizer is reset where a wide scan match around the controller's odometry
+    track fits (event ``relocalized``; needs ``robust_tunnel``; docs/control.md). prior: the map the robot is
     given. robot: the robot's body, drive and lidar. rates: the loop rates. events: scheduled obstacles and
-    faults. expect: the outcome the scenario matrix expects. localizer, planner, controller, refiner:
-    the components, ``{type: NAME, ...parameters}`` (registry.py). safety: the safety monitor
+    faults. expect: the outcome the scenario matrix expects. localizer, planner, controller, refiner: the
+    components, ``{type: NAME, ...parameters}`` (registry.py). safety: the safety monitor
     (safety.SafetyParams)."""
 
     name: str

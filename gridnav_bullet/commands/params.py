@@ -9,9 +9,10 @@ from pathlib import Path
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from ..paths import REPO_DIR
+    from ..paths import DATA_DIR, REPO_DIR
 
-    default = REPO_DIR / "docs" / "parameters.md"
+    # a checkout's docs/; installed from a wheel (no docs/ of its own), the current folder's
+    default = REPO_DIR / "docs" / "parameters.md" if DATA_DIR == REPO_DIR else Path("docs", "parameters.md")
     p = sub.add_parser(
         "params",
         help="write the parameter reference (docs/parameters.md), or --check that it is current",
