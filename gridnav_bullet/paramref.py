@@ -19,9 +19,9 @@ Where each column comes from:
 The sections are :data:`SECTIONS`, in the page's order. A new scene section is one entry there:
 ``Section("recovery[]", "gridnav_bullet.recovery:RECOVERY_PARAMS", "the recoveries, in order")``, where the
 ``"module:attribute"`` names either one parameter dataclass (one table) or a mapping {type name: dataclass}
-(one table per type, as for the components), imported only when the page is built. A field of an earlier
-section whose dotted name is a section's key (``world``, ``robot.drive``, ``events[]``) is one row that
-links to that section. Component sections come from the registry's built-in table: each type's parameter
+(one table per type, chosen by the entry's ``type`` key, as for the components), imported only when the
+page is built. A field whose dotted name is a section's key (``world``, ``robot.drive``, ``events[]`` for
+a list) is one row that links to that section. Component sections come from the registry's built-in table: each type's parameter
 dataclass is the first argument of the ``parse_params(Class, ...)`` call in its factory.
 
 The stacks (scene.py ``STACKS``) and localizer presets (``LOCALIZER_PRESETS``) are listed as the dotted
@@ -251,6 +251,24 @@ def flatten(values: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
+def is_value(p: Param) -> bool:
+    """A row that holds a value itself, not a link to a section or the group row of a mapping or list."""
+    return not p.link and "mapping" not in p.type
+
+
+def stack_counts(tables: list[tuple[Section, str, type, list[Param]]]) -> dict[str, int]:
+    """{stack: how many values a scene of that stack can set}: every section's values and those of the
+    stack's component types."""
+    from .scene import STACKS
+
+    shared = sum(is_value(p) for s, _, _, rows in tables if s.key not in KINDS for p in rows)
+    per_type = {(s.key, t): sum(map(is_value, rows)) for s, t, _, rows in tables if s.key in KINDS}
+    return {
+        name: shared + sum(per_type.get((kind, stack[kind]["type"]), 0) for kind in KINDS if kind in stack)
+        for name, stack in STACKS.items()
+    }
+
+
 def missing_docs(sections: tuple[Section, ...] = SECTIONS) -> list[str]:
     """The dotted names with no doc piece, each with the class whose docstring needs it ("Class.field")."""
     missing = (
@@ -304,7 +322,8 @@ def render(sections: tuple[Section, ...] = SECTIONS) -> str:
     from .scene import DEFAULT_LOCALIZER, LOCALIZER_PRESETS, STACKS
 
     tables = list(walk(sections))
-    count = sum(len(rows) for *_, rows in tables)
+    count = sum(is_value(p) for *_, rows in tables for p in rows)
+    per_stack = ", ".join(f"`{name}` {n}" for name, n in stack_counts(tables).items())
     out = [
         "# Parameter reference",
         "",
@@ -319,7 +338,8 @@ def render(sections: tuple[Section, ...] = SECTIONS) -> str:
         "`localizer.preset` < the scene file < `--set` overrides (docs/scenes.md). A component whose `type` "
         "differs from the layer below starts again from that type's defaults.",
         "",
-        f"{count} settable values in {len(tables)} tables.",
+        f"{count} settable values in {len(tables)} tables; a scene of one stack can set (with that "
+        f"stack's component types): {per_stack}.",
         "",
         "- [Stacks](#stacks), [localizer presets](#localizer-presets)",
     ]
@@ -355,7 +375,7 @@ def render(sections: tuple[Section, ...] = SECTIONS) -> str:
             out += ["", f'<a id="{anchor(section.key)}"></a>', "", f"## {title}", "", section.intro]
         where = f"`{cls.__name__}` in {_source(cls)}"
         if type_name_:
-            key = f"{section.key.removesuffix('[]')}.type"
+            key = f"{section.key}.type"
             out += ["", f'<a id="{anchor(section.key + "-" + type_name_)}"></a>', ""]
             out += [f"### `{section.key}: {type_name_}`", "", f"`{key}: {type_name_}`: {where}.", ""]
         else:
@@ -375,5 +395,5 @@ def stale(path: str | Path) -> str | None:
 
 
 def count_params(sections: tuple[Section, ...] = SECTIONS) -> int:
-    """How many rows the page has (every settable value, section links included)."""
-    return sum(len(rows) for *_, rows in walk(sections))
+    """How many values the page documents (rows that hold a value, not links or group rows)."""
+    return sum(is_value(p) for *_, rows in walk(sections) for p in rows)

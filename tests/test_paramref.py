@@ -14,7 +14,7 @@ from gridnav_bullet.cli import main
 from gridnav_bullet.errors import BadInput
 from gridnav_bullet.interfaces import ComponentContext
 from gridnav_bullet.paramdoc import field_bounds, parse_doc
-from gridnav_bullet.paramref import SECTIONS, Section, flatten, missing_docs, render, walk
+from gridnav_bullet.paramref import SECTIONS, Section, flatten, missing_docs, render, stack_counts, walk
 from gridnav_bullet.params import require
 from gridnav_bullet.scene import LOCALIZER_PRESETS, STACKS
 
@@ -129,6 +129,16 @@ def test_every_value_a_preset_sets_is_a_documented_parameter(layer, tables):
         elif dotted != f"{kind}.type":
             type_name = values[f"{kind}.type"]
             assert dotted in tables[(kind, type_name)], (dotted, type_name)
+
+
+def test_stack_counts_add_the_stacks_component_types():
+    from gridnav_bullet.control.robust_tunnel import RobustTunnelParams
+    from gridnav_bullet.control.tunnel import TunnelParams
+
+    counts = stack_counts(list(walk()))
+    extra = len(dataclasses.fields(RobustTunnelParams)) - len(dataclasses.fields(TunnelParams))
+    assert counts["robust"] - counts["paper"] == extra == 8
+    assert counts["baseline"] < counts["paper"]
 
 
 def test_the_page_lists_each_stacks_overrides():
