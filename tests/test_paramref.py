@@ -13,10 +13,18 @@ from gridnav_bullet import registry
 from gridnav_bullet.cli import main
 from gridnav_bullet.errors import BadInput
 from gridnav_bullet.interfaces import ComponentContext
-from gridnav_bullet.paramdoc import field_bounds, parse_doc
-from gridnav_bullet.paramref import SECTIONS, Section, flatten, missing_docs, render, stack_counts, walk
 from gridnav_bullet.params import require
 from gridnav_bullet.scene import LOCALIZER_PRESETS, STACKS
+from gridnav_bullet.scene.paramdoc import field_bounds, parse_doc
+from gridnav_bullet.scene.reference import (
+    SECTIONS,
+    Section,
+    flatten,
+    missing_docs,
+    render,
+    stack_counts,
+    walk,
+)
 
 PAGE = Path(__file__).resolve().parents[1] / "docs" / "parameters.md"
 

@@ -31,7 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..paramref import count_params, render, stale
+    from ..scene.reference import count_params, render, stale
 
     if args.check:
         reason = stale(args.output)

@@ -1,5 +1,5 @@
 """What a parameter dataclass's source says about its fields, for the parameter reference
-(:mod:`gridnav_bullet.paramref`): the doc piece of each field in the class docstring
+(:mod:`gridnav_bullet.scene.reference`): the doc piece of each field in the class docstring
 (:func:`field_docs`) and the bounds its ``__post_init__`` states with ``require`` (:func:`field_bounds`).
 
 Docs: the docstring is cut into pieces that start with "name: ", "name (unit): " or a chain "a, b (unit): "
