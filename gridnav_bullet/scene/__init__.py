@@ -3,8 +3,10 @@
 - :mod:`.presets`: the stack presets and localizer regimes (the overlays a scene names);
 - :mod:`.schema`: the validated top-level fields and sections (:class:`~.schema.SceneBody`);
 - :mod:`.loader`: the resolved :class:`~.loader.Scene`, YAML loading and ``--set`` overrides;
-- :mod:`.refs`: scene references (``office:7``, ``field:3``, a file, a name in scenes/) and seed lists;
-- :mod:`.office`, :mod:`.field`: the generated offices and cluttered fields;
+- :mod:`.refs`: scene references (``office:7``, ``field:3``, ``real:tb4_maze:0``, a file, a name in scenes/)
+  and seed lists;
+- :mod:`.office`, :mod:`.field`: the generated offices and cluttered fields; :mod:`.real`: start/goal pairs
+  on the shared real maps;
 - :mod:`.prior`: the map the robot is given (noise, outdated furniture).
 
 The names below are the entry points for scripts: ``from gridnav_bullet.scene import load_scene``.

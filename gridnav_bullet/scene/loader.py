@@ -236,7 +236,7 @@ def _unknown_scene(name: str) -> BadInput:
     return BadInput(
         name,
         None,
-        f"no such scene file or name{hint}; names: {', '.join(names)}, office:<seed>, field:<seed>",
+        f"no such scene file or name{hint}; names: {', '.join(names)}, office:<seed>, field:<seed>, real:<map>:<k>",
     )
 
 

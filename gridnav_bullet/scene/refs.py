@@ -1,5 +1,6 @@
 """Scene references and seed lists as the scenario matrix, sweeps and the command line write them:
-``scene_label("office:7") == "office7"``, ``parse_seeds("0-2,7") == [0, 1, 2, 7]``. Shared by
+``scene_label("office:7") == "office7"``, ``scene_label("real:tb4_maze:2") == "real_tb4_maze_2"``,
+``parse_seeds("0-2,7") == [0, 1, 2, 7]``. Shared by
 :mod:`gridnav_bullet.experiments.sweep` and :mod:`gridnav_bullet.testing.matrix`, so that neither imports the other.
 """
 
@@ -14,17 +15,21 @@ from ..errors import BadInput
 from .field import field_scene, parse_field_ref
 from .loader import Scene, load_scene, scene_from_dict
 from .office import office, parse_office_ref
+from .real import parse_real_ref, real_label, real_scene
 
 
 def scene_label(ref: str) -> str:
     """The id part of a scene reference: "office:7" -> "office7", "field:3" -> "field3",
-    "scenes/scene2.yaml" -> "scene2"."""
+    "real:freiburg_aces:0" -> "real_freiburg_aces_0", "scenes/scene2.yaml" -> "scene2"."""
     seed = parse_office_ref(ref)
     if seed is not None:
         return f"office{seed}"
     seed = parse_field_ref(ref)
     if seed is not None:
         return f"field{seed}"
+    real = parse_real_ref(ref)
+    if real is not None:
+        return real_label(*real)
     return Path(ref).stem if ref.endswith((".yaml", ".yml")) else ref
 
 
@@ -43,12 +48,15 @@ def parse_seeds(text: str, *, source: str | None = "--gridnav-seeds", field: str
 
 
 def load_scene_ref(ref: str, overrides: Sequence[str] | Mapping[str, Any] = ()) -> Scene:
-    """A scene by reference: ``office:<seed>`` or ``field:<seed>`` (generated), else a scene file or a
-    name from scenes/."""
+    """A scene by reference: ``office:<seed>`` or ``field:<seed>`` (generated), ``real:<map>:<k>`` (pair k
+    on a shared real map, :mod:`.real`), else a scene file or a name from scenes/."""
     seed = parse_office_ref(ref)
     if seed is not None:
         return scene_from_dict(office(seed), overrides)
     seed = parse_field_ref(ref)
     if seed is not None:
         return scene_from_dict(field_scene(seed), overrides)
+    real = parse_real_ref(ref)
+    if real is not None:
+        return scene_from_dict(real_scene(*real), overrides)
     return load_scene(ref, overrides)

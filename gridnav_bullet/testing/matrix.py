@@ -1,9 +1,9 @@
 """The scenario matrix: which runs the package must pass, and the one set of assertions every run is held to.
 
-A :class:`Case` is a scene reference (a scene name, a scene file, ``office:<seed>`` or ``field:<seed>``), a stack, a
-localizer label and a run seed, with a readable id such as ``scene2-paper-pf-seed3`` or
-``office7-baseline-noisy0.1-seed0``. Localizer labels: ``truth``; ``noisy<level>`` (localizer.type=noisy,
-localizer.level=<level> m); ``pf`` (localizer.type=particle_filter).
+A :class:`Case` is a scene reference (a scene name, a scene file, ``office:<seed>``, ``field:<seed>`` or
+``real:<map>:<k>``), a stack, a localizer label and a run seed, with a readable id such as
+``scene2-paper-pf-seed3`` or ``office7-baseline-noisy0.1-seed0``. Localizer labels: ``truth``;
+``noisy<level>`` (localizer.type=noisy, localizer.level=<level> m); ``pf`` (localizer.type=particle_filter).
 
 The matrix is a union of :class:`Matrix` blocks (products of scenes x stacks x localizers x seeds):
 :data:`FAST` runs by default (a few minutes on 2 cores), :data:`FULL` with ``--gridnav-full``. The pytest
@@ -26,6 +26,7 @@ from typing import Any
 from ..errors import BadInput
 from ..scene.field import FIELD_PREFIX
 from ..scene.office import OFFICE_PREFIX
+from ..scene.real import REAL_PREFIX
 from ..scene.refs import load_scene_ref, parse_seeds, scene_label  # noqa: F401 (part of this module's API)
 
 #: m. The least true clearance (robot body to any obstacle, measured by the simulator) a run may have.
@@ -93,7 +94,9 @@ class Case:
         return {"stack": self.stack, **localizer_overrides(self.localizer), **dict(self.overrides)}
 
     def needs_shared(self) -> bool:
-        """True when the scene reads the shared maps folder (world.map: shared:...)."""
+        """True when the scene reads the shared maps folder (world.map: shared:..., or real:<map>:<k>)."""
+        if self.scene.startswith(REAL_PREFIX):
+            return True
         if self.scene.startswith((OFFICE_PREFIX, FIELD_PREFIX)):
             return False
         from ..paths import resolve_scene_name
