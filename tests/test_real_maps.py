@@ -24,6 +24,9 @@ from gridnav_bullet.testing.matrix import Case
 
 #: maps too small for four pairs 10-40 m apart, with the count they give (docs/scenes.md says why)
 FEWER = {"tb3_world": 0}
+#: m: the rule's route clearance (the 0.5 m body's circumradius plus one 0.05 m cell) and the endpoints' (0.1 more)
+ROUTE = math.hypot(0.25, 0.25) + 0.05
+ENDS = ROUTE + 0.1
 
 
 def _map_params() -> list:
@@ -44,7 +47,7 @@ class _Oracle:
         self.walls = self.grid.prob > float(yaml.safe_load(path.read_text())["occupied_thresh"])
         free = np.pad(self.grid.prob < 0.1, 1, constant_values=False)
         self.clear = ndimage.distance_transform_edt(free)[1:-1, 1:-1] * 0.05
-        labels, _ = ndimage.label(self.clear >= real_mod.ROUTE_CLEARANCE, structure=np.ones((3, 3), bool))
+        labels, _ = ndimage.label(self.clear >= ROUTE, structure=np.ones((3, 3), bool))
         self.labels = labels
 
     def cell(self, xy) -> tuple[int, int]:
@@ -78,9 +81,7 @@ def test_each_pair_is_free_connected_apart_and_out_of_the_start_room(name: str) 
     for p in pairs:
         s, g = o.cell(p.start), o.cell(p.goal)
         for what, rc in (("start", s), ("goal", g)):
-            assert o.clear[rc] >= real_mod.ENDPOINT_CLEARANCE - 1e-9, (
-                f"pair {p.index}: {what} {o.clear[rc]:.3f} m"
-            )
+            assert o.clear[rc] >= ENDS - 1e-9, f"pair {p.index}: {what} {o.clear[rc]:.3f} m"
         assert o.labels[s] != 0 and o.labels[s] == o.labels[g], f"pair {p.index}: not connected"
         straight = math.hypot(p.goal[0] - p.start[0], p.goal[1] - p.start[1])
         assert 10.0 <= straight <= 40.0 and straight == pytest.approx(p.straight, abs=2e-3)
@@ -94,7 +95,7 @@ def test_each_pair_is_free_connected_apart_and_out_of_the_start_room(name: str) 
         rc = o.grid.world_to_cell(seg)
         crossed = bool(o.walls[rc[:, 0], rc[:, 1]].any())
         assert crossed == p.wall_between
-        assert p.geodesic / p.straight >= real_mod.DETOUR or crossed, f"pair {p.index}: same room"
+        assert p.geodesic / p.straight >= 1.3 or crossed, f"pair {p.index}: same room"
         # the start faces its route: within 60 deg of the 8-connected route's point 1 m along (that route
         # may leave at 45 deg to the shortest one in open space)
         pts = o.grid.cell_to_world(route)
@@ -142,9 +143,7 @@ def test_bad_real_refs_are_one_clear_error(shared_dir: Path) -> None:
     n = len(real_mod.real_pairs("freiburg_aces"))
     with pytest.raises(BadInput, match=rf"'freiburg_aces' has {n} pairs: k = 0-{n - 1}"):
         load_scene_ref("real:freiburg_aces:99")
-    with pytest.raises(
-        BadInput, match="holds no start/goal pair 10-40 m apart.*maps with pairs: aws_small_house"
-    ):
+    with pytest.raises(BadInput, match="holds no start/goal pair 10-40 m apart.*other maps: aws_small_house"):
         load_scene_ref("real:tb3_world:0")
 
 

@@ -190,12 +190,12 @@ def real_pair(name: str, k: int) -> RealPair:
         return pairs[k]
     ref = f"{REAL_PREFIX}{name}:{k}"
     if not pairs:
-        with_pairs = [n for n in map_names() if real_pairs(n)]
+        others = [n for n in map_names() if n != name]
         raise BadInput(
             ref,
             None,
             f"map {name!r} holds no start/goal pair {MIN_DISTANCE:g}-{MAX_DISTANCE:g} m apart at "
-            f"{ROUTE_CLEARANCE:.3f} m clearance; maps with pairs: {', '.join(with_pairs) or 'none'}",
+            f"{ROUTE_CLEARANCE:.3f} m clearance (docs/scenes.md); other maps: {', '.join(others) or 'none'}",
         )
     raise BadInput(ref, None, f"map {name!r} has {len(pairs)} pairs: k = 0-{len(pairs) - 1}")
 
