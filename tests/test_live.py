@@ -29,7 +29,7 @@ import test_recording
 from mcap.reader import make_reader
 from test_recording import write_synthetic_run
 
-from gridnav_bullet import live
+from gridnav_bullet.recording import live
 from gridnav_bullet.cli import main
 from gridnav_bullet.errors import BadInput
 from gridnav_bullet.recording import RunRecorder
