@@ -5,7 +5,7 @@ the same process: a Python loop over particles, each scored with numpy over its 
 OccupancyGrid.world_to_cell, and filterpy's loop-based systematic_resample. Budgets: at most
 1.0 ms for 1000 x 140 and 5.0 ms for 5000 x 140 on the project's 2-core machine.
 
-With --accuracy it also measures what the tests bound (scenes of tests/test_particle_filter_scenes.py,
+With --accuracy it also measures what the tests bound (the room of tests/helpers/localizer_room.py,
 no physics): the tracking error along the test route and the scans needed to recover a teleported robot,
 over several seeds, and the EKF localizer's tracking error and NEES on the same route, as Markdown
 tables for docs/localization.md.
@@ -42,15 +42,15 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))  # run from a checkout, not installed
 sys.path.insert(0, str(REPO / "tests"))
 
-from test_particle_filter_scenes import (  # noqa: E402
+from helpers.localizer_room import (  # noqa: E402
     RESOLUTION,
     ROOM_RECTS,
     ROUTE,
     drifting_odometry,
-    drive,
     errors,
     lidar,
     room,
+    route_poses,
 )
 
 from gridnav_bullet.geometry import Pose2, wrap_angle  # noqa: E402
@@ -150,7 +150,7 @@ def tracking_row(
     """The test route with drifting odometry, the start told 0.25 m / 0.1 rad off (told the truth when
     ``unmapped``, and the scans also see UNMAPPED). Returns, over the steps after the first 3 s: max and
     mean position error (m), max heading error (deg); the odometry-only final error (m); the steps lost."""
-    grid, truth = room(), drive(ROUTE)
+    grid, truth = room(), route_poses(ROUTE)
     world = rasterize_rects([*ROOM_RECTS, *UNMAPPED], RESOLUTION, (0.0, 0.0, 8.0, 6.0)) if unmapped else grid
     rng = np.random.default_rng(seed)
     odom = drifting_odometry(truth, rng)
@@ -175,7 +175,7 @@ def ekf_tracking_row(seed: int, **params: object) -> tuple[float, float, float, 
     """tracking_row's route and start error with the EKF localizer. Returns, after the first 3 s: max
     and mean position error (m), max heading error (deg), mean NEES (3 dof) and the share of steps with
     NEES above 7.81 (chi-square 3 dof at 0.95)."""
-    grid, truth = room(), drive(ROUTE)
+    grid, truth = room(), route_poses(ROUTE)
     rng = np.random.default_rng(seed)
     odom = drifting_odometry(truth, rng)
     kf = make_ekf(dict(params), ComponentContext(rng=np.random.default_rng(seed + 1)))

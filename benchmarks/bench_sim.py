@@ -24,7 +24,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "tests"))
 
-from conftest import shared_map_yamls  # noqa: E402
+from helpers.shared import shared_map_yamls  # noqa: E402
 
 from gridnav_bullet.geometry import Pose2, wrap_angle  # noqa: E402
 from gridnav_bullet.grid import OccupancyGrid, load_ros_map  # noqa: E402

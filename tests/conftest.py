@@ -1,38 +1,14 @@
-"""Shared fixtures. ``shared_dir`` is the project's ../shared folder (maps, schemas); tests that need it
-skip with one reason when it is absent, and FAIL when it is absent under CI (the environment variable CI
-set): CI must not pass by skipping the real maps. Set GRIDNAV_SHARED to point elsewhere."""
+"""Shared fixtures and hooks. ``shared_dir`` is the project's ../shared folder (maps, schemas); tests that
+need it skip with one reason when it is absent, and FAIL when it is absent under CI (the environment
+variable CI set): CI must not pass by skipping the real maps (helpers/shared.py). Set GRIDNAV_SHARED to
+point elsewhere. Drivers, scenes and builders that several test modules share are in tests/helpers/."""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest
-
-REPO = Path(__file__).resolve().parents[1]
-
-
-def find_shared() -> Path | None:
-    env = os.environ.get("GRIDNAV_SHARED")
-    candidates = [Path(env)] if env else []
-    candidates.append(REPO.parent / "shared")
-    for c in candidates:
-        if (c / "maps").is_dir():
-            return c
-    return None
-
-
-#: the one reason every shared-map test gives when ../shared is absent
-SHARED_MISSING = "../shared is absent (set GRIDNAV_SHARED)"
-#: the id of the one parameter a shared-map parametrization gets when ../shared is absent
-SHARED_MISSING_ID = "no-shared-maps"
-
-
-def shared_missing() -> None:
-    """Skip (one reason) or, under CI, fail: the shared maps folder is absent."""
-    if os.environ.get("CI"):
-        pytest.fail(f"{SHARED_MISSING}: under CI the shared maps must be present", pytrace=False)
-    pytest.skip(SHARED_MISSING)
+from helpers.shared import find_shared, shared_missing
 
 
 @pytest.fixture(scope="session")
@@ -41,15 +17,6 @@ def shared_dir() -> Path:
     if d is None:
         shared_missing()
     return d
-
-
-def shared_map_yamls() -> list:
-    """The shared ROS maps, for ``parametrize``; without ../shared one parameter that skips (or fails under
-    CI) with SHARED_MISSING, instead of pytest's "got empty parameter set"."""
-    d = find_shared()
-    if d is None:
-        return [pytest.param(None, id=SHARED_MISSING_ID, marks=pytest.mark.shared_missing)]
-    return sorted(p for p in (d / "maps").glob("*/*.yaml"))
 
 
 def pytest_configure(config: pytest.Config) -> None:

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers.recording import SyntheticRun, write_synthetic_run
 from mcap.reader import make_reader
 from PIL import Image
-from test_recording import SyntheticRun, write_synthetic_run
 
 from gridnav_bullet.analysis.animate import animate_run, footprint, frame_times, latest
 from gridnav_bullet.analysis.plots import plot_run
@@ -229,7 +229,7 @@ def test_foxglove_layout_names_only_logged_topics() -> None:
     from gridnav_bullet.recording.topics import TOPIC_SCHEMA
 
     layout = json.loads(
-        (Path(__file__).resolve().parents[1] / "foxglove" / "gridnav_layout.json").read_text()
+        (Path(__file__).resolve().parents[2] / "foxglove" / "gridnav_layout.json").read_text()
     )
     three_d = layout["configById"]["3D!gridnav"]
     assert set(three_d["topics"]) <= set(TOPIC_SCHEMA)

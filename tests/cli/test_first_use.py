@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_log_integrity import _assert_aborted, read_until, start_child
-from test_recording import write_synthetic_run
+from helpers.child_run import assert_aborted, read_until, start_child
+from helpers.recording import write_synthetic_run
 
 from gridnav_bullet import paths
 from gridnav_bullet.analysis import animate
@@ -28,7 +28,7 @@ from gridnav_bullet.run.runner import RunMetrics, RunResult, run
 from gridnav_bullet.scene import load_scene, scene_from_dict
 from gridnav_bullet.scene.refs import load_scene_ref
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 SHORT = ["--set", "time_limit=1.0"]
 
 
@@ -315,7 +315,7 @@ def test_sigterm_finishes_the_log_with_outcome_aborted(tmp_path: Path) -> None:
     finally:
         proc.kill()
     assert proc.returncode != 0
-    _assert_aborted(log_path, "terminated (SIGTERM)", "Terminated")
+    assert_aborted(log_path, "terminated (SIGTERM)", "Terminated")
 
 
 def test_sweep_checks_its_folder_and_plot_before_any_run(

@@ -1,5 +1,6 @@
 """Input hardening: broken scene and map files through ``gridnav run FILE --no-log`` give one clear line and
-exit 2 (or run, when the mutation happens to be valid), never a traceback or a hang."""
+exit 2, never a traceback or a hang; a random mutation may happen to be valid and then runs (exit 0 or 1),
+a fixed broken file never does."""
 
 from __future__ import annotations
 
@@ -21,7 +22,7 @@ from PIL import Image
 
 from gridnav_bullet.cli import main
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 SCENE = yaml.safe_load((REPO / "scenes" / "scene1.yaml").read_text())
 SHORT = ["--set", "time_limit=0.2"]  # a mutant that is valid runs for a moment only
 
@@ -133,6 +134,9 @@ RAW_SCENES = {
     "event_bad_type": "name: e\nworld: {bounds: [0, 0, 5, 5]}\nstart: [1, 1, 0]\ngoal: [4, 4]\n"
     "events: [{type: meteor, at_time: 1}]\n",
     "safety_bad": "name: s\nworld: {bounds: [0, 0, 5, 5]}\nstart: [1, 1, 0]\ngoal: [4, 4]\nsafety: {margin: -1}\n",
+    "safety_not_a_mapping": "name: s\nworld: {bounds: [0, 0, 5, 5]}\nstart: [1, 1, 0]\ngoal: [4, 4]\nsafety: 7\n",
+    "safety_unknown_key": "name: s\nworld: {bounds: [0, 0, 5, 5]}\nstart: [1, 1, 0]\ngoal: [4, 4]\n"
+    "safety: {marginn: 0.1}\n",
 }
 
 
@@ -142,8 +146,10 @@ def test_raw_scene_files_fail_cleanly(tmp_path: Path, name: str) -> None:
     f = tmp_path / f"{name}.yaml"
     f.write_bytes(text if isinstance(text, bytes) else text.encode("utf-8"))
     code, err = cli(["run", str(f), "--no-log", *SHORT])
+    assert code == 2, (code, err)  # every one of them is refused at load, none runs
     assert_clean(code, err)
-    assert code == 2 or name == "safety_bad" and code in (0, 1)  # see docs/faults.md (safety section)
+    if name.startswith("safety"):
+        assert ": safety" in err, err  # the line names the section
 
 
 # --- map files ------------------------------------------------------------------------------------------
@@ -223,7 +229,7 @@ def test_raw_map_files_fail_cleanly(tmp_path: Path, doc: bytes) -> None:
 # --- real processes ---------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", ["python_object", "not_utf8", "deep", "nan_start", "aliases"])
+@pytest.mark.parametrize("name", ["python_object", "not_utf8", "deep", "nan_start", "aliases", "safety_bad"])
 def test_real_process_prints_one_line_and_exits_2(tmp_path: Path, name: str) -> None:
     text = RAW_SCENES[name]
     f = tmp_path / f"{name}.yaml"

@@ -6,26 +6,12 @@ import math
 
 import numpy as np
 import pytest
+from helpers.unicycle import DT, OPEN_GRID, context, drive, node_path, xy_noise
 
-from gridnav_bullet.control.common import integrate_unicycle
 from gridnav_bullet.control.pure_pursuit import make_pure_pursuit
 from gridnav_bullet.errors import BadInput
 from gridnav_bullet.geometry import Pose2, point_segment_distance
-from gridnav_bullet.grid import OccupancyGrid
-from gridnav_bullet.interfaces import ComponentContext, Estimate, Path, PathNode, Scan
-
-DT = 0.05  # s, the 20 Hz control period
-GRID = OccupancyGrid(np.zeros((100, 100)), 0.1, (-5.0, -5.0))  # all free, borders far away
-
-
-def _ctx() -> ComponentContext:
-    return ComponentContext(rng=np.random.default_rng(0))
-
-
-def _path(points: list[tuple[float, float]], speed: float = 0.5) -> Path:
-    nodes = tuple(PathNode(x, y, 0.0, 1.0, speed) for x, y in points)
-    xy = np.array(points)
-    return Path(nodes, float(np.sum(np.hypot(*np.diff(xy, axis=0).T))))
+from gridnav_bullet.interfaces import Estimate, Scan
 
 
 def _scan_with_points(points: np.ndarray, stamp: float = 0.0) -> Scan:
@@ -34,30 +20,15 @@ def _scan_with_points(points: np.ndarray, stamp: float = 0.0) -> Scan:
     )
 
 
-def _drive(ctrl, pose: Pose2, steps: int, rng: np.random.Generator | None = None, noise: float = 0.0):
-    """Run the controller on the exact unicycle; returns the poses, outputs and the final pose."""
-    poses, outs = [pose], []
-    for k in range(steps):
-        seen = pose
-        if rng is not None:
-            seen = Pose2(pose.x + rng.normal(0, noise), pose.y + rng.normal(0, noise), pose.theta)
-        out = ctrl.step(Estimate(k * DT, seen), None, k * DT)
-        outs.append(out)
-        if out.status != "active":
-            break
-        pose = integrate_unicycle(pose, out.command.v, out.command.omega, DT)
-        poses.append(pose)
-    return poses, outs, pose
-
-
 L_PATH = [(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (2.0, 1.0), (2.0, 2.0), (1.0, 2.0)]
 
 
 def test_follows_an_l_shaped_path_to_the_goal() -> None:
-    ctrl = make_pure_pursuit({}, _ctx())
-    path = _path(L_PATH)
-    ctrl.follow(path, GRID)
-    poses, outs, end = _drive(ctrl, Pose2(0.0, 0.0, 0.0), 600)
+    ctrl = make_pure_pursuit({}, context())
+    path = node_path(L_PATH)
+    ctrl.follow(path, OPEN_GRID)
+    poses, outs = drive(ctrl, 600)
+    end = poses[-1]
     assert outs[-1].status == "done"
     assert math.hypot(end.x - 1.0, end.y - 2.0) <= 0.15 + 0.5 * DT
     xy = np.array([(p.x, p.y) for p in poses])
@@ -68,27 +39,27 @@ def test_follows_an_l_shaped_path_to_the_goal() -> None:
 
 
 def test_rotates_in_place_when_the_lookahead_point_is_behind() -> None:
-    ctrl = make_pure_pursuit({}, _ctx())
-    ctrl.follow(_path([(0.0, 0.0), (2.0, 0.0)]), GRID)
+    ctrl = make_pure_pursuit({}, context())
+    ctrl.follow(node_path([(0.0, 0.0), (2.0, 0.0)]), OPEN_GRID)
     out = ctrl.step(Estimate(0.0, Pose2(0.0, 0.0, math.pi)), None, 0.0)
     assert out.command.v == 0.0 and abs(out.command.omega) > 0.0
-    _, outs, _ = _drive(ctrl, Pose2(0.0, 0.0, math.pi), 400)
+    _, outs = drive(ctrl, 400, Pose2(0.0, 0.0, math.pi))
     assert outs[-1].status == "done"
 
 
 def test_speed_is_the_node_speed_capped_by_the_robot() -> None:
-    ctrl = make_pure_pursuit({"slowdown_distance": 0.0}, _ctx())
-    ctrl.follow(_path([(0.0, 0.0), (5.0, 0.0)], speed=2.0), GRID)
+    ctrl = make_pure_pursuit({"slowdown_distance": 0.0}, context())
+    ctrl.follow(node_path([(0.0, 0.0), (5.0, 0.0)], speed=2.0), OPEN_GRID)
     out = ctrl.step(Estimate(0.0, Pose2(0.0, 0.0, 0.0)), None, 0.0)
     assert out.command.v == pytest.approx(0.5) and out.command.omega == pytest.approx(0.0)
-    slow = make_pure_pursuit({"slowdown_distance": 0.0}, _ctx())
-    slow.follow(_path([(0.0, 0.0), (5.0, 0.0)], speed=0.25), GRID)
+    slow = make_pure_pursuit({"slowdown_distance": 0.0}, context())
+    slow.follow(node_path([(0.0, 0.0), (5.0, 0.0)], speed=0.25), OPEN_GRID)
     assert slow.step(Estimate(0.0, Pose2(0.0, 0.0, 0.0)), None, 0.0).command.v == pytest.approx(0.25)
 
 
 def test_slows_near_the_goal() -> None:
-    ctrl = make_pure_pursuit({}, _ctx())
-    ctrl.follow(_path([(0.0, 0.0), (3.0, 0.0)]), GRID)
+    ctrl = make_pure_pursuit({}, context())
+    ctrl.follow(node_path([(0.0, 0.0), (3.0, 0.0)]), OPEN_GRID)
     far = ctrl.step(Estimate(0.0, Pose2(0.5, 0.0, 0.0)), None, 0.0).command.v
     near = ctrl.step(Estimate(0.05, Pose2(2.6, 0.0, 0.0)), None, 0.05).command.v
     assert near < far
@@ -96,16 +67,16 @@ def test_slows_near_the_goal() -> None:
 
 def test_noisy_estimate_changes_the_command_almost_every_step() -> None:
     """The property the paper criticises, measured so the tunnel controller has something to beat."""
-    ctrl = make_pure_pursuit({}, _ctx())
-    ctrl.follow(_path([(0.0, 0.0), (4.0, 0.0)]), GRID)
-    _, outs, _ = _drive(ctrl, Pose2(0.0, 0.0, 0.0), 200, np.random.default_rng(3), 0.05)
+    ctrl = make_pure_pursuit({}, context())
+    ctrl.follow(node_path([(0.0, 0.0), (4.0, 0.0)]), OPEN_GRID)
+    _, outs = drive(ctrl, 200, estimate_at=xy_noise(np.random.default_rng(3), 0.05))
     assert outs[-1].status == "done"
     assert sum(o.issued for o in outs) > 0.8 * len(outs)
 
 
 def test_safety_stop_asks_for_a_replan_on_more_than_n_points_ahead() -> None:
-    ctrl = make_pure_pursuit({"stop_points": 4}, _ctx())
-    ctrl.follow(_path([(0.0, 0.0), (3.0, 0.0)]), GRID)
+    ctrl = make_pure_pursuit({"stop_points": 4}, context())
+    ctrl.follow(node_path([(0.0, 0.0), (3.0, 0.0)]), OPEN_GRID)
     est = Estimate(0.0, Pose2(0.0, 0.0, 0.0))
     wall = np.stack([np.full(5, 0.35), np.linspace(-0.2, 0.2, 5)], axis=-1)
     assert ctrl.step(est, _scan_with_points(wall[:4]), 0.0).status == "active"
@@ -117,24 +88,24 @@ def test_safety_stop_asks_for_a_replan_on_more_than_n_points_ahead() -> None:
 
 
 def test_replans_are_bounded() -> None:
-    ctrl = make_pure_pursuit({"max_replans": 2}, _ctx())
+    ctrl = make_pure_pursuit({"max_replans": 2}, context())
     wall = _scan_with_points(np.stack([np.full(6, 0.3), np.linspace(-0.2, 0.2, 6)], axis=-1))
     statuses = []
     for k in range(3):
-        ctrl.follow(_path([(0.0, 0.0), (3.0, 0.0)]), GRID)
+        ctrl.follow(node_path([(0.0, 0.0), (3.0, 0.0)]), OPEN_GRID)
         statuses.append(ctrl.step(Estimate(k, Pose2(0.0, 0.0, 0.0)), wall, float(k)).status)
     assert statuses == ["replan", "replan", "stuck"]
 
 
 def test_step_before_follow_is_an_error() -> None:
     with pytest.raises(RuntimeError):
-        make_pure_pursuit({}, _ctx()).step(Estimate(0.0, Pose2(0.0, 0.0)), None, 0.0)
+        make_pure_pursuit({}, context()).step(Estimate(0.0, Pose2(0.0, 0.0)), None, 0.0)
 
 
 @pytest.mark.parametrize("params", [{"lookahead": 0.0}, {"rotate_angle": 4.0}, {"lookahed": 1.0}])
 def test_bad_parameters_name_the_field(params: dict) -> None:
     with pytest.raises(BadInput) as info:
-        make_pure_pursuit(params, _ctx())
+        make_pure_pursuit(params, context())
     assert next(iter(params)) in str(info.value)
 
 
@@ -142,9 +113,9 @@ def test_a_route_weaving_between_posts_is_followed_within_6_cm() -> None:
     # a sidestep of 0.4 m over 0.4 m (a row of posts passed through a gap offset from the last one): the
     # default lookahead keeps the body within 6 cm of the route (0.6 m cut it by 10 cm)
     points = [(0.0, 0.0), (1.0, 0.0), (1.4, 0.4), (2.4, 0.4), (2.8, 0.0), (4.0, 0.0)]
-    ctrl = make_pure_pursuit({}, _ctx())
-    ctrl.follow(_path(points), GRID)
-    poses, outs, _ = _drive(ctrl, Pose2(0.0, 0.0, 0.0), 2000)
+    ctrl = make_pure_pursuit({}, context())
+    ctrl.follow(node_path(points), OPEN_GRID)
+    poses, outs = drive(ctrl, 2000)
     assert outs[-1].status == "done"
     xy = np.array(points)
     deviation = max(

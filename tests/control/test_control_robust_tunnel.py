@@ -9,10 +9,9 @@ import math
 
 import numpy as np
 import pytest
-from test_control_tunnel import DT, GRID, _ctx, _path
+from helpers.unicycle import DT, SMALL_GRID, context, drive, node_path, shifted
 
 from gridnav_bullet import registry
-from gridnav_bullet.control.common import integrate_unicycle
 from gridnav_bullet.control.robust_tunnel import (
     RobustTunnelController,
     make_robust_tunnel,
@@ -27,55 +26,20 @@ from gridnav_bullet.interfaces import ControlOutput, Estimate, Odometry, Odometr
 
 
 def _robust(**params: object) -> RobustTunnelController:
-    return make_robust_tunnel(params, _ctx())
+    return make_robust_tunnel(params, context())
 
 
 def _kinds(out: ControlOutput) -> list[str]:
     return [e.kind for e in out.events]
 
 
-ORIGIN = Pose2(0.0, 0.0, 0.0)
-
-
-def _drive(
-    ctrl,
-    steps: int,
-    offset_at=lambda t: (0.0, 0.0),
-    *,
-    odometry: bool = True,
-    start=ORIGIN,
-    estimate_at=None,
-):
-    """Drive the exact unicycle from ``start``; odometry = the true pose (the odom frame is the map frame
-    here), the estimate = the truth shifted by ``offset_at(t)`` (x, y), or ``estimate_at(t, truth)``.
-    Returns the true poses and outputs."""
-    pose = start
-    poses, outs = [pose], []
-    for k in range(steps):
-        t = k * DT
-        if odometry:
-            ctrl.observe_odometry(Odometry(t, pose, 0.0, 0.0))
-        if estimate_at is None:
-            dx, dy = offset_at(t)
-            est = Estimate(t, Pose2(pose.x + dx, pose.y + dy, pose.theta))
-        else:
-            est = estimate_at(t, pose)
-        out = ctrl.step(est, None, t)
-        outs.append(out)
-        if out.status != "active":
-            break
-        pose = integrate_unicycle(pose, out.command.v, out.command.omega, DT)
-        poses.append(pose)
-    return poses, outs
-
-
 def test_it_is_odometry_aware_and_registered() -> None:
-    ctrl = registry.create("controller", {"type": "robust_tunnel", "anchor_window": 0.5}, _ctx())
+    ctrl = registry.create("controller", {"type": "robust_tunnel", "anchor_window": 0.5}, context())
     assert isinstance(ctrl, RobustTunnelController) and isinstance(ctrl, OdometryAware)
     assert ctrl.params.anchor_window == 0.5
-    assert not isinstance(make_tunnel({}, _ctx()), OdometryAware)
+    assert not isinstance(make_tunnel({}, context()), OdometryAware)
     with pytest.raises(BadInput) as err:
-        make_robust_tunnel({"anchor_window": -1.0}, _ctx())
+        make_robust_tunnel({"anchor_window": -1.0}, context())
     assert err.value.field == "anchor_window"
 
 
@@ -85,14 +49,14 @@ def test_a_jump_of_the_estimate_inside_a_segment_changes_neither_command_nor_tun
     tunnel and drives on to the node along the odometry."""
     jump = lambda t: (0.0, 0.6) if t >= 2.0 else (0.0, 0.0)  # noqa: E731
 
-    paper = make_tunnel({}, _ctx())
-    paper.follow(_path([(0.0, 0.0), (4.0, 0.0)]), GRID)
-    _, p_outs = _drive(paper, 60, jump, odometry=False)
+    paper = make_tunnel({}, context())
+    paper.follow(node_path([(0.0, 0.0), (4.0, 0.0)]), SMALL_GRID)
+    _, p_outs = drive(paper, 60, estimate_at=shifted(jump))
     assert "left_tunnel" in [k for o in p_outs for k in _kinds(o)]
 
     ctrl = _robust()
-    ctrl.follow(_path([(0.0, 0.0), (4.0, 0.0)]), GRID)
-    poses, outs = _drive(ctrl, 300, jump)
+    ctrl.follow(node_path([(0.0, 0.0), (4.0, 0.0)]), SMALL_GRID)
+    poses, outs = drive(ctrl, 300, estimate_at=shifted(jump), odometry=True)
     first = outs[0]
     assert "forward" in _kinds(first) and first.tunnel is not None
     during = outs[1 : int(round(2.0 / DT)) + 20]
@@ -110,16 +74,16 @@ def test_the_tunnel_stays_put_in_the_odometry_frame() -> None:
     tracked pose is correction (+) odometry and does not move off the line."""
     drift = lambda t: (0.0, 0.1 * t)  # noqa: E731
     ctrl = _robust()
-    ctrl.follow(_path([(0.0, 0.0), (5.0, 0.0)]), GRID)
-    poses, outs = _drive(ctrl, 400, drift)
+    ctrl.follow(node_path([(0.0, 0.0), (5.0, 0.0)]), SMALL_GRID)
+    poses, outs = drive(ctrl, 400, estimate_at=shifted(drift), odometry=True)
     assert sum(o.issued for o in outs) == 2  # forward, then the stop at the node
     assert [o.tunnel is not None for o in outs].count(True) == 1
     assert ctrl.correction == Pose2(0.0, 0.0, 0.0)
     assert outs[-1].status == "done" and abs(poses[-1].x - 5.0) <= 0.25
 
-    paper = make_tunnel({}, _ctx())
-    paper.follow(_path([(0.0, 0.0), (5.0, 0.0)]), GRID)
-    _, p_outs = _drive(paper, 400, drift, odometry=False)
+    paper = make_tunnel({}, context())
+    paper.follow(node_path([(0.0, 0.0), (5.0, 0.0)]), SMALL_GRID)
+    _, p_outs = drive(paper, 400, estimate_at=shifted(drift))
     assert sum(o.tunnel is not None for o in p_outs) > 1
 
 
@@ -129,8 +93,8 @@ def test_the_correction_is_taken_again_where_the_next_segment_begins() -> None:
     estimate's position and the correction is the offset."""
     off = lambda t: (0.0, 0.3) if t >= 1.0 else (0.0, 0.0)  # noqa: E731
     ctrl = _robust(anchor_window=0.5)
-    ctrl.follow(_path([(0.0, 0.0), (2.0, 0.0), (2.0, 2.0)]), GRID)
-    poses, outs = _drive(ctrl, 600, off)
+    ctrl.follow(node_path([(0.0, 0.0), (2.0, 0.0), (2.0, 2.0)]), SMALL_GRID)
+    poses, outs = drive(ctrl, 600, estimate_at=shifted(off), odometry=True)
     starts = [e for o in outs for e in o.events if e.kind == "segment_start"]
     assert len(starts) == 2
     assert starts[0].data["start"] == [0.0, 0.0]
@@ -150,14 +114,14 @@ def test_the_correction_averages_the_estimates_of_the_window() -> None:
     mean (0 for an even count of samples), not the last sample."""
     jitter = lambda t: (0.0, 0.2 if int(round(t / DT)) % 2 else -0.2)  # noqa: E731
     ctrl = _robust(anchor_window=1.0)
-    ctrl.follow(_path([(0.0, 0.0), (2.0, 0.0)]), GRID)
+    ctrl.follow(node_path([(0.0, 0.0), (2.0, 0.0)]), SMALL_GRID)
     for k in range(20):  # stand still for 1 s before following (the window fills)
         t = k * DT
         ctrl.observe_odometry(Odometry(t, Pose2(0.0, 0.0, 0.0), 0.0, 0.0))
         ctrl._recent.append(
             tuple(map_from_odom(Pose2(0.0, jitter(t)[1], 0.0), Pose2(0.0, 0.0, 0.0)).as_array())
         )
-    _drive(ctrl, 1, jitter)
+    drive(ctrl, 1, estimate_at=shifted(jitter), odometry=True)
     assert ctrl.correction is not None and abs(ctrl.correction.y) <= 0.2 / 21 + 1e-12
 
 
@@ -165,12 +129,12 @@ def test_without_odometry_it_is_the_paper_controller_step_for_step() -> None:
     rng = np.random.default_rng(3)
     noise = rng.normal(0.0, 0.05, (400, 2))
     wobble = lambda t: tuple(noise[int(round(t / DT))])  # noqa: E731
-    path = _path([(0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.5, 2.5)])
-    a, b = make_tunnel({}, _ctx()), _robust()
-    a.follow(path, GRID)
-    b.follow(path, GRID)
-    _, outs_a = _drive(a, 400, wobble, odometry=False)
-    _, outs_b = _drive(b, 400, wobble, odometry=False)
+    path = node_path([(0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.5, 2.5)])
+    a, b = make_tunnel({}, context()), _robust()
+    a.follow(path, SMALL_GRID)
+    b.follow(path, SMALL_GRID)
+    _, outs_a = drive(a, 400, estimate_at=shifted(wobble))
+    _, outs_b = drive(b, 400, estimate_at=shifted(wobble))
     assert [(o.command, o.status, _kinds(o)) for o in outs_a] == [
         (o.command, o.status, _kinds(o)) for o in outs_b
     ]
@@ -205,7 +169,9 @@ def test_the_runner_feeds_the_odometry_to_an_odometry_aware_controller() -> None
 
     scene = load_scene("scene1", {"stack": "robust", "localizer.type": "truth"})
     params = scene.body.controller
-    spy = Spy(make_robust_tunnel({k: v for k, v in params.items() if k != "type"}, _ctx()).params, _ctx())
+    spy = Spy(
+        make_robust_tunnel({k: v for k, v in params.items() if k != "type"}, context()).params, context()
+    )
     result = run(scene, seed=0, record=False, components={"controller": spy})
     assert result.outcome == "reached", result.reason
     steps = calls.count("step")
@@ -242,7 +208,7 @@ def test_the_correction_at_a_segment_start_is_registered_on_the_scan(register: b
     grid = _room()
     truth = Pose2(2.0, 2.0, 0.0)
     ctrl = _robust(register_anchor=register)
-    ctrl.follow(_path([(2.2, 2.1), (4.5, 1.5)]), grid)
+    ctrl.follow(node_path([(2.2, 2.1), (4.5, 1.5)]), grid)
     ctrl.observe_odometry(Odometry(0.0, truth, 0.0, 0.0))  # odom = map here
     cov = np.diag([0.2**2, 0.2**2, 0.05**2])
     ctrl.step(Estimate(0.0, Pose2(2.2, 2.1, 0.0), cov), _scan_from(grid, truth), 0.0)
@@ -285,7 +251,7 @@ def test_a_replan_starts_from_the_registered_correction() -> None:
     poses = {}
     for on in (True, False):
         ctrl = _robust(replan_from_correction=on)
-        ctrl.follow(_path([(2.2, 2.1), (4.5, 1.5)]), grid)
+        ctrl.follow(node_path([(2.2, 2.1), (4.5, 1.5)]), grid)
         ctrl.observe_odometry(Odometry(0.0, truth, 0.0, 0.0))
         ctrl.step(Estimate(0.0, Pose2(2.2, 2.1, 0.0), cov), _scan_from(grid, truth), 0.0)
         poses[on] = ctrl.planning_pose()
@@ -310,7 +276,7 @@ def test_the_runner_replans_from_a_plan_start_source() -> None:
 
     scene = load_scene("scene2", {"stack": "robust", "localizer.type": "truth"})
     params = {k: v for k, v in scene.body.controller.items() if k != "type"}
-    spy = Spy(make_robust_tunnel(params, _ctx()).params, _ctx())
+    spy = Spy(make_robust_tunnel(params, context()).params, context())
     assert isinstance(spy, PlanStartSource)
     result = run(scene, seed=0, record=False, components={"controller": spy})
     assert result.outcome == "reached", result.reason
@@ -325,8 +291,8 @@ def test_a_node_passed_inside_its_circle_is_reached(pass_nodes: bool) -> None:
     tunnel and turns back to the node; pass_nodes takes the node as reached once the robot is past it
     inside its circle, and goes on to the next without turning back."""
     ctrl = _robust(heading_tolerance=0.2, heading_tolerance_min=0.2, pass_nodes=pass_nodes)
-    ctrl.follow(_path([(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)], precision=0.5), GRID)
-    poses, outs = _drive(ctrl, 400, start=Pose2(0.0, 0.0, 0.18))
+    ctrl.follow(node_path([(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)], precision=0.5), SMALL_GRID)
+    poses, outs = drive(ctrl, 400, Pose2(0.0, 0.0, 0.18), odometry=True)
     node1 = next(
         k
         for k, out in enumerate(outs)
@@ -348,8 +314,8 @@ def test_a_node_passed_inside_its_circle_is_reached(pass_nodes: bool) -> None:
 def test_the_last_node_is_not_passed() -> None:
     """The goal keeps its reach circle: passing it to the side does not finish the run."""
     ctrl = _robust(heading_tolerance=0.2, heading_tolerance_min=0.2, pass_nodes=True)
-    ctrl.follow(_path([(0.0, 0.0), (1.0, 0.0)], precision=0.5), GRID)
-    poses, outs = _drive(ctrl, 400, start=Pose2(0.0, 0.0, 0.18))
+    ctrl.follow(node_path([(0.0, 0.0), (1.0, 0.0)], precision=0.5), SMALL_GRID)
+    poses, outs = drive(ctrl, 400, Pose2(0.0, 0.0, 0.18), odometry=True)
     done = next(k for k, out in enumerate(outs) if out.status == "done")
     assert math.hypot(poses[done].x - 1.0, poses[done].y) <= ctrl.params.reach_fraction * 0.25 + 1e-9
 
@@ -367,7 +333,7 @@ def test_an_obstacle_stop_is_confirmed_on_the_registered_scan(register: bool) ->
     statuses = []
     for extra in (np.zeros((0, 2)), box):
         ctrl = _robust(ignore_mapped_within=0.1, register_stops=register)
-        ctrl.follow(_path([(1.0, 0.7), (3.0, 0.7)]), grid)
+        ctrl.follow(node_path([(1.0, 0.7), (3.0, 0.7)]), grid)
         assert _kinds(ctrl.step(Estimate(0.0, Pose2(1.0, 0.7, 0.0), cov), None, 0.0))[-1] == "forward"
         wall = _scan_from(grid, truth, DT)
         pts = np.vstack([wall.points_in_base(), extra])

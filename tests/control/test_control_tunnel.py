@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from helpers.unicycle import DT, SMALL_GRID, context, drive, node_path, pose_noise
 
 from gridnav_bullet import registry
 from gridnav_bullet.control.common import integrate_unicycle, tunnel_margin
@@ -14,24 +15,11 @@ from gridnav_bullet.control.tunnel import TunnelController, make_tunnel
 from gridnav_bullet.errors import BadInput
 from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.grid import OccupancyGrid
-from gridnav_bullet.interfaces import ComponentContext, ControlOutput, Estimate, Path, PathNode, Scan
-
-DT = 0.05  # s, the 20 Hz control period
-GRID = OccupancyGrid(np.zeros((10, 10)), 0.1)
-
-
-def _ctx() -> ComponentContext:
-    return ComponentContext(rng=np.random.default_rng(0))
+from gridnav_bullet.interfaces import ControlOutput, Estimate, Scan
 
 
 def _ctrl(**params: object) -> TunnelController:
-    return make_tunnel(params, _ctx())
-
-
-def _path(points: list[tuple[float, float]], precision: float = 1.0, speed: float = 0.5) -> Path:
-    nodes = tuple(PathNode(x, y, 0.0, precision, speed) for x, y in points)
-    xy = np.array(points)
-    return Path(nodes, float(np.sum(np.hypot(*np.diff(xy, axis=0).T))))
+    return make_tunnel(params, context())
 
 
 def _est(
@@ -51,37 +39,13 @@ def _kinds(out: ControlOutput) -> list[str]:
     return [e.kind for e in out.events]
 
 
-def _drive(
-    ctrl,
-    pose: Pose2,
-    steps: int,
-    rng: np.random.Generator | None = None,
-    pos_noise: float = 0.0,
-    heading_noise: float = 0.0,
-) -> tuple[list[Pose2], list[ControlOutput]]:
-    """Run a controller on the exact unicycle with (optionally) noisy estimates of the true pose."""
-    poses, outs = [pose], []
-    for k in range(steps):
-        seen = pose
-        if rng is not None:
-            n = rng.normal(0.0, 1.0, 3) * (pos_noise, pos_noise, heading_noise)
-            seen = Pose2(pose.x + n[0], pose.y + n[1], pose.theta + n[2])
-        out = ctrl.step(Estimate(k * DT, seen), None, k * DT)
-        outs.append(out)
-        if out.status != "active":
-            break
-        pose = integrate_unicycle(pose, out.command.v, out.command.omega, DT)
-        poses.append(pose)
-    return poses, outs
-
-
 # --- the state machine -------------------------------------------------------------------------------------
 
 
 def test_twists_in_place_then_drives_straight() -> None:
     ctrl = _ctrl()
-    ctrl.follow(_path([(0.0, 0.0), (2.0, 0.0)]), GRID)
-    poses, outs = _drive(ctrl, Pose2(0.0, 0.0, math.pi / 2), 200)
+    ctrl.follow(node_path([(0.0, 0.0), (2.0, 0.0)]), SMALL_GRID)
+    poses, outs = drive(ctrl, 200, Pose2(0.0, 0.0, math.pi / 2))
     first = outs[0]
     assert _kinds(first) == ["segment_start", "twist"]
     assert first.command.v == 0.0 and first.command.omega < 0.0  # node on the right: clockwise
@@ -96,8 +60,8 @@ def test_twists_in_place_then_drives_straight() -> None:
 
 def test_twist_rate_is_two_level_and_held_between_decisions() -> None:
     ctrl = _ctrl(twist_rate=1.0, twist_rate_slow=0.25, slow_twist_angle=0.4)
-    ctrl.follow(_path([(0.0, 0.0), (0.0, 2.0)]), GRID)
-    _, outs = _drive(ctrl, Pose2(0.0, 0.0, 0.0), 100)
+    ctrl.follow(node_path([(0.0, 0.0), (0.0, 2.0)]), SMALL_GRID)
+    _, outs = drive(ctrl, 100)
     k_fwd = next(i for i, o in enumerate(outs) if "forward" in _kinds(o))
     omegas = [o.command.omega for o in outs[:k_fwd]]
     assert set(omegas) == {1.0, 0.25}
@@ -106,7 +70,7 @@ def test_twist_rate_is_two_level_and_held_between_decisions() -> None:
 
 def test_twist_reverses_slowly_on_overshoot() -> None:
     ctrl = _ctrl()
-    ctrl.follow(_path([(0.0, 0.0), (2.0, 0.0)]), GRID)
+    ctrl.follow(node_path([(0.0, 0.0), (2.0, 0.0)]), SMALL_GRID)
     assert ctrl.step(_est(0.0, 0.0, 1.0), None, 0.0).command.omega == -1.0
     out = ctrl.step(_est(0.0, 0.0, -0.3), None, 0.05)  # overshot past the node's bearing
     assert out.command.omega == pytest.approx(0.3) and out.issued
@@ -114,22 +78,24 @@ def test_twist_reverses_slowly_on_overshoot() -> None:
 
 def test_heading_tolerance_widens_with_the_heading_std() -> None:
     ctrl = _ctrl(heading_tolerance=0.1, heading_std_factor=2.0, heading_tolerance_max=0.35)
-    short = _path([(0.0, 0.0), (0.3, 0.0)])  # the aim bound asin(0.125 / 0.3) = 0.43 rad does not bind
-    ctrl.follow(short, GRID)
+    short = node_path([(0.0, 0.0), (0.3, 0.0)])  # the aim bound asin(0.125 / 0.3) = 0.43 rad does not bind
+    ctrl.follow(short, SMALL_GRID)
     assert "twist" in _kinds(ctrl.step(_est(0.0, 0.0, 0.2), None, 0.0))  # 0.2 rad off, std 0: twist
-    ctrl.follow(short, GRID)
+    ctrl.follow(short, SMALL_GRID)
     assert "forward" in _kinds(ctrl.step(_est(0.0, 0.0, 0.2, heading_std=0.15), None, 0.0))  # E = 0.3
-    ctrl.follow(short, GRID)
+    ctrl.follow(short, SMALL_GRID)
     assert "twist" in _kinds(ctrl.step(_est(0.0, 0.0, 0.4, heading_std=1.0), None, 0.0))  # capped at 0.35
 
 
 def test_heading_tolerance_narrows_so_a_long_run_ends_in_the_reach_circle() -> None:
     ctrl = _ctrl(heading_tolerance=0.1, aim_fraction=0.5)
-    ctrl.follow(_path([(0.0, 0.0), (2.0, 0.0)]), GRID)  # aim bound asin(0.5 * 0.25 / 2) = 0.0625 rad
+    ctrl.follow(
+        node_path([(0.0, 0.0), (2.0, 0.0)]), SMALL_GRID
+    )  # aim bound asin(0.5 * 0.25 / 2) = 0.0625 rad
     assert "twist" in _kinds(ctrl.step(_est(0.0, 0.0, 0.08), None, 0.0))
     assert "forward" in _kinds(ctrl.step(_est(0.0, 0.0, 0.06), None, 0.05))
     floor = _ctrl(heading_tolerance_min=0.05)
-    floor.follow(_path([(0.0, 0.0), (20.0, 0.0)]), GRID)  # aim bound 0.006 rad, floored at 0.05
+    floor.follow(node_path([(0.0, 0.0), (20.0, 0.0)]), SMALL_GRID)  # aim bound 0.006 rad, floored at 0.05
     assert "forward" in _kinds(floor.step(_est(0.0, 0.0, 0.045), None, 0.0))
 
 
@@ -137,23 +103,23 @@ def test_command_is_held_while_the_estimate_jitters_inside_the_tunnel() -> None:
     """A noisy straight run: the tunnel controller issues a handful of commands, pure pursuit hundreds."""
     pts = [(0.0, 0.0), (1.5, 0.0), (3.0, 0.0), (4.5, 0.0)]
     ctrl = _ctrl()
-    ctrl.follow(_path(pts), GRID)
-    poses, outs = _drive(ctrl, Pose2(0.0, 0.0, 0.0), 400, np.random.default_rng(7), 0.04, 0.03)
+    ctrl.follow(node_path(pts), SMALL_GRID)
+    poses, outs = drive(ctrl, 400, estimate_at=pose_noise(np.random.default_rng(7), 0.04, 0.03))
     assert outs[-1].status == "done"
     kinds = [k for o in outs for k in _kinds(o)]
     assert "left_tunnel" not in kinds
     issued = sum(o.issued for o in outs)
     assert issued <= 2 * (len(pts) - 1) + 1  # per segment at most a twist and a forward, then the stop
     assert max(abs(p.y) for p in poses) < 0.15  # held straight commands: no weaving
-    pp = make_pure_pursuit({}, _ctx())
-    pp.follow(_path(pts), GRID)
-    _, pp_outs = _drive(pp, Pose2(0.0, 0.0, 0.0), 400, np.random.default_rng(7), 0.04, 0.03)
+    pp = make_pure_pursuit({}, context())
+    pp.follow(node_path(pts), SMALL_GRID)
+    _, pp_outs = drive(pp, 400, estimate_at=pose_noise(np.random.default_rng(7), 0.04, 0.03))
     assert sum(o.issued for o in pp_outs) > 10 * issued
 
 
 def test_leaving_the_tunnel_stops_twists_and_goes_on() -> None:
     ctrl = _ctrl()
-    ctrl.follow(_path([(0.0, 0.0), (2.0, 0.0)]), GRID)
+    ctrl.follow(node_path([(0.0, 0.0), (2.0, 0.0)]), SMALL_GRID)
     assert "forward" in _kinds(ctrl.step(_est(0.0, 0.0, 0.0), None, 0.0))
     inside = ctrl.step(_est(1.0, 0.45, 0.0, 0.5), None, 0.5)  # 0.45 m off a line of circles of r = 0.5
     assert _kinds(inside) == [] and not inside.issued and inside.command.v == 0.5
@@ -169,7 +135,7 @@ def test_leaving_the_tunnel_stops_twists_and_goes_on() -> None:
 
 def test_tunnel_exits_are_bounded_per_segment() -> None:
     ctrl = _ctrl(max_tunnel_exits=2)
-    ctrl.follow(_path([(0.0, 0.0), (4.0, 0.0)]), GRID)
+    ctrl.follow(node_path([(0.0, 0.0), (4.0, 0.0)]), SMALL_GRID)
     ctrl.step(_est(0.0, 0.0, 0.0), None, 0.0)
     statuses, y, t = [], 0.0, 0.0
     for _ in range(3):
@@ -186,7 +152,9 @@ def test_tunnel_exits_are_bounded_per_segment() -> None:
 
 def test_node_reached_at_half_the_tunnel_radius() -> None:
     ctrl = _ctrl()
-    ctrl.follow(_path([(0.0, 0.0), (2.0, 0.0), (2.0, 2.0)], precision=0.6), GRID)  # PR = 0.3, reach 0.15
+    ctrl.follow(
+        node_path([(0.0, 0.0), (2.0, 0.0), (2.0, 2.0)], precision=0.6), SMALL_GRID
+    )  # PR = 0.3, reach 0.15
     ctrl.step(_est(0.0, 0.0, 0.0), None, 0.0)
     near = ctrl.step(_est(2.0 - 0.16, 0.0, 0.0, 0.1), None, 0.1)
     assert _kinds(near) == [] and near.command.v == pytest.approx(0.5)
@@ -200,7 +168,7 @@ def test_node_reached_at_half_the_tunnel_radius() -> None:
 
 def test_nodes_already_within_reach_are_passed_in_one_step() -> None:
     ctrl = _ctrl()
-    ctrl.follow(_path([(0.0, 0.0), (0.1, 0.0), (2.0, 0.0)]), GRID)
+    ctrl.follow(node_path([(0.0, 0.0), (0.1, 0.0), (2.0, 0.0)]), SMALL_GRID)
     out = ctrl.step(_est(0.0, 0.0, 0.0), None, 0.0)
     assert _kinds(out) == ["segment_start", "node_reached", "segment_start", "forward"]
     assert ctrl.segment_index == 2
@@ -213,7 +181,7 @@ def _ring(n: int, r: float) -> np.ndarray:
 
 def test_obstacle_stop_on_more_than_ns_points_and_not_on_ns() -> None:
     ctrl = _ctrl(obstacle_points=4)
-    ctrl.follow(_path([(0.0, 0.0), (3.0, 0.0)], precision=0.8), GRID)  # PR = 0.4
+    ctrl.follow(node_path([(0.0, 0.0), (3.0, 0.0)], precision=0.8), SMALL_GRID)  # PR = 0.4
     ctrl.step(_est(0.0, 0.0, 0.0), None, 0.0)
     four = np.vstack([_ring(4, 0.39), _ring(10, 0.41)])  # 4 closer than PR, 10 just outside
     out = ctrl.step(_est(0.1, 0.0, 0.0, 0.1), _scan(four), 0.1)
@@ -226,7 +194,7 @@ def test_obstacle_stop_on_more_than_ns_points_and_not_on_ns() -> None:
 
 def test_obstacle_check_uses_the_current_nodes_precision() -> None:
     ctrl = _ctrl()
-    ctrl.follow(_path([(0.0, 0.0), (3.0, 0.0)], precision=0.5), GRID)  # PR = 0.25
+    ctrl.follow(node_path([(0.0, 0.0), (3.0, 0.0)], precision=0.5), SMALL_GRID)  # PR = 0.25
     ctrl.step(_est(0.0, 0.0, 0.0), None, 0.0)
     assert ctrl.step(_est(0.1, 0.0, 0.0), _scan(_ring(8, 0.3)), 0.1).status == "active"
     assert ctrl.step(_est(0.1, 0.0, 0.0), _scan(_ring(8, 0.2)), 0.2).status == "replan"
@@ -234,12 +202,12 @@ def test_obstacle_check_uses_the_current_nodes_precision() -> None:
 
 def test_forward_box_option_and_scan_window() -> None:
     box = _ctrl(forward_stop_distance=0.8, obstacle_points=4)
-    box.follow(_path([(0.0, 0.0), (3.0, 0.0)]), GRID)
+    box.follow(node_path([(0.0, 0.0), (3.0, 0.0)]), SMALL_GRID)
     box.step(_est(0.0, 0.0, 0.0), None, 0.0)
     wall = np.stack([np.full(6, 0.7), np.linspace(-0.2, 0.2, 6)], axis=-1)  # beyond PR = 0.5, in the box
     assert box.step(_est(0.1, 0.0, 0.0), _scan(wall), 0.1).status == "replan"
     plain = _ctrl(obstacle_points=4, obstacle_checks=2)
-    plain.follow(_path([(0.0, 0.0), (3.0, 0.0)]), GRID)
+    plain.follow(node_path([(0.0, 0.0), (3.0, 0.0)]), SMALL_GRID)
     plain.step(_est(0.0, 0.0, 0.0), _scan(_ring(6, 0.3)), 0.0)  # seen while starting: kept in the window
     assert plain.step(_est(0.1, 0.0, 0.0), None, 0.05).status == "active"  # no new scan: no check
     out = plain.step(_est(0.1, 0.0, 0.0), _scan(np.zeros((0, 2))), 0.1)
@@ -250,7 +218,7 @@ def test_replans_are_counted_across_follow_calls() -> None:
     ctrl = _ctrl(max_replans=2)
     statuses = []
     for k in range(3):
-        ctrl.follow(_path([(0.0, 0.0), (3.0, 0.0)]), GRID)
+        ctrl.follow(node_path([(0.0, 0.0), (3.0, 0.0)]), SMALL_GRID)
         ctrl.step(_est(0.0, 0.0, 0.0), None, float(k))
         statuses.append(ctrl.step(_est(0.0, 0.0, 0.0), _scan(_ring(6, 0.3)), k + 0.05).status)
     assert statuses == ["replan", "replan", "stuck"]
@@ -259,7 +227,7 @@ def test_replans_are_counted_across_follow_calls() -> None:
 
 def test_a_twist_that_takes_too_long_is_retried_then_stuck() -> None:
     ctrl = _ctrl(twist_timeout=1.0, max_twist_retries=1)
-    ctrl.follow(_path([(0.0, 0.0), (2.0, 0.0)]), GRID)
+    ctrl.follow(node_path([(0.0, 0.0), (2.0, 0.0)]), SMALL_GRID)
     ctrl.step(_est(0.0, 0.0, 2.0), None, 0.0)  # the estimate never turns (a wheel slips, say)
     outs = [ctrl.step(_est(0.0, 0.0, 2.0), None, k * DT) for k in range(1, 60)]
     retries = [o for o in outs if any(e.kind == "twist" and e.level == "warning" for e in o.events)]
@@ -271,7 +239,7 @@ def test_a_twist_that_takes_too_long_is_retried_then_stuck() -> None:
 
 def test_lost_localization_stops_holds_and_resumes() -> None:
     ctrl = _ctrl(max_lost_time=1.0)
-    ctrl.follow(_path([(0.0, 0.0), (3.0, 0.0)]), GRID)
+    ctrl.follow(node_path([(0.0, 0.0), (3.0, 0.0)]), SMALL_GRID)
     ctrl.step(_est(0.0, 0.0, 0.0), None, 0.0)
     lost = [ctrl.step(_est(0.5, 0.0, 0.0, lost=True), None, 0.1 + k * DT) for k in range(5)]
     assert _kinds(lost[0]) == ["localizer_lost"] and all(_kinds(o) == [] for o in lost[1:])
@@ -288,8 +256,8 @@ def test_lost_localization_stops_holds_and_resumes() -> None:
 def test_noise_free_run_never_leaves_its_tunnels() -> None:
     pts = [(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (2.0, 1.0), (2.0, 2.0), (1.0, 2.0), (1.0, 3.0), (2.5, 3.5)]
     ctrl = _ctrl()
-    ctrl.follow(_path(pts, precision=0.6, speed=0.3), GRID)
-    _, outs = _drive(ctrl, Pose2(0.0, 0.0, 0.0), 2000)
+    ctrl.follow(node_path(pts, precision=0.6, speed=0.3), SMALL_GRID)
+    _, outs = drive(ctrl, 2000)
     assert outs[-1].status == "done"
     assert not any(e.kind == "left_tunnel" for o in outs for e in o.events)
 
@@ -297,8 +265,8 @@ def test_noise_free_run_never_leaves_its_tunnels() -> None:
 def test_follows_an_l_shaped_path_with_noise_inside_its_tunnels() -> None:
     pts = [(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (2.0, 1.0), (2.0, 2.0), (1.0, 2.0)]
     ctrl = _ctrl()
-    ctrl.follow(_path(pts, precision=0.6), GRID)
-    poses, outs = _drive(ctrl, Pose2(0.0, 0.0, 0.0), 1200, np.random.default_rng(11), 0.03, 0.03)
+    ctrl.follow(node_path(pts, precision=0.6), SMALL_GRID)
+    poses, outs = drive(ctrl, 1200, estimate_at=pose_noise(np.random.default_rng(11), 0.03, 0.03))
     assert outs[-1].status == "done"
     reached = [e.data["node"] for o in outs for e in o.events if e.kind == "node_reached"]
     assert reached == [1, 2, 3, 4, 5]
@@ -312,7 +280,7 @@ def test_step_before_follow_is_an_error() -> None:
 
 
 def test_registry_builds_the_tunnel_controller() -> None:
-    ctrl = registry.create("controller", {"type": "tunnel", "radius": 0.4}, _ctx())
+    ctrl = registry.create("controller", {"type": "tunnel", "radius": 0.4}, context())
     assert isinstance(ctrl, TunnelController) and ctrl.params.radius == 0.4
 
 
@@ -328,7 +296,7 @@ def test_registry_builds_the_tunnel_controller() -> None:
 )
 def test_bad_parameters_name_the_field(params: dict) -> None:
     with pytest.raises(BadInput) as info:
-        make_tunnel(params, _ctx())
+        make_tunnel(params, context())
     assert next(iter(params)) in str(info.value)
 
 
@@ -339,11 +307,11 @@ def test_ignore_mapped_counts_only_points_off_the_known_walls() -> None:
     wall_pts = np.stack([np.linspace(-0.3, 0.3, 8), np.full(8, 0.375)], axis=-1)  # the wall, 0.375 m left
     for tol, expected in [(0.0, "replan"), (0.1, "active")]:
         ctrl = _ctrl(ignore_mapped_within=tol)
-        ctrl.follow(_path([(1.0, 0.9), (2.5, 0.9)]), grid)
+        ctrl.follow(node_path([(1.0, 0.9), (2.5, 0.9)]), grid)
         ctrl.step(_est(1.0, 0.9, 0.0), None, 0.0)
         assert ctrl.step(_est(1.1, 0.9, 0.0), _scan(wall_pts), 0.1).status == expected
     ctrl = _ctrl(ignore_mapped_within=0.1)
-    ctrl.follow(_path([(1.0, 0.9), (2.5, 0.9)]), grid)
+    ctrl.follow(node_path([(1.0, 0.9), (2.5, 0.9)]), grid)
     ctrl.step(_est(1.0, 0.9, 0.0), None, 0.0)
     box = np.stack([np.full(6, 0.3), np.linspace(-0.1, 0.1, 6)], axis=-1)  # a new obstacle ahead
     assert ctrl.step(_est(1.1, 0.9, 0.0), _scan(np.vstack([wall_pts, box])), 0.1).status == "replan"
@@ -381,8 +349,8 @@ def test_the_controller_reads_the_pose_only_through_its_hook() -> None:
         "heading_std_factor": 4.0,
     }
     plain = _ctrl(**params)
-    hooked = _Hooked(plain.params, _ctx())
-    path = _path([(0.5, 0.5), (2.0, 0.5), (2.0, 0.9)])
+    hooked = _Hooked(plain.params, context())
+    path = node_path([(0.5, 0.5), (2.0, 0.5), (2.0, 0.9)])
     plain.follow(path, grid)
     hooked.follow(path, grid)
     rng = np.random.default_rng(3)

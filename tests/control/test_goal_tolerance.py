@@ -4,21 +4,16 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import pytest
+from helpers.unicycle import OPEN_GRID, context, drive
 
-from gridnav_bullet.control.common import integrate_unicycle
 from gridnav_bullet.control.pure_pursuit import make_pure_pursuit
 from gridnav_bullet.control.tunnel import make_tunnel
-from gridnav_bullet.geometry import Pose2
-from gridnav_bullet.grid import OccupancyGrid
-from gridnav_bullet.interfaces import GOAL_TOLERANCE, ComponentContext, Estimate, Path, PathNode, goal_radius
+from gridnav_bullet.interfaces import GOAL_TOLERANCE, Path, PathNode, goal_radius
 from gridnav_bullet.recording import read
 from gridnav_bullet.run.runner import run
 from gridnav_bullet.scene import scene_from_dict
 
-DT = 0.05
-GRID = OccupancyGrid(np.zeros((100, 100)), 0.1, (-5.0, -5.0))
 #: an 8 x 4 m room, start and goal 5.5 m apart
 ROOM = {
     "name": "room",
@@ -41,16 +36,12 @@ def test_goal_radius_keeps_the_default_and_follows_the_scene() -> None:
 
 def _stop_distance(make, params: dict, tolerance: float) -> float:
     """Drive the exact unicycle along STRAIGHT until the controller says done; its distance to the goal."""
-    ctrl = make(params, ComponentContext(rng=np.random.default_rng(0), goal_tolerance=tolerance))
-    ctrl.follow(STRAIGHT, GRID)
-    pose = Pose2(0.0, 0.0, 0.0)
-    for k in range(2000):
-        out = ctrl.step(Estimate(k * DT, pose), None, k * DT)
-        if out.status == "done":
-            return math.hypot(3.0 - pose.x, pose.y)
-        assert out.status == "active", out.reason
-        pose = integrate_unicycle(pose, out.command.v, out.command.omega, DT)
-    raise AssertionError("never done")
+    ctrl = make(params, context(goal_tolerance=tolerance))
+    ctrl.follow(STRAIGHT, OPEN_GRID)
+    poses, outs = drive(ctrl, 2000)
+    assert outs[-1].status != "active", "never done"
+    assert outs[-1].status == "done", outs[-1].reason
+    return math.hypot(3.0 - poses[-1].x, poses[-1].y)
 
 
 @pytest.mark.parametrize(

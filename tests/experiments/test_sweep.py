@@ -20,7 +20,7 @@ from gridnav_bullet.errors import BadInput
 from gridnav_bullet.experiments.spec import expand, load_spec, spec_from_dict
 from gridnav_bullet.experiments.sweep import run_sweep
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 CLEAN = {"prior.noise.prob_sigma": 0.0, "prior.noise.speckles": 0.0, "prior.noise.holes": 0.0}
 TINY = {
     "name": "tiny",

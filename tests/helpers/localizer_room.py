@@ -1,6 +1,7 @@
-"""Scenes for the particle-filter tests (imported by the other test_particle_filter files): a rasterized
-room, a drive along waypoints, drifting wheel odometry and scans synthesized with the numpy ray caster (no
-physics). The tests at the bottom check the scene itself."""
+"""The localizers' test room (no physics): an 8 x 6 m room with asymmetric furniture rasterized at 0.05 m,
+the true poses of a drive along waypoints, drifting wheel odometry and 360 degree scans synthesized with
+the numpy ray caster. Used by tests/localization/ and benchmarks/bench_localization.py;
+tests/localization/test_localizer_room.py checks the room itself."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from gridnav_bullet.grid import OccupancyGrid, rasterize_rects
 from gridnav_bullet.interfaces import Odometry, Scan
 from gridnav_bullet.localization.raycast import synthesize_scan
 
-RESOLUTION = 0.05
+RESOLUTION = 0.05  # m per cell
 RANGE_MAX = 8.0
 RANGE_MIN = 0.05
 RANGE_STD = 0.01  # m, Gaussian range noise of the synthesized lidar
@@ -35,10 +36,11 @@ ROUTE = [(1.0, 1.0), (4.0, 1.0), (4.0, 3.3), (1.2, 3.3), (1.2, 5.0)]
 
 
 def room() -> OccupancyGrid:
+    """The room rasterized at RESOLUTION."""
     return rasterize_rects(ROOM_RECTS, RESOLUTION, (0.0, 0.0, 8.0, 6.0))
 
 
-def drive(route: list[tuple[float, float]], speed: float = 0.5, turn_rate: float = 1.0) -> list[Pose2]:
+def route_poses(route: list[tuple[float, float]], speed: float = 0.5, turn_rate: float = 1.0) -> list[Pose2]:
     """True poses every CONTROL_DT: turn in place towards the next waypoint, then drive straight to it."""
     heading = math.atan2(route[1][1] - route[0][1], route[1][0] - route[0][0])
     poses = [Pose2(route[0][0], route[0][1], heading)]
@@ -87,20 +89,6 @@ def roomiest_free_pose(grid: OccupancyGrid, theta: float) -> Pose2:
 
 
 def errors(estimate: Pose2, truth: Pose2) -> tuple[float, float]:
+    """The position error (m) and the absolute heading error (rad, wrapped) of ``estimate``."""
     dth = (estimate.theta - truth.theta + math.pi) % (2 * math.pi) - math.pi
     return estimate.distance_to(truth), abs(dth)
-
-
-def test_route_keeps_half_a_metre_of_clearance() -> None:
-    grid = room()
-    xy = np.array([[p.x, p.y] for p in drive(ROUTE)])
-    assert grid.clearance_at(xy).min() >= 0.45  # cell-centre distances: 0.5 m up to half a cell
-
-
-def test_odometry_drifts_away_from_the_truth() -> None:
-    truth = drive(ROUTE)
-    odom = drifting_odometry(truth, np.random.default_rng(0))
-    start = truth[0]
-    end_in_map = start.compose(odom[-1].pose)
-    assert len(odom) == len(truth)
-    assert end_in_map.distance_to(truth[-1]) > 0.3

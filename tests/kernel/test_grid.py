@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import shared_map_yamls
+from helpers.shared import shared_map_yamls
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from PIL import Image

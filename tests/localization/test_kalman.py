@@ -1,7 +1,9 @@
-"""The EKF localizer (localization/kalman.py) end to end on synthesized scans (no physics), as the particle
-filter's tests: convergence and tracking, a covariance consistent with the error (NEES), the kidnapped
-robot, a scan with no returns, the outlier gate, flat (corridor) matches, determinism and bad parameters;
-and its parts against oracles (the motion Jacobians, the surface's spread)."""
+"""What only the EKF localizer (localization/kalman.py) does, end to end on synthesized scans (no physics):
+a covariance consistent with the error (NEES), the kidnapped robot, a scan with no returns, the outlier
+gate, flat (corridor) matches, map updates and a bad parameter on the command line; and its parts against
+oracles (the motion Jacobians, the surface's spread). Convergence and tracking, unmapped obstacles, the
+standing robot, the shared maps, the protocols, determinism and bad parameters are the suite both
+localizers pass (test_localizers.py)."""
 
 from __future__ import annotations
 
@@ -9,28 +11,13 @@ import math
 
 import numpy as np
 import pytest
-from conftest import shared_map_yamls
-from test_particle_filter_scenes import (
-    RANGE_MAX,
-    RANGE_MIN,
-    RESOLUTION,
-    ROOM_RECTS,
-    ROUTE,
-    drifting_odometry,
-    drive,
-    errors,
-    lidar,
-    room,
-    roomiest_free_pose,
-)
+from helpers.localizer_room import RANGE_MAX, RANGE_MIN, RESOLUTION, ROOM_RECTS, lidar, room
+from helpers.localizers import STILL, make_ekf, run_route
 
-from gridnav_bullet import registry
-from gridnav_bullet.errors import BadInput
 from gridnav_bullet.geometry import Pose2, wrap_angle
-from gridnav_bullet.grid import OccupancyGrid, load_ros_map, rasterize_rects
-from gridnav_bullet.interfaces import ComponentContext, Localizer, MapAware, Odometry, ParticleSource, Scan
+from gridnav_bullet.grid import rasterize_rects
+from gridnav_bullet.interfaces import Odometry, Scan
 from gridnav_bullet.localization.kalman import (
-    KalmanLocalizer,
     flat_directions,
     motion_jacobians,
     surface_spread,
@@ -38,109 +25,24 @@ from gridnav_bullet.localization.kalman import (
 from gridnav_bullet.localization.motion import OdometryNoise, motion_variances, odometry_delta
 from gridnav_bullet.localization.scan_match import SearchPass
 
-#: Measured (4 seeds, the start told 0.25 m / 0.1 rad off): max position error after the first 3 s of the
-#: route 0.046-0.050 m, heading <= 1.5 deg (docs/localization.md, "Kalman localizer").
-TRACKING_BOUND = (0.08, math.radians(3.0))
-STILL = Odometry(0.0, Pose2(0.0, 0.0, 0.0), 0.0, 0.0)
-
-
-def make(**params: object) -> KalmanLocalizer:
-    kf = registry.create(
-        "localizer", {"type": "ekf", **params}, ComponentContext(rng=np.random.default_rng(0))
-    )
-    assert isinstance(kf, KalmanLocalizer)
-    return kf
-
-
-def run_route(
-    kf: KalmanLocalizer, seed: int, start_error: Pose2, world: OccupancyGrid | None = None
-) -> tuple[np.ndarray, np.ndarray]:
-    """Drive ROUTE with drifting odometry, the filter told a start off by start_error and given room() as
-    its map; the scans see ``world`` (default: the same room). Returns (T, 3) [position error (m), heading
-    error (rad), lost] and (T,) the NEES of each step's estimate (3 dof)."""
-    grid, truth = room(), drive(ROUTE)
-    world = world if world is not None else grid
-    rng = np.random.default_rng(seed)
-    odom = drifting_odometry(truth, rng)
-    kf.reset(truth[0].compose(start_error), grid)
-    out, nees = [], []
-    for k, (pose, o) in enumerate(zip(truth, odom, strict=True)):
-        kf.predict(o)
-        if k % 2 == 0:
-            kf.correct(lidar(world, pose, o.stamp, rng))
-        e = kf.estimate()
-        out.append([*errors(e.pose, pose), float(e.lost)])
-        d = np.array([e.pose.x - pose.x, e.pose.y - pose.y, float(wrap_angle(e.pose.theta - pose.theta))])
-        nees.append(float(d @ np.linalg.solve(e.covariance, d)))
-    return np.array(out), np.array(nees)
-
-
-def test_converges_from_a_wrong_start_and_tracks_the_route() -> None:
-    kf = make()
-    trace, _ = run_route(kf, seed=3, start_error=Pose2(0.2, -0.15, 0.1))
-    after = trace[60:]  # 3 s: 30 scans
-    assert after[:, 0].max() < TRACKING_BOUND[0]
-    assert after[:, 1].max() < TRACKING_BOUND[1]
-    assert not trace[:, 2].any()
-    h = kf.health()
-    # the update gate skips about half the scans (0.05 m per scan, update_min_d 0.1 m); none rejected
-    assert 0.3 < h["updates"] / (h["updates"] + h["skipped"]) < 0.7 and h["rejected"] == 0
-    # the odometry alone ends 0.8 m off (test_particle_filter_scenes); the filter stays within the bound
-    assert trace[-1, 0] < TRACKING_BOUND[0]
-
 
 def test_reported_covariance_is_consistent_with_the_error() -> None:
     """NEES (3 dof: mean 3, 5 % above 7.81 when consistent), pooled over 4 seeds after the first 3 s.
     Measured (the start told 0.25 m off): mean 3.6-3.9 per seed, 8 % of the steps above 7.81. With the
     map's bias left out of the model (map_bias_length 1 mm: each match's offset independent of the last)
     the same runs give a mean of 11-15 and 40 % of the steps above 7.81."""
-    pooled = np.concatenate([run_route(make(), seed, Pose2(0.0, 0.0, 0.0))[1][60:] for seed in range(4)])
+    pooled = np.concatenate(
+        [run_route(make_ekf(), seed, Pose2(0.0, 0.0, 0.0)).nees()[60:] for seed in range(4)]
+    )
     assert 1.5 < pooled.mean() < 6.0
     assert (pooled > 7.81).mean() < 0.15
     white = np.concatenate(
-        [run_route(make(map_bias_length=1e-3), seed, Pose2(0.0, 0.0, 0.0))[1][60:] for seed in range(2)]
+        [
+            run_route(make_ekf(map_bias_length=1e-3), seed, Pose2(0.0, 0.0, 0.0)).nees()[60:]
+            for seed in range(2)
+        ]
     )
     assert white.mean() > 2.0 * pooled.mean()
-
-
-def test_unmapped_obstacles_do_not_lose_the_robot() -> None:
-    # two boxes the map does not hold, 0.4 m beside the route: up to a third of the beams hit them
-    world = rasterize_rects(
-        [*ROOM_RECTS, (3.0, 0.3, 3.5, 0.6), (0.5, 2.0, 1.0, 2.6)], RESOLUTION, (0, 0, 8, 6)
-    )
-    kf = make()
-    trace, _ = run_route(kf, seed=3, start_error=Pose2(0.0, 0.0, 0.0), world=world)
-    assert not trace[:, 2].any()
-    assert trace[60:, 0].max() < 0.1
-
-
-def static_robot(kf: KalmanLocalizer, told: Pose2, truth: Pose2, scans: int) -> list:
-    grid = room()
-    rng = np.random.default_rng(5)
-    kf.reset(told, grid)
-    out = []
-    for k in range(scans):
-        kf.predict(STILL)
-        kf.correct(lidar(grid, truth, 0.1 * k, rng))
-        out.append(kf.estimate())
-    return out
-
-
-def test_static_robot_converges_then_keeps_a_steady_estimate() -> None:
-    truth = Pose2(6.0, 2.2, 2.5)
-    kf = make()
-    initial_std = (kf.reset(Pose2(6.1, 2.1, 2.55), room()), kf.estimate().position_std)[1]
-    estimates = static_robot(kf, Pose2(6.1, 2.1, 2.55), truth, 20)
-    position, heading = errors(estimates[-1].pose, truth)
-    assert position < 0.04 and heading < math.radians(1.5)
-    assert estimates[-1].position_std < 0.3 * initial_std
-    h = kf.health()
-    # settle_updates scans update; then the gate stays closed: the robot does not move and the scan fits
-    assert h["updates"] == kf.params.settle_updates and h["skipped"] == 20 - h["updates"]
-    last = h["updates"] - 1
-    for e in estimates[last + 1 :]:
-        assert e.pose == estimates[last].pose
-        np.testing.assert_array_equal(e.covariance, estimates[last].covariance)
 
 
 def test_small_kidnap_is_reported_lost_then_recovered_by_the_wide_search() -> None:
@@ -148,7 +50,7 @@ def test_small_kidnap_is_reported_lost_then_recovered_by_the_wide_search() -> No
     a = Pose2(1.0, 1.0, 0.0)
     b = a.compose(Pose2(0.35, -0.25, 0.15))  # inside the widest window (0.6 m, 0.3 rad)
     rng = np.random.default_rng(2)
-    kf = make()
+    kf = make_ekf()
     kf.reset(a, grid)
     for k in range(10):
         kf.predict(STILL)
@@ -180,7 +82,7 @@ def test_far_kidnap_is_reported_lost_and_stays_lost() -> None:
     grid = room()
     a, b = Pose2(1.0, 1.0, 0.0), Pose2(4.0, 3.3, 2.0)
     rng = np.random.default_rng(2)
-    kf = make()
+    kf = make_ekf()
     kf.reset(a, grid)
     for k in range(10):
         kf.predict(STILL)
@@ -199,7 +101,7 @@ def test_a_single_outlier_scan_is_rejected_by_the_gate() -> None:
     grid = room()
     a = Pose2(1.0, 1.0, 0.0)
     rng = np.random.default_rng(4)
-    kf = make(update_min_d=0.0)
+    kf = make_ekf(update_min_d=0.0)
     kf.reset(a, grid)
     for k in range(8):
         kf.predict(STILL)
@@ -219,7 +121,7 @@ def test_a_single_outlier_scan_is_rejected_by_the_gate() -> None:
 def test_a_scan_with_no_returns_changes_nothing_and_the_covariance_grows_with_the_motion() -> None:
     grid = room()
     rng = np.random.default_rng(1)
-    kf = make()
+    kf = make_ekf()
     kf.reset(Pose2(1.0, 1.0, 0.0), grid)
     kf.predict(STILL)
     kf.correct(lidar(grid, Pose2(1.0, 1.0, 0.0), 0.0, rng))
@@ -253,7 +155,7 @@ def test_a_corridor_leaves_its_axis_out_of_the_measurement() -> None:
         [(0.0, 0.0, 20.0, 0.2), (0.0, 1.4, 20.0, 1.6)], RESOLUTION, (0.0, 0.0, 20.0, 1.6)
     )
     rng = np.random.default_rng(3)
-    kf = make()
+    kf = make_ekf()
     start = Pose2(5.0, 0.8, 0.0)
     kf.reset(start, corridor)
     for k in range(40):  # 4 m along the corridor
@@ -316,29 +218,6 @@ def test_surface_spread_recovers_a_gaussian_and_flags_a_flat_direction() -> None
     np.testing.assert_allclose(np.abs(flat[:, 0]), [0.0, 1.0, 0.0], atol=1e-9)
 
 
-def test_same_inputs_give_bit_identical_estimates_and_no_random_draws() -> None:
-    def trace() -> np.ndarray:
-        grid, truth = room(), drive(ROUTE)[:120]
-        data_rng = np.random.default_rng(42)
-        odom = drifting_odometry(truth, data_rng)
-        scans = [lidar(grid, p, o.stamp, data_rng) for p, o in zip(truth, odom, strict=True)]
-        ctx = ComponentContext(rng=np.random.default_rng(9))
-        kf = registry.create("localizer", {"type": "ekf"}, ctx)
-        state = ctx.rng.bit_generator.state
-        kf.reset(truth[0].compose(Pose2(0.1, 0.05, 0.03)), grid)
-        rows = []
-        for k, (o, s) in enumerate(zip(odom, scans, strict=True)):
-            kf.predict(o)
-            if k % 2 == 0:
-                kf.correct(s)
-            e = kf.estimate()
-            rows.append([e.pose.x, e.pose.y, e.pose.theta, *e.covariance.ravel()])
-        assert ctx.rng.bit_generator.state == state
-        return np.array(rows)
-
-    np.testing.assert_array_equal(trace(), trace())
-
-
 def test_update_map_matches_later_scans_against_the_new_map() -> None:
     # walls 0.5 m around the robot on three sides that the reset map does not hold: most beams hit them
     pose = Pose2(4.0, 2.5, 0.0)
@@ -348,7 +227,7 @@ def test_update_map_matches_later_scans_against_the_new_map() -> None:
         (0, 0, 8, 6),
     )
     rng = np.random.default_rng(0)
-    kf = make(update_min_d=0.0)
+    kf = make_ekf(update_min_d=0.0)
     with pytest.raises(RuntimeError, match="reset"):
         kf.update_map(boxed)
     kf.reset(pose, room())
@@ -361,61 +240,6 @@ def test_update_map_matches_later_scans_against_the_new_map() -> None:
     h = kf.health()
     assert h["updates"] == 1 and h["rejected_in_row"] == 0 and h["last_median_distance"] < 0.05
     assert kf.estimate().pose.distance_to(pose) < 0.04
-
-
-def test_implements_the_localizer_and_map_aware_protocols() -> None:
-    kf = make()
-    assert isinstance(kf, Localizer) and isinstance(kf, MapAware) and not isinstance(kf, ParticleSource)
-    with pytest.raises(RuntimeError, match="reset"):
-        kf.estimate()
-    kf.reset(Pose2(1.0, 1.0, 0.0), room(), stamp=2.5)
-    e = kf.estimate()
-    assert e.stamp == 2.5 and e.covariance.shape == (3, 3) and not e.lost
-    np.testing.assert_allclose(np.sqrt(np.diag(e.covariance)), kf.params.init_std)
-    assert "ekf" in registry.names("localizer")
-
-
-@pytest.mark.parametrize(
-    ("params", "field"),
-    [
-        ({"init_std": [0.1, 0.0, 0.1]}, "localizer.init_std"),
-        ({"motion": {"alpha2": -1.0}}, "localizer.motion.alpha2"),
-        ({"match": {"fine_step": 0.0}}, "localizer.match.fine_step"),
-        ({"match": {"reach_max": 0.01}}, "localizer.match.reach_max"),
-        ({"surface_scale": 0.0}, "localizer.surface_scale"),
-        ({"map_bias_length": -1.0}, "localizer.map_bias_length"),
-        ({"flat_share": 1.0}, "localizer.flat_share"),
-        ({"gate_probability": 1.0}, "localizer.gate_probability"),
-        ({"lost_distance": 0.0}, "localizer.lost_distance"),
-        ({"lost_after": 0}, "localizer.lost_after"),
-        ({"update_min_d": -0.1}, "localizer.update_min_d"),
-        ({"update_min_a": -0.1}, "localizer.update_min_a"),
-        ({"settle_updates": -1}, "localizer.settle_updates"),
-        ({"surfce_scale": 0.1}, "localizer.surfce_scale"),
-        ({"lost_after": 2.5}, "localizer.lost_after"),
-    ],
-)
-def test_bad_parameters_raise_bad_input_naming_the_field(params: dict, field: str) -> None:
-    ctx = ComponentContext(rng=np.random.default_rng(0))
-    with pytest.raises(BadInput) as info:
-        registry.create("localizer", {"type": "ekf", **params}, ctx, source="scene.yaml")
-    assert info.value.field == field and info.value.source == "scene.yaml"
-
-
-@pytest.mark.parametrize("yaml_path", shared_map_yamls(), ids=lambda p: p.parent.name)
-def test_converges_on_real_ros_maps(yaml_path) -> None:
-    """On the shared ROS maps (binarized as the refined map would be), from the roomiest known-free cell."""
-    grid = load_ros_map(yaml_path).binary()
-    truth = roomiest_free_pose(grid, 0.7)
-    rng = np.random.default_rng(6)
-    kf = make()
-    kf.reset(truth.compose(Pose2(0.1, -0.1, 0.05)), grid)
-    for k in range(15):
-        kf.predict(STILL)
-        kf.correct(lidar(grid, truth, 0.1 * k, rng))
-    position, heading = errors(kf.estimate().pose, truth)
-    assert position < 0.06 and heading < math.radians(2.0)
-    assert not kf.estimate().lost
 
 
 def test_bad_parameters_on_the_command_line_are_one_line_and_exit_2(capsys: pytest.CaptureFixture) -> None:

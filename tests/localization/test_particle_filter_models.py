@@ -9,7 +9,7 @@ import math
 import filterpy.monte_carlo.resampling as fp
 import numpy as np
 import pytest
-from test_particle_filter_scenes import RANGE_MAX, lidar, room
+from helpers.localizer_room import RANGE_MAX, lidar, room
 
 from gridnav_bullet.geometry import Pose2, wrap_angle
 from gridnav_bullet.grid import OccupancyGrid

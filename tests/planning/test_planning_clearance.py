@@ -1,7 +1,7 @@
 """The clearance rule (gridnav_bullet/clearance.py) and what it lets both planners do: gaps the body fits
 through, clutter, a huge map with one long narrow route, and a no_path that says what the route needs and
 what the map offers. Checked against oracles: the swept footprint by rotating the rectangle's corners, the
-passable gap by the distance field at the gap's centre, the body by tests/test_planning.body_collisions."""
+passable gap by the distance field at the gap's centre, the body by tests/helpers/planning.body_collisions."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import re
 
 import numpy as np
 import pytest
-from test_planning import assert_valid, make_planner
+from helpers.planning import assert_valid, make_planner
 
 from gridnav_bullet.analysis.gap_maps import gap_map, gap_query, long_narrow_route, post_field
 from gridnav_bullet.clearance import ClearanceRule

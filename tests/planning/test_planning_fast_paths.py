@@ -8,8 +8,8 @@ import math
 
 import numpy as np
 import pytest
+from helpers.planning import assert_valid, make_planner, rooms_map
 from scipy.sparse.csgraph import connected_components
-from test_planning import assert_valid, make_planner, rooms_map
 
 from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.grid import rasterize_rects

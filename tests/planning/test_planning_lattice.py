@@ -8,7 +8,7 @@ import re
 
 import numpy as np
 import pytest
-from test_planning import ROBOT, assert_valid, make_planner, rooms_map, walled_off_goal_map
+from helpers.planning import ROBOT, assert_valid, make_planner, rooms_map, walled_off_goal_map
 
 from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.grid import OccupancyGrid, rasterize_rects

@@ -86,7 +86,7 @@ def test_the_behaviour_reference_covers_the_fast_matrix_and_every_fault_scene(tm
     from gridnav_bullet.experiments.spec import expand, load_spec
     from gridnav_bullet.testing.matrix import FAULT_SCENES, select_cases
 
-    spec = load_spec(Path(__file__).resolve().parents[1] / "sweeps" / "behaviour.yaml")
+    spec = load_spec(Path(__file__).resolve().parents[2] / "sweeps" / "behaviour.yaml")
     assert spec.record
     runs = {(t.scene, t.seed, json.dumps(t.overrides, sort_keys=True)) for t in expand(spec, tmp_path)}
     for case in select_cases():

@@ -5,7 +5,6 @@ WebSocket protocol on loopback)."""
 from __future__ import annotations
 
 import argparse
-import functools
 import importlib.util
 import io
 import json
@@ -25,20 +24,18 @@ from typing import TYPE_CHECKING
 
 import jsonschema
 import pytest
-import test_recording
+from helpers.recording import write_synthetic_run
 from mcap.reader import make_reader
-from test_recording import write_synthetic_run
 
-from gridnav_bullet.recording import live
 from gridnav_bullet.cli import main
 from gridnav_bullet.errors import BadInput
-from gridnav_bullet.recording import RunRecorder
+from gridnav_bullet.recording import RunRecorder, live
 from gridnav_bullet.recording.topics import TOPIC_SCHEMA, TOPICS, schema_bytes, schema_json
 
 if TYPE_CHECKING:
     from websockets.sync.client import ClientConnection
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 #: hang guard for every wait on a subprocess or a socket (s); the tests take seconds
 HANG_GUARD = 120.0
 #: the subprotocols a Foxglove client offers (foxglove-sdk 0.30 speaks the first and refuses the second)
@@ -86,31 +83,22 @@ def _file_messages(path: Path) -> list[tuple[str, int, bytes]]:
         ]
 
 
-def _synthetic_with_sink(
-    monkeypatch: pytest.MonkeyPatch, path: Path | None, sink: ListSink
-) -> test_recording.SyntheticRun:
-    monkeypatch.setattr(test_recording, "RunRecorder", functools.partial(RunRecorder, sink=sink))
-    return write_synthetic_run(path)  # type: ignore[arg-type]
-
-
 def test_a_sink_gets_every_channel_and_the_very_bytes_of_the_log_and_the_file_is_unchanged(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path,
 ) -> None:
     plain = write_synthetic_run(tmp_path / "plain.mcap").path
     sink = ListSink()
-    hooked = _synthetic_with_sink(monkeypatch, tmp_path / "hooked.mcap", sink).path
+    hooked = write_synthetic_run(tmp_path / "hooked.mcap", sink=sink).path
     assert hooked.read_bytes() == plain.read_bytes()
     assert sink.channels == [(t.name, "json", t.schema, "jsonschema", schema_bytes(t.schema)) for t in TOPICS]
     assert sink.messages == _file_messages(plain)
     assert len({topic for topic, _, _ in sink.messages}) >= 15
 
 
-def test_without_a_file_the_sink_alone_gets_the_same_messages(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_without_a_file_the_sink_alone_gets_the_same_messages(tmp_path: Path) -> None:
     plain = write_synthetic_run(tmp_path / "plain.mcap").path
     sink = ListSink()
-    _synthetic_with_sink(monkeypatch, None, sink)
+    write_synthetic_run(None, sink=sink)
     assert sink.messages == _file_messages(plain)
     assert list(tmp_path.iterdir()) == [plain]
     with pytest.raises(ValueError, match="path, a sink or both"):

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import shared_map_yamls
+from helpers.shared import shared_map_yamls
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy import ndimage

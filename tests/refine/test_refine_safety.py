@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import shared_map_yamls
+from helpers.shared import shared_map_yamls
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from skimage import measure, morphology

@@ -8,7 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "benchmark.py"
+SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "benchmark.py"
 
 
 def test_quick_refine_section_prints_the_machine_and_ratios() -> None:

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 #: the build backend the project asks for (pyproject.toml's [build-system])
 MIN_SETUPTOOLS = (77,)
 

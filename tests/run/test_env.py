@@ -123,7 +123,7 @@ def test_bad_arguments_name_the_field(kwargs: dict, field: str) -> None:
 def readme_env_snippet() -> str:
     import re
 
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    text = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
     match = re.search(r"## Your own controller, through gymnasium\n.*?```python\n(.*?)```", text, re.S)
     assert match, "README.md has no gymnasium example"
     return match.group(1)

@@ -10,7 +10,7 @@ import pytest
 from gridnav_bullet.run.runner import run
 from gridnav_bullet.scene import load_scene, scene_from_dict
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 PAPER_SCENES = ["scene1", "scene2", "scene3"]
 
 

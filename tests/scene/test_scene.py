@@ -11,7 +11,7 @@ import yaml
 from gridnav_bullet.errors import BadInput
 from gridnav_bullet.scene import load_scene, parse_override, scene_from_dict
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 BASE = {
     "name": "t",

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import shared_map_yamls
+from helpers.shared import shared_map_yamls
 
 from gridnav_bullet.errors import BadInput
 from gridnav_bullet.geometry import Pose2

@@ -6,61 +6,25 @@ import math
 
 import numpy as np
 import pytest
+from helpers.safety import DT, ESTIMATE, FORWARD, GEOM, LOST, monitor, ring_scan, run_monitor, with_object
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gridnav_bullet.errors import BadInput
-from gridnav_bullet.geometry import Pose2
-from gridnav_bullet.interfaces import Command, Estimate, RobotGeometry, Scan
+from gridnav_bullet.interfaces import Command, Scan
 from gridnav_bullet.stack.safety import (
     SWEEP_SLACK,
-    SafetyMonitor,
     SafetyParams,
     StopZone,
-    monitor_for,
     parse_safety,
     stop_zone,
     stopping_distance,
 )
 
-GEOM = RobotGeometry()  # 0.5 m square
-DT = 0.05
-FORWARD = Command(0.5, 0.0)
-ESTIMATE = Estimate(0.0, Pose2(0.0, 0.0, 0.0))
-LOST = Estimate(0.0, Pose2(0.0, 0.0, 0.0), lost=True)
-
-
-def monitor(**params: float) -> SafetyMonitor:
-    return monitor_for(params, GEOM, decel=1.0, control_period=DT)
-
-
-def ring_scan(t: float, radius: float = 3.0, n: int = 130) -> Scan:
-    """Every beam hits a circle of ``radius`` m around the laser (an empty room)."""
-    angles = -math.pi + np.arange(n) * 2 * math.pi / n
-    return Scan(t, angles, np.full(n, radius), 0.05, 8.0)
-
-
-def with_object(scan: Scan, bearing: float, distance: float, width: int = 7) -> Scan:
-    """``width`` neighbouring beams around ``bearing`` (rad) return ``distance`` (m)."""
-    ranges = scan.ranges.copy()
-    k = int(np.argmin(np.abs(scan.angles - bearing)))
-    ranges[max(k - width // 2, 0) : k + width // 2 + 1] = distance
-    return Scan(scan.stamp, scan.angles, ranges, scan.range_min, scan.range_max)
-
-
-def drive(m: SafetyMonitor, t0: float, t1: float, scan_at, estimate=ESTIMATE, command=FORWARD):
-    """Step the monitor every DT from t0 to t1 with a scan every other step; returns the verdicts."""
-    out = []
-    for k in range(int(round((t1 - t0) / DT))):
-        t = t0 + k * DT
-        scan = scan_at(t) if k % 2 == 0 else None
-        out.append((t, m.check(t, scan, estimate, command)))
-    return out
-
 
 def test_open_room_passes_the_command_through() -> None:
     m = monitor()
-    verdicts = drive(m, 0.0, 3.0, ring_scan)
+    verdicts = run_monitor(m, 0.0, 3.0, ring_scan)
     assert all(v.command == FORWARD and not v.overridden and not v.events for _, v in verdicts)
 
 
@@ -95,7 +59,7 @@ def test_stop_zone_matches_a_pointwise_oracle(x: float, y: float, v: float, w: f
 
 def test_an_obstacle_inside_the_zone_stops_at_once_whatever_the_map() -> None:
     m = monitor()
-    drive(m, 0.0, 1.0, ring_scan)  # up to speed
+    run_monitor(m, 0.0, 1.0, ring_scan)  # up to speed
     v = m.check(1.0, with_object(ring_scan(1.0), 0.0, 0.45), ESTIMATE, FORWARD)
     assert v.command == Command.stop() and v.overridden
     assert [e.kind for e in v.events] == ["safety_stop"] and v.events[0].data["hazard"] == "obstacle"
@@ -103,7 +67,7 @@ def test_an_obstacle_inside_the_zone_stops_at_once_whatever_the_map() -> None:
 
 def test_an_obstacle_beside_the_zone_does_not_stop() -> None:
     m = monitor()
-    drive(m, 0.0, 1.0, ring_scan)
+    run_monitor(m, 0.0, 1.0, ring_scan)
     v = m.check(1.0, with_object(ring_scan(1.0), math.pi / 2, 0.40), ESTIMATE, FORWARD)  # 0.1 m off the side
     assert v.command == FORWARD
 
@@ -116,11 +80,11 @@ def test_single_false_returns_do_not_stop() -> None:
 
 def test_a_passing_obstacle_is_waited_for_then_the_run_resumes() -> None:
     m = monitor()
-    drive(m, 0.0, 1.0, ring_scan)
-    inside = drive(m, 1.0, 3.0, lambda t: with_object(ring_scan(t), 0.0, 0.4))
+    run_monitor(m, 0.0, 1.0, ring_scan)
+    inside = run_monitor(m, 1.0, 3.0, lambda t: with_object(ring_scan(t), 0.0, 0.4))
     assert all(v.command == Command.stop() for _, v in inside)
     assert sum(len(v.events) for _, v in inside) == 1  # one stop event, however long it holds
-    after = drive(m, 3.0, 4.0, ring_scan)
+    after = run_monitor(m, 3.0, 4.0, ring_scan)
     resumed = [t for t, v in after if v.command == FORWARD]
     assert resumed and resumed[0] == pytest.approx(3.0 + SafetyParams().resume_delay)
     kinds = [e.kind for _, v in after for e in v.events]
@@ -129,7 +93,7 @@ def test_a_passing_obstacle_is_waited_for_then_the_run_resumes() -> None:
 
 def test_an_obstacle_that_stays_ends_the_run_stuck_after_its_bound() -> None:
     m = monitor(obstacle_give_up=2.0)
-    verdicts = drive(m, 0.0, 3.0, lambda t: with_object(ring_scan(t), 0.0, 0.4))
+    verdicts = run_monitor(m, 0.0, 3.0, lambda t: with_object(ring_scan(t), 0.0, 0.4))
     ends = [(t, v.end) for t, v in verdicts if v.end is not None]
     assert ends and ends[0][0] == pytest.approx(2.05) and ends[0][1][0] == "stuck"
 
@@ -138,7 +102,7 @@ def test_an_obstacle_that_stays_ends_the_run_stuck_after_its_bound() -> None:
 def test_no_usable_scan_stops_within_the_timeout_and_gives_up(blind: str) -> None:
     p = SafetyParams(blind_timeout=0.25, blind_give_up=2.0)
     m = monitor(blind_timeout=p.blind_timeout, blind_give_up=p.blind_give_up)
-    drive(m, 0.0, 1.0, ring_scan)
+    run_monitor(m, 0.0, 1.0, ring_scan)
 
     def bad(t: float) -> Scan | None:
         if blind == "none":
@@ -150,7 +114,7 @@ def test_no_usable_scan_stops_within_the_timeout_and_gives_up(blind: str) -> Non
             r[5::20] = np.inf
         return Scan(t, s.angles, r, s.range_min, s.range_max)
 
-    verdicts = drive(m, 1.0, 4.0, bad)
+    verdicts = run_monitor(m, 1.0, 4.0, bad)
     stops = [t for t, v in verdicts if v.command == Command.stop()]
     assert stops[0] <= 1.0 + p.blind_timeout + DT + 1e-9
     assert [e.kind for _, v in verdicts for e in v.events][0] == "sensor_timeout"
@@ -170,20 +134,20 @@ def test_open_space_beyond_the_lidars_range_is_not_blind(returns: int) -> None:
         r[:returns] = 3.0
         return Scan(t, s.angles, r, s.range_min, s.range_max)
 
-    verdicts = drive(m, 0.0, 3.0, open_hall)
+    verdicts = run_monitor(m, 0.0, 3.0, open_hall)
     assert all(v.command == FORWARD and not v.events and v.end is None for _, v in verdicts)
-    post = drive(m, 3.0, 3.5, lambda t: with_object(open_hall(t), 0.0, 0.4))
+    post = run_monitor(m, 3.0, 3.5, lambda t: with_object(open_hall(t), 0.0, 0.4))
     assert post[0][1].command == Command.stop()
     assert post[0][1].events[0].data["hazard"] == "obstacle"
 
 
 def test_a_lost_localizer_stops_at_once_and_recovery_resumes() -> None:
     m = monitor()
-    drive(m, 0.0, 1.0, ring_scan)
-    lost = drive(m, 1.0, 2.0, ring_scan, estimate=LOST)
+    run_monitor(m, 0.0, 1.0, ring_scan)
+    lost = run_monitor(m, 1.0, 2.0, ring_scan, estimate=LOST)
     assert all(v.command == Command.stop() for _, v in lost)
     assert lost[0][1].events[0].data["hazard"] == "lost"
-    found = drive(m, 2.0, 3.0, ring_scan)
+    found = run_monitor(m, 2.0, 3.0, ring_scan)
     assert found[-1][1].command == FORWARD
 
 
@@ -237,7 +201,7 @@ def commands(verdicts) -> list[tuple[float, Command]]:
 
 def test_a_stop_that_holds_backs_up_once_the_strip_behind_is_clear() -> None:
     m = monitor()
-    verdicts = drive(m, 0.0, 8.0, wall_ahead)
+    verdicts = run_monitor(m, 0.0, 8.0, wall_ahead)
     backing = [t for t, c in commands(verdicts) if c == BACK]
     # 5 s of stop, then 0.25 m at 0.1 m/s, then stopped again in front of the same wall
     assert backing[0] == pytest.approx(5.0) and backing[-1] == pytest.approx(7.45)
@@ -251,27 +215,27 @@ def test_a_stop_that_holds_backs_up_once_the_strip_behind_is_clear() -> None:
 def test_no_backup_into_something_behind() -> None:
     m = monitor()
     behind = lambda t: with_object(wall_ahead(t), math.pi - 1e-3, 0.55)  # noqa: E731
-    verdicts = drive(m, 0.0, 12.0, behind)
+    verdicts = run_monitor(m, 0.0, 12.0, behind)
     assert not [c for _, c in commands(verdicts) if c.v < 0.0]
 
 
 def test_a_backup_stops_at_once_when_the_strip_fills() -> None:
     m = monitor()
     appears = lambda t: with_object(wall_ahead(t), math.pi - 1e-3, 0.30) if t >= 6.0 else wall_ahead(t)  # noqa: E731
-    verdicts = drive(m, 0.0, 8.0, appears)
+    verdicts = run_monitor(m, 0.0, 8.0, appears)
     backing = [t for t, c in commands(verdicts) if c == BACK]
     assert backing and backing[0] == pytest.approx(5.0) and backing[-1] < 6.0 + 1e-9
 
 
 def test_backups_are_bounded_and_can_be_turned_off() -> None:
-    one = drive(monitor(max_backups=1, obstacle_give_up=40.0), 0.0, 30.0, wall_ahead)
+    one = run_monitor(monitor(max_backups=1, obstacle_give_up=40.0), 0.0, 30.0, wall_ahead)
     assert sum(e.kind == "safety_backup" for _, v in one for e in v.events) == 1
-    never = drive(monitor(backup_after=0.0), 0.0, 19.0, wall_ahead)
+    never = run_monitor(monitor(backup_after=0.0), 0.0, 19.0, wall_ahead)
     assert not [c for _, c in commands(never) if c.v < 0.0]
 
 
 def test_no_backup_while_lost() -> None:
-    verdicts = drive(monitor(), 0.0, 8.0, wall_ahead, estimate=LOST)
+    verdicts = run_monitor(monitor(), 0.0, 8.0, wall_ahead, estimate=LOST)
     assert not [c for _, c in commands(verdicts) if c.v < 0.0]
 
 
@@ -327,11 +291,11 @@ def test_a_post_beside_the_body_in_a_gap_it_fits_through_does_not_stop_it() -> N
                 ranges[int(np.argmin(np.abs(s.angles - b)))] = r
         return Scan(t, s.angles, ranges, s.range_min, s.range_max)
 
-    passing = drive(monitor(), 0.0, 1.0, lambda t: posts(t, 0.25 + 0.05))
+    passing = run_monitor(monitor(), 0.0, 1.0, lambda t: posts(t, 0.25 + 0.05))
     assert all(v.command == FORWARD for _, v in passing)
-    grazing = drive(monitor(), 0.0, 1.0, lambda t: posts(t, 0.25 + 0.01))
+    grazing = run_monitor(monitor(), 0.0, 1.0, lambda t: posts(t, 0.25 + 0.01))
     assert grazing[0][1].command == Command.stop()
-    ahead = drive(monitor(), 0.0, 1.0, lambda t: with_object(ring_scan(t), 0.0, 0.25 + 0.04))
+    ahead = run_monitor(monitor(), 0.0, 1.0, lambda t: with_object(ring_scan(t), 0.0, 0.25 + 0.04))
     assert ahead[0][1].command == Command.stop()
     # 2-3 cm outside the body's width, just ahead of its front corner: the full margin holds there
     corner = with_object(ring_scan(0.0), math.atan2(-0.275, 0.33), math.hypot(0.33, 0.275), width=3)
@@ -359,7 +323,7 @@ def test_a_turn_grows_the_sides_of_the_zone_by_the_corners_sweep() -> None:
 
 def test_the_map_may_be_updated_only_from_a_usable_scan() -> None:
     m = monitor()
-    drive(m, 0.0, 1.0, ring_scan)
+    run_monitor(m, 0.0, 1.0, ring_scan)
     assert m.scan_usable(0.95)
 
     def dropped(t: float) -> Scan:
@@ -368,7 +332,7 @@ def test_the_map_may_be_updated_only_from_a_usable_scan() -> None:
         r[::10] = 3.0  # a 90 % dropout
         return Scan(t, s.angles, r, s.range_min, s.range_max)
 
-    drive(m, 1.0, 2.0, dropped)
+    run_monitor(m, 1.0, 2.0, dropped)
     assert not m.scan_usable(1.95)
-    drive(m, 2.0, 2.2, ring_scan)
+    run_monitor(m, 2.0, 2.2, ring_scan)
     assert m.scan_usable(2.15)

@@ -5,30 +5,13 @@ robot's own disc is freed, and the prior map's obstacles are never freed."""
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 import pytest
+from helpers.map_room import BOX, INRADIUS, POSE, PRIOR, RES, WITH_BOX, scan
 
 from gridnav_bullet.geometry import Pose2
-from gridnav_bullet.grid import rasterize_rects
-from gridnav_bullet.localization.raycast import synthesize_scan
 from gridnav_bullet.stack.map_update import REOBSERVED_MAX, WorkingMap, reobserved_tolerance
-
-#: a 6 x 4 m room with a 0.15 m wall all round; the new box stands 1.5 m ahead of the robot
-WALLS = [(0.0, 0.0, 6.0, 0.15), (0.0, 3.85, 6.0, 4.0), (0.0, 0.0, 0.15, 4.0), (5.85, 0.0, 6.0, 4.0)]
-BOX = (3.0, 1.7, 3.4, 2.3)
-BOUNDS = (0.0, 0.0, 6.0, 4.0)
-RES = 0.05
-PRIOR = rasterize_rects(WALLS, RES, BOUNDS)
-WITH_BOX = rasterize_rects([*WALLS, BOX], RES, BOUNDS)
-ANGLES = np.linspace(-math.pi, math.pi, 360, endpoint=False)
-POSE = Pose2(1.5, 2.0, 0.0)
-INRADIUS = 0.25
-
-
-def scan(world, pose: Pose2 = POSE):
-    return synthesize_scan(world, pose, ANGLES, range_max=8.0)
 
 
 def added_centres(wm: WorkingMap) -> np.ndarray:

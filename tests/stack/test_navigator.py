@@ -8,17 +8,16 @@ decisions, and that it needs neither the simulator nor the log nor matplotlib.
 from __future__ import annotations
 
 import json
-import math
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pytest
+from helpers.navigator import BEAMS, DT, GOAL, START, build_stack, drive, make_navigator, room_grid
 
 from gridnav_bullet.geometry import Pose2
-from gridnav_bullet.grid import rasterize_rects
 from gridnav_bullet.interfaces import (
     Command,
     ComponentContext,
@@ -26,74 +25,18 @@ from gridnav_bullet.interfaces import (
     Estimate,
     Odometry,
     PathNode,
-    RobotGeometry,
     Scan,
     StartBlocked,
 )
 from gridnav_bullet.interfaces import Path as PlanPath
 from gridnav_bullet.localization.raycast import synthesize_scan
 from gridnav_bullet.registry import create
-from gridnav_bullet.scene import STACKS, component_rng
+from gridnav_bullet.scene import component_rng
 from gridnav_bullet.stack.navigator import PLAN_RETRY_PERIOD, Decision, Navigator, NavStep
-
-GEOMETRY = RobotGeometry()
-ROOM = [(0.0, 0.0, 6.0, 0.1), (0.0, 3.9, 6.0, 4.0), (0.0, 0.0, 0.1, 4.0), (5.9, 0.0, 6.0, 4.0)]
-START, GOAL = Pose2(1.0, 1.0, 0.0), Pose2(5.0, 3.0, 0.0)
-DT, SCAN_EVERY = 0.05, 2
-BEAMS = np.linspace(-math.pi, math.pi, 180, endpoint=False)
-
-
-def _grid(rects: list[tuple[float, float, float, float]] = ROOM) -> Any:
-    return rasterize_rects(rects, 0.05, (0.0, 0.0, 6.0, 4.0))
-
-
-def _stack(stack: str, localizer: dict[str, Any]) -> dict[str, Any]:
-    section = {**STACKS[stack], "localizer": localizer}
-    return {
-        kind: create(kind, section[kind], ComponentContext(rng=component_rng(0, kind), robot=GEOMETRY))
-        for kind in ("localizer", "planner", "controller", "refiner")
-    }
-
-
-def _navigator(comps: dict[str, Any], **kw: Any) -> Navigator:
-    args: dict[str, Any] = dict(
-        geometry=GEOMETRY,
-        goal=GOAL,
-        goal_tolerance=0.3,
-        safety=None,
-        braking=2.0,
-        control_period=DT,
-        scan_period=DT * SCAN_EVERY,
-    )
-    args.update(kw)
-    return Navigator(comps["localizer"], comps["planner"], comps["controller"], comps["refiner"], **args)
-
-
-def drive(nav: Navigator, world: Any, steps: int = 1200) -> tuple[list[NavStep], Pose2]:
-    """The caller's loop of the module docstring, with a unicycle for the robot and a ray-cast lidar."""
-    truth = START
-    nav.reset(truth, world)
-    odom_pose = Pose2(0.0, 0.0, 0.0)
-    out: list[NavStep] = []
-    v = w = 0.0
-    for k in range(steps):
-        t = k * DT
-        scan = synthesize_scan(world, truth, BEAMS, range_max=8.0, stamp=t) if k % SCAN_EVERY == 0 else None
-        step = nav.step(Odometry(t, odom_pose, v, w), scan, t, truth=truth)
-        out.append(step)
-        if step.command is not None:
-            v, w = step.command.v, step.command.omega
-        if step.decision is not None:
-            break
-        move = Pose2(v * DT * math.cos(w * DT / 2), v * DT * math.sin(w * DT / 2), w * DT)
-        truth, odom_pose = truth.compose(move), odom_pose.compose(move)
-        if step.state == "stopping":
-            out.append(nav.replan())
-    return out, truth
 
 
 def test_the_paper_stack_drives_a_toy_world_to_the_goal_through_the_navigator() -> None:
-    steps, truth = drive(_navigator(_stack("paper", {"type": "truth"})), _grid())
+    steps, truth = drive(make_navigator(build_stack("paper", {"type": "truth"})), room_grid())
     last = steps[-1]
     assert last.decision == Decision("arrived") and last.state == "finished"
     assert truth.distance_to(GOAL) <= 0.3
@@ -104,20 +47,23 @@ def test_the_paper_stack_drives_a_toy_world_to_the_goal_through_the_navigator() 
 
 def test_step_before_reset_is_refused() -> None:
     with pytest.raises(RuntimeError, match="reset"):
-        _navigator(_stack("paper", {"type": "truth"})).step(Odometry(0.0, START, 0.0, 0.0), None, 0.0)
+        make_navigator(build_stack("paper", {"type": "truth"})).step(
+            Odometry(0.0, START, 0.0, 0.0), None, 0.0
+        )
 
 
 def test_a_navigator_runs_without_pybullet_mcap_or_matplotlib() -> None:
     code = textwrap.dedent(
         """
         import json, sys
-        sys.path.insert(0, "tests")
-        import test_navigator as tn
-        steps, truth = tn.drive(tn._navigator(tn._stack("baseline", {"type": "noisy", "level": 0.05})), tn._grid())
+        sys.path.insert(0, {tests!r})
+        from helpers import navigator as toy
+        nav = toy.make_navigator(toy.build_stack("baseline", {{"type": "noisy", "level": 0.05}}))
+        steps, truth = toy.drive(nav, toy.room_grid())
         heavy = sorted(m for m in sys.modules if m.split(".")[0] in ("pybullet", "mcap", "matplotlib"))
-        print(json.dumps({"decision": steps[-1].decision.outcome, "heavy": heavy, "n": len(steps)}))
+        print(json.dumps({{"decision": steps[-1].decision.outcome, "heavy": heavy, "n": len(steps)}}))
         """
-    )
+    ).format(tests=str(Path(__file__).resolve().parents[1]))
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     result = json.loads(done.stdout.strip().splitlines()[-1])
     assert result["heavy"] == []
@@ -154,15 +100,15 @@ class _Still:
 
 
 def _toy(planner: Any, controller: Any, **kw: Any) -> Navigator:
-    comps = _stack("paper", {"type": "truth"})
+    comps = build_stack("paper", {"type": "truth"})
     threshold = create("refiner", {"type": "threshold"}, ComponentContext(rng=component_rng(0, "refiner")))
     comps.update(planner=planner, controller=controller, refiner=threshold)
-    return _navigator(comps, **kw)
+    return make_navigator(comps, **kw)
 
 
 def _steps(nav: Navigator, n: int) -> list[NavStep]:
     """A robot standing at START with a scan every step."""
-    world = _grid()
+    world = room_grid()
     nav.reset(START, world)
     out = []
     for k in range(n):

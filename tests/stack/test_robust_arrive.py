@@ -9,10 +9,10 @@ import math
 
 import numpy as np
 import pytest
-from test_control_robust_tunnel import _drive
-from test_control_tunnel import DT, GRID, _ctx, _path
-from test_map_update import BOUNDS, INRADIUS, POSE, PRIOR, RES, WALLS, scan
-from test_planning import ROBOT, assert_valid, make_planner, rooms_map
+from helpers.map_room import BOUNDS, INRADIUS, POSE, PRIOR, RES, WALLS, scan
+from helpers.planning import ROBOT, assert_valid, make_planner, rooms_map
+from helpers.safety import monitor, ring_scan, run_monitor, with_object
+from helpers.unicycle import DT, SMALL_GRID, context, drive, node_path
 
 from gridnav_bullet.control.robust_tunnel import make_robust_tunnel
 from gridnav_bullet.errors import BadInput
@@ -32,15 +32,15 @@ COV = np.diag([0.01, 0.01, 0.001])  # the localized estimate's covariance (0.1 m
 def _drive_lost(lost_drive: float, lost_from: float, steps: int = 400):
     """The exact unicycle from the origin toward (4, 0); odometry = truth; the estimate is the truth and
     reports itself lost (with a huge covariance, 2 m off) from ``lost_from`` s on."""
-    ctrl = make_robust_tunnel({"lost_drive": lost_drive}, _ctx())
-    ctrl.follow(_path([(0.0, 0.0), (4.0, 0.0)]), GRID)
+    ctrl = make_robust_tunnel({"lost_drive": lost_drive}, context())
+    ctrl.follow(node_path([(0.0, 0.0), (4.0, 0.0)]), SMALL_GRID)
 
     def estimate_at(t: float, pose: Pose2) -> Estimate:
         if t >= lost_from:
             return Estimate(t, Pose2(pose.x, pose.y + 2.0, 1.0), np.eye(3) * 4.0, True)
         return Estimate(t, pose, COV)
 
-    return _drive(ctrl, steps, estimate_at=estimate_at)
+    return drive(ctrl, steps, estimate_at=estimate_at, odometry=True)
 
 
 def test_a_lost_localizer_no_longer_freezes_the_robust_controller() -> None:
@@ -62,7 +62,7 @@ def test_lost_drive_is_bounded_by_the_odometry_distance() -> None:
     assert outs[-1].status == "stuck"
     assert 1.4 <= max(p.x for p in poses) <= 1.7
     with pytest.raises(BadInput) as err:
-        make_robust_tunnel({"lost_drive": -1.0}, _ctx())
+        make_robust_tunnel({"lost_drive": -1.0}, context())
     assert err.value.field == "lost_drive"
 
 
@@ -183,12 +183,11 @@ def test_a_robot_with_a_wall_at_its_back_escapes_forward_when_asked() -> None:
     """A wall 0.32 m behind the centre (inside the twist disc and the strip behind), nothing ahead, a twist
     asked for: the monitor stops; after backup_after it moves forward out of it with escape_forward, and
     never moves without it (today's default)."""
-    from test_faults_safety import drive, monitor, ring_scan, with_object
 
     wall_behind = lambda t: with_object(ring_scan(t), math.pi - 1e-3, 0.32)  # noqa: E731
     twist = Command(0.0, 0.5)
     for escape in (False, True):
-        verdicts = drive(monitor(escape_forward=escape), 0.0, 8.0, wall_behind, command=twist)
+        verdicts = run_monitor(monitor(escape_forward=escape), 0.0, 8.0, wall_behind, command=twist)
         moving = [(t, v.command.v) for t, v in verdicts if v.command.v != 0.0]
         if not escape:
             assert moving == [] and all(v.overridden for _, v in verdicts)
@@ -204,7 +203,6 @@ def test_a_careful_backup_keeps_the_flanks_clear() -> None:
     body's rear flank, two beams of it (one just behind the rear face): the monitor backs up past the
     corner (the strip behind sees one point, fewer than min_points); with careful_backup the flank band
     counts and one point refuses the move: the robot stays."""
-    from test_faults_safety import drive, monitor, ring_scan, with_object
 
     hl, hw = 0.25, 0.25  # the default body
 
@@ -222,7 +220,7 @@ def test_a_careful_backup_keeps_the_flanks_clear() -> None:
     assert np.sum(corner[:, 0] < -hl) == 1  # one point in the strip behind, one beside the flank
     twist = Command(0.0, 0.5)
     for careful in (False, True):
-        verdicts = drive(
+        verdicts = run_monitor(
             monitor(escape_forward=True, careful_backup=careful), 0.0, 8.0, post_beside, command=twist
         )
         moving = [v.command.v for _, v in verdicts if v.command.v != 0.0]
@@ -248,16 +246,15 @@ def test_two_points_close_to_the_body_are_an_obstacle(ahead: float) -> None:
     """Two beams on a table leg's corner ``ahead`` m beyond the front face, in front of the front-left
     corner, driving at 0.5 m/s (the stop zone reaches 0.25 m beyond the face): min_points = 3 drives on
     either way; near_points = 2 stops for the corner 8 cm ahead, not for the one 20 cm ahead."""
-    from test_faults_safety import drive, monitor, ring_scan
 
     x = 0.25 + ahead
     corner = lambda t: _corner(ring_scan(t), x, math.atan2(0.2, x))  # noqa: E731
     pts = corner(0.0).points_in_base()
     near = pts[np.hypot(pts[:, 0], pts[:, 1]) < 1.0]
     assert len(near) == 2 and np.all((near[:, 1] > 0.15) & (near[:, 1] < 0.3))
-    plain = drive(monitor(), 0.0, 0.5, corner)
+    plain = run_monitor(monitor(), 0.0, 0.5, corner)
     assert not any(v.overridden for _, v in plain)
-    careful = drive(monitor(near_points=2), 0.0, 0.5, corner)
+    careful = run_monitor(monitor(near_points=2), 0.0, 0.5, corner)
     assert any(v.overridden for _, v in careful) == (ahead < 0.1)
 
 
@@ -265,9 +262,8 @@ def test_the_near_points_do_not_stop_a_twist() -> None:
     """A twist in place is judged on its disc (the corners' sweep) with min_points: two points of a post
     just inside the disc, by the front corner, do not stop it (they stopped the robust stack between two
     posts of fields 11 and 43 for good)."""
-    from test_faults_safety import drive, monitor, ring_scan
 
     corner = lambda t: _corner(ring_scan(t), 0.27, math.atan2(0.26, 0.27))  # noqa: E731
     twist = Command(0.0, 0.5)
-    verdicts = drive(monitor(near_points=2), 0.0, 0.5, corner, command=twist)
+    verdicts = run_monitor(monitor(near_points=2), 0.0, 0.5, corner, command=twist)
     assert not any(v.overridden for _, v in verdicts)

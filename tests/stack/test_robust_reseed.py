@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from test_navigator import GOAL, _navigator, _stack, drive
+from helpers.navigator import GOAL, build_stack, drive, make_navigator
 
 from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.grid import OccupancyGrid, rasterize_rects
@@ -148,9 +148,9 @@ class Kidnapped:
 
 
 def _kidnapped_run(relocalize: bool) -> tuple[list[Any], Pose2]:
-    comps = _stack("robust", {"type": "particle_filter", "particles": 300})
+    comps = build_stack("robust", {"type": "particle_filter", "particles": 300})
     comps["localizer"] = Kidnapped(comps["localizer"], 60, Pose2(3.8, 3.3, -2.0))
-    nav = _navigator(comps, relocalize=relocalize)
+    nav = make_navigator(comps, relocalize=relocalize)
     return drive(nav, _featured(), steps=1600)
 
 
@@ -180,7 +180,7 @@ def test_only_the_robust_stack_relocalizes() -> None:
 
 def test_an_undisturbed_run_does_not_relocalize() -> None:
     """A filter that keeps the robot: no wide match resets it, the run arrives as before."""
-    comps = _stack("robust", {"type": "particle_filter", "particles": 300})
-    steps, truth = drive(_navigator(comps, relocalize=True), _featured(), steps=1600)
+    comps = build_stack("robust", {"type": "particle_filter", "particles": 300})
+    steps, truth = drive(make_navigator(comps, relocalize=True), _featured(), steps=1600)
     assert "relocalized" not in [e.kind for s in steps for e in s.events]
     assert steps[-1].decision == Decision("arrived") and truth.distance_to(GOAL) <= 0.3

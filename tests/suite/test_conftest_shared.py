@@ -9,11 +9,12 @@ import pytest
 
 pytest_plugins = ["pytester"]
 
-CONFTEST = Path(__file__).with_name("conftest.py")
+TESTS = Path(__file__).resolve().parents[1]
+CONFTEST = TESTS / "conftest.py"
 
 USES_SHARED = """
 import pytest
-from conftest import shared_map_yamls
+from helpers.shared import shared_map_yamls
 
 
 @pytest.mark.parametrize("path", shared_map_yamls(), ids=lambda p: p.parent.name)
@@ -28,8 +29,11 @@ def test_the_folder(shared_dir):
 
 @pytest.fixture
 def project(pytester: pytest.Pytester, monkeypatch: pytest.MonkeyPatch) -> pytest.Pytester:
-    """A project with this conftest and no shared folder next to it."""
+    """A project with this conftest, the helpers it imports, and no shared folder next to it."""
     pytester.makeconftest(CONFTEST.read_text(encoding="utf-8"))
+    (pytester.path / "helpers").mkdir()
+    for name in ("__init__.py", "shared.py"):
+        (pytester.path / "helpers" / name).write_text((TESTS / "helpers" / name).read_text(encoding="utf-8"))
     pytester.makepyfile(test_uses_shared=USES_SHARED)
     monkeypatch.delenv("GRIDNAV_SHARED", raising=False)
     assert not (pytester.path.parent / "shared").exists()

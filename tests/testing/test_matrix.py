@@ -20,7 +20,7 @@ from gridnav_bullet.testing.matrix import (
     split_components,
 )
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 _ENTRY_POINT = any(
     ep.value.startswith("gridnav_bullet.testing.plugin") for ep in entry_points(group="pytest11")
