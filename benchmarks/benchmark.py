@@ -41,8 +41,9 @@ REPO = BENCH_DIR.parent
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(BENCH_DIR))
 
-from gridnav_bullet import recording, runner  # noqa: E402,F401  (imported once here, not inside a timed run)
+from gridnav_bullet import recording  # noqa: E402,F401  (imported once here, not inside a timed run)
 from gridnav_bullet.interfaces import Command  # noqa: E402
+from gridnav_bullet.run import runner  # noqa: E402
 from gridnav_bullet.scene import Scene, load_scene  # noqa: E402
 
 SECTIONS = ("run", "log", "lidar", "pf", "refine", "planning", "sweep")

@@ -12,7 +12,7 @@ up to its last complete chunk.
 Speed: the messages written every control step or every scan (/tf, /pose/*, /odom, /cmd_vel, /metrics,
 /localization/error, /scan, /scan/info, /particles) are built as JSON text directly by the ``*_text``
 functions below, byte for byte what ``json.dumps(message, allow_nan=False, separators=(",", ":"))`` makes of
-the equivalent dict (floats by ``float.__repr__``, the same key order; tests/test_recording.py checks it).
+the equivalent dict (floats by ``float.__repr__``, the same key order; tests/recording/test_recording.py checks it).
 The one exception to exact floats is /particles, a display subsample written to 1 mm (see particles_text).
 Rare messages (grids, plans, tunnels, events) go through ``json.dumps``.
 
