@@ -32,7 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "scene",
         nargs="?",
         default=str(paths.DEFAULT_SCENE),
-        help="scene YAML, a name from scenes/, office:<seed> or field:<seed> for a generated office or field (default: scene1)",
+        help="scene YAML, a name from scenes/, office:<seed> or field:<seed> for a generated office or field, barn:<N> for BARN Challenge world N (default: scene1)",
     )
     p.add_argument(
         "--seed",

@@ -80,6 +80,7 @@ class Episode:
         self.odometry: Odometry | None = None  # the current control step's odometry
         self.scan: Scan | None = None  # the latest scan (taken at this or an earlier control step)
         self._agent_cmd: Command | None = None  # the last command an agent gave (issued = it changed)
+        self.scores: dict[str, float] = {}  # the scene's benchmark scores, set by finish (results.run_scores)
 
     # --- the clock ------------------------------------------------------------------------------------------
     def begin(self, *, drive: bool = True) -> NavStep:
@@ -201,12 +202,18 @@ class Episode:
         assert self.outcome is not None
         outcome, reason = self.outcome
         metrics = self.metrics(wall0)
+        self.scores = results.run_scores(
+            self.scene, outcome, metrics, self.tally.true_xy, self.dt_control, self.session.geometry.inradius
+        )
         if self.rec is not None:
             info = {"outcome": outcome, "reason": reason}
             text = f"{outcome}: {reason}" if reason else outcome
             level = "info" if outcome == "reached" else "error"
             self.rec.event(Event(self.tally.t, "outcome", text, level, info))
-            self.rec.finish({**info, "metrics": results.jsonable(asdict(metrics))})
+            record = {**info, "metrics": results.jsonable(asdict(metrics))}
+            if self.scores:  # only scenes with a scoring section: every other record stays as it was
+                record["scores"] = results.jsonable(self.scores)
+            self.rec.finish(record)
             self.rec = None
         return metrics
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import math
 import platform
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -16,6 +16,7 @@ import numpy as np
 from .. import __version__
 from ..registry import KINDS
 from ..scene import Scene
+from ..scoring import barn_score, path_length, shortest_route_length, spl
 
 if TYPE_CHECKING:
     from ..sim.session import SimSession
@@ -49,7 +50,8 @@ class RunMetrics:
 
 @dataclass(frozen=True)
 class RunResult:
-    """What :func:`run` returns: the outcome (one of OUTCOMES) with its reason, the metrics and the log."""
+    """What :func:`run` returns: the outcome (one of OUTCOMES) with its reason, the metrics and the log;
+    scores: the scene's benchmark scores (:func:`run_scores`; empty for a scene without a scoring section)."""
 
     scene: str
     seed: int
@@ -59,6 +61,7 @@ class RunResult:
     metrics: RunMetrics
     log_path: Path | None
     components: dict[str, str] = field(default_factory=dict)
+    scores: dict[str, float] = field(default_factory=dict)
 
     @property
     def reached(self) -> bool:
@@ -80,6 +83,10 @@ class RunResult:
             f"replans {m.replans}",
             f"{m.real_time_factor:.0f}x real time",
         ]
+        for key, label in (("barn_score", "BARN score"), ("spl", "SPL")):
+            v = self.scores.get(key)
+            if key in self.scores:
+                parts.append(f"{label} {v:.4f}" if v is not None and math.isfinite(v) else f"{label} n/a")
         if self.log_path is not None:
             parts.append(f"log {self.log_path}")
         return " | ".join(parts)
@@ -120,6 +127,7 @@ def run_metadata(
         # the pose the localizer is reset with, exact (repr floats): offline replays start from it
         "initial_pose": json.dumps([float(v) for v in session.true_pose().as_array()]),
         "robot_half_extent": json.dumps(list(session.geometry.half_extent)),
+        **_sdf_metadata(scene),
         "gridnav_bullet": __version__,
         "python": platform.python_version(),
         "numpy": np.__version__,
@@ -127,6 +135,68 @@ def run_metadata(
         "pybullet": pybullet_version(),
         "started_utc": datetime.now(UTC).isoformat(timespec="seconds"),
     }
+
+
+def _sdf_metadata(scene: Scene) -> dict[str, str]:
+    """For a scene with a Gazebo world: the file as the scene names it, how many models were built, and
+    the models skipped (world.sdf_skip_unsupported) with why; nothing for other scenes."""
+    sdf = scene.sdf_world
+    if sdf is None:
+        return {}
+    return {
+        "sdf_world": str(scene.body.world.sdf),
+        "sdf_models": str(len(sdf.models)),
+        "sdf_skipped": json.dumps([{"model": m.name, "reason": m.reason} for m in sdf.skipped]),
+    }
+
+
+def time_to_goal(
+    true_xy: Sequence[tuple[float, float]], goal: tuple[float, float], radius: float, dt: float
+) -> float:
+    """s: the first control step's time (step k at k * dt) at which the true position was within
+    ``radius`` of the goal; NaN when it never was."""
+    xy = np.asarray(true_xy, dtype=float).reshape(-1, 2)
+    inside = np.nonzero(np.hypot(xy[:, 0] - goal[0], xy[:, 1] - goal[1]) <= radius)[0]
+    return float(inside[0] * dt) if inside.size else math.nan
+
+
+def run_scores(
+    scene: Scene,
+    outcome: str,
+    metrics: RunMetrics,
+    true_xy: Sequence[tuple[float, float]],
+    dt: float,
+    inradius: float,
+) -> dict[str, float]:
+    """The benchmark scores the scene's ``scoring`` section asks for (empty when it has none): success is
+    the outcome ``reached``; the time of a success is when the true pose first came within the goal
+    tolerance (the BARN Challenge ends its runs there). barn_score with reference_length (m) when a
+    reference path is given; spl with shortest_length (m; the grid search at ``inradius``, NaN when it
+    finds no route); time_to_goal (s) of a success (docs/barn.md)."""
+    spec = scene.body.scoring
+    if not spec.defined:
+        return {}
+    success = outcome == "reached"
+    goal = (scene.goal.x, scene.goal.y)
+    out: dict[str, float] = {}
+    t = time_to_goal(true_xy, goal, scene.body.goal_tolerance, dt) if success else math.nan
+    if success and not math.isfinite(t):
+        t = metrics.sim_time
+    if spec.reference_path:
+        length = path_length(spec.reference_path)
+        out["barn_score"] = barn_score(success, t, length, spec.optimal_speed, spec.time_clip)
+        out["reference_length"] = length
+    if spec.spl:
+        start = (scene.start.x, scene.start.y)
+        shortest = shortest_route_length(
+            scene.truth_map(), start, goal, inradius, scene.body.world.map_occupied
+        )
+        known = math.isfinite(shortest) or not success  # a failure scores 0 whatever the route
+        out["spl"] = spl(success, metrics.path_length, shortest) if known else math.nan
+        out["shortest_length"] = shortest
+    if success:
+        out["time_to_goal"] = t
+    return out
 
 
 def type_name(scene: Scene, own: Mapping[str, Any], kind: str, comps: Mapping[str, Any]) -> str:

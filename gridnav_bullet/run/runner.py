@@ -123,6 +123,8 @@ class _Runner:
             outcome, reason = ep.outcome
             metrics = ep.finish(wall0)
             names = {k: results.type_name(self.scene, own, k, nav.components) for k in KINDS}
-            return RunResult(self.scene.name, self.seed, stack, outcome, reason, metrics, log_path, names)
+            return RunResult(
+                self.scene.name, self.seed, stack, outcome, reason, metrics, log_path, names, dict(ep.scores)
+            )
         finally:
             session.close()

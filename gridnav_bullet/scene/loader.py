@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import copy
 import difflib
+import functools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,10 +30,15 @@ from ..interfaces import ComponentContext, RobotGeometry
 from ..params import parse_params
 from ..registry import KINDS, create
 from ..robot_params import DriveParams, LidarParams
+from ..solids import Solid, rasterize_solids, solids_bounds
 from ..stack.safety import parse_safety
 from .presets import DEFAULT_LOCALIZER, LOCALIZER_PRESETS, STACKS
 from .prior import add_noise
 from .schema import Rect, SceneBody
+from .sdf import SdfWorld, load_sdf
+
+#: m: the margin around the solids, the start and the goal of a scene whose extent comes from its sdf world
+SDF_MARGIN = 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,14 +89,44 @@ class Scene:
         p = self.map_path()
         return load_ros_map(p) if p is not None else None
 
+    def sdf_path(self) -> Path | None:
+        return _resolve_shared(self.body.world.sdf, self.base_dir, self.source, "world.sdf", relative=True)
+
+    @functools.cached_property
+    def sdf_world(self) -> SdfWorld | None:
+        """The static models of the scene's Gazebo world (None without world.sdf)."""
+        p = self.sdf_path()
+        if p is None:
+            return None
+        return load_sdf(p, skip_unsupported=self.body.world.sdf_skip_unsupported)
+
+    def world_solids(self, *, known_only: bool = False) -> tuple[Solid, ...]:
+        """The sdf world's solids (none without world.sdf; none with known_only when world.sdf_known is
+        false)."""
+        sdf = self.sdf_world
+        if sdf is None or (known_only and not self.body.world.sdf_known):
+            return ()
+        return sdf.solids
+
     def bounds(self) -> Rect:
+        """The scene's extent: world.bounds, else the map's, else the sdf world's solids with the start
+        and the goal, grown by SDF_MARGIN on every side."""
         w = self.body.world
         if w.bounds is not None:
             return w.bounds
         g = self.truth_source_grid()
-        assert g is not None
-        x0, x1, y0, y1 = g.extent
-        return (x0, y0, x1, y1)
+        if g is not None:
+            x0, x1, y0, y1 = g.extent
+            return (x0, y0, x1, y1)
+        (sx, sy), (gx, gy) = self.body.start[:2], self.body.goal[:2]
+        b = solids_bounds(self.world_solids()) or (sx, sy, sx, sy)
+        m = SDF_MARGIN
+        return (
+            min(b[0], sx, gx) - m,
+            min(b[1], sy, gy) - m,
+            max(b[2], sx, gx) + m,
+            max(b[3], sy, gy) + m,
+        )
 
     def world_rects(self, *, known_only: bool = False) -> list[Rect]:
         w = self.body.world
@@ -116,12 +152,17 @@ class Scene:
         src = self.truth_source_grid()
         rects = self.world_rects(known_only=known_only)
         if src is None:
-            return rasterize_rects(rects, res, self.bounds())
-        base = resample(src, res)
-        if not rects:
-            return base
-        x0, x1, y0, y1 = base.extent
-        return rasterize_rects(rects, res, (x0, y0, x1, y1), base=base.prob)
+            grid = rasterize_rects(rects, res, self.bounds())
+        else:
+            grid = resample(src, res)
+            if rects:
+                x0, x1, y0, y1 = grid.extent
+                grid = rasterize_rects(rects, res, (x0, y0, x1, y1), base=grid.prob)
+        top = self.body.world.wall_height
+        solids = [s for s in self.world_solids(known_only=known_only) if s.in_band(top)]
+        if not solids:
+            return grid
+        return grid.with_prob(rasterize_solids(grid.prob, res, grid.origin, solids))
 
     # --- components -----------------------------------------------------------------------------------
     def context(
@@ -236,7 +277,7 @@ def _unknown_scene(name: str) -> BadInput:
     return BadInput(
         name,
         None,
-        f"no such scene file or name{hint}; names: {', '.join(names)}, office:<seed>, field:<seed>",
+        f"no such scene file or name{hint}; names: {', '.join(names)}, office:<seed>, field:<seed>, barn:<N>",
     )
 
 
@@ -431,6 +472,14 @@ def resolve_path(p: str, base_dir: Path) -> Path:
 
 
 def _resolve_map_path(spec: str | None, base_dir: Path, source: str) -> Path | None:
+    return _resolve_shared(spec, base_dir, source, "world.map")
+
+
+def _resolve_shared(
+    spec: str | None, base_dir: Path, source: str, field: str, *, relative: bool = False
+) -> Path | None:
+    """A file a scene names: "shared:..." in the shared folder, else :func:`resolve_path` (``relative``:
+    relative to the scene file's folder only)."""
     if spec is None:
         return None
     if spec.startswith("shared:"):
@@ -438,10 +487,12 @@ def _resolve_map_path(spec: str | None, base_dir: Path, source: str) -> Path | N
         if shared is None:
             raise BadInput(
                 source,
-                "world.map",
+                field,
                 "needs the shared maps folder (../shared or $GRIDNAV_SHARED), which is absent",
             )
         return shared / spec[len("shared:") :]
+    if relative:
+        return Path(spec) if Path(spec).is_absolute() else base_dir / spec
     return resolve_path(spec, base_dir)
 
 
@@ -454,6 +505,9 @@ def _check_geometry(scene: Scene) -> None:
     mp = scene.map_path()
     if mp is not None and not mp.is_file():
         raise BadInput(src, "world.map", f"map file {mp} does not exist")
+    sp = scene.sdf_path()
+    if sp is not None and not sp.is_file():
+        raise BadInput(src, "world.sdf", f"world file {sp} does not exist")
     try:
         x0, y0, x1, y1 = scene.bounds()
     except BadInput as exc:

@@ -1,5 +1,5 @@
 """Scene references and seed lists as the scenario matrix, sweeps and the command line write them:
-``scene_label("office:7") == "office7"``, ``parse_seeds("0-2,7") == [0, 1, 2, 7]``. Shared by
+``scene_label("office:7") == "office7"``, ``scene_label("barn:12") == "barn12"``, ``parse_seeds("0-2,7") == [0, 1, 2, 7]``. Shared by
 :mod:`gridnav_bullet.experiments.sweep` and :mod:`gridnav_bullet.testing.matrix`, so that neither imports the other.
 """
 
@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import BadInput
+from .barn import barn_scene, parse_barn_ref
 from .field import field_scene, parse_field_ref
 from .loader import Scene, load_scene, scene_from_dict
 from .office import office, parse_office_ref
@@ -25,6 +26,9 @@ def scene_label(ref: str) -> str:
     seed = parse_field_ref(ref)
     if seed is not None:
         return f"field{seed}"
+    n = parse_barn_ref(ref)
+    if n is not None:
+        return f"barn{n}"
     return Path(ref).stem if ref.endswith((".yaml", ".yml")) else ref
 
 
@@ -43,12 +47,15 @@ def parse_seeds(text: str, *, source: str | None = "--gridnav-seeds", field: str
 
 
 def load_scene_ref(ref: str, overrides: Sequence[str] | Mapping[str, Any] = ()) -> Scene:
-    """A scene by reference: ``office:<seed>`` or ``field:<seed>`` (generated), else a scene file or a
-    name from scenes/."""
+    """A scene by reference: ``office:<seed>`` or ``field:<seed>`` (generated), ``barn:<N>`` (BARN
+    Challenge world N, :mod:`.barn`), else a scene file or a name from scenes/."""
     seed = parse_office_ref(ref)
     if seed is not None:
         return scene_from_dict(office(seed), overrides)
     seed = parse_field_ref(ref)
     if seed is not None:
         return scene_from_dict(field_scene(seed), overrides)
+    n = parse_barn_ref(ref)
+    if n is not None:
+        return scene_from_dict(barn_scene(n, ref), overrides)
     return load_scene(ref, overrides)

@@ -13,6 +13,7 @@ from typing import Any
 
 from ..interfaces import GOAL_TOLERANCE
 from ..params import require
+from ..scoring import ScoringSpec
 from .presets import STACKS
 from .prior import PriorNoise
 
@@ -56,7 +57,11 @@ class WorldSpec:
     of at least this probability is a wall in the world. wall_height (m): the height of the walls (and of
     obstacles without their own). solver_iterations:
     pybullet's constraint-solver iterations per physics step (its default, 50; fewer are cheaper but let
-    the wheels slip more, see docs/simulation.md)."""
+    the wheels slip more, see docs/simulation.md). sdf: a Gazebo world file (SDF, plain or gzipped; relative
+    to the scene file's folder, or "shared:..."), whose static box, cylinder and sphere models join the world
+    and the maps (docs/barn.md). sdf_skip_unsupported: leave out (and list in the log's metadata) the models
+    of that file the loader cannot build, instead of refusing the file. sdf_known: the file's models are
+    drawn in the robot's prior map."""
 
     bounds: tuple[float, float, float, float] | None = None
     walls: tuple[tuple[float, float, float, float], ...] = ()
@@ -65,6 +70,9 @@ class WorldSpec:
     map_occupied: float = 0.65
     wall_height: float = 0.6
     solver_iterations: int = 50
+    sdf: str | None = None
+    sdf_skip_unsupported: bool = False
+    sdf_known: bool = True
 
     def __post_init__(self) -> None:
         if self.bounds is not None:
@@ -78,7 +86,11 @@ class WorldSpec:
             "must be an integer >= 1",
         )
         require(0 < self.map_occupied <= 1, "map_occupied", "must be within (0, 1]")
-        require(self.bounds is not None or self.map is not None, "bounds", "give bounds or a map")
+        require(
+            self.bounds is not None or self.map is not None or self.sdf is not None,
+            "bounds",
+            "give bounds, a map or an sdf world",
+        )
 
 
 @dataclass(frozen=True)
@@ -213,7 +225,8 @@ class SceneBody:
     given. robot: the robot's body, drive and lidar. rates: the loop rates. events: scheduled obstacles and
     faults. expect: the outcome the scenario matrix expects. localizer, planner, controller, refiner: the
     components, ``{type: NAME, ...parameters}`` (registry.py). safety: the safety monitor
-    (safety.SafetyParams)."""
+    (safety.SafetyParams). scoring: the benchmark scores the run record carries (scoring.ScoringSpec;
+    none by default)."""
 
     name: str
     world: WorldSpec
@@ -239,6 +252,7 @@ class SceneBody:
     controller: dict[str, Any] = field(default_factory=dict)
     refiner: dict[str, Any] = field(default_factory=dict)
     safety: dict[str, Any] = field(default_factory=dict)
+    scoring: ScoringSpec = ScoringSpec()
 
     def __post_init__(self) -> None:
         require(bool(self.name), "name", "must not be empty")

@@ -54,6 +54,7 @@ class SimSession:
             scene.truth_source_grid(),
             world_params,
             grid_threshold=body.world.map_occupied,
+            solids=scene.world_solids(),
         )
         urdf = resolve_path(body.robot.urdf, scene.base_dir)
         self.robot = Robot(self.world, urdf, scene.start, drive, component_rng(seed, "robot"))

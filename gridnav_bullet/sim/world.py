@@ -14,6 +14,7 @@ import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pybullet
@@ -22,6 +23,7 @@ from pybullet_utils.bullet_client import BulletClient
 from ..errors import BadInput
 from ..grid import OccupancyGrid, merge_cells_to_rects
 from ..params import require
+from ..solids import Solid
 
 Rect = tuple[float, float, float, float]  # (x_min, y_min, x_max, y_max), metres, map frame
 
@@ -40,6 +42,8 @@ MAX_MESH_INDICES = 524288
 _VERTS_PER_BOX = 8
 _INDICES_PER_BOX = 30
 MAX_BOXES_PER_MESH = min(MAX_MESH_VERTICES // _VERTS_PER_BOX, MAX_MESH_INDICES // _INDICES_PER_BOX)
+#: solids per static multibody: its base and pybullet's most links (128 with pybullet 3.2.7)
+SOLIDS_PER_BODY = 128
 
 # The 10 outward-facing triangles of a box whose corners are numbered: bottom 0-3 counter-clockwise seen from
 # above starting at (x_min, y_min), top 4-7 above them. No bottom face: it lies on the floor, no ray or body
@@ -133,6 +137,18 @@ def rect_circle_overlap(rect: Rect, circle: tuple[float, float, float]) -> bool:
     return dx * dx + dy * dy < r * r
 
 
+def _yaw_quaternion(yaw: float) -> list[float]:
+    """(x, y, z, w) of a turn by ``yaw`` rad about z."""
+    return [0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0)]
+
+
+def _in_frame(p: Sequence[float], origin: Sequence[float], yaw: float) -> list[float]:
+    """The point ``p`` (m) in the frame at ``origin`` turned by ``yaw`` (rad) about z."""
+    dx, dy, dz = (a - b for a, b in zip(p, origin, strict=True))
+    c, s = math.cos(yaw), math.sin(yaw)
+    return [c * dx + s * dy, -s * dx + c * dy, dz]
+
+
 def _checked_rect(rect: Sequence[float]) -> Rect:
     if len(rect) != 4 or not all(math.isfinite(float(v)) for v in rect):
         raise BadInput(
@@ -159,7 +175,9 @@ class World:
     rects: wall rectangles (x_min, y_min, x_max, y_max) in metres, map frame. truth_grid: an optional
     ground-truth grid whose cells with p >= grid_threshold become walls too. All walls go into ONE static
     concave triangle mesh (more only when pybullet's per-mesh limit of :data:`MAX_BOXES_PER_MESH` boxes is
-    exceeded). Use as a context manager or call :meth:`close`.
+    exceeded). solids: primitives (a Gazebo world's boxes, cylinders and spheres) built as the same
+    pybullet primitives in static multibodies of up to :data:`SOLIDS_PER_BODY` after the meshes.
+    Use as a context manager or call :meth:`close`.
     """
 
     def __init__(
@@ -169,6 +187,7 @@ class World:
         params: WorldParams = WorldParams(),
         *,
         grid_threshold: float = 0.65,
+        solids: Sequence[Solid] = (),
     ) -> None:
         self.params = params
         self.client = self._connect(params.gui)
@@ -185,7 +204,7 @@ class World:
         all_rects = self._wall_rects(rects, truth_grid, grid_threshold)
         self.wall_rects: np.ndarray = all_rects
         """(K, 4) every wall rectangle in the mesh (m)."""
-        self.wall_ids: tuple[int, ...] = self._build_walls(all_rects)
+        self.wall_ids: tuple[int, ...] = self._build_walls(all_rects) + self._build_solids(solids)
         self._solid_ids = self.wall_ids  # walls + spawned obstacles, rebuilt when they change
 
     # --- construction -------------------------------------------------------------------------------------
@@ -233,6 +252,60 @@ class World:
         for start in range(0, len(rects), MAX_BOXES_PER_MESH):
             verts, indices = box_mesh(rects[start : start + MAX_BOXES_PER_MESH], 0.0, self.params.wall_height)
             ids.append(self._static_mesh(verts, indices))
+        return tuple(ids)
+
+    def _build_solids(self, solids: Sequence[Solid]) -> tuple[int, ...]:
+        """Static bodies of the solids (a box turned by its yaw, an upright cylinder, a sphere, each the
+        same pybullet primitive at its centre): one multibody per :data:`SOLIDS_PER_BODY`, the first solid
+        its base and the rest links on fixed joints (pybullet caps a multibody at 128 links and a compound
+        shape at 16 children, so the simulator's queries against the world stay one per body)."""
+        c = self.client
+        shapes: dict[tuple[str, tuple[float, float, float]], int] = {}
+        visuals: dict[tuple[str, tuple[float, float, float]], int] = {}
+
+        def shape_of(s: Solid, visual: bool = False) -> int:
+            table = visuals if visual else shapes
+            key = (s.kind, s.half)
+            if key not in table:
+                create = c.createVisualShape if visual else c.createCollisionShape
+                extra: dict[str, Any] = {"rgbaColor": OBSTACLE_RGBA} if visual else {}
+                if s.kind == "box":
+                    table[key] = create(pybullet.GEOM_BOX, halfExtents=list(s.half), **extra)
+                elif s.kind == "cylinder":  # the two calls name the cylinder's length differently
+                    extra["length" if visual else "height"] = 2.0 * s.half[2]
+                    table[key] = create(pybullet.GEOM_CYLINDER, radius=s.radius, **extra)
+                else:
+                    table[key] = create(pybullet.GEOM_SPHERE, radius=s.radius, **extra)
+            return table[key]
+
+        def visual_of(s: Solid) -> int:
+            return shape_of(s, visual=True) if self.params.gui else -1  # nothing renders a DIRECT world
+
+        ids = []
+        for first in range(0, len(solids), SOLIDS_PER_BODY):
+            chunk = list(solids[first : first + SOLIDS_PER_BODY])
+            base, links = chunk[0], chunk[1:]
+            n = len(links)
+            body = c.createMultiBody(
+                0.0,
+                shape_of(base),
+                visual_of(base),
+                list(base.centre),
+                _yaw_quaternion(base.yaw),
+                linkMasses=[0.0] * n,
+                linkCollisionShapeIndices=[shape_of(s) for s in links],
+                linkVisualShapeIndices=[visual_of(s) for s in links],
+                linkPositions=[_in_frame(s.centre, base.centre, base.yaw) for s in links],
+                linkOrientations=[_yaw_quaternion(s.yaw - base.yaw) for s in links],
+                linkInertialFramePositions=[[0.0, 0.0, 0.0]] * n,
+                linkInertialFrameOrientations=[[0.0, 0.0, 0.0, 1.0]] * n,
+                linkParentIndices=[0] * n,
+                linkJointTypes=[pybullet.JOINT_FIXED] * n,
+                linkJointAxis=[[0.0, 0.0, 1.0]] * n,
+            )
+            if body < 0 or c.getNumJoints(body) != n:
+                raise RuntimeError(f"pybullet built {c.getNumJoints(body)} of {n} links of a solids body")
+            ids.append(body)
         return tuple(ids)
 
     def _static_mesh(self, verts: np.ndarray, indices: np.ndarray) -> int:

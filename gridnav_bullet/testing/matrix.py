@@ -1,6 +1,6 @@
 """The scenario matrix: which runs the package must pass, and the one set of assertions every run is held to.
 
-A :class:`Case` is a scene reference (a scene name, a scene file, ``office:<seed>`` or ``field:<seed>``), a stack, a
+A :class:`Case` is a scene reference (a scene name, a scene file, ``office:<seed>``, ``field:<seed>`` or ``barn:<N>``), a stack, a
 localizer label and a run seed, with a readable id such as ``scene2-paper-pf-seed3`` or
 ``office7-baseline-noisy0.1-seed0``. Localizer labels: ``truth``; ``noisy<level>`` (localizer.type=noisy,
 localizer.level=<level> m); ``pf`` (localizer.type=particle_filter).
@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
 import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -24,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import BadInput
+from ..scene.barn import BARN_PREFIX
 from ..scene.field import FIELD_PREFIX
 from ..scene.office import OFFICE_PREFIX
 from ..scene.refs import load_scene_ref, parse_seeds, scene_label  # noqa: F401 (part of this module's API)
@@ -93,9 +95,12 @@ class Case:
         return {"stack": self.stack, **localizer_overrides(self.localizer), **dict(self.overrides)}
 
     def needs_shared(self) -> bool:
-        """True when the scene reads the shared maps folder (world.map: shared:...)."""
+        """True when the scene reads the shared maps folder (world.map: shared:...; a BARN world unless
+        $GRIDNAV_BARN names its folder)."""
         if self.scene.startswith((OFFICE_PREFIX, FIELD_PREFIX)):
             return False
+        if self.scene.startswith(BARN_PREFIX):
+            return not os.environ.get("GRIDNAV_BARN")
         from ..paths import resolve_scene_name
 
         path = resolve_scene_name(self.scene)
