@@ -8,9 +8,9 @@ their run records stay as they are. docs/barn.md explains both.
   time the run took to come within the goal tolerance, and (lo, hi) = ``time_clip``; the challenge's
   values are 2 m/s and (2, 8).
 - SPL: ``success * S / max(P, S)`` with ``P`` the length the robot drove and ``S`` the shortest
-  collision-free route from the start to the goal: :func:`shortest_route_length`, a 16-connected grid
-  search over the cells whose clearance (the ground truth's distance field, as the scene loader measures
-  the start's) is at least the body's inradius. Its moves are straight segments between cell centres at
+  collision-free route from the start to within the goal tolerance of the goal (where a success ends):
+  :func:`shortest_route_length`, a 16-connected grid search over the cells whose clearance (the ground
+  truth's distance field, as the scene loader measures the start's) is at least the body's inradius. Its moves are straight segments between cell centres at
   the 16 headings of a 5x5 neighbourhood, so it is at most about 2.8 % longer than the true shortest route
   at that clearance.
 
@@ -93,16 +93,19 @@ def shortest_route_length(
     goal: tuple[float, float],
     clearance: float,
     threshold: float = 0.65,
+    goal_radius: float = 0.0,
 ) -> float:
-    """m: the shortest route between the cells of ``start`` and ``goal`` through cells with distance-field
+    """m: the shortest route from the cell of ``start`` to the goal through cells with distance-field
     clearance >= ``clearance`` (cells with p >= ``threshold`` are occupied), moving between cell centres in
-    16 directions; a move is allowed when every cell it crosses is passable. Plus the two endpoints'
-    offsets from their cell centres. inf when no route exists or an endpoint's cell is not passable."""
+    16 directions; a move is allowed when every cell it crosses is passable. The route ends at the first
+    passable cell whose centre lies within ``goal_radius`` of the goal (0: at the goal's cell, plus its
+    offset from that cell's centre); the start's offset from its cell's centre is added. inf when no route
+    exists or the start's cell is not passable."""
     free = grid.distance_field(threshold) >= clearance
     h, w = free.shape
     res = grid.resolution
     ends = grid.world_to_cell(np.array([start, goal], dtype=float))
-    if not (grid.in_bounds(ends).all() and free[ends[0][0], ends[0][1]] and free[ends[1][0], ends[1][1]]):
+    if not (grid.in_bounds(ends[0]) and free[ends[0][0], ends[0][1]]):
         return math.inf
     rows, cols, lens = [], [], []
     idx = np.arange(h * w).reshape(h, w)
@@ -115,12 +118,19 @@ def shortest_route_length(
     graph = sparse.csr_matrix(
         (np.concatenate(lens), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w)
     )
-    s, g = int(idx[ends[0][0], ends[0][1]]), int(idx[ends[1][0], ends[1][1]])
-    d = csgraph.dijkstra(graph, directed=False, indices=s)[g]
-    if not math.isfinite(d):
-        return math.inf
+    d = csgraph.dijkstra(graph, directed=False, indices=int(idx[ends[0][0], ends[0][1]])).reshape(h, w)
     centres = grid.cell_to_world(ends)
-    return float(d + np.linalg.norm(centres[0] - start) + np.linalg.norm(centres[1] - goal))
+    lead = float(np.linalg.norm(centres[0] - start))
+    if goal_radius > 0.0:
+        cy = grid.origin[1] + (np.arange(h) + 0.5) * res
+        cx = grid.origin[0] + (np.arange(w) + 0.5) * res
+        near = np.hypot(cx[None, :] - goal[0], cy[:, None] - goal[1]) <= goal_radius
+        best = float(d[near & free].min()) if np.any(near & free) else math.inf
+        return best + lead if math.isfinite(best) else math.inf
+    if not (grid.in_bounds(ends[1]) and free[ends[1][0], ends[1][1]]):
+        return math.inf
+    best = float(d[ends[1][0], ends[1][1]])
+    return best + lead + float(np.linalg.norm(centres[1] - goal)) if math.isfinite(best) else math.inf
 
 
 def _move_ok(free: np.ndarray, dr: int, dc: int) -> np.ndarray:

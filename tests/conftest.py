@@ -52,6 +52,29 @@ def shared_map_yamls() -> list:
     return sorted(p for p in (d / "maps").glob("*/*.yaml"))
 
 
+#: the one reason every BARN test gives when the BARN worlds are absent
+BARN_MISSING = "the BARN worlds are absent (../shared/barn; set GRIDNAV_BARN or GRIDNAV_SHARED)"
+
+
+def find_barn() -> Path | None:
+    """The BARN folder the barn:<N> scenes read ($GRIDNAV_BARN, else the shared folder's barn/)."""
+    env = os.environ.get("GRIDNAV_BARN")
+    shared = find_shared()
+    folder = Path(env) if env else (shared / "barn" if shared is not None else None)
+    return folder if folder is not None and (folder / "worlds").is_dir() else None
+
+
+@pytest.fixture(scope="session")
+def barn_dir() -> Path:
+    """The BARN folder; skip (one reason) without it, or FAIL under CI."""
+    d = find_barn()
+    if d is None:
+        if os.environ.get("CI"):
+            pytest.fail(f"{BARN_MISSING}: under CI the BARN worlds must be present", pytrace=False)
+        pytest.skip(BARN_MISSING)
+    return d
+
+
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "shared_missing: a shared-map case without ../shared (conftest)")
 

@@ -92,7 +92,7 @@ def test_bounds_come_from_the_requires(tables):
     # a helper that requires on its argument (scene._check_rect), and a require under an if
     world = tables[("world", "")]
     assert "must be finite" in world["world.walls"].bounds
-    assert world["world.bounds"].bounds.startswith("give bounds or a map; when bounds is set: ")
+    assert world["world.bounds"].bounds.startswith("give bounds, a map or an sdf world; when bounds is set: ")
     events = tables[("events[]", "")]
     assert events["events[].pose"].bounds.startswith("when type == 'kidnap': ")
     # an inherited __post_init__ (RobustTunnelParams calls TunnelParams')

@@ -34,6 +34,9 @@ METRIC_COLUMNS = (
 )
 #: outcomes in which the stack stopped because it believed it was at the goal
 ARRIVED_OUTCOMES = ("reached", "missed")
+#: the benchmark scores a run of a scene with a ``scoring`` section carries (scoring.py), as result
+#: columns; the tables show them only when some run has them
+SCORE_COLUMNS = ("barn_score", "spl")
 
 # ----------------------------------------------------------------------------------------------------------
 # Summary statistics and tables
@@ -63,9 +66,10 @@ class GroupSummary:
     mean localization error (m), mean time to goal of the runs that reached it (s), mean commands issued;
     arrivals (outcome reached or missed) with their Wilson 95 % interval, the mean true final distance to
     the goal over the arrivals (m), and the 95th percentile over the arrivals of how far that distance
-    exceeds the scene's goal tolerance (m; 0 when the truth was within it), and the runs with a contact.
-    Distances are NaN for result
-    files written before the goal_distance metric existed."""
+    exceeds the scene's goal tolerance (m; 0 when the truth was within it), and the runs with a contact;
+    the mean BARN score and SPL over the runs that have one (a failed run scores 0; NaN when no run of the
+    group has a score). Distances are NaN for result files written before the goal_distance metric
+    existed."""
 
     key: tuple[Any, ...]
     n: int
@@ -84,6 +88,8 @@ class GroupSummary:
     mean_goal_distance: float = math.nan
     p95_goal_excess: float = math.nan
     runs_with_contact: int = 0
+    mean_barn_score: float = math.nan
+    mean_spl: float = math.nan
 
     @property
     def rate(self) -> float:
@@ -126,6 +132,8 @@ def summarize(rows: Iterable[Mapping[str, Any]], group_by: Sequence[str]) -> lis
                 _mean(came, "goal_distance"),
                 _percentile(_goal_excess(came), 95.0),
                 len(touched),
+                _mean(members, "barn_score"),
+                _mean(members, "spl"),
             )
         )
     return out
@@ -169,7 +177,14 @@ def _min(rows: Sequence[Mapping[str, Any]], col: str) -> float:
     return min(vals) if vals else math.nan
 
 
-def columns(spec: SweepSpec) -> list[str]:
+def score_columns(rows: Iterable[Mapping[str, Any]]) -> list[str]:
+    """The score columns (SCORE_COLUMNS) some row has a value in, in that order."""
+    rows = list(rows)
+    return [c for c in SCORE_COLUMNS if any(r.get(c) not in (None, "") for r in rows)]
+
+
+def columns(spec: SweepSpec, rows: Iterable[Mapping[str, Any]] = ()) -> list[str]:
+    """The result table's columns; the score columns some of ``rows`` have come before the log's."""
     return [
         "run_id",
         "scene",
@@ -182,6 +197,7 @@ def columns(spec: SweepSpec) -> list[str]:
         "arrived",
         "goal_tolerance",
         *METRIC_COLUMNS,
+        *score_columns(rows),
         "log",
     ]
 
@@ -206,9 +222,14 @@ def _fmt(v: Any) -> str:
     return str(v).replace("|", "\\|")
 
 
+#: the summary's heading of each score column
+_SCORE_HEADS = {"barn_score": "BARN score (mean)", "spl": "SPL (mean)"}
+
+
 def markdown(spec: SweepSpec, rows: Sequence[Mapping[str, Any]]) -> str:
     """results.md: the summary by group, then every run."""
     group_by = spec.grouping() or ("scene",)
+    scored = score_columns(rows)
     lines = [f"# Sweep {spec.name}", "", f"{len(rows)} runs; scenes: {', '.join(spec.scenes)}.", ""]
     lines += ["## Summary", ""]
     head = [
@@ -227,6 +248,7 @@ def markdown(spec: SweepSpec, rows: Sequence[Mapping[str, Any]]) -> str:
         "commands",
         "final dist. of arrivals (m)",
         "p95 beyond tolerance (m)",
+        *(_SCORE_HEADS[c] for c in scored),
     ]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for g in summarize(rows, group_by):
@@ -246,10 +268,11 @@ def markdown(spec: SweepSpec, rows: Sequence[Mapping[str, Any]]) -> str:
             _fmt(g.mean_commands),
             _fmt(g.mean_goal_distance),
             _fmt(g.p95_goal_excess),
+            *(_fmt(getattr(g, f"mean_{c}")) for c in scored),
         ]
         lines.append("| " + " | ".join(cells) + " |")
     lines += ["", "## Runs", ""]
-    cols = [c for c in columns(spec) if c not in ("run_id", "log", "wall_time")]
+    cols = [c for c in columns(spec, rows) if c not in ("run_id", "log", "wall_time")]
     lines += ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for r in rows:
         lines.append("| " + " | ".join(_fmt(r.get(c)) for c in cols) + " |")

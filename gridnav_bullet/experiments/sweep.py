@@ -28,7 +28,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
-from ..analysis.sweep_stats import METRIC_COLUMNS, arrived, columns, markdown, write_csv
+from ..analysis.sweep_stats import METRIC_COLUMNS, SCORE_COLUMNS, arrived, columns, markdown, write_csv
 from ..errors import BadInput
 from ..scene.refs import load_scene_ref
 from .spec import RunTask, SweepSpec, expand, validate_tasks
@@ -47,19 +47,29 @@ def execute_task(task: RunTask) -> dict[str, Any]:
     log_path = out / "logs" / f"{task.run_id}.mcap" if task.record else None
     row: dict[str, Any] = {"run_id": task.run_id, "scene": task.scene, "seed": task.seed, **task.values}
     row["goal_tolerance"] = None
+    scene = None
+    scores: dict[str, Any] = {}
     try:
         scene = load_scene_ref(task.scene, task.overrides)
         row["goal_tolerance"] = scene.body.goal_tolerance
         result = run(scene, seed=task.seed, log_path=log_path, record=task.record, overwrite=True)
         metrics = asdict(result.metrics)
+        scores = result.scores
         row.update(outcome=result.outcome, reason=result.reason)
     except Exception as exc:  # a crash is a result of the sweep, not the end of it
         from ..run.runner import RunMetrics
 
         metrics = asdict(RunMetrics())
         row.update(outcome="aborted", reason=f"{type(exc).__name__}: {exc}")
+        if scene is not None and scene.body.scoring.defined:  # a crashed run of a scored scene scores 0
+            spec = scene.body.scoring
+            scores = {"spl": 0.0, **({"barn_score": 0.0} if spec.reference_path else {})}
     row["arrived"] = arrived(row)
     row.update({k: metrics[k] for k in METRIC_COLUMNS})
+    for k in SCORE_COLUMNS:  # only for scenes that define the score: other rows stay as they were
+        if k in scores:
+            v = scores[k]
+            row[k] = v if v is not None and math.isfinite(v) else None
     for k in ("min_clearance", "goal_distance"):
         row[k] = row[k] if math.isfinite(row[k]) else None
     row["log"] = str(log_path.relative_to(out)) if log_path is not None and log_path.exists() else ""
@@ -224,6 +234,6 @@ def run_sweep(
     wall = time.perf_counter() - t0
     rows = load_rows(out, tasks)
     csv_path, md_path = out / "results.csv", out / "results.md"
-    write_csv(rows, columns(spec), csv_path)
+    write_csv(rows, columns(spec, rows), csv_path)
     md_path.write_text(markdown(spec, rows), encoding="utf-8")
     return SweepReport(len(tasks), len(todo), len(finished), wall, csv_path, md_path, tuple(rows))

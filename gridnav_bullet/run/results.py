@@ -171,8 +171,8 @@ def run_scores(
     """The benchmark scores the scene's ``scoring`` section asks for (empty when it has none): success is
     the outcome ``reached``; the time of a success is when the true pose first came within the goal
     tolerance (the BARN Challenge ends its runs there). barn_score with reference_length (m) when a
-    reference path is given; spl with shortest_length (m; the grid search at ``inradius``, NaN when it
-    finds no route); time_to_goal (s) of a success (docs/barn.md)."""
+    reference path is given; spl with shortest_length (m; the grid search at ``inradius`` to within the
+    goal tolerance, inf when it finds no route, and then a success's spl is NaN); time_to_goal (s) of a success (docs/barn.md)."""
     spec = scene.body.scoring
     if not spec.defined:
         return {}
@@ -189,7 +189,7 @@ def run_scores(
     if spec.spl:
         start = (scene.start.x, scene.start.y)
         shortest = shortest_route_length(
-            scene.truth_map(), start, goal, inradius, scene.body.world.map_occupied
+            scene.truth_map(), start, goal, inradius, scene.body.world.map_occupied, scene.body.goal_tolerance
         )
         known = math.isfinite(shortest) or not success  # a failure scores 0 whatever the route
         out["spl"] = spl(success, metrics.path_length, shortest) if known else math.nan

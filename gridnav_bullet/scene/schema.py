@@ -51,7 +51,8 @@ class Obstacle:
 
 @dataclass(frozen=True)
 class WorldSpec:
-    """bounds: (x_min, y_min, x_max, y_max) m of the scene; optional when a map is given. walls: rectangles
+    """bounds: (x_min, y_min, x_max, y_max) m of the scene; optional when a map is given (its extent) or an
+    sdf world (its solids, the start and the goal, 1 m around). walls: rectangles
     (all known). obstacles: furniture, possibly unknown to the robot. map: a ROS map_server YAML whose
     occupied cells become walls ("shared:maps/..." resolves to the shared folder). map_occupied: a map cell
     of at least this probability is a wall in the world. wall_height (m): the height of the walls (and of
