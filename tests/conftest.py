@@ -8,7 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from helpers.shared import find_shared, shared_missing
+from helpers.shared import barn_missing, find_barn, find_shared, shared_missing
 
 
 @pytest.fixture(scope="session")
@@ -16,6 +16,15 @@ def shared_dir() -> Path:
     d = find_shared()
     if d is None:
         shared_missing()
+    return d
+
+
+@pytest.fixture(scope="session")
+def barn_dir() -> Path:
+    """The BARN folder; skip (one reason) without it, or FAIL under CI."""
+    d = find_barn()
+    if d is None:
+        barn_missing()
     return d
 
 

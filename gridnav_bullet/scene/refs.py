@@ -1,6 +1,6 @@
 """Scene references and seed lists as the scenario matrix, sweeps and the command line write them:
-``scene_label("office:7") == "office7"``, ``scene_label("real:tb4_maze:2") == "real_tb4_maze_2"``,
-``parse_seeds("0-2,7") == [0, 1, 2, 7]``. Shared by
+``scene_label("office:7") == "office7"``, ``scene_label("barn:12") == "barn12"``,
+``scene_label("real:tb4_maze:2") == "real_tb4_maze_2"``, ``parse_seeds("0-2,7") == [0, 1, 2, 7]``. Shared by
 :mod:`gridnav_bullet.experiments.sweep` and :mod:`gridnav_bullet.testing.matrix`, so that neither imports the other.
 """
 
@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import BadInput
+from .barn import barn_scene, parse_barn_ref
 from .field import field_scene, parse_field_ref
 from .loader import Scene, load_scene, scene_from_dict
 from .office import office, parse_office_ref
@@ -30,6 +31,9 @@ def scene_label(ref: str) -> str:
     real = parse_real_ref(ref)
     if real is not None:
         return real_label(*real)
+    n = parse_barn_ref(ref)
+    if n is not None:
+        return f"barn{n}"
     return Path(ref).stem if ref.endswith((".yaml", ".yml")) else ref
 
 
@@ -48,8 +52,9 @@ def parse_seeds(text: str, *, source: str | None = "--gridnav-seeds", field: str
 
 
 def load_scene_ref(ref: str, overrides: Sequence[str] | Mapping[str, Any] = ()) -> Scene:
-    """A scene by reference: ``office:<seed>`` or ``field:<seed>`` (generated), ``real:<map>:<k>`` (pair k
-    on a shared real map, :mod:`.real`), else a scene file or a name from scenes/."""
+    """A scene by reference: ``office:<seed>`` or ``field:<seed>`` (generated), ``barn:<N>`` (BARN
+    Challenge world N, :mod:`.barn`), ``real:<map>:<k>`` (pair k on a shared real map, :mod:`.real`), else a
+    scene file or a name from scenes/."""
     seed = parse_office_ref(ref)
     if seed is not None:
         return scene_from_dict(office(seed), overrides)
@@ -59,4 +64,7 @@ def load_scene_ref(ref: str, overrides: Sequence[str] | Mapping[str, Any] = ()) 
     real = parse_real_ref(ref)
     if real is not None:
         return scene_from_dict(real_scene(*real), overrides)
+    n = parse_barn_ref(ref)
+    if n is not None:
+        return scene_from_dict(barn_scene(n, ref), overrides)
     return load_scene(ref, overrides)

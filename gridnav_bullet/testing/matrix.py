@@ -1,7 +1,7 @@
 """The scenario matrix: which runs the package must pass, and the one set of assertions every run is held to.
 
-A :class:`Case` is a scene reference (a scene name, a scene file, ``office:<seed>``, ``field:<seed>`` or
-``real:<map>:<k>``), a stack, a localizer label and a run seed, with a readable id such as
+A :class:`Case` is a scene reference (a scene name, a scene file, ``office:<seed>``, ``field:<seed>``,
+``barn:<N>`` or ``real:<map>:<k>``), a stack, a localizer label and a run seed, with a readable id such as
 ``scene2-paper-pf-seed3`` or ``office7-baseline-noisy0.1-seed0``. Localizer labels: ``truth``;
 ``noisy<level>`` (localizer.type=noisy, localizer.level=<level> m); ``pf`` (localizer.type=particle_filter).
 
@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
 import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -24,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import BadInput
+from ..scene.barn import BARN_PREFIX
 from ..scene.field import FIELD_PREFIX
 from ..scene.office import OFFICE_PREFIX
 from ..scene.real import REAL_PREFIX
@@ -94,11 +96,14 @@ class Case:
         return {"stack": self.stack, **localizer_overrides(self.localizer), **dict(self.overrides)}
 
     def needs_shared(self) -> bool:
-        """True when the scene reads the shared maps folder (world.map: shared:..., or real:<map>:<k>)."""
+        """True when the scene reads the shared maps folder (world.map: shared:..., or real:<map>:<k>; a BARN
+        world unless $GRIDNAV_BARN names its folder)."""
         if self.scene.startswith(REAL_PREFIX):
             return True
         if self.scene.startswith((OFFICE_PREFIX, FIELD_PREFIX)):
             return False
+        if self.scene.startswith(BARN_PREFIX):
+            return not os.environ.get("GRIDNAV_BARN")
         from ..paths import resolve_scene_name
 
         path = resolve_scene_name(self.scene)

@@ -42,3 +42,22 @@ def shared_map_yamls() -> list:
     if d is None:
         return [pytest.param(None, id=SHARED_MISSING_ID, marks=pytest.mark.shared_missing)]
     return sorted(p for p in (d / "maps").glob("*/*.yaml"))
+
+
+#: the one reason every BARN test gives when the BARN worlds are absent
+BARN_MISSING = "the BARN worlds are absent (../shared/barn; set GRIDNAV_BARN or GRIDNAV_SHARED)"
+
+
+def find_barn() -> Path | None:
+    """The BARN folder the barn:<N> scenes read ($GRIDNAV_BARN, else the shared folder's barn/)."""
+    env = os.environ.get("GRIDNAV_BARN")
+    shared = find_shared()
+    folder = Path(env) if env else (shared / "barn" if shared is not None else None)
+    return folder if folder is not None and (folder / "worlds").is_dir() else None
+
+
+def barn_missing() -> None:
+    """Skip (one reason) or, under CI, fail: the BARN worlds are absent."""
+    if os.environ.get("CI"):
+        pytest.fail(f"{BARN_MISSING}: under CI the BARN worlds must be present", pytrace=False)
+    pytest.skip(BARN_MISSING)

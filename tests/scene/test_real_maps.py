@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import shared_map_yamls
+from helpers.shared import shared_map_yamls
 from scipy import ndimage
 from skimage.graph import MCP_Geometric
 
@@ -169,7 +169,7 @@ def test_without_the_shared_folder_a_real_ref_says_so(
 def test_the_real_maps_sweep_declares_its_held_out_part_and_expands() -> None:
     from gridnav_bullet.experiments.spec import expand, load_spec
 
-    path = Path(__file__).resolve().parents[1] / "sweeps" / "real_maps.yaml"
+    path = Path(__file__).resolve().parents[2] / "sweeps" / "real_maps.yaml"
     text = path.read_text()
     assert "held out" in text.lower()
     spec = load_spec(path)
