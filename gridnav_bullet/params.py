@@ -1,7 +1,9 @@
-"""Parameters of every component and scene section: :func:`parse_params` turns a mapping into a frozen
-dataclass (an unknown key, a wrong type or a NaN is a :class:`~gridnav_bullet.errors.BadInput` naming the
-field, in the user's words), :func:`require` states a field's bounds in ``__post_init__``. It depends on
-nothing but errors, so algorithm code can use it without the component loader (:mod:`registry`).
+"""Parameters of every component and scene section: frozen dataclasses parsed from mappings, errors named.
+
+:func:`parse_params` turns a mapping into a frozen dataclass (an unknown key, a wrong type or a NaN is a
+:class:`~gridnav_bullet.errors.BadInput` naming the field, in the user's words), :func:`require` states a
+field's bounds in ``__post_init__``. It depends on nothing but errors, so algorithm code can use it without
+the component loader (:mod:`registry`).
 """
 
 from __future__ import annotations

@@ -1,7 +1,9 @@
-"""Baseline localizers: ``truth`` (the simulator's pose), ``odometry`` (dead reckoning), ``noisy`` (truth
-plus a correlated error process like a real localizer's) and ``noisy_white`` (truth plus the earlier error
-model, half of it white jitter, kept so older tables can be reproduced). They let the loop run with a
-known, controllable error and give the sweeps their x axis ("localization error of x metres").
+"""Baseline localizers with a known, controllable error: ``truth``, ``odometry``, ``noisy``, ``noisy_white``.
+
+``truth`` reports the simulator's pose, ``odometry`` dead reckoning, ``noisy`` the truth plus a correlated
+error process like a real localizer's and ``noisy_white`` the truth plus the earlier error model (half of it
+white jitter, kept so older tables can be reproduced). They let the loop run with a known error and give
+the sweeps their x axis ("localization error of x metres").
 """
 
 from __future__ import annotations

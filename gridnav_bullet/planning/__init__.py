@@ -1,3 +1,3 @@
-"""Planners: ``grid_astar`` (8-connected A* on the inflated grid, a baseline) and ``lattice`` (the paper's
-lattice A* with precision factors and node inflation). Both satisfy :class:`gridnav_bullet.interfaces.Planner`.
+"""Planners (interfaces.Planner): ``lattice`` (the paper's lattice A* with precision factors and node
+inflation) and ``grid_astar`` (8-connected A* under the same clearance rule, the baseline).
 """

@@ -1,7 +1,9 @@
-"""Fine-grid searches shared by the planners: an 8-connected A* over the cells a clearance rule lets the body
-drive through (grid_astar's search, and the lattice's complete fallback where its discrete headings cannot
-thread a passage), the turn-aware line-of-sight pruning of its cell path into nodes, and the widest route
-(max-bottleneck) that a ``no_path`` message quotes.
+"""Fine-grid searches shared by the planners: an A* under a clearance rule, its pruning and the widest route.
+
+An 8-connected A* over the cells a clearance rule lets the body drive through (grid_astar's search, and the
+lattice's complete fallback where its discrete headings cannot thread a passage), the turn-aware
+line-of-sight pruning of its cell path into nodes, and the widest route (max-bottleneck) that a ``no_path``
+message quotes.
 
 Frames and units: cells are (row, col) of the grid; points (x, y) in the ``map`` frame, metres; clearances are
 distance-field lookups (m, planning/fields.py).

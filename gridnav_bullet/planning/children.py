@@ -1,6 +1,8 @@
-"""The lattice's children, precomputed once per search: the geometry of a parent's children depends only on the
-parent's heading, and every heading of one search is ``start heading + k * angle_spacing`` (k an integer), so
-the offsets of the children and of the samples along their segments are computed once per heading index k.
+"""The lattice's children, precomputed once per heading of a search: their offsets and segment samples.
+
+The geometry of a parent's children depends only on the parent's heading, and every heading of one search
+is ``start heading + k * angle_spacing`` (k an integer), so the offsets of the children and of the samples
+along their segments are computed once per heading index k.
 
 Children sharing a direction share a segment: the inner circle's segment is a prefix of the outer one's. Only
 the outer segments are sampled (at distances that include every circle's radius), and an inner child's segment

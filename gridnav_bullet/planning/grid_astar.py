@@ -1,6 +1,8 @@
-"""The baseline planner: 8-connected A* on the cells where the robot's body can drive (guided by an
-obstacle-aware lower bound of the remaining length, fields.GoalDistance), then line-of-sight
-pruning of the cell path into waypoints that keep the clearance rule (gridnav_bullet/clearance.py).
+"""The baseline planner: 8-connected A* on the cells where the robot's body can drive, pruned into waypoints.
+
+The search is guided by an obstacle-aware lower bound of the remaining length (fields.GoalDistance); the
+line-of-sight pruning of the cell path keeps the clearance rule (gridnav_bullet/clearance.py) between the
+waypoints.
 
 Registry: planner ``grid_astar`` -> :func:`make_grid_astar`. A pure-pursuit robot turns while driving, so
 every point of a segment needs the body's half width plus the margin, and every waypoint the half width of

@@ -1,7 +1,8 @@
-"""The lattice A* kernel (section 3 of the paper, DESIGN.md 1.2): one search at one precision factor P over
-nodes (x, y, heading) whose children lie on two concentric circles around the parent within +/- theta_m of
-its heading, from a start to a goal, on the grid fields it is given; out come the node positions or a typed
-failure, and the expansions spent.
+"""The lattice A* kernel (section 3 of the paper, DESIGN.md 1.2): one search at one precision factor P.
+
+The search runs over nodes (x, y, heading) whose children lie on two concentric circles around the parent
+within +/- theta_m of its heading, from a start to a goal, on the grid fields it is given; out come the node
+positions or a typed failure, and the expansions spent.
 
 What lives here and what does not, in the manner of OMPL (a planner's search kept apart from the state
 validity checker and from the code that decides what to plan and what to do with the result):

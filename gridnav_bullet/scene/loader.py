@@ -1,5 +1,7 @@
-"""Scenes: the resolved :class:`Scene` and its loading: YAML files (or dicts built in code) that say what the world is, what the robot is given, and which
-components drive it.
+"""The resolved :class:`Scene` and its loading from YAML files or dicts, with presets and ``--set`` overrides.
+
+A scene says what the world is, what the robot is given and which components drive it; a file or a dict
+built in code becomes one validated :class:`Scene`, with the per-role random streams (:func:`component_rng`).
 
 Resolution order (later wins): package defaults < the named ``stack`` preset < the scene file < ``--set``
 overrides. A component entry whose ``type`` differs from the layer below replaces it whole (the parameters of

@@ -1,4 +1,5 @@
-"""Scene references and seed lists as the scenario matrix, sweeps and the command line write them:
+"""Scene references and seed lists as the scenario matrix, sweeps and the command line write them.
+
 ``scene_label("office:7") == "office7"``, ``parse_seeds("0-2,7") == [0, 1, 2, 7]``. Shared by
 :mod:`gridnav_bullet.experiments.sweep` and :mod:`gridnav_bullet.testing.matrix`, so that neither imports the other.
 """

@@ -1,4 +1,6 @@
-"""pybullet prints a build-time banner on import and "argv[0]=" when a client connects, from C, straight to
+"""Keeps pybullet's own prints off the terminal: its import and its connections run with fds 1 and 2 muted.
+
+pybullet prints a build-time banner on import and "argv[0]=" when a client connects, from C, straight to
 the process's file descriptors. A command line that promises one error line (and scripts that parse our
 stdout) cannot have that, so both happen with fds 1 and 2 pointed at /dev/null."""
 
