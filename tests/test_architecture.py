@@ -1,7 +1,7 @@
 """The package's architecture, checked from its imports (tools/module_table.py): the module table of
 docs/architecture.md is current, no import circle (lazy and type-only imports included), every layer rule
-kept, no module over 600 lines. Each check is also run on a small synthetic package that breaks it, so a
-check that cannot fail would fail here."""
+kept, no module over 600 lines, no doc naming a module path that does not exist. Each check is also run on
+a small synthetic package (or doc) that breaks it, so a check that cannot fail would fail here."""
 
 from __future__ import annotations
 
@@ -265,3 +265,9 @@ def test_first_sentence():
     )
     assert mt.first_sentence("No full stop") == "No full stop"
     assert mt.first_sentence(None) == ""
+
+
+def test_docstring_markup_becomes_markdown():
+    assert mt.markdown("The :class:`~pkg.a.Scene` of :mod:`.loader`, ``x = 1``, :func:`run`.") == (
+        "The `Scene` of `.loader`, `x = 1`, `run`."
+    )

@@ -10,7 +10,8 @@ otherwise the package's ``__init__``). From that graph it
   (grouped by package) and its third-party imports;
 - finds import circles (strongly connected components of the graph, lazy and type-only imports included; a
   package's ``__init__`` is a module too);
-- checks the layer rules (:data:`RULES`) and the module length limit (:data:`MAX_LINES`).
+- checks the layer rules (:data:`RULES`) and the module length limit (:data:`MAX_LINES`);
+- checks that the docs name only module paths that exist (:func:`stale_doc_paths`).
 
 Usage, from the repository's root::
 
@@ -19,8 +20,10 @@ Usage, from the repository's root::
     python tools/module_table.py --layers   # print the rules and what breaks them
     python tools/module_table.py --print    # print the table instead of writing it
 
-The exit status is 1 when there is an import circle, a broken rule, an over-long module, a doc (README.md,
-docs/*.md) that names a module path that does not exist or (``--check``) a stale table. Standard library only, so it runs without the package's dependencies.
+The exit status is 1 when there is an import circle, a broken layer rule, an import of the package that
+names no module of it, a doc (README.md, docs/*.md) that names a module path that does not exist, or
+(``--check``) a stale table. Modules over the length limit are printed as warnings (tests/test_architecture.py
+fails on them). Standard library only, so it runs without the package's dependencies.
 """
 
 from __future__ import annotations
@@ -59,7 +62,7 @@ KERNEL = (
 COMPONENTS = ("localization", "refine", "planning", "control")
 #: the one component module others may import: the scan-to-map registration; (importer, imported)
 COMPONENT_EXCEPTIONS = frozenset({("control.robust_tunnel", "localization.scan_match")})
-#: the packages that drive components through the protocols only (the stack registers scans with scan_match)
+#: the packages that import no component: they build components through the registry and use the protocols
 DRIVERS = ("stack", "run", "offline", "sim")
 DRIVER_EXCEPTIONS = frozenset({("stack.navigator", "localization.scan_match")})
 #: the order of the table's sections; packages not listed follow in alphabetical order
@@ -372,43 +375,43 @@ def _component_forbids(src: str, dst: str) -> bool:
 RULES: tuple[Rule, ...] = (
     Rule(
         "kernel",
-        "the kernel (" + ", ".join(KERNEL) + ", and the package's __init__) imports only the kernel",
+        "the kernel ("
+        + ", ".join(f"`{k}`" for k in KERNEL)
+        + ", and the package's `__init__`) imports only the kernel",
         is_kernel,
         lambda src, dst: not is_kernel(dst),
     ),
     Rule(
         "components",
-        "a component (" + ", ".join(f"{c}/" for c in COMPONENTS) + ") imports only the kernel and its own "
-        "package, and " + "; ".join(f"{a} also {b}" for a, b in sorted(COMPONENT_EXCEPTIONS)),
+        "a component (" + ", ".join(f"`{c}/`" for c in COMPONENTS) + ") imports only the kernel and its own "
+        "package; " + "; ".join(f"`{a}` also `{b}`" for a, b in sorted(COMPONENT_EXCEPTIONS)),
         is_component,
         _component_forbids,
     ),
     Rule(
         "stack",
-        "stack/ imports no simulator (sim/, pybullet), no run/, no recording/, no matplotlib",
+        "`stack/` imports no simulator (`sim/`, pybullet), no `run/`, no `recording/`, no matplotlib",
         lambda src: in_package(src, "stack"),
         lambda src, dst: top_package(dst) in ("sim", "run", "recording"),
         frozenset({"pybullet", "matplotlib"}),
     ),
     Rule(
         "protocols",
-        "the packages that drive components ("
-        + ", ".join(f"{d}/" for d in DRIVERS)
-        + ") import no component, "
-        "they use the protocols of interfaces and the registry; "
-        + "; ".join(f"{a} also {b}" for a, b in sorted(DRIVER_EXCEPTIONS)),
+        ", ".join(f"`{d}/`" for d in DRIVERS)
+        + " import no component (components are built through the registry and driven through the protocols "
+        "of `interfaces`); " + "; ".join(f"`{a}` also `{b}`" for a, b in sorted(DRIVER_EXCEPTIONS)),
         lambda src: top_package(src) in DRIVERS,
         lambda src, dst: is_component(dst) and (src, dst) not in DRIVER_EXCEPTIONS,
     ),
     Rule(
         "recording",
-        "recording/ (the log) imports only the kernel and itself: it knows the messages, not who sends them",
+        "`recording/` (the log) imports only the kernel and itself: it knows the messages, not who sends them",
         lambda src: in_package(src, "recording"),
         lambda src, dst: not (is_kernel(dst) or in_package(dst, "recording")),
     ),
     Rule(
         "leaves",
-        "no component and no kernel module imports analysis/ or sim/",
+        "no component and no kernel module imports `analysis/` or `sim/`",
         lambda src: is_component(src) or is_kernel(src),
         lambda src, dst: top_package(dst) in ("analysis", "sim"),
     ),
@@ -563,6 +566,13 @@ def format_third_party(mod: Module) -> str:
     return ", ".join(items) or "—"
 
 
+def markdown(text: str) -> str:
+    """reST inline markup of a docstring as Markdown: ``x`` -> `x`, :class:`~a.b.C` -> `C`, :mod:`.x` -> `.x`."""
+    text = re.sub(r":[a-z]+:`~([^`]+)`", lambda m: f"`{m.group(1).rsplit('.', 1)[-1]}`", text)
+    text = re.sub(r":[a-z]+:`([^`]+)`", r"`\1`", text)
+    return re.sub(r"``([^`]+)``", r"`\1`", text)
+
+
 def _cell(text: str) -> str:
     return text.replace("|", "\\|")
 
@@ -576,12 +586,12 @@ def table(modules: dict[str, Module], pkg: str = PACKAGE.name, rules: Iterable[R
     for name in sorted(modules, key=_sort_key):
         mod = modules[name]
         lines.append(
-            f"| {display_name(mod)} | {_cell(mod.role) or '—'} | {_cell(format_imports(mod, pkg))} "
+            f"| {display_name(mod)} | {_cell(markdown(mod.role)) or '—'} | {_cell(format_imports(mod, pkg))} "
             f"| {_cell(format_third_party(mod))} |"
         )
     lines += [
         "",
-        "The rules the imports keep (each one a check of the tool and of tests/test_architecture.py):",
+        "The rules the imports keep (each one a check of the tool and of `tests/test_architecture.py`):",
         "",
     ]
     lines += [f"- {r.text};" for r in rules]
@@ -637,7 +647,6 @@ def report(modules: dict[str, Module], rules: Iterable[Rule] = RULES) -> list[st
     for comp in circles(modules):
         problems.append("import circle: " + "; ".join(circle_path(modules, comp)))
     problems += [f"broken rule {v}" for v in check_rules(modules, rules)]
-    problems += [f"over {MAX_LINES} lines: {f} ({n} lines)" for f, n in long_modules(modules)]
     problems += [f"unresolved import: {u}" for u in unresolved(modules)]
     return problems
 
@@ -689,6 +698,10 @@ def main(argv: list[str] | None = None) -> int:
         problems += [f"a doc names no module: {x}" for x in stale_doc_paths(modules, doc_files())]
     for p in problems:
         print(p)
+    # the length limit is tests/test_architecture.py's to enforce; here it is reported, so that --check
+    # says only whether the table and the imports are right
+    for f, n in long_modules(modules):
+        print(f"warning: over {MAX_LINES} lines: {f} ({n} lines)")
     return 1 if problems or status else status
 
 
