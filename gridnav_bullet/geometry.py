@@ -14,7 +14,13 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Pose2:
-    """A planar pose: position (m) and heading (rad) in some frame, usually ``map``."""
+    """A planar pose in some frame, usually ``map``.
+
+    Fields:
+        x [m]: position.
+        y [m]: position.
+        theta [rad]: heading, counter-clockwise from the x axis.
+    """
 
     x: float
     y: float
@@ -26,6 +32,7 @@ class Pose2:
 
     @staticmethod
     def from_array(a: np.ndarray | list[float] | tuple[float, ...]) -> Pose2:
+        """The pose [x, y] or [x, y, theta] (theta 0 when absent)."""
         return Pose2(float(a[0]), float(a[1]), float(a[2]) if len(a) > 2 else 0.0)
 
     def compose(self, other: Pose2) -> Pose2:
@@ -38,6 +45,7 @@ class Pose2:
         )
 
     def inverse(self) -> Pose2:
+        """The pose that composed with this one gives the identity."""
         c, s = math.cos(self.theta), math.sin(self.theta)
         return Pose2(-c * self.x - s * self.y, s * self.x - c * self.y, wrap_angle(-self.theta))
 
@@ -46,6 +54,7 @@ class Pose2:
         return base.inverse().compose(self)
 
     def distance_to(self, other: Pose2 | tuple[float, float]) -> float:
+        """The distance (m) between the positions."""
         ox, oy = (other.x, other.y) if isinstance(other, Pose2) else (other[0], other[1])
         return math.hypot(self.x - ox, self.y - oy)
 

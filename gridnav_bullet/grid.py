@@ -26,10 +26,12 @@ PAPER_THRESHOLD = 0.1
 
 @dataclass(frozen=True, eq=False)
 class OccupancyGrid:
-    """A 2D occupancy grid.
+    """A 2D occupancy grid (immutable; its derived maps are cached).
 
-    prob: (H, W) float32 occupancy probabilities in [0, 1], row 0 at the bottom (see module doc).
-    resolution: cell edge in metres. origin: (x, y) world position in metres of cell (0, 0)'s lower-left corner.
+    Fields:
+        prob [-]: (H, W) float32 occupancy probabilities in [0, 1], row 0 at the bottom (see module doc).
+        resolution [m]: cell edge.
+        origin [m]: (x, y) world position of cell (0, 0)'s lower-left corner.
     """
 
     prob: np.ndarray
@@ -51,14 +53,17 @@ class OccupancyGrid:
     # --- shape and transforms -------------------------------------------------------------------------
     @property
     def shape(self) -> tuple[int, int]:
+        """(H, W) cells."""
         return self.prob.shape  # type: ignore[return-value]
 
     @property
     def height(self) -> int:
+        """H: rows (along y)."""
         return self.prob.shape[0]
 
     @property
     def width(self) -> int:
+        """W: columns (along x)."""
         return self.prob.shape[1]
 
     @property
@@ -82,10 +87,12 @@ class OccupancyGrid:
         return np.stack([x, y], axis=-1)
 
     def in_bounds(self, rc: np.ndarray) -> np.ndarray:
+        """(...,) bool: the cells (..., 2) (row, col) that lie on the grid."""
         rc = np.asarray(rc)
         return (rc[..., 0] >= 0) & (rc[..., 0] < self.height) & (rc[..., 1] >= 0) & (rc[..., 1] < self.width)
 
     def contains(self, x: float, y: float) -> bool:
+        """True when the world point (x, y) (m) lies on the grid."""
         x0, x1, y0, y1 = self.extent
         return x0 <= x < x1 and y0 <= y < y1
 
@@ -120,6 +127,7 @@ class OccupancyGrid:
         return np.where(inside, d, 0.0)
 
     def is_free(self, x: float, y: float, threshold: float = PAPER_THRESHOLD) -> bool:
+        """True when the world point (x, y) (m) is on the grid in a cell with p < threshold."""
         rc = self.world_to_cell(np.array([x, y]))
         return bool(self.in_bounds(rc)) and not bool(self.occupied(threshold)[rc[0], rc[1]])
 

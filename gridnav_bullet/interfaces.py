@@ -2,11 +2,17 @@
 
 This module depends on numpy and the package's geometry and grid types only. Algorithm code depends on
 it, the runner depends on it, neither on the other. Units: SI (m, s, rad). Frames: ``map`` unless stated.
+
+Each message's docstring lists its fields under ``Fields:``, one ``name [unit]: meaning`` entry each (unit
+``-`` for none); ``tools/interfaces_page.py`` renders them, the protocols and the optional capabilities
+into docs/plugins.md, and tests/test_interfaces_page.py fails when the page is stale or a field lacks its
+entry.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol, runtime_checkable
 
@@ -22,13 +28,17 @@ from .grid import OccupancyGrid
 
 @dataclass(frozen=True, eq=False)
 class Scan:
-    """One lidar revolution.
+    """One lidar revolution. The beam count B varies from scan to scan.
 
-    stamp: simulated time (s) of the scan. angles: (B,) float64 beam bearings in the laser frame (rad),
-    increasing. ranges: (B,) float64 metres; ``inf`` = no return within range_max, a valid reading that says
-    "free to range_max" (open space); ``nan`` = no reading at all (the beam's data is missing or invalid: a
-    dropout, a blackout, a return inside range_min), as REP 117 has it. The beam count B varies from scan to
-    scan. sensor_pose: the laser frame in base_link.
+    Fields:
+        stamp [s]: simulated time of the scan.
+        angles [rad]: (B,) float64 beam bearings in the laser frame, increasing.
+        ranges [m]: (B,) float64 ranges; ``inf`` = no return within range_max, a valid reading that says
+            "free to range_max" (open space); ``nan`` = no reading at all (the beam's data is missing or
+            invalid: a dropout, a blackout, a return inside range_min), as REP 117 has it.
+        range_min [m]: the shortest range the lidar measures.
+        range_max [m]: the longest range the lidar measures.
+        sensor_pose [m, m, rad]: the laser frame in base_link.
     """
 
     stamp: float
@@ -74,8 +84,15 @@ class Scan:
 
 @dataclass(frozen=True)
 class Odometry:
-    """Wheel odometry: the pose integrated from the encoders in the ``odom`` frame (which starts at the
-    start pose), and the measured body velocities (m/s, rad/s)."""
+    """Wheel odometry: the pose integrated from the encoders, and the measured body velocities.
+
+    Fields:
+        stamp [s]: simulated time of the reading.
+        pose [m, m, rad]: the integrated pose in the ``odom`` frame, which starts at the start pose (smooth,
+            drifting).
+        v [m/s]: the measured forward velocity.
+        omega [rad/s]: the measured turn rate, counter-clockwise.
+    """
 
     stamp: float
     pose: Pose2
@@ -85,9 +102,14 @@ class Odometry:
 
 @dataclass(frozen=True, eq=False)
 class Estimate:
-    """A localizer's belief: pose in ``map`` with a 3x3 covariance over (x, y, theta) (m^2, rad^2).
+    """A localizer's belief about the robot's pose.
 
-    lost: the localizer believes it has lost the robot (the controller must not drive on it)."""
+    Fields:
+        stamp [s]: simulated time the belief holds for.
+        pose [m, m, rad]: the estimated pose in ``map``.
+        covariance [m^2, rad^2]: (3, 3) covariance over (x, y, theta).
+        lost [-]: the localizer believes it has lost the robot (the controller must not drive on it).
+    """
 
     stamp: float
     pose: Pose2
@@ -109,20 +131,33 @@ class Estimate:
 
 @dataclass(frozen=True)
 class Command:
-    """A velocity command for the base: v forward (m/s), omega counter-clockwise (rad/s)."""
+    """A velocity command for the base.
+
+    Fields:
+        v [m/s]: forward velocity.
+        omega [rad/s]: turn rate, counter-clockwise.
+    """
 
     v: float
     omega: float
 
     @staticmethod
     def stop() -> Command:
+        """The command (0, 0)."""
         return Command(0.0, 0.0)
 
 
 @dataclass(frozen=True)
 class PathNode:
-    """One node of a planned path. x, y (m), heading (rad): the heading the robot has when it arrives.
-    precision: P_n in (0, 1]; the tunnel radius at this node is precision * R. speed: P_n * S_max (m/s)."""
+    """One node of a planned path.
+
+    Fields:
+        x [m]: position in ``map``.
+        y [m]: position in ``map``.
+        heading [rad]: the heading the robot has when it arrives.
+        precision [-]: P_n in (0, 1]; the tunnel radius at this node is precision * R.
+        speed [m/s]: the speed to drive towards this node (P_n * S_max for the lattice planner).
+    """
 
     x: float
     y: float
@@ -135,9 +170,16 @@ class PathNode:
 class Path:
     """A planned path from the start (nodes[0]) to the goal region (nodes[-1]).
 
-    length: sum of segment lengths (m, eq. 5). precision: the search's P (the path was searched with
-    clearance P * R). clearance_radius: the smallest clearance (m) the planner guarantees along the path's
-    segments (node clearances may be larger: see info). expansions, plan_time (s of CPU, informative only).
+    Fields:
+        nodes [-]: the path's nodes, the start first.
+        length [m]: sum of the segment lengths (eq. 5).
+        planner [-]: the name of the planner that made it.
+        precision [-]: the search's P (the path was searched with clearance P * R).
+        clearance_radius [m]: the smallest clearance the planner guarantees along the path's segments (node
+            clearances may be larger: see info).
+        expansions [-]: search nodes expanded (informative only).
+        plan_time [s]: CPU time of the plan (informative only).
+        info [-]: planner-specific details (not compared).
     """
 
     nodes: tuple[PathNode, ...]
@@ -159,8 +201,16 @@ EventLevel = Literal["debug", "info", "warning", "error"]
 
 @dataclass(frozen=True)
 class Event:
-    """Something that happened, for /events: kind is a short machine name ("replan", "obstacle_stop",
-    "left_tunnel", "node_reached", "localizer_lost", "outcome", ...)."""
+    """Something that happened, for /events.
+
+    Fields:
+        stamp [s]: simulated time it happened.
+        kind [-]: a short machine name ("replan", "obstacle_stop", "left_tunnel", "node_reached",
+            "localizer_lost", "outcome", ...).
+        message [-]: one line for people.
+        level [-]: how much it matters.
+        data [-]: machine-readable details (JSON-serializable values).
+    """
 
     stamp: float
     kind: str
@@ -176,11 +226,15 @@ ControlStatus = Literal["active", "done", "replan", "stuck"]
 class ControlOutput:
     """What a controller returns each control step.
 
-    command: what to send to the base (held by the controller between decisions).
-    status: "active" (going on), "done" (last node reached by the estimate), "replan" (an obstacle was seen:
-    the runner updates the map and asks the planner again), "stuck" (a retry bound was hit; reason says which).
-    issued: True when this step issued a NEW command (the paper's method issues few).
-    tunnel: (K, 3) safe circles [x, y, radius] of the active segment, or None when unchanged.
+    Fields:
+        command [m/s, rad/s]: what to send to the base (held by the controller between decisions).
+        status [-]: "active" (going on), "done" (last node reached by the estimate), "replan" (an obstacle
+            was seen: the runner updates the map and asks the planner again), "stuck" (a retry bound was
+            hit; reason says which).
+        reason [-]: why the status is what it is, for people.
+        issued [-]: True when this step issued a NEW command (the paper's method issues few).
+        events [-]: what happened this step, for /events.
+        tunnel [m]: (K, 3) safe circles [x, y, radius] of the active segment, or None when unchanged.
     """
 
     command: Command
@@ -193,8 +247,13 @@ class ControlOutput:
 
 @dataclass(frozen=True)
 class RobotGeometry:
-    """What components need to know about the robot body. half_extent: (half length, half width) of the
-    base rectangle (m). circumradius: the radius swept when twisting in place (m)."""
+    """What components need to know about the robot body.
+
+    Fields:
+        half_extent [m]: (half length, half width) of the base rectangle.
+        max_speed [m/s]: the fastest forward speed the drive allows.
+        max_omega [rad/s]: the fastest turn rate the drive allows.
+    """
 
     half_extent: tuple[float, float] = (0.25, 0.25)
     max_speed: float = 0.5
@@ -202,10 +261,12 @@ class RobotGeometry:
 
     @property
     def circumradius(self) -> float:
+        """The radius the body's corners sweep when it twists in place (m)."""
         return float(np.hypot(*self.half_extent))
 
     @property
     def inradius(self) -> float:
+        """The smaller half extent (m): the body's half width for the shipped robot."""
         return float(min(self.half_extent))
 
     @property
@@ -232,8 +293,17 @@ def goal_radius(own: float, tolerance: float) -> float:
 
 @dataclass(frozen=True)
 class ComponentContext:
-    """Handed to every component factory: its own RNG, the robot's geometry, the loop's rates and the
-    scene's goal tolerance (m: the run is reached when the true pose stops within it of the goal)."""
+    """Handed to every component factory.
+
+    Fields:
+        rng [-]: the component's own random generator (a stream of the run seed and the component's role);
+            its only source of randomness.
+        robot [-]: the robot's body and drive limits.
+        control_rate [Hz]: control steps per second (Controller.step, Localizer.predict).
+        lidar_rate [Hz]: scans per second (Localizer.correct).
+        scene_name [-]: the scene's name.
+        goal_tolerance [m]: the run is reached when the true pose stops within this distance of the goal.
+    """
 
     rng: np.random.Generator
     robot: RobotGeometry = RobotGeometry()
@@ -282,20 +352,26 @@ class Localizer(Protocol):
     Call order per control step: predict(odom) every step; correct(scan) when a scan arrived; estimate().
     """
 
-    def reset(self, initial: Pose2, grid: OccupancyGrid, stamp: float = 0.0) -> None: ...
+    def reset(self, initial: Pose2, grid: OccupancyGrid, stamp: float = 0.0) -> None:
+        """Start over: the robot is at ``initial`` (map frame) at time ``stamp`` (s); ``grid`` is the refined
+        map (also called again during a run, after a re-localization)."""
 
-    def predict(self, odom: Odometry) -> None: ...
+    def predict(self, odom: Odometry) -> None:
+        """The odometry of this control step (every step, before correct)."""
 
-    def correct(self, scan: Scan) -> None: ...
+    def correct(self, scan: Scan) -> None:
+        """A scan that arrived this step (at the lidar rate)."""
 
-    def estimate(self) -> Estimate: ...
+    def estimate(self) -> Estimate:
+        """The belief now (every step, after predict and correct)."""
 
 
 @runtime_checkable
 class TruthAware(Protocol):
     """Optional: a localizer that is given the true pose (the ``truth`` and ``noisy`` baselines)."""
 
-    def observe_truth(self, pose: Pose2, stamp: float) -> None: ...
+    def observe_truth(self, pose: Pose2, stamp: float) -> None:
+        """The true pose (map frame) at ``stamp`` (s), every step before predict."""
 
 
 @runtime_checkable
@@ -303,29 +379,34 @@ class MapAware(Protocol):
     """Optional: a localizer that takes the robot's updated map (after new obstacles were marked) without
     a reset."""
 
-    def update_map(self, grid: OccupancyGrid) -> None: ...
+    def update_map(self, grid: OccupancyGrid) -> None:
+        """The refined working map with the newly marked obstacles; the belief stays."""
 
 
 @runtime_checkable
 class ParticleSource(Protocol):
     """Optional: a localizer that can show its particles. Returns (N, 3) poses and (N,) weights."""
 
-    def particles(self) -> tuple[np.ndarray, np.ndarray]: ...
+    def particles(self) -> tuple[np.ndarray, np.ndarray]:
+        """(N, 3) particle poses [x m, y m, theta rad] and their (N,) weights, for /particles."""
 
 
 @runtime_checkable
 class Planner(Protocol):
     """Plans a path on the robot's map. Raises StartBlocked, GoalBlocked or NoPathFound."""
 
-    def plan(self, grid: OccupancyGrid, start: Pose2, goal: Pose2) -> Path: ...
+    def plan(self, grid: OccupancyGrid, start: Pose2, goal: Pose2) -> Path:
+        """A path from ``start`` to ``goal`` (map frame) on ``grid`` (the refined working map), or one of
+        the typed failures."""
 
 
 @runtime_checkable
 class UncertaintyAware(Protocol):
-    """Optional: a planner or controller that adapts to the localizer's current uncertainty. The runner
-    calls it before each plan with the estimate's position std (m) and heading std (rad)."""
+    """Optional: a planner that adapts to the localizer's current uncertainty. The navigator calls it
+    before each plan."""
 
-    def set_uncertainty(self, position_std: float, heading_std: float) -> None: ...
+    def set_uncertainty(self, position_std: float, heading_std: float) -> None:
+        """The estimate's position std (m) and heading std (rad) now."""
 
 
 @runtime_checkable
@@ -333,9 +414,11 @@ class Controller(Protocol):
     """Drives along a path. ``follow`` starts a new path; ``step`` is called at the control rate with
     the latest estimate and the latest scan (None when no new scan arrived since the last step)."""
 
-    def follow(self, path: Path, grid: OccupancyGrid) -> None: ...
+    def follow(self, path: Path, grid: OccupancyGrid) -> None:
+        """Follow ``path`` from now on; ``grid`` is the map it was planned on."""
 
-    def step(self, estimate: Estimate, scan: Scan | None, t: float) -> ControlOutput: ...
+    def step(self, estimate: Estimate, scan: Scan | None, t: float) -> ControlOutput:
+        """One control step at simulated time ``t`` (s): the command and the status."""
 
 
 @runtime_checkable
@@ -344,7 +427,8 @@ class OdometryAware(Protocol):
     per control step before :meth:`Controller.step`, e.g. to track in the odometry frame between
     corrections of the map estimate."""
 
-    def observe_odometry(self, odom: Odometry) -> None: ...
+    def observe_odometry(self, odom: Odometry) -> None:
+        """The odometry of this control step."""
 
 
 @runtime_checkable
@@ -352,7 +436,8 @@ class PlanStartSource(Protocol):
     """Optional: a controller that knows a better start for a (re)plan than the map estimate (e.g. the
     estimate registered on the lidar). None = use the estimate."""
 
-    def planning_pose(self) -> Pose2 | None: ...
+    def planning_pose(self) -> Pose2 | None:
+        """The start for the next (re)plan (map frame), or None for the estimate."""
 
 
 @runtime_checkable
@@ -361,9 +446,11 @@ class PoseTracker(Protocol):
     correction composed with the odometry). tracked_pose: the track's pose now (map frame; None while it has
     none). reanchor: put the track at ``pose`` (map frame, now), e.g. after the localizer was reset there."""
 
-    def tracked_pose(self) -> Pose2 | None: ...
+    def tracked_pose(self) -> Pose2 | None:
+        """The track's pose now (map frame), or None while it has none."""
 
-    def reanchor(self, pose: Pose2) -> None: ...
+    def reanchor(self, pose: Pose2) -> None:
+        """Put the track at ``pose`` (map frame) now."""
 
 
 @runtime_checkable
@@ -371,11 +458,41 @@ class Holdable(Protocol):
     """Optional: a controller told that the safety layer held the robot still for ``duration`` seconds
     this step (so its own deadlines do not count time it was not allowed to move)."""
 
-    def hold(self, duration: float) -> None: ...
+    def hold(self, duration: float) -> None:
+        """The safety layer held the robot still for ``duration`` s this step."""
 
 
 @runtime_checkable
 class MapRefiner(Protocol):
     """Turns a probability map into the map the planner uses: a grid with p in {0, 1}."""
 
-    def refine(self, grid: OccupancyGrid) -> OccupancyGrid: ...
+    def refine(self, grid: OccupancyGrid) -> OccupancyGrid:
+        """The refined map of ``grid`` (same geometry; called on the prior map and after map updates)."""
+
+
+@runtime_checkable
+class ComponentFactory(Protocol):
+    """How the registry builds a component of any kind: ``make_x(params, ctx)``. params: the scene entry's
+    keys but ``type`` (``{"gain": 2.0}`` for ``controller: {type: mine, gain: 2.0}``), checked by the
+    registry against the factory's ``params`` attribute (a frozen dataclass, or registry.ANY_PARAMS) before
+    the call. Returns an object that implements the kind's protocol."""
+
+    def __call__(self, params: Mapping[str, Any], ctx: ComponentContext) -> Any:
+        """The component, built from ``params`` with ``ctx``."""
+
+
+#: the protocol a component of each kind (registry.KINDS) implements
+KIND_PROTOCOLS: dict[str, type] = {
+    "localizer": Localizer,
+    "planner": Planner,
+    "controller": Controller,
+    "refiner": MapRefiner,
+}
+
+#: the optional capabilities the navigator looks for (isinstance) on a component of each kind
+KIND_CAPABILITIES: dict[str, tuple[type, ...]] = {
+    "localizer": (TruthAware, MapAware, ParticleSource),
+    "planner": (UncertaintyAware,),
+    "controller": (OdometryAware, PlanStartSource, PoseTracker, Holdable),
+    "refiner": (),
+}

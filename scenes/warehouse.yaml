@@ -1,10 +1,10 @@
-# A real map: the AWS RoboMaker small warehouse (MIT-0), from ../shared/maps: racks, aisles, small offices.
+# A real map: the AWS RoboMaker small warehouse (MIT-0), in maps/aws_small_warehouse/: racks, aisles, small offices.
 name: warehouse
 description: AWS small warehouse SLAM map, 14 x 21 m; start and goal 12 m apart along the aisles.
 seed: 0
 stack: paper
 world:
-  map: shared:maps/aws_small_warehouse/map.yaml
+  map: maps/aws_small_warehouse/map.yaml
 start: [1.22, 4.48, -1.5708]
 goal: [1.22, -7.52]
 goal_tolerance: 0.3

@@ -77,7 +77,7 @@ def test_prior_noise_is_seeded():
     assert not np.array_equal(a.prob, c.prob)
 
 
-def test_shipped_scenes_load(shared_dir):
+def test_shipped_scenes_load():
     for p in sorted((REPO / "scenes").glob("*.yaml")):
         try:
             s = load_scene(p)

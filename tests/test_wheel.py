@@ -1,5 +1,6 @@
 """The wheel works on its own: built from this checkout, installed into a fresh virtual environment and run
-from another folder, ``gridnav run --no-log`` finds the shipped scene and robot without the repository.
+from another folder, ``gridnav run --no-log`` finds the shipped scene and robot without the repository,
+and ``gridnav run house`` the house's map without ../shared.
 
 Fast and offline: the new environment gets no pip of its own (the running pip installs into it with
 ``--python``) and borrows the running environment's dependencies through a .pth file, so nothing is
@@ -15,6 +16,7 @@ import subprocess
 import sys
 import sysconfig
 import venv
+import zipfile
 from importlib.metadata import version
 from pathlib import Path
 
@@ -122,3 +124,20 @@ def test_the_wheel_runs_a_shipped_scene_from_another_folder(tmp_path: Path) -> N
         timeout=300,
     )
     assert "scene fault_kidnap" in fault.stdout, fault.stderr
+    # the real-map scenes carry their maps: no ../shared next to the installed package, none named
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for m in ("aws_small_house/map.pgm", "aws_small_warehouse/map_rotated.png", "tb4_maze/maze.pgm"):
+        assert f"gridnav_bullet/scenes/maps/{m}" in names, m
+        assert f"gridnav_bullet/scenes/maps/{m.split('/')[0]}/SOURCE.md" in names
+    empty = tmp_path / "no-shared"
+    empty.mkdir()
+    house = subprocess.run(
+        [str(python.parent / "gridnav"), "run", "house", "--no-log", "--set", "time_limit=0.5"],
+        cwd=elsewhere,
+        env={**env, "GRIDNAV_SHARED": str(empty)},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert house.stdout.startswith("timeout (time limit 0.5 s"), house.stdout + house.stderr
+    assert "| scene house | stack paper |" in house.stdout

@@ -253,9 +253,11 @@ class Episode:
 
 
 def stack_label(scene: Scene, own: Mapping[str, Any]) -> str:
-    """The scene's stack, or "<stack> with own planner, ..." when the caller passed components."""
+    """The scene's stack with the components that differ from it ("paper+controller=mine",
+    :func:`results.scene_stack_label`), and "... with own planner, ..." when the caller passed objects."""
     mine = [kind for kind in KINDS if kind in own]
-    return f"{scene.body.stack} with own {', '.join(mine)}" if mine else scene.body.stack
+    label = results.scene_stack_label(scene, skip=mine)
+    return f"{label} with own {', '.join(mine)}" if mine else label
 
 
 def open_recorder(

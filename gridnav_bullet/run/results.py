@@ -5,7 +5,8 @@ from __future__ import annotations
 import json
 import math
 import platform
-from collections.abc import Mapping
+import re
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -14,8 +15,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .. import __version__
-from ..registry import KINDS
+from ..registry import KINDS, is_builtin
 from ..scene import Scene
+from ..scene.presets import STACKS
 
 if TYPE_CHECKING:
     from ..sim.session import SimSession
@@ -85,11 +87,34 @@ class RunResult:
         return " | ".join(parts)
 
 
+def differing_components(scene: Scene) -> dict[str, str]:
+    """{kind: type} of the scene's components that are not its stack's: a refiner, planner or controller
+    of another type than the stack preset's, a localizer that is not one of the package's own (the stack
+    runs with any of those: scenes, sweeps and the matrix choose it)."""
+    preset = STACKS.get(scene.body.stack, {})
+    out = {}
+    for kind in KINDS:
+        name = str(scene.component(kind).get("type", ""))
+        own = is_builtin(kind, name) if kind == "localizer" else name == preset.get(kind, {}).get("type")
+        if not own:
+            out[kind] = name
+    return out
+
+
+def scene_stack_label(scene: Scene, skip: Sequence[str] = ()) -> str:
+    """The scene's stack, with each differing component (but those in ``skip``) appended:
+    "paper", "paper+controller=mine"."""
+    extra = "".join(f"+{k}={t}" for k, t in differing_components(scene).items() if k not in skip)
+    return f"{scene.body.stack}{extra}"
+
+
 def default_log_path(scene: Scene, seed: int, out_dir: Path | None = None) -> Path:
-    """logs/<scene>/seed<N>-<stack>-<utc>.mcap, under ``out_dir`` when given (else the current folder)."""
+    """logs/<scene>/seed<N>-<stack>-<utc>.mcap, under ``out_dir`` when given (else the current folder);
+    <stack> names the components that differ from the stack's (:func:`scene_stack_label`)."""
     stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S-%f")
     base = Path(out_dir) if out_dir is not None else Path.cwd() / "logs"
-    return base / scene.name / f"seed{seed}-{scene.body.stack}-{stamp}.mcap"
+    label = re.sub(r"[^\w.+=-]", "_", scene_stack_label(scene))
+    return base / scene.name / f"seed{seed}-{label}-{stamp}.mcap"
 
 
 def run_metadata(

@@ -157,7 +157,7 @@ FAULT_SCENES: tuple[str, ...] = tuple(
 #: Open space and clutter: the hall beyond the lidar's range and three generated fields (docs/scenes.md).
 FIELD_SCENES: tuple[str, ...] = ("hall", "field:3", "field:4", "field:5")
 
-#: Everything: the paper's scenes, the three real-map scenes (need ../shared), four generated offices; both
+#: Everything: the paper's scenes, the three real-map scenes (maps in scenes/maps), four generated offices; both
 #: stacks; five localizers; three seeds; the fault scenes, the hall and three fields with the particle
 #: filter; the robust stack and the EKF (492 runs, 9 to 14 minutes with ``-n 2`` on 2 cores; docs/sweeps.md has the results; use
 #: ``gridnav sweep`` for statistics).
