@@ -38,6 +38,8 @@ from gridnav_bullet.recording import read
 from gridnav_bullet.run.runner import run
 from gridnav_bullet.scene import load_scene
 
+pytest_plugins = ["pytester"]
+
 REPO = Path(__file__).resolve().parents[1]
 #: what examples/pyproject.toml registers, by kind
 EXAMPLES = {"controller": "go_to_goal", "planner": "visibility", "localizer": "scan_odometry"}
@@ -171,7 +173,7 @@ def test_the_matrix_plugin_tests_each_example(pytester: pytest.Pytester, monkeyp
     )
     result.assert_outcomes(passed=3)
     for name in EXAMPLES.values():
-        result.stdout.fnmatch_lines([f"*test_matrix?exampleroom-paper-truth-seed0-{name}? PASSED*"])
+        result.stdout.fnmatch_lines([f"*test_matrix?{name}-exampleroom-paper-truth-seed0? PASSED*"])
 
 
 # --- the planner on synthetic maps ------------------------------------------------------------------------

@@ -1,5 +1,5 @@
 """The scenario matrix (gridnav_bullet's pytest plugin) with each example in the stack's place, one at a
-time: every matrix case runs three times, ids ending in the example's name.
+time: every matrix case runs three times, its ids starting with the example's name.
 
     pip install -e examples/
     python -m pytest examples/tests --gridnav-scenes=scene1,scene3 --gridnav-localizers=truth
