@@ -81,11 +81,6 @@ def register(
     _REGISTERED_PARAMS[kind][name] = params
 
 
-def builtin_names(kind: str) -> list[str]:
-    """The package's own type names for a kind, sorted (whether or not their modules import here)."""
-    return sorted(_BUILTIN[kind])
-
-
 def is_builtin(kind: str, name: str) -> bool:
     """True when ``kind``/``name`` is one of the package's own components (and not replaced)."""
     return name in _BUILTIN.get(kind, {}) and name not in _REGISTERED.get(kind, {})
