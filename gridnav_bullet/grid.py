@@ -201,6 +201,35 @@ def resample(grid: OccupancyGrid, resolution: float) -> OccupancyGrid:
 
 # --- ROS map_server files --------------------------------------------------------------------------------
 _ROS_REQUIRED = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh")
+#: file name endings and first bytes of the image formats a ROS map's ``image`` may be in
+_IMAGE_SUFFIXES = (".png", ".pgm", ".ppm", ".pbm", ".pnm", ".jpg", ".jpeg", ".bmp", ".gif", ".tif", ".tiff")
+_IMAGE_MAGIC = (b"\x89PNG", b"\xff\xd8\xff", b"GIF8", b"BM", b"II*\x00", b"MM\x00*")
+
+
+def ros_map_example(image: str) -> str:
+    """A minimal ROS map_server YAML for ``image``, on one line (YAML flow style)."""
+    return (
+        f"{{image: {image}, resolution: 0.05, origin: [0.0, 0.0, 0.0], negate: 0, "
+        "occupied_thresh: 0.65, free_thresh: 0.196}"
+    )
+
+
+def image_instead_of_map(path: Path, head: bytes | None = None) -> str | None:
+    """When ``path`` is an image (by its name's ending or its first bytes ``head``, read when None) where a
+    ROS map YAML is expected: the one-line explanation with an example YAML; else None."""
+    if head is None:
+        try:
+            with open(path, "rb") as f:
+                head = f.read(8)
+        except OSError:
+            head = b""
+    pnm = len(head) >= 3 and head[:1] == b"P" and head[1:2] in b"1234567" and head[2:3].isspace()
+    if path.suffix.lower() not in _IMAGE_SUFFIXES and not pnm and not head.startswith(_IMAGE_MAGIC):
+        return None
+    return (
+        f"{path.name} is an image; a ROS map YAML is expected, a file beside the image such as "
+        f"map.yaml holding {ros_map_example(path.name)}"
+    )
 
 
 def _read_image(path: Path, yaml_path: Path) -> np.ndarray:
@@ -289,6 +318,9 @@ def _read_map_yaml(yaml_path: Path) -> dict[str, Any]:
         raise BadInput(src, None, "map file does not exist") from None
     except OSError as exc:
         raise BadInput(src, None, f"cannot read map file ({exc.strerror})") from None
+    image = image_instead_of_map(yaml_path, text[:8])
+    if image is not None:
+        raise BadInput(src, None, image)
     try:
         doc = yaml.safe_load(text.decode("utf-8"))
     except UnicodeDecodeError:

@@ -24,7 +24,7 @@ import yaml
 from .. import paths
 from ..errors import BadInput
 from ..geometry import Pose2
-from ..grid import OccupancyGrid, load_ros_map, rasterize_rects, resample
+from ..grid import OccupancyGrid, image_instead_of_map, load_ros_map, rasterize_rects, resample
 from ..interfaces import ComponentContext, RobotGeometry
 from ..params import parse_params
 from ..registry import KINDS, create
@@ -38,12 +38,13 @@ from .schema import Rect, SceneBody
 @dataclass(frozen=True, eq=False)
 class Scene:
     """A resolved, validated scene. ``data`` is the resolved dict (what the log stores as scene.yaml);
-    ``source`` the file it came from ("<code>" for scenes built in code); ``base_dir`` resolves relative paths."""
+    ``source`` the file it came from ("<code>" for scenes built in code); ``base_dir``: the folder relative
+    paths are looked up in first (:func:`resolve_path`; the scene file's folder)."""
 
     body: SceneBody
     data: dict[str, Any]
     source: str = "<code>"
-    base_dir: Path = paths.DATA_DIR
+    base_dir: Path = paths.SCENES_DIR
 
     # convenient read-only views
     @property
@@ -253,9 +254,10 @@ def load_scene(path: str | Path, overrides: Sequence[str] | Mapping[str, Any] = 
 def scene_from_dict(
     data: Mapping[str, Any], overrides: Sequence[str] | Mapping[str, Any] = (), base_dir: Path | None = None
 ) -> Scene:
-    """A scene built in code (same validation as a file)."""
+    """A scene built in code (same validation as a file). Its relative paths are looked up in ``base_dir``
+    (default: the working directory), then in the working directory."""
     return build_scene(
-        copy.deepcopy(dict(data)), source="<code>", base_dir=base_dir or paths.SCENES_DIR, overrides=overrides
+        copy.deepcopy(dict(data)), source="<code>", base_dir=base_dir or Path.cwd(), overrides=overrides
     )
 
 
@@ -419,14 +421,20 @@ def _check_robot_sections(scene: Scene) -> None:
 
 
 def resolve_path(p: str, base_dir: Path) -> Path:
-    """A path from a scene: absolute; "shared:..." in the shared folder; else relative to the repository
-    when it exists there, otherwise to the scene file's folder."""
+    """A path from a scene: absolute as given; relative: in the scene file's folder ``base_dir`` when it
+    exists there, else in the working directory; ``urdf/NAME`` found in neither is the package's own robot
+    model of that name (the default ``urdf/diffbot.urdf``). Found nowhere: the path in the scene's folder
+    (which the error then names)."""
     path = Path(p)
     if path.is_absolute():
         return path
-    for base in (paths.DATA_DIR, base_dir):
+    for base in (base_dir, Path.cwd()):
         if (base / path).exists():
             return base / path
+    if len(path.parts) > 1 and path.parts[0] == paths.URDF_DIR.name:
+        shipped = paths.URDF_DIR.joinpath(*path.parts[1:])
+        if shipped.is_file():
+            return shipped
     return base_dir / path
 
 
@@ -454,6 +462,9 @@ def _check_geometry(scene: Scene) -> None:
     mp = scene.map_path()
     if mp is not None and not mp.is_file():
         raise BadInput(src, "world.map", f"map file {mp} does not exist")
+    image = image_instead_of_map(mp) if mp is not None else None
+    if image is not None:
+        raise BadInput(src, "world.map", image)
     try:
         x0, y0, x1, y1 = scene.bounds()
     except BadInput as exc:

@@ -154,7 +154,7 @@ class RatesSpec:
 
 @dataclass(frozen=True)
 class RobotSpec:
-    """urdf: path relative to the repository (or absolute). drive and lidar parameters are those of
+    """urdf: a path (relative ones as scene.loader.resolve_path finds them). drive and lidar: those of
     robot_params.DriveParams and robot_params.LidarParams."""
 
     urdf: str = "urdf/diffbot.urdf"
