@@ -18,6 +18,7 @@ import yaml
 from scipy import ndimage
 
 from .errors import BadInput
+from .limits import MAX_MAP_PIXELS, MAX_MAP_SIDE
 
 UNKNOWN_P = 0.5
 #: The paper's threshold: a cell is occupied when p >= 0.1.
@@ -237,6 +238,7 @@ def _read_image(path: Path, yaml_path: Path) -> np.ndarray:
 
     try:
         with Image.open(path) as im:
+            _check_image_size(im.size, yaml_path)
             im.load()
             if im.mode in ("RGBA", "LA"):
                 # map_server: in trinary/scale mode a transparent pixel is unknown; keep alpha aside
@@ -253,6 +255,18 @@ def _read_image(path: Path, yaml_path: Path) -> np.ndarray:
         raise BadInput(
             str(yaml_path), "image", f"{path} is not a readable image ({exc.__class__.__name__})"
         ) from None
+
+
+def _check_image_size(size: tuple[int, int], yaml_path: Path) -> None:
+    """The image's (width, height) in pixels, from its header, within the limits (gridnav_bullet/limits.py)."""
+    w, h = size
+    if max(w, h) > MAX_MAP_SIDE or w * h > MAX_MAP_PIXELS:
+        raise BadInput(
+            str(yaml_path),
+            "image",
+            f"image of {w:,} x {h:,} px is too large (limits: {MAX_MAP_SIDE:,} px a side and "
+            f"{MAX_MAP_PIXELS:,} px in all, about 1 GB to read; see gridnav_bullet/limits.py)",
+        )
 
 
 def _number(doc: dict, key: str, src: str, *, positive: bool = False, unit: bool = False) -> float:
@@ -284,10 +298,6 @@ def load_ros_map(yaml_path: str | Path) -> OccupancyGrid:
     alpha = None
     if raw.ndim == 3:
         raw, alpha = raw[..., 0], raw[..., 1]
-    if raw.shape[0] > 20000 or raw.shape[1] > 20000:
-        raise BadInput(
-            str(yaml_path), "image", f"image of {raw.shape[1]} x {raw.shape[0]} px is too large (limit 20000)"
-        )
     v = raw[::-1, :]  # row 0 becomes the bottom
     p = _pixel_probabilities(v, alpha[::-1, :] if alpha is not None else None, header)
     return OccupancyGrid(p.astype(np.float32), header.resolution, header.origin)

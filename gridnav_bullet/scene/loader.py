@@ -26,6 +26,8 @@ from ..errors import BadInput
 from ..geometry import Pose2
 from ..grid import OccupancyGrid, image_instead_of_map, load_ros_map, rasterize_rects, resample
 from ..interfaces import ComponentContext, RobotGeometry
+from ..limits import MAX_CELLS, check_particle_beams
+from ..localization.particle_filter import ParticleFilter
 from ..params import parse_params
 from ..registry import KINDS, create
 from ..robot_params import DriveParams, LidarParams
@@ -380,9 +382,9 @@ def _validate(doc: dict[str, Any], source: str, base_dir: Path) -> Scene:
     scene = Scene(body=body, data=layered, source=source, base_dir=base_dir)
     _check_geometry(scene)
     # build every component once: a typo in a name or a parameter is caught before anything runs
-    for kind in KINDS:
-        scene.build(kind)
+    built = {kind: scene.build(kind) for kind in KINDS}
     _check_robot_sections(scene)
+    _check_load(scene, built["localizer"])
 
     try:
         parse_safety(scene.body.safety)
@@ -420,6 +422,15 @@ def _check_robot_sections(scene: Scene) -> None:
         raise BadInput(scene.source, "robot.urdf", f"{urdf} does not exist")
 
 
+def _check_load(scene: Scene, localizer: Any) -> None:
+    """A particle filter's work per scan within its limit (gridnav_bullet/limits.py), for the densest
+    scans the scene's lidar makes."""
+    if isinstance(localizer, ParticleFilter):
+        lidar = parse_params(LidarParams, scene.body.robot.lidar, prefix="robot.lidar")
+        p = localizer.params
+        check_particle_beams(p.particles, p.max_beams, lidar.beams_max)
+
+
 def resolve_path(p: str, base_dir: Path) -> Path:
     """A path from a scene: absolute as given; relative: in the scene file's folder ``base_dir`` when it
     exists there, else in the working directory; ``urdf/NAME`` found in neither is the package's own robot
@@ -451,10 +462,6 @@ def _resolve_map_path(spec: str | None, base_dir: Path, source: str) -> Path | N
             )
         return shared / spec[len("shared:") :]
     return resolve_path(spec, base_dir)
-
-
-#: the largest robot map a scene may ask for (cells); 40 million float32 cells are 160 MB per map copy
-MAX_CELLS = 40_000_000
 
 
 def _check_geometry(scene: Scene) -> None:
