@@ -1,17 +1,32 @@
 """Output paths of the commands, checked before any work is done.
 
 Every command that writes a file or a folder asks here first: missing folders are created, and a path that
-cannot be written (a file where a folder should be, a folder where the file should be, no permission, an
-existing file without ``--overwrite``) is a :class:`~gridnav_bullet.errors.BadInput` naming the path.
+cannot be written (a file where a folder should be, a folder where the file should be, no permission, a
+file system that takes no new files such as /proc or /sys, an existing file without ``--overwrite``) is a
+:class:`~gridnav_bullet.errors.BadInput` naming the path. Writability is tried, not inferred from the
+permission bits (which say yes to root everywhere): a folder by creating and removing an empty file in it,
+an existing file by opening it for appending.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import tempfile
 from pathlib import Path
 
 from ..errors import BadInput
+
+
+def _write_probe(folder: Path) -> str | None:
+    """None when a new file can be created in ``folder`` (an empty one is created and removed), else why."""
+    try:
+        fd, name = tempfile.mkstemp(prefix=".gridnav-write-check-", dir=folder)
+    except OSError as exc:
+        return exc.strerror or type(exc).__name__
+    os.close(fd)
+    os.unlink(name)
+    return None
 
 
 def make_folder(folder: Path, option: str, *, target: Path | None = None) -> Path:
@@ -25,8 +40,9 @@ def make_folder(folder: Path, option: str, *, target: Path | None = None) -> Pat
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise BadInput(option, None, f"{shown}: cannot create the folder {folder} ({exc.strerror})") from None
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise BadInput(option, None, f"{shown}: the folder {folder} is not writable")
+    why = _write_probe(folder)
+    if why is not None:
+        raise BadInput(option, None, f"{shown}: cannot write in the folder {folder} ({why})")
     return folder
 
 
@@ -38,8 +54,12 @@ def prepare_file(path: Path, option: str, *, overwrite: bool) -> Path:
     if path.exists() and not overwrite:
         raise BadInput(option, None, f"{path} exists (use --overwrite)")
     make_folder(path.parent, option, target=path)
-    if path.exists() and not os.access(path, os.W_OK):
-        raise BadInput(option, None, f"{path} is not writable")
+    if path.exists():
+        try:
+            with open(path, "ab"):
+                pass
+        except OSError as exc:
+            raise BadInput(option, None, f"{path} is not writable ({exc.strerror})") from None
     return path
 
 

@@ -274,15 +274,17 @@ def open_recorder(
         return None
     from ..recording.writer import RunRecorder
 
-    if log_path is not None:
-        log_path.parent.mkdir(parents=True, exist_ok=True)
     metadata = results.run_metadata(scene, seed, stack, own, nav.components, session)
     try:
+        if log_path is not None:
+            log_path.parent.mkdir(parents=True, exist_ok=True)
         return RunRecorder(
             log_path, metadata=metadata, scene_text=scene.to_yaml(), overwrite=overwrite, sink=sink
         )
     except FileExistsError:
         raise BadInput(str(log_path), None, "log file exists (use --overwrite)") from None
+    except OSError as exc:  # no permission, a file where a folder should be, a file system like /sys
+        raise BadInput(str(log_path), None, f"cannot write the log ({exc.strerror or exc})") from None
 
 
 #: what a contact means, by the navigator's state during the control period it happened in
