@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import os
+import shlex
+import sys
 from pathlib import Path
 
 
@@ -44,22 +46,32 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..analysis.headline_plot import plot_headline
     from ..analysis.sweep_stats import arrived
-    from ..experiments.spec import load_spec
-    from ..experiments.sweep import run_sweep
+    from ..experiments.spec import expand, load_spec
+    from ..experiments.sweep import result_path, run_sweep
     from ._output import make_folder, prepare_file
 
     spec = load_spec(args.spec)
     make_folder(args.out, "-o")
     if args.plot is not None:  # checked before hours of runs, not after them
         prepare_file(args.plot, "--plot", overwrite=True)
-    report = run_sweep(
-        spec,
-        args.out,
-        workers=args.workers,
-        executor=args.executor,
-        resume=args.resume,
-        source=str(args.spec),
-    )
+    try:
+        report = run_sweep(
+            spec,
+            args.out,
+            workers=args.workers,
+            executor=args.executor,
+            resume=args.resume,
+            source=str(args.spec),
+        )
+    except KeyboardInterrupt:
+        tasks = expand(spec, args.out)
+        done = sum(1 for t in tasks if result_path(args.out, t.run_id).is_file())
+        again = shlex.join(["gridnav", "sweep", str(args.spec), "-o", str(args.out), "--resume"])
+        sys.stderr.write(
+            f"gridnav: sweep {spec.name} stopped with {done} of {len(tasks)} runs finished (a run cut short "
+            f"has its log marked aborted and runs again); resume with: {again}\n"
+        )
+        raise
     reached = sum(1 for r in report.rows if r["outcome"] == "reached")
     came = sum(1 for r in report.rows if arrived(r))
     print(

@@ -13,6 +13,11 @@ follows from the outcome; the distance columns read n/a).
 
 Workers are processes of the ``spawn`` start method (pybullet forks badly, see NOTES-pybullet); each run
 builds its own physics client. Ray is an optional executor (``pip install gridnav_bullet[ray]``).
+
+Ctrl-C (SIGINT to the whole process group) and SIGTERM are the parent's to handle: the workers ignore
+SIGINT; the parent stops the pool, whose SIGTERM makes each worker finish its run's log as ``aborted`` and
+exit without a traceback, and raises KeyboardInterrupt (``Terminated`` for SIGTERM). An interrupted run
+has no result JSON, so ``resume`` runs it again.
 """
 
 from __future__ import annotations
@@ -21,7 +26,9 @@ import json
 import math
 import multiprocessing
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass
@@ -76,14 +83,43 @@ def execute_task(task: RunTask) -> dict[str, Any]:
 WORKER_RUNS = 64
 
 
+def _ignore_sigint() -> None:
+    """A pool worker's initializer: Ctrl-C reaches the whole process group, and only the parent acts on it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _worker_task(task: RunTask) -> dict[str, Any]:
+    """:func:`execute_task` in a pool worker. Stopped by the pool (SIGTERM, raised in a run as
+    ``Terminated`` once its log is finished as aborted), the worker exits quietly, not with a traceback."""
+    try:
+        return execute_task(task)
+    except KeyboardInterrupt:
+        raise SystemExit(1) from None
+
+
+def _start_pool(workers: int) -> Any:
+    """A spawn pool whose workers ignore SIGINT from their first instruction on (an ignored signal stays
+    ignored across exec, and Python then installs no KeyboardInterrupt handler); workers that replace
+    retired ones ignore it from their initializer on."""
+    ctx = multiprocessing.get_context("spawn")
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        return ctx.Pool(processes=workers, maxtasksperchild=WORKER_RUNS, initializer=_ignore_sigint)
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, previous)
+
+
 def _run_processes(tasks: Sequence[RunTask], workers: int) -> Iterator[dict[str, Any]]:
     if workers == 1:
         for t in tasks:
             yield execute_task(t)
         return
-    ctx = multiprocessing.get_context("spawn")
-    with ctx.Pool(processes=workers, maxtasksperchild=WORKER_RUNS) as pool:
-        yield from pool.imap_unordered(execute_task, tasks, chunksize=1)
+    from ..run.runner import sigterm_as_interrupt
+
+    with sigterm_as_interrupt(), _start_pool(workers) as pool:  # leaving it terminates the workers
+        yield from pool.imap_unordered(_worker_task, tasks, chunksize=1)
 
 
 def _run_ray(tasks: Sequence[RunTask], workers: int) -> Iterator[dict[str, Any]]:
@@ -218,9 +254,13 @@ def run_sweep(
     t0 = time.perf_counter()
     bar = Progress(len(todo), progress)
     if todo:
-        for row in EXECUTORS[executor](todo, min(workers, len(todo))):
-            bar.update(row)
-        bar.close()
+        rows_done = EXECUTORS[executor](todo, min(workers, len(todo)))
+        try:
+            for row in rows_done:
+                bar.update(row)
+        finally:  # also on Ctrl-C: the executor stops its workers now, not when it is collected
+            rows_done.close()
+            bar.close()
     wall = time.perf_counter() - t0
     rows = load_rows(out, tasks)
     csv_path, md_path = out / "results.csv", out / "results.md"

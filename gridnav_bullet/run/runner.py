@@ -43,8 +43,9 @@ def _raise_terminated(signum: int, frame: Any) -> None:
 
 
 @contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    """While a run goes on in the main thread, SIGTERM raises :class:`Terminated`; elsewhere a no-op."""
+def sigterm_as_interrupt() -> Iterator[None]:
+    """While the block runs in the main thread (a run, a sweep's pool of workers), SIGTERM raises
+    :class:`Terminated`; elsewhere a no-op."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -109,7 +110,7 @@ class _Runner:
             rec = open_recorder(self.scene, self.seed, stack, own, nav, session, log_path, overwrite, sink)
             ep = self.episode = Episode(self.scene, self.seed, session, nav, rec)
             try:
-                with _sigterm_as_interrupt():
+                with sigterm_as_interrupt():
                     ep.begin()
                     while ep.outcome is None:
                         ep.advance()
