@@ -2,7 +2,8 @@
 
 Each sub-command lives in :mod:`gridnav_bullet.commands` as a module with ``register(subparsers)`` (adds
 its parser and sets ``func``) and a ``run(args) -> int``. This module only dispatches and turns typed
-errors into exit codes: 0 success, 1 the run did not reach its goal (or a comparison failed), 2 bad input.
+errors into exit codes: 0 success, 1 the run did not reach its goal (or a comparison failed), 2 bad input,
+130 interrupted by Ctrl-C (SIGINT), 143 terminated by SIGTERM.
 """
 
 from __future__ import annotations
@@ -33,8 +34,9 @@ def build_parser() -> argparse.ArgumentParser:
             "(Hopfield map refinement, lattice A* with precision factors, safe-tunnel control), and "
             "analyse the MCAP logs the runs write."
         ),
-        epilog="Run 'gridnav COMMAND --help' for a command's options. Exit codes: 0 ok, 1 goal not reached, "
-        "2 bad input.",
+        epilog="Run 'gridnav COMMAND --help' for a command's options. Exit codes: 0 ok, 1 goal not reached "
+        "(or logs differ), 2 bad input, 130 interrupted (Ctrl-C), 143 terminated (SIGTERM); an interrupted "
+        "run finishes its log with outcome aborted.",
     )
     parser.add_argument("--version", action="version", version=f"gridnav_bullet {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)

@@ -177,7 +177,7 @@ def test_run_json_and_play_json_are_the_same_record(
     (log,) = (tmp_path / "logs" / "scene1").glob("*.mcap")  # the current folder's logs/
     assert ran["log"] == str(log.resolve()) or Path(ran["log"]).resolve() == log.resolve()
     assert main(["play", str(ran["log"]), "--json"]) == 0
-    (played,) = json.loads(capsys.readouterr().out)
+    played = json.loads(capsys.readouterr().out)  # one log: its record, not a list
     assert played == ran
     assert ran["seed"] == 2 and ran["stack"] == "paper" and isinstance(ran["sim_time"], float)
     assert ran["sim_time"] == 1.0 and ran["components"]["planner"] == "lattice"

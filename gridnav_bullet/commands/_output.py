@@ -46,6 +46,23 @@ def make_folder(folder: Path, option: str, *, target: Path | None = None) -> Pat
     return folder
 
 
+def check_folder(folder: Path, option: str) -> Path:
+    """``folder`` checked as :func:`make_folder` does, without creating it: no file in the way, and the
+    folder, or its nearest existing parent, takes new files (for a caller that creates it once its other
+    input is valid)."""
+    for parent in [folder, *folder.parents]:
+        if not parent.exists():
+            continue
+        if not parent.is_dir():
+            raise BadInput(option, None, f"{folder}: {parent} is a file, not a folder")
+        why = _write_probe(parent)
+        if why is not None:
+            what = "write in" if parent == folder else "create a folder in"
+            raise BadInput(option, None, f"{folder}: cannot {what} the folder {parent} ({why})")
+        break
+    return folder
+
+
 def prepare_file(path: Path, option: str, *, overwrite: bool) -> Path:
     """``path`` ready to be written: its folder exists and is writable, and it is not an existing file
     unless ``overwrite``."""

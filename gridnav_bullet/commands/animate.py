@@ -24,8 +24,9 @@ def register(sub: argparse._SubParsersAction) -> None:
             f"(default {DEFAULT_MAX_FRAMES}) is sampled more sparsely and plays faster. A progress bar goes to "
             "stderr when it is a terminal. The output path is checked before rendering."
         ),
-        epilog="examples:\n  gridnav animate logs/scene2-seed0.mcap -o scene2.gif\n"
-        "  gridnav animate logs/scene2-seed0.mcap -o scene2.gif --fps 15 --speed 4",
+        epilog="examples:\n  gridnav run scene2 --out scene2.mcap\n  gridnav animate scene2.mcap -o scene2.gif\n"
+        "  gridnav animate scene2.mcap -o scene2.gif --fps 15 --speed 4\n"
+        "(gridnav run writes logs/<scene>/seed<N>-<stack>-<UTC time>.mcap unless --out names the file)",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("log", type=Path, metavar="LOG", help="MCAP log file written by gridnav run")

@@ -67,7 +67,8 @@ def register(sub: argparse._SubParsersAction) -> None:
             "killed) is read up to its last complete chunk, with a warning on stderr. Exit 2 when a file is "
             "not a gridnav log."
         ),
-        epilog="examples:\n  gridnav play logs/scene1-seed0.mcap\n  gridnav play logs/*.mcap --json",
+        epilog="examples:\n  gridnav play logs/scene1/seed0-paper-*.mcap\n  gridnav play logs/*/*.mcap --json\n"
+        "(gridnav run writes logs/<scene>/seed<N>-<stack>-<UTC time>.mcap unless --out names the file)",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument(
@@ -76,7 +77,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--json",
         action="store_true",
-        help="print a JSON list of per-run records instead (the same record as gridnav run --json)",
+        help="print JSON instead: for one log its record (an object, the same as gridnav run --json), for "
+        "several logs a list of them",
     )
     live.add_arguments(p, "stream the log to Foxglove, paced by its log times,", rate_without_live=False)
     p.set_defaults(func=run_live)
@@ -139,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
         summaries.append(summarize(log).as_dict())
         records.append(report_dict(report_from_log(log)))
     if args.json:
-        print(json.dumps(records, indent=2, allow_nan=False))
+        print(json.dumps(records[0] if len(records) == 1 else records, indent=2, allow_nan=False))
     elif len(summaries) == 1:
         print(single_table(summaries[0]))
     else:

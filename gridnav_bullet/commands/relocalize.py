@@ -23,9 +23,10 @@ def register(sub: argparse._SubParsersAction) -> None:
             "The trajectory is the run's: another localizer is judged on the same data, open loop. Exit 2 "
             "when the file is not a usable gridnav log."
         ),
-        epilog="examples:\n  gridnav relocalize logs/scene1/seed0-paper-....mcap\n"
+        epilog="examples:\n  gridnav run scene1 --out scene1.mcap\n  gridnav relocalize scene1.mcap\n"
         "  gridnav relocalize LOG --set localizer.particles=500 --set localizer.model=likelihood_field\n"
-        "  gridnav relocalize LOG --localizer odometry --json",
+        "  gridnav relocalize LOG --localizer odometry --json\n"
+        "(gridnav run writes logs/<scene>/seed<N>-<stack>-<UTC time>.mcap unless --out names the file)",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("log", type=Path, metavar="LOG", help="MCAP log written by gridnav run")

@@ -26,9 +26,10 @@ def register(sub: argparse._SubParsersAction) -> None:
             "on the same data; the trajectory stays the run's (open loop). Exit 0 identical, 1 different, "
             "2 when the file is not a usable gridnav log or an override is bad."
         ),
-        epilog="examples:\n  gridnav replay logs/scene1/seed0-paper-....mcap\n"
+        epilog="examples:\n  gridnav run scene1 --out scene1.mcap\n  gridnav replay scene1.mcap\n"
         "  gridnav replay LOG --set controller.type=robust_tunnel\n"
-        "  gridnav replay LOG --set localizer.type=ekf --json",
+        "  gridnav replay LOG --set localizer.type=ekf --json\n"
+        "(gridnav run writes logs/<scene>/seed<N>-<stack>-<UTC time>.mcap unless --out names the file)",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("log", type=Path, metavar="LOG", help="MCAP log written by gridnav run")

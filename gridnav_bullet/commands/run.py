@@ -21,7 +21,8 @@ def register(sub: argparse._SubParsersAction) -> None:
             "Run one scene: the robot drives from the scene's start to its goal with the scene's stack "
             "(refiner, planner, controller, localizer), and every message goes to an MCAP log. Prints one "
             "line with the outcome and the key metrics. Exit 0 when the goal was reached, 1 when not, 2 on "
-            "bad input."
+            "bad input, 130 after Ctrl-C and 143 after SIGTERM (the log is then finished with outcome "
+            "aborted, and its path printed on stderr)."
         ),
         epilog="examples:\n  gridnav run\n  gridnav run scene2 --set stack=paper --seed 3\n  gridnav run office:7\n"
         "  gridnav run scenes/scene1.yaml --set planner.type=grid_astar --set localizer.type=noisy "
@@ -45,7 +46,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--out",
         type=Path,
         default=None,
-        help="folder for the log (default: logs/ in the current folder), or a .mcap file path",
+        help="folder for the log, written as FOLDER/<scene>/seed<N>-<stack>-<UTC time>.mcap (default: logs/ in "
+        "the current folder), or a .mcap file path",
     )
     p.add_argument("--overwrite", action="store_true", help="replace an existing log file given with --out")
     p.add_argument("--no-log", action="store_true", help="do not write a log")
@@ -82,6 +84,7 @@ def _output(args: argparse.Namespace) -> tuple[Path | None, Path | None]:
 
 def run(args: argparse.Namespace) -> int:
     from ..errors import BadInput
+    from ..run.results import default_log_path
     from ..run.runner import run as run_scene
     from ..scene.refs import load_scene_ref
 
@@ -93,16 +96,23 @@ def run(args: argparse.Namespace) -> int:
         )
     scene = load_scene_ref(args.scene, args.overrides)
     log_path, out_dir = _output(args)
-    result = run_scene(
-        scene,
-        seed=args.seed,
-        log_path=log_path,
-        out_dir=out_dir,
-        record=not args.no_log,
-        gui=args.gui,
-        overwrite=args.overwrite,
-        sink=getattr(args, "sink", None),
-    )
+    seed = scene.seed if args.seed is None else args.seed
+    if log_path is None and not args.no_log:  # named here, so that an interrupted run can say where it is
+        log_path = default_log_path(scene, seed, out_dir)
+    try:
+        result = run_scene(
+            scene,
+            seed=seed,
+            log_path=log_path,
+            record=not args.no_log,
+            gui=args.gui,
+            overwrite=args.overwrite,
+            sink=getattr(args, "sink", None),
+        )
+    except KeyboardInterrupt:
+        if log_path is not None and log_path.is_file():
+            sys.stderr.write(f"gridnav: the log, finished with outcome aborted: {log_path}\n")
+        raise
     if args.json:
         import json
 

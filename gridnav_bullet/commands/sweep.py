@@ -48,10 +48,10 @@ def run(args: argparse.Namespace) -> int:
     from ..analysis.sweep_stats import arrived
     from ..experiments.spec import expand, load_spec
     from ..experiments.sweep import result_path, run_sweep
-    from ._output import make_folder, prepare_file
+    from ._output import check_folder, prepare_file
 
     spec = load_spec(args.spec)
-    make_folder(args.out, "-o")
+    check_folder(args.out, "-o")  # created once the spec's runs are valid: a bad spec leaves no folder
     if args.plot is not None:  # checked before hours of runs, not after them
         prepare_file(args.plot, "--plot", overwrite=True)
     try:

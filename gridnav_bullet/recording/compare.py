@@ -12,6 +12,7 @@ readers order by log time); within a topic it is.
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -73,9 +74,30 @@ def compare_logs(a: str | Path, b: str | Path) -> LogComparison:
     return LogComparison(a, b, len(set(raw_a.messages) | set(raw_b.messages)), n, tuple(diffs))
 
 
+#: the UTC time a default log name ends with (``seed0-paper-20250101-120000-000000.mcap``,
+#: run.results.default_log_path)
+_RUN_TIME = re.compile(r"-\d{8}-\d{6}-\d{6}$")
+
+
+def logs_in(folder: Path) -> dict[str, Path]:
+    """The .mcap files in ``folder`` and its subfolders, by their path relative to it with the run time of a
+    default log name left out (``scene1/seed0-paper.mcap``), so that the folders of two ``gridnav run
+    --out`` calls match run by run; logs that would share a key keep their full relative paths."""
+    keyed: dict[str, list[Path]] = {}
+    for path in sorted(folder.rglob("*.mcap")):
+        rel = path.relative_to(folder)
+        keyed.setdefault(rel.with_name(_RUN_TIME.sub("", rel.stem) + rel.suffix).as_posix(), []).append(path)
+    out: dict[str, Path] = {}
+    for key, found in keyed.items():
+        for path in found:
+            out[key if len(found) == 1 else path.relative_to(folder).as_posix()] = path
+    return out
+
+
 def compare_paths(a: str | Path, b: str | Path) -> list[LogComparison]:
-    """Two files, or two folders whose .mcap files are matched by name (a file on one side only is a
-    difference). BadInput when a path does not exist, or one is a folder and the other not."""
+    """Two files, or two folders whose .mcap files (also in subfolders) are matched by :func:`logs_in`'s
+    keys (a file on one side only is a difference). BadInput when a path does not exist, or one is a
+    folder and the other not."""
     a, b = Path(a), Path(b)
     for p in (a, b):
         if not p.exists():
@@ -84,18 +106,17 @@ def compare_paths(a: str | Path, b: str | Path) -> list[LogComparison]:
         raise BadInput(str(b), None, "compare a folder with a folder and a file with a file")
     if not a.is_dir():
         return [compare_logs(a, b)]
-    names_a = {p.name for p in a.glob("*.mcap")}
-    names_b = {p.name for p in b.glob("*.mcap")}
-    if not names_a and not names_b:
-        raise BadInput(str(a), None, "no .mcap files in either folder")
+    logs_a, logs_b = logs_in(a), logs_in(b)
+    if not logs_a and not logs_b:
+        raise BadInput(str(a), None, f"no .mcap files in {a} or {b}, nor in their subfolders")
     out = []
-    for name in sorted(names_a | names_b):
-        if name in names_a and name in names_b:
-            out.append(compare_logs(a / name, b / name))
+    for key in sorted(logs_a.keys() | logs_b.keys()):
+        if key in logs_a and key in logs_b:
+            out.append(compare_logs(logs_a[key], logs_b[key]))
         else:
-            missing = b if name in names_a else a
-            diff = Difference("file", None, None, f"{name} is missing in {missing}")
-            out.append(LogComparison(a / name, b / name, 0, 0, (diff,)))
+            missing = b if key in logs_a else a
+            diff = Difference("file", None, None, f"{key} is missing in {missing}")
+            out.append(LogComparison(logs_a.get(key, a / key), logs_b.get(key, b / key), 0, 0, (diff,)))
     return out
 
 
