@@ -29,6 +29,14 @@ MAX_MAP_PIXELS = 40_000_000
 MAX_MAP_SIDE = 20_000
 
 
+def particles_over_limit(particles: int) -> str:
+    """The message for a particle filter given more than :data:`MAX_PARTICLES` particles."""
+    return (
+        f"must be at most {MAX_PARTICLES:,}, got {particles:,} (each particle is scored against every used "
+        "beam of every scan: see gridnav_bullet/limits.py)"
+    )
+
+
 def scored_beams(max_beams: int, scan_beams: int) -> int:
     """The beams a particle filter scores per scan: at most ``max_beams`` (0 = all) of ``scan_beams``."""
     return min(max_beams, scan_beams) if max_beams > 0 else scan_beams

@@ -53,7 +53,7 @@ from scipy import ndimage
 from ..geometry import Pose2, circular_mean, wrap_angle
 from ..grid import OccupancyGrid
 from ..interfaces import ComponentContext, Estimate, Odometry, RobotGeometry, Scan
-from ..limits import MAX_PARTICLES
+from ..limits import MAX_PARTICLES, particles_over_limit
 from ..params import parse_params, require
 from .motion import (
     OdometryDelta,
@@ -134,12 +134,7 @@ class ParticleFilterParams:
 
     def __post_init__(self) -> None:
         require(self.particles >= 1, "particles", "must be at least 1")
-        require(
-            self.particles <= MAX_PARTICLES,
-            "particles",
-            f"must be at most {MAX_PARTICLES:,}, got {self.particles:,} (each particle is scored against "
-            "every used beam of every scan: see gridnav_bullet/limits.py)",
-        )
+        require(self.particles <= MAX_PARTICLES, "particles", particles_over_limit(self.particles))
         require(all(s >= 0 for s in self.init_std), "init_std", "must be >= 0")
         require(self.paper_floor > 0, "paper_floor", "must be > 0 (it guards eq. 8's division)")
         require(self.hits_floor > 0, "hits_floor", "must be > 0 (it keeps paper_hits' weights positive)")
