@@ -9,6 +9,7 @@ import shlex
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -23,7 +24,7 @@ pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="process groups 
 
 def start_sweep(tmp_path: Path, *extra: str) -> tuple[subprocess.Popen[str], Path, Path]:
     spec = tmp_path / "tiny.yaml"
-    spec.write_text(f"name: tiny\nscenes: [scene1]\nseeds: 0-{SEEDS - 1}\nset: {{time_limit: 12}}\n")
+    spec.write_text(f"name: tiny\nscenes: [scene1]\nseeds: 0-{SEEDS - 1}\nset: {{time_limit: 45}}\n")
     out = tmp_path / "out"
     proc = subprocess.Popen(
         [
@@ -48,16 +49,32 @@ def start_sweep(tmp_path: Path, *extra: str) -> tuple[subprocess.Popen[str], Pat
     return proc, spec, out
 
 
-def wait_for_first_run(proc: subprocess.Popen[str]) -> list[str]:
-    """The sweep's stderr lines up to its first finished run: by then both workers are busy with runs."""
+def wait_for_runs_in_flight(proc: subprocess.Popen[str], out: Path) -> list[str]:
+    """The sweep's stderr lines up to its second finished run, then a wait until a run has had its log open
+    for 0.3 s with no result yet. A run's progress line comes after its result is written, so such a run
+    began when one of the first two ended: it is past writing its log's header and has seconds to go.
+    (After the first line alone, the other first run may be ending just then, its log finished, its result
+    not yet written; a run signalled as it opens its log leaves a file without a header.)"""
     assert proc.stderr is not None
     lines = []
     for line in proc.stderr:
         lines.append(line)
-        if f"] 1/{SEEDS} " in line:
-            return lines
-    proc.wait(timeout=60)
-    raise AssertionError("the sweep ended before its first run: " + "".join(lines))
+        if f"] 2/{SEEDS} " in line:
+            break
+    else:
+        proc.wait(timeout=60)
+        raise AssertionError("the sweep ended before its first run: " + "".join(lines))
+    deadline, seen = time.monotonic() + 60, {}
+    while time.monotonic() < deadline:
+        done = {p.stem for p in (out / "runs").glob("*.json")}
+        now = time.monotonic()
+        for log in (out / "logs").glob("*.mcap"):
+            if log.stem not in done:
+                seen.setdefault(log.stem, now)
+        if any(now - first > 0.3 for stem, first in seen.items() if stem not in done):
+            return lines  # a run whose log has been open for 0.3 s: past its header, driving
+        time.sleep(0.02)
+    raise AssertionError("no run in flight for 60 s: " + "".join(lines))
 
 
 @pytest.mark.parametrize(
@@ -69,7 +86,7 @@ def test_a_stopped_sweep_is_quiet_and_says_how_to_resume(
 ) -> None:
     proc, spec, out = start_sweep(tmp_path)
     try:
-        head = wait_for_first_run(proc)
+        head = wait_for_runs_in_flight(proc, out)
         if how == "ctrl-c":
             os.killpg(proc.pid, signal.SIGINT)  # the terminal's Ctrl-C reaches the parent and every worker
         else:
@@ -90,11 +107,11 @@ def test_a_stopped_sweep_is_quiet_and_says_how_to_resume(
     assert stopped.startswith("gridnav: sweep tiny stopped with "), err
     finished = sorted(p.stem for p in (out / "runs").glob("*.json"))
     assert f"stopped with {len(finished)} of {SEEDS} runs finished" in stopped
-    assert 1 <= len(finished) < SEEDS
+    assert 2 <= len(finished) < SEEDS
     cut_short = [p for p in (out / "logs").glob("*.mcap") if p.stem not in finished]
     assert cut_short, "no run was in flight"
-    for log in cut_short:
-        assert read(log).outcome["outcome"] == "aborted"
+    for log in map(read, cut_short):
+        assert log.finished and not log.truncated and log.outcome["outcome"] == "aborted"
     resume = shlex.split(stopped.partition("resume with: ")[2])
     assert resume == ["gridnav", "sweep", str(spec), "-o", str(out), "--resume"]
     if how == "ctrl-c":  # the printed command finishes the sweep, running only what is left
