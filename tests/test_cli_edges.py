@@ -127,7 +127,7 @@ def test_an_interrupted_run_prints_where_its_log_went(
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1] == "gridnav: interrupted"
     (log,) = (tmp_path / "logs" / "scene1").glob("*.mcap")
-    assert err[-2] == f"gridnav: the log, finished with outcome aborted: {log}"
+    assert err[-2] == f"gridnav: the log of the interrupted run: {log}"
     assert read(log).outcome["outcome"] == "aborted"
 
 

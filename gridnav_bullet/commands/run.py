@@ -111,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
         )
     except KeyboardInterrupt:
         if log_path is not None and log_path.is_file():
-            sys.stderr.write(f"gridnav: the log, finished with outcome aborted: {log_path}\n")
+            sys.stderr.write(f"gridnav: the log of the interrupted run: {log_path}\n")
         raise
     if args.json:
         import json
