@@ -18,6 +18,7 @@ import yaml
 from scipy import ndimage
 
 from .errors import BadInput
+from .limits import MAX_MAP_PIXELS, MAX_MAP_SIDE
 
 UNKNOWN_P = 0.5
 #: The paper's threshold: a cell is occupied when p >= 0.1.
@@ -209,6 +210,35 @@ def resample(grid: OccupancyGrid, resolution: float) -> OccupancyGrid:
 
 # --- ROS map_server files --------------------------------------------------------------------------------
 _ROS_REQUIRED = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh")
+#: file name endings and first bytes of the image formats a ROS map's ``image`` may be in
+_IMAGE_SUFFIXES = (".png", ".pgm", ".ppm", ".pbm", ".pnm", ".jpg", ".jpeg", ".bmp", ".gif", ".tif", ".tiff")
+_IMAGE_MAGIC = (b"\x89PNG", b"\xff\xd8\xff", b"GIF8", b"BM", b"II*\x00", b"MM\x00*")
+
+
+def ros_map_example(image: str) -> str:
+    """A minimal ROS map_server YAML for ``image``, on one line (YAML flow style)."""
+    return (
+        f"{{image: {image}, resolution: 0.05, origin: [0.0, 0.0, 0.0], negate: 0, "
+        "occupied_thresh: 0.65, free_thresh: 0.196}"
+    )
+
+
+def image_instead_of_map(path: Path, head: bytes | None = None) -> str | None:
+    """When ``path`` is an image (by its name's ending or its first bytes ``head``, read when None) where a
+    ROS map YAML is expected: the one-line explanation with an example YAML; else None."""
+    if head is None:
+        try:
+            with open(path, "rb") as f:
+                head = f.read(8)
+        except OSError:
+            head = b""
+    pnm = len(head) >= 3 and head[:1] == b"P" and head[1:2] in b"1234567" and head[2:3].isspace()
+    if path.suffix.lower() not in _IMAGE_SUFFIXES and not pnm and not head.startswith(_IMAGE_MAGIC):
+        return None
+    return (
+        f"{path.name} is an image; a ROS map YAML is expected, a file beside the image such as "
+        f"map.yaml holding {ros_map_example(path.name)}"
+    )
 
 
 def _read_image(path: Path, yaml_path: Path) -> np.ndarray:
@@ -216,6 +246,7 @@ def _read_image(path: Path, yaml_path: Path) -> np.ndarray:
 
     try:
         with Image.open(path) as im:
+            _check_image_size(im.size, yaml_path)
             im.load()
             if im.mode in ("RGBA", "LA"):
                 # map_server: in trinary/scale mode a transparent pixel is unknown; keep alpha aside
@@ -232,6 +263,18 @@ def _read_image(path: Path, yaml_path: Path) -> np.ndarray:
         raise BadInput(
             str(yaml_path), "image", f"{path} is not a readable image ({exc.__class__.__name__})"
         ) from None
+
+
+def _check_image_size(size: tuple[int, int], yaml_path: Path) -> None:
+    """The image's (width, height) in pixels, from its header, within the limits (gridnav_bullet/limits.py)."""
+    w, h = size
+    if max(w, h) > MAX_MAP_SIDE or w * h > MAX_MAP_PIXELS:
+        raise BadInput(
+            str(yaml_path),
+            "image",
+            f"image of {w:,} x {h:,} px is too large (limits: {MAX_MAP_SIDE:,} px a side and "
+            f"{MAX_MAP_PIXELS:,} px in all, about 1 GB to read; see gridnav_bullet/limits.py)",
+        )
 
 
 def _number(doc: dict, key: str, src: str, *, positive: bool = False, unit: bool = False) -> float:
@@ -263,10 +306,6 @@ def load_ros_map(yaml_path: str | Path) -> OccupancyGrid:
     alpha = None
     if raw.ndim == 3:
         raw, alpha = raw[..., 0], raw[..., 1]
-    if raw.shape[0] > 20000 or raw.shape[1] > 20000:
-        raise BadInput(
-            str(yaml_path), "image", f"image of {raw.shape[1]} x {raw.shape[0]} px is too large (limit 20000)"
-        )
     v = raw[::-1, :]  # row 0 becomes the bottom
     p = _pixel_probabilities(v, alpha[::-1, :] if alpha is not None else None, header)
     return OccupancyGrid(p.astype(np.float32), header.resolution, header.origin)
@@ -297,6 +336,9 @@ def _read_map_yaml(yaml_path: Path) -> dict[str, Any]:
         raise BadInput(src, None, "map file does not exist") from None
     except OSError as exc:
         raise BadInput(src, None, f"cannot read map file ({exc.strerror})") from None
+    image = image_instead_of_map(yaml_path, text[:8])
+    if image is not None:
+        raise BadInput(src, None, image)
     try:
         doc = yaml.safe_load(text.decode("utf-8"))
     except UnicodeDecodeError:

@@ -181,8 +181,9 @@ class RatesSpec:
 
 @dataclass(frozen=True)
 class RobotSpec:
-    """urdf: path relative to the repository (or absolute). drive: the drive's limits and wheel-odometry
-    error (robot_params.DriveParams). lidar: the simulated lidar (robot_params.LidarParams)."""
+    """urdf: a path (relative ones as scene.loader.resolve_path finds them: the scene's folder, then the
+    working directory; urdf/diffbot.urdf falls back to the package's own). drive: the drive's limits and
+    wheel-odometry error (robot_params.DriveParams). lidar: the simulated lidar (robot_params.LidarParams)."""
 
     urdf: str = "urdf/diffbot.urdf"
     drive: dict[str, Any] = field(default_factory=dict)
