@@ -4,7 +4,7 @@ The layout follows the flow of a run (docs/architecture.md has the module table 
 
 - the kernel, flat in this folder: ``interfaces`` (the messages and protocols every component speaks),
   ``geometry``, ``grid``, ``clearance`` (the validity rule planners and controllers ask), ``errors``,
-  ``params``, ``registry``, ``robot_params``, ``paths`` and the ``cli``;
+  ``params``, ``registry``, ``robot_params``, ``limits`` (resource bounds), ``paths`` and the ``cli``;
 - the components, one package per role: ``localization/``, ``refine/``, ``planning/``, ``control/``;
 - ``stack/``: the simulator-free Navigator, its recoveries, its safety layer and its working map;
 - ``scene/``: presets, the scene schema and loader, scene references and the generators;

@@ -56,6 +56,7 @@ KERNEL = (
     "params",
     "registry",
     "robot_params",
+    "limits",
     "paths",
 )
 #: the component packages: each imports only the kernel, itself and the exceptions in COMPONENT_EXCEPTIONS
