@@ -329,6 +329,15 @@ class UncertaintyAware(Protocol):
 
 
 @runtime_checkable
+class StartSnapper(Protocol):
+    """Optional: a planner that can move a blocked start out of its margin: the nearest start within
+    ``radius`` (m) of ``start`` that has the clearance its plans need, None when there is none (the
+    ``start_snap`` recovery, :mod:`gridnav_bullet.recovery`)."""
+
+    def snapped_start(self, grid: OccupancyGrid, start: Pose2, radius: float) -> Pose2 | None: ...
+
+
+@runtime_checkable
 class Controller(Protocol):
     """Drives along a path. ``follow`` starts a new path; ``step`` is called at the control rate with
     the latest estimate and the latest scan (None when no new scan arrived since the last step)."""

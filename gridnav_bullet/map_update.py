@@ -27,7 +27,8 @@ import numpy as np
 from .clearance import std_widened
 from .geometry import Pose2
 from .grid import OccupancyGrid
-from .interfaces import Scan
+from .interfaces import Estimate, Event, Scan
+from .localization.scan_match import register_scan
 
 #: a scan point within this distance (m) of an obstacle already in the map re-observes it; only points
 #: farther away are added to the map on a replan
@@ -35,9 +36,6 @@ REOBSERVED_DISTANCE = 0.1
 #: ...widened by this many times the estimate's position std, up to REOBSERVED_MAX (m)
 REOBSERVED_STD_FACTOR = 2.0
 REOBSERVED_MAX = 0.3
-#: the clear-map recovery (:meth:`WorkingMap.clear`, the navigator's ``clear_map_on_no_path``) keeps the newest
-#: scan's end points within this (m) of the robot, and if there is still no path, none (the prior map)
-CLEAR_KEEP_DISTANCES = (1.0, 0.0)
 
 
 def reobserved_tolerance(position_std: float) -> float:
@@ -92,8 +90,31 @@ class WorkingMap:
         cleared += self.clear_footprint(pose)
         return MapUpdate(int(len(pts)), cleared)
 
+    def registered(self, scan: Scan, est: Estimate, t: float) -> tuple[Pose2, Event | None]:
+        """The pose near the estimate at which the scan fits the prior map's obstacles
+        (localization/scan_match.py), so known walls seen through a poor estimate do not come back as
+        phantom walls beside themselves, and its ``scan_registered`` event at ``t`` (s); the estimate and
+        None when the match is not accepted."""
+        match = register_scan(self.prior, scan.points_in_base(), est.pose, est.position_std, est.heading_std)
+        if not match.accepted:
+            return match.pose, None
+        dx, dy, dth = match.shift
+        return match.pose, Event(
+            t,
+            "scan_registered",
+            f"map update: the scan fits the map {math.hypot(dx, dy):.2f} m and {dth:+.3f} rad from the "
+            f"estimate (mean end-point distance {match.fit_before:.3f} -> {match.fit_after:.3f} m)",
+            "info",
+            {
+                "shift": [dx, dy, dth],
+                "fit_before": match.fit_before,
+                "fit_after": match.fit_after,
+                "points": match.points,
+            },
+        )
+
     def clear(self, scan: Scan, pose: Pose2, position_std: float, within: float) -> MapUpdate:
-        """Nav2's clear-costmap-except-region recovery: every added cell back to the prior, then this scan's
+        """Nav2's clear-costmap-except-region recovery (``clear_map``, :mod:`gridnav_bullet.recovery`): every added cell back to the prior, then this scan's
         update (from ``pose``) with its end points within ``within`` m only (what stopped the robot stays
         mapped). ``cleared`` counts the added cells taken back."""
         freed = int(np.count_nonzero(self._added))

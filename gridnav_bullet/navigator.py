@@ -1,7 +1,8 @@
 """The navigation stack behind one object: localize, plan, follow, keep safe, map and replan.
 
 A :class:`Navigator` owns a scene's four components (localizer, planner, controller, refiner), the safety layer
-(:mod:`gridnav_bullet.safety`) and the robot's working map (:mod:`gridnav_bullet.map_update`). It never touches
+(:mod:`gridnav_bullet.safety`), the robot's working map (:mod:`gridnav_bullet.map_update`) and the stack's
+recovery list (:mod:`gridnav_bullet.recovery`, in :class:`NavigatorParams`). It never touches
 a simulator, a log or a plot: whoever owns the clock (the runner, an offline replay of a log, a gymnasium
 environment, a real robot's loop) hands it odometry and scans and applies the commands it returns.
 
@@ -16,22 +17,22 @@ States (:data:`STATES`), each change one of the events the runs already log:
 
 - ``planning``: reset done, no plan yet; the first :meth:`Navigator.step` plans from the estimate after its
   scan's correction (event ``plan``).
-- ``waiting_for_start``: the planner found the start blocked and ``planner_patience`` allows waiting; the
-  stack holds still and plans again every :data:`PLAN_RETRY_PERIOD` (events ``plan_retry``, then
-  ``plan_retry_done`` and ``plan``/``replan`` when the start is free, or ``no_path`` at the deadline).
+- ``waiting_for_start``: the planner found the start blocked (after ``start_snap`` when listed) and the
+  ``wait_for_start`` recovery holds the stack still, planning again every ``period`` s (events
+  ``plan_retry``, then ``plan_retry_done`` and ``plan``/``replan`` when the start is free, or ``no_path``
+  at the deadline).
 - ``following``: the controller drives the plan; the safety layer may override its command, back up or
-  give up (its own events); a controller's "replan" or a safety stop held for ``replan_after`` seconds
-  (event ``safety_replan``) stops the base.
+  give up (its own events); a controller's "replan" (the ``replan`` recovery) or a safety stop held for
+  ``safety_replan``'s ``after`` seconds (event ``safety_replan``) stops the base.
 - ``stopping``: the stop is applied for one control period; :meth:`Navigator.replan` then marks the last
   scan in the map (events ``scan_registered``, ``map_updated``), refines it and plans again from the
-  estimate of before that period (event ``replan``).
+  estimate of before that period (event ``replan``; on no path, ``clear_map`` when listed).
 - ``finished``: a decision was made (``arrived`` at the goal by the estimate, ``stuck``, ``no_path``);
   whether the run reached the goal is the caller's to judge against the truth.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
@@ -40,7 +41,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .errors import BadInput
-from .geometry import Pose2, wrap_angle
+from .geometry import Pose2
 from .grid import OccupancyGrid
 from .interfaces import (
     Command,
@@ -54,7 +55,6 @@ from .interfaces import (
     OdometryAware,
     PlanningError,
     PlanStartSource,
-    PoseTracker,
     RobotGeometry,
     Scan,
     StartBlocked,
@@ -62,36 +62,37 @@ from .interfaces import (
     UncertaintyAware,
 )
 from .interfaces import Path as PlanPath
-from .localization.scan_match import WideMatch, register_scan, wide_match
-from .map_update import CLEAR_KEEP_DISTANCES, WorkingMap
+from .localizer_health import LocalizerHealth
+from .map_update import WorkingMap
+from .recovery import WAITING, Attempt, ClearMap, Relocalize, Replan, SafetyReplan, WaitForStart
+from .recovery_list import RecoveryEntry, backup_moves, check_requirements
 from .registry import KINDS
 from .safety import SafetyMonitor, Verdict, apply_verdict, monitor_for
 
 if TYPE_CHECKING:
     from .scene import Scene
 
-#: hard bound on replans per run, whatever the controller's own bounds
-MAX_REPLANS = 60
-#: while a blocked start is retried (planner_patience), one plan attempt every this many simulated seconds
-PLAN_RETRY_PERIOD = 0.25
-
-#: relocalize: the localizer's estimate and the controller's odometry track disagree when they are more than
-#: this far apart (m) and more than RESEED_SIGMAS position std of the estimate
-RESEED_DISAGREE = 0.5
-RESEED_SIGMAS = 3.0
-#: relocalize: an estimate this far (m) from the odometry track (the wide match's reach) is a divergence:
-#: without a good wide match the localizer is reset on the track itself
-RESEED_JUMP = 1.5
-#: relocalize: a good wide match resets the localizer only this far (m) or farther from its estimate (nearer,
-#: the estimate is kept, whatever its lost flag says: a reset would only spread the filter again)
-RESEED_MIN_SHIFT = 0.25
-#: relocalize: at most one wide match every this many simulated seconds (a jump: at once)
-RESEED_PERIOD = 1.0
-
 STATES = ("planning", "waiting_for_start", "following", "stopping", "finished")
 
 #: decisions the stack makes by itself ("arrived": the controller finished at the goal by the estimate)
 DECISIONS = ("arrived", "stuck", "no_path")
+
+
+@dataclass(frozen=True)
+class NavigatorParams:
+    """The navigator's part of a scene (:meth:`from_scene`), the one place of its defaults.
+
+    recovery: the stack's recovery list, in order (:mod:`gridnav_bullet.recovery`; no default: a stack
+    preset declares its list in :data:`gridnav_bullet.scene.STACKS`, ``recovery_list.parse_list`` reads one;
+    empty: none). register_map_updates: map a scan from the pose where it fits the prior map, not the
+    estimate (:meth:`Navigator.registered`)."""
+
+    recovery: tuple[RecoveryEntry, ...]
+    register_map_updates: bool = True
+
+    @classmethod
+    def from_scene(cls, scene: Scene) -> NavigatorParams:
+        return cls(recovery=scene.body.recovery, register_map_updates=scene.body.register_map_updates)
 
 
 @dataclass(frozen=True)
@@ -126,18 +127,6 @@ class NavStep:
 
 
 @dataclass
-class _PlanRetry:
-    """A blocked start being retried: the attempt that failed first (first plan or a replan), when, the
-    deadline (planner_patience later), the next attempt and how many were made."""
-
-    first: bool
-    since: float
-    deadline: float
-    next_try: float = 0.0
-    attempts: int = 0
-
-
-@dataclass
 class _Pending:
     """What the step being computed has produced so far (becomes a NavStep)."""
 
@@ -148,7 +137,7 @@ class _Pending:
 
 
 #: what _plan returns while a blocked start is retried: the stack goes on, standing still
-_WAITING = Decision("waiting")
+_WAITING = Decision(WAITING)
 
 
 def localize(
@@ -165,14 +154,6 @@ def localize(
     return localizer.estimate()
 
 
-def reseed(localizer: Any, pose: Pose2, grid: OccupancyGrid, t: float, stamp: float) -> Estimate:
-    """A localizer's part of a re-localization (``relocalize``), made after that step's :func:`localize`
-    and shared with the offline replay: ``reset(pose, grid, t)`` on the current refined map, then the
-    estimate the step goes on with (and logs), stamped ``stamp`` (the step's estimate's)."""
-    localizer.reset(pose, grid, t)
-    return replace(localizer.estimate(), stamp=stamp)
-
-
 class Navigator:
     """The whole navigation stack (see the module's docstring for the call protocol and the states).
 
@@ -180,12 +161,9 @@ class Navigator:
     :mod:`gridnav_bullet.interfaces`. geometry: the robot's body. goal: the goal pose (map frame);
     goal_tolerance (m): kept for the caller's judgement of arrival against the truth. safety: the scene's
     ``safety:`` section. braking: the drive's deceleration (m/s^2) the safety layer's stop zone assumes.
-    control_period / scan_period: s between two steps / two scans. planner_patience: s a blocked start is
-    waited on. register_map_updates: map a scan from the pose where it fits the prior map, not the estimate.
-    clear_map_on_no_path: a replan that finds no path clears what the map updates added and plans again
-    (:meth:`_clear_recovery`). relocalize: when the localizer is lost or far from a PoseTracker
-    controller's odometry track, re-localize it by a wide scan match around the track (:meth:`_reseed`;
-    not for a TruthAware localizer).
+    control_period / scan_period: s between two steps / two scans. params: the recovery list and the map
+    updates' registration (:class:`NavigatorParams`; a recovery whose capability a component lacks is a
+    BadInput here).
     """
 
     def __init__(
@@ -202,10 +180,8 @@ class Navigator:
         braking: float,
         control_period: float,
         scan_period: float,
-        planner_patience: float = 0.0,
-        register_map_updates: bool = False,
-        clear_map_on_no_path: bool = False,
-        relocalize: bool = False,
+        params: NavigatorParams,
+        names: Mapping[str, str] | None = None,
     ) -> None:
         self.localizer, self.planner, self.controller, self.refiner = localizer, planner, controller, refiner
         self.geometry = geometry
@@ -215,17 +191,15 @@ class Navigator:
         self.braking = braking
         self.control_period = control_period
         self.scan_period = scan_period
-        self.planner_patience = planner_patience
-        self.register_map_updates = register_map_updates
-        self.clear_map_on_no_path = clear_map_on_no_path
-        self.relocalize = relocalize
+        self.params = params
+        try:
+            check_requirements(params.recovery, self.components, names)
+        except BadInput as exc:
+            raise exc.located("<code>") from None
         # optional protocols, checked once (a runtime_checkable isinstance costs tens of microseconds)
         self.truth_aware = isinstance(localizer, TruthAware)
         self._holdable = isinstance(controller, Holdable)
         self._odometry_aware = isinstance(controller, OdometryAware)
-        # relocalize needs the controller's odometry track and a localizer a reset re-seeds (a TruthAware
-        # error model draws its error around the truth whatever it is reset to)
-        self._reseeds = relocalize and isinstance(controller, PoseTracker) and not self.truth_aware
         self.state = "finished"  # until reset
 
     @classmethod
@@ -246,6 +220,7 @@ class Navigator:
             if kind not in KINDS:
                 raise BadInput("<code>", f"components.{kind}", f"unknown kind; kinds: {', '.join(KINDS)}")
         comps = {k: own[k] if k in own else scene.build(k, robot=geometry, seed=seed) for k in KINDS}
+        names = {k: str(scene.component(k).get("type", "?")) for k in KINDS if k not in own}
         body = scene.body
         dt = 1.0 / body.rates.control
         return cls(
@@ -260,42 +235,46 @@ class Navigator:
             braking=braking,
             control_period=dt,
             scan_period=dt * int(round(body.rates.control / body.rates.lidar)),
-            planner_patience=body.planner_patience,
-            register_map_updates=body.register_map_updates,
-            clear_map_on_no_path=body.clear_map_on_no_path,
-            relocalize=body.relocalize,
+            params=NavigatorParams.from_scene(scene),
+            names=names,
         )
 
     @property
     def components(self) -> dict[str, Any]:
-        return {
-            "localizer": self.localizer,
-            "planner": self.planner,
-            "controller": self.controller,
-            "refiner": self.refiner,
-        }
+        return dict(zip(KINDS, (self.localizer, self.planner, self.controller, self.refiner), strict=True))
 
     # --- the API --------------------------------------------------------------------------------------------
     def reset(self, initial_pose: Pose2, prior_map: OccupancyGrid, t: float = 0.0) -> OccupancyGrid:
         """Start a run: refine the prior map, reset the localizer at ``initial_pose`` on the refined map (a
-        TruthAware localizer also observes it as the truth) and clear the counters. Returns the refined map
-        (also :attr:`refined`)."""
+        TruthAware localizer also observes it as the truth), make the run's recoveries and clear the counters.
+        Returns the refined map (also :attr:`refined`)."""
         self.map = WorkingMap(prior_map, self.geometry.inradius)  # prior + what replans add
         self.refined = self.refiner.refine(prior_map)
         self.localizer.reset(initial_pose, self.refined, t)
         if self.truth_aware:
             self.localizer.observe_truth(initial_pose, t)
+        entries = self.params.recovery
+        recs = [e.make(t) for e in entries]
+        self._blocked = [r for r in recs if r.condition == WaitForStart.condition]  # in list order
+        self._wait: WaitForStart | None = _first(recs, WaitForStart)
+        self._clear = [r for r in recs if isinstance(r, ClearMap)]
+        self._replan_rec: Replan | None = _first(recs, Replan)
+        self._safety_replan: SafetyReplan | None = _first(recs, SafetyReplan)
+        # a TruthAware error model draws its error around the truth whatever it is reset to
+        self._relocalize: Relocalize | None = None if self.truth_aware else _first(recs, Relocalize)
         self.safety: SafetyMonitor = monitor_for(
-            self.safety_section, self.geometry, decel=self.braking, control_period=self.control_period
+            self.safety_section,
+            self.geometry,
+            decel=self.braking,
+            control_period=self.control_period,
+            backup_moves=backup_moves(entries),
+            stop_when_lost=all(e.name != "lost_drive" for e in entries),
         )
         self.state = "planning"
         self.last_scan: Scan | None = None
         self._last_cmd: Command | None = None
-        self._retry: _PlanRetry | None = None
-        self._gave_up_after: float | None = None  # s waited on a start that stayed blocked
         self._safety_hold = 0.0  # s the safety monitor has kept the robot still without a break
-        self._lost_reported = False
-        self._next_reseed = t  # relocalize: the earliest time of the next wide match
+        self._health = LocalizerHealth()
         self._replan_reason = ""
         self._t = t
         self._replans = self._stops = 0
@@ -337,23 +316,17 @@ class Navigator:
             raise RuntimeError(f"Navigator.replan in state {self.state!r}")
         acc = _Pending([])
         self._replans += 1
-        if self._replans > MAX_REPLANS:
-            return self._finish(
-                self._est, acc, Decision("stuck", f"more than {MAX_REPLANS} replans"), None, False
-            )
+        assert self._replan_rec is not None  # a stop for a replan is the replan recovery's
+        limit = self._replan_rec.params.max_replans
+        if self._replans > limit:
+            return self._finish(self._est, acc, Decision("stuck", f"more than {limit} replans"), None, False)
         est = self.localizer.estimate()
         if self.last_scan is not None:
             self._update_map(self.last_scan, est, acc)
-        status = self._plan(
-            self.refined,
-            self._plan_start(est),
-            first=False,
-            std=(est.position_std, est.heading_std),
-            acc=acc,
-        )
-        if self.clear_map_on_no_path:
-            status = self._clear_recovery(status, est, acc)
-        if status is not None and status is not _WAITING:
+        status = self.plan_again(est, acc)
+        for rec in self._clear:
+            status = rec.answer(self, status, est, acc)
+        if self.failed(status):
             return self._finish(est, acc, status, None, False)
         self.state = "waiting_for_start" if self._retry is not None else "following"
         return self._result(est, acc, None, False, None)
@@ -380,6 +353,11 @@ class Navigator:
         return self._stops
 
     @property
+    def _retry(self) -> Any:
+        """The wait_for_start recovery's blocked start being retried (recovery.PlanRetry), or None."""
+        return self._wait.retry if self._wait is not None else None
+
+    @property
     def plan_time(self) -> float:
         """Wall-clock seconds spent in the planner (the one wall-clock figure of the stack)."""
         return self._plan_time
@@ -399,56 +377,10 @@ class Navigator:
             self.controller.observe_odometry(odom)
         if scan is not None:
             self.last_scan = scan
-            if self._reseeds and self.state in ("following", "waiting_for_start"):
-                est = self._est = self._reseed(scan, est, t, acc.events)
-        self._health_events(t, scan, est, acc.events)
+            if self._relocalize is not None and self.state in ("following", "waiting_for_start"):
+                est = self._est = self._relocalize.answer(self, scan, est, t, acc.events)
+        acc.events.extend(self._health.events(self.localizer, t, scan, est))
         return est
-
-    def _reseed(self, scan: Scan, est: Estimate, t: float, events: list[Event]) -> Estimate:
-        """``relocalize`` (AMCL's initial pose, set by the stack itself): when the localizer is lost or its
-        estimate is far from the controller's odometry track (RESEED_DISAGREE, RESEED_SIGMAS), match the
-        scan widely on the refined map around the track; a good fit resets the localizer there and
-        re-anchors the track (event ``relocalized``). Returns the estimate the step goes on with."""
-        track = self.controller.tracked_pose()
-        if track is None:
-            return est
-        apart = track.distance_to(est.pose)
-        if not est.lost and apart <= max(RESEED_DISAGREE, RESEED_SIGMAS * est.position_std):
-            return est
-        if apart <= RESEED_JUMP and t < self._next_reseed - 1e-9:  # a jump is acted on at once
-            return est
-        self._next_reseed = t + RESEED_PERIOD
-        match = wide_match(self.refined, scan.points_in_base(), track, est.pose)
-        if apart <= RESEED_JUMP and (not match.good or match.best.distance_to(est.pose) < RESEED_MIN_SHIFT):
-            return est
-        pose = match.best if match.good else track
-        reset = reseed(self.localizer, pose, self.refined, t, est.stamp)
-        self.controller.reanchor(pose)
-        events.append(_relocalized_event(t, est, pose, match, apart))
-        return reset
-
-    def _health_events(self, t: float, scan: Scan | None, est: Estimate, events: list[Event]) -> None:
-        health = getattr(self.localizer, "health", None)
-        if scan is not None and callable(health):
-            h = health()
-            if h.get("injected", 0):
-                events.append(
-                    Event(
-                        t,
-                        "particles_injected",
-                        f"{h['injected']} random particles injected",
-                        "debug",
-                        {"injected": int(h["injected"]), "n_eff": float(h.get("n_eff", 0.0))},
-                    )
-                )
-        if est.lost and not self._lost_reported:
-            events.append(
-                Event(t, "localizer_lost", "the localizer reports it has lost the robot", "warning")
-            )
-            self._lost_reported = True
-        elif not est.lost and self._lost_reported:
-            events.append(Event(t, "localizer_recovered", "the localizer has found the robot again", "info"))
-            self._lost_reported = False
 
     def _follow(self, est: Estimate, scan: Scan | None, t: float, acc: _Pending) -> NavStep:
         """The controller's step through the safety layer, then what its status asks for."""
@@ -466,6 +398,9 @@ class Navigator:
         if out.status == "stuck":
             return self._finish(est, acc, Decision("stuck", out.reason or "controller gave up"), stop, True)
         if out.status == "replan":
+            if self._replan_rec is None:
+                reason = f"{out.reason}: the stack lists no 'replan' recovery"
+                return self._finish(est, acc, Decision("stuck", reason), stop, self._last_cmd != stop)
             self._stops += 1
             self._replan_reason = out.reason
             self.state = "stopping"
@@ -475,8 +410,8 @@ class Navigator:
     def _held_stop(
         self, out: ControlOutput, verdict: Verdict, est: Estimate, t: float, acc: _Pending
     ) -> ControlOutput:
-        """Count how long the safety layer has held the robot; past ``replan_after`` with a usable recent
-        scan, turn the hold into a replan (event ``safety_replan``)."""
+        """Count how long the safety layer has held the robot; the ``safety_replan`` recovery may turn the
+        hold into a replan (event ``safety_replan``)."""
         if not verdict.overridden:
             self._safety_hold = 0.0
             return out
@@ -488,13 +423,9 @@ class Navigator:
             and t - self.last_scan.stamp <= 2 * self.scan_period
             and self.safety.scan_usable(t)  # a scan of dropped beams is not mapped from
         )
-        if self._safety_hold >= self.safety.params.replan_after and usable and not est.lost:
+        rec = self._safety_replan
+        if rec is not None and rec.answer(self._safety_hold, usable, est, t, acc.events):
             self._safety_hold = 0.0
-            acc.events.append(
-                Event(
-                    t, "safety_replan", "the safety stop held: map the obstacle and plan again", "warning", {}
-                )
-            )
             return replace(out, status="replan", reason="safety stop held")
         return out
 
@@ -526,30 +457,26 @@ class Navigator:
         acc: _Pending,
     ) -> Decision | None:
         """Plan from ``start`` and hand the path to the controller: None on success, _WAITING while a
-        blocked start is being retried (:meth:`_wait_for_start`), else the no_path decision."""
+        blocked start is being retried, else the no_path decision. A failed plan goes to the start-blocked
+        recoveries in list order (start_snap, wait_for_start)."""
         if isinstance(self.planner, UncertaintyAware):
             self.planner.set_uncertainty(*std)
         t0 = time.perf_counter()
         try:
             path: PlanPath = self.planner.plan(grid, start, self.goal)
         except PlanningError as exc:
+            at = Attempt(grid, start, self.goal, std, first, self._t, self.planner)
+            answer = self._answer_blocked(at, exc, acc.events)
             self._plan_time += time.perf_counter() - t0
-            if self._wait_for_start(exc, first, acc.events):
+            if answer is WAITING:
                 return _WAITING
-            return self._no_path(exc, acc.events)
-        self._plan_time += time.perf_counter() - t0
-        if self._retry is not None:
-            waited = self._t - self._retry.since
-            acc.events.append(
-                Event(
-                    self._t,
-                    "plan_retry_done",
-                    f"the start is free after {waited:.2f} s and {self._retry.attempts} attempts",
-                    "info",
-                    {"waited": waited, "attempts": self._retry.attempts},
-                )
-            )
-            self._retry = None
+            if isinstance(answer, PlanningError):
+                return self._no_path(answer, acc.events)
+            path = answer
+        else:
+            self._plan_time += time.perf_counter() - t0
+        if self._wait is not None:
+            self._wait.planned(self._t, acc.events)
         self._planned_length += path.length if first else 0.0
         acc.events.extend(_plan_events(self._t, path, first))
         acc.plan = path
@@ -569,38 +496,20 @@ class Navigator:
                 {"error": type(exc).__name__, "expansions": exc.expansions},
             )
         )
-        waited = self._gave_up_after
+        waited = self._wait.gave_up_after if self._wait is not None else None
         after = f" (still blocked after {waited:.2f} s of waiting)" if waited is not None else ""
         return Decision(exc.outcome, f"{type(exc).__name__}: {exc}{after}")
 
-    def _wait_for_start(self, exc: PlanningError, first: bool, events: list[Event]) -> bool:
-        """Whether to hold still and plan again later instead of ending the run on ``exc``: only for a
-        blocked start, within planner_patience seconds of the first blocked attempt. A robot cannot stand
-        inside an obstacle, so a start inside the planner's margin is most often the estimate's error,
-        and a later estimate (more scans, the next sample of a noisy one) may be outside it; a blocked goal
-        or a failed search does not change by waiting. move_base's planner_patience, for the start only."""
-        patience, t = self.planner_patience, self._t
-        if not isinstance(exc, StartBlocked) or patience <= 0:
-            return False
-        retry = self._retry
-        if retry is None:
-            retry = self._retry = _PlanRetry(first=first, since=t, deadline=t + patience)
-            events.append(
-                Event(
-                    t,
-                    "plan_retry",
-                    f"the start is blocked ({exc}); holding still and planning again for up to {patience:g} s",
-                    "warning",
-                    {"patience": patience},
-                )
-            )
-        retry.attempts += 1
-        if t >= retry.deadline - 1e-9:
-            self._retry = None
-            self._gave_up_after = t - retry.since
-            return False
-        retry.next_try = t + PLAN_RETRY_PERIOD
-        return True
+    def _answer_blocked(self, at: Attempt, exc: PlanningError, events: list[Event]) -> Any:
+        """The start-blocked recoveries in list order: the first path or WAITING one answers, else the
+        newest PlanningError (a snapped start's plan may fail otherwise)."""
+        for rec in self._blocked:
+            answer = rec.answer(at, exc, events)  # type: ignore[attr-defined]
+            if isinstance(answer, PlanningError):
+                exc = answer
+            elif answer is not None:
+                return answer
+        return exc
 
     def _plan_start(self, est: Estimate) -> Pose2:
         """Where a replan starts: a PlanStartSource controller's pose when it has one, else the estimate."""
@@ -611,8 +520,8 @@ class Navigator:
     # --- the map --------------------------------------------------------------------------------------------
     def _update_map(self, scan: Scan, est: Estimate, acc: _Pending) -> None:
         """Mark the scan's new points in the working map, refine it, hand it to a MapAware localizer."""
-        done = self.map.update(scan, self._registered(scan, est, acc.events), est.position_std)
-        self._refine_working_map(acc)
+        done = self.map.update(scan, self.registered(scan, est, acc.events), est.position_std)
+        self.refine_map(acc)
         acc.events.append(
             Event(
                 self._t,
@@ -624,88 +533,42 @@ class Navigator:
             )
         )
 
-    def _refine_working_map(self, acc: _Pending) -> None:
+    def refine_map(self, acc: _Pending) -> None:
         """The working map refined: what the planner uses from now on, the step's new map, and a MapAware
         localizer's map."""
         self.refined = acc.map = self.refiner.refine(self.map.grid)
         if isinstance(self.localizer, MapAware):
             self.localizer.update_map(self.refined)
 
-    def _clear_recovery(self, status: Decision | None, est: Estimate, acc: _Pending) -> Decision | None:
-        """``clear_map_on_no_path``, Nav2's clear-costmap recovery after a replan found no path: the map back
-        to the prior plus the newest scan's points within each of CLEAR_KEEP_DISTANCES (1 m, then none),
-        placed from the registered pose, refined and planned again, until a plan (None) or waiting."""
-        for within in CLEAR_KEEP_DISTANCES:
-            if status is None or status is _WAITING or self.last_scan is None or not self.map.added.any():
-                break
-            done = self.map.clear(
-                self.last_scan, self._registered(self.last_scan, est, acc.events), est.position_std, within
-            )
-            self._refine_working_map(acc)
-            acc.events.append(
-                Event(
-                    self._t,
-                    "map_cleared",
-                    f"no path: the map updates cleared, {done.cleared} cells back to the prior, "
-                    f"{done.points} points of the newest scan added",
-                    "warning",
-                    {"points": done.points, "cleared": done.cleared},
-                )
-            )
-            std = (est.position_std, est.heading_std)
-            status = self._plan(self.refined, self._plan_start(est), first=False, std=std, acc=acc)
-        return status
+    # --- what the recoveries use (recovery.Stack) ------------------------------------------------------------
+    def now(self) -> float:
+        """The simulated time (s) of the step being computed."""
+        return self._t
 
-    def _registered(self, scan: Scan, est: Estimate, events: list[Event]) -> Pose2:
+    def failed(self, status: Decision | None) -> bool:
+        """Whether a plan's status is a failure (not a plan, not a wait)."""
+        return status is not None and status is not _WAITING
+
+    def plan_again(self, est: Estimate, acc: _Pending) -> Decision | None:
+        """A replan on the refined map from where a replan starts (:meth:`_plan_start`)."""
+        std = (est.position_std, est.heading_std)
+        return self._plan(self.refined, self._plan_start(est), first=False, std=std, acc=acc)
+
+    def registered(self, scan: Scan, est: Estimate, events: list[Event]) -> Pose2:
         """The pose a map update adds the scan from: the estimate, or with ``register_map_updates`` the pose
-        near it at which the scan fits the prior map's obstacles (localization/scan_match.py), so known
-        walls seen through a poor estimate do not come back as phantom walls beside themselves. The
-        controller and the planner still use the estimate."""
-        if not self.register_map_updates:
+        near it where the scan fits the prior map (:meth:`WorkingMap.registered`, event
+        ``scan_registered``). The controller and the planner still use the estimate."""
+        if not self.params.register_map_updates:
             return est.pose
-        match = register_scan(
-            self.map.prior, scan.points_in_base(), est.pose, est.position_std, est.heading_std
-        )
-        if match.accepted:
-            dx, dy, dth = match.shift
-            events.append(
-                Event(
-                    self._t,
-                    "scan_registered",
-                    f"map update: the scan fits the map {math.hypot(dx, dy):.2f} m and {dth:+.3f} rad from the "
-                    f"estimate (mean end-point distance {match.fit_before:.3f} -> {match.fit_after:.3f} m)",
-                    "info",
-                    {
-                        "shift": [dx, dy, dth],
-                        "fit_before": match.fit_before,
-                        "fit_after": match.fit_after,
-                        "points": match.points,
-                    },
-                )
-            )
-        return match.pose
+        pose, event = self.map.registered(scan, est, self._t)
+        if event is not None:
+            events.append(event)
+        return pose
 
 
-def _relocalized_event(t: float, est: Estimate, pose: Pose2, match: WideMatch, apart: float) -> Event:
-    dx, dy = pose.x - est.pose.x, pose.y - est.pose.y
-    why = "lost" if est.lost else f"{apart:.2f} m from the odometry track"
-    where = "where the scan fits the map" if match.good else "on the odometry track (no clear scan match)"
-    return Event(
-        t,
-        "relocalized",
-        f"localizer {why}: reset {where}, {math.hypot(dx, dy):.2f} m from its estimate "
-        f"(mean end-point distance {match.claimed_fit:.3f} -> {match.fit:.3f} m, {match.on_map:.0%} on the map)",
-        "warning",
-        {
-            "pose": [float(pose.x), float(pose.y), float(pose.theta)],  # exact: the replay resets there
-            "shift": [dx, dy, float(wrap_angle(pose.theta - est.pose.theta))],
-            "matched": match.good,
-            "fit": match.fit,
-            "claimed_fit": match.claimed_fit,
-            "on_map": match.on_map,
-            "lost": est.lost,
-        },
-    )
+def _first(recs: list[Any], cls: type) -> Any:
+    """The first of ``recs`` that is a ``cls``, or None."""
+    return next((r for r in recs if isinstance(r, cls)), None)
 
 
 def _plan_events(t: float, path: PlanPath, first: bool) -> list[Event]:

@@ -8,9 +8,9 @@ and both replays share, in the runner's order:
 2. per control step k (the ``/odom`` messages, in order): ``predict(odom)``; ``observe_truth`` for a
    :class:`~gridnav_bullet.interfaces.TruthAware` localizer; ``correct(scan)`` when a scan's stamp equals
    the step's odometry stamp; ``estimate()``;
-3. at a step whose time carries a ``relocalized`` event (the robust stack's ``relocalize``, which
-   :meth:`Navigator._reseed <gridnav_bullet.navigator.Navigator._reseed>` makes after that step's
-   estimate): :func:`gridnav_bullet.navigator.reseed`, i.e. ``reset(pose, map, t)`` with the event's
+3. at a step whose time carries a ``relocalized`` event (the robust stack's ``relocalize`` recovery, which
+   :meth:`Relocalize.answer <gridnav_bullet.recovery.Relocalize.answer>` makes after that step's
+   estimate): :func:`gridnav_bullet.recovery.reseed`, i.e. ``reset(pose, map, t)`` with the event's
    ``pose`` (exact floats) and the map in use (the last ``/map/updated`` grid of an earlier step, else the
    refined map), then ``estimate()``: the step's logged ``/pose/estimate`` is this one, after the reset;
 4. after that, when the run logged a ``/map/updated`` grid at the step's time (the replan that follows the
@@ -46,10 +46,12 @@ from .errors import BadInput
 from .geometry import Pose2, wrap_angle
 from .grid import OccupancyGrid
 from .interfaces import Estimate, Localizer, MapAware, Odometry, RobotGeometry, Scan, TruthAware
-from .navigator import localize, reseed
+from .navigator import localize
 from .recording import topics as tp
 from .recording.reader import RunLog
 from .recording.writer import yaw_quaternion
+from .recovery import reseed
+from .recovery_list import migrate_legacy
 from .scene import Scene, build_scene
 
 #: how many float steps (ulps) either side of the decoded heading :func:`exact_heading` searches
@@ -313,6 +315,8 @@ def logged_scene(
         raise BadInput(src, None, "the scene attachment is not valid YAML") from None
     scene_file = log.metadata.get("scene_file", "")
     base = Path(scene_file).parent if scene_file and Path(scene_file).parent.is_dir() else paths.SCENES_DIR
+    if isinstance(raw, dict):  # a log written before the recovery list: its keys in the list's form
+        raw = migrate_legacy(raw)
     return build_scene(raw, source=src, base_dir=base, overrides=list(overrides))
 
 

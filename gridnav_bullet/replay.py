@@ -57,10 +57,11 @@ _DECIDED = {"reached": "arrived", "missed": "arrived", "stuck": "stuck", "no_pat
 def navigator_for_log(
     log: RunLog, overrides: Sequence[str] = (), seed: int | None = None
 ) -> tuple[Navigator, Scene, int]:
-    """The run's stack (its scene from the log's attachment, with ``--set`` overrides of any component),
+    """The run's stack (its scene from the log's attachment, with ``--set`` overrides of any component or
+    of the recovery list),
     built with the run's seed unless ``seed`` is given, on the body the run's components saw (the logged
     footprint, the scene's drive limits); also the scene and the seed."""
-    scene = logged_scene(log, overrides, kinds=KINDS)
+    scene = logged_scene(log, overrides, kinds=(*KINDS, "recovery"))
     run_seed = logged_seed(log) if seed is None else int(seed)
     if run_seed < 0:
         raise BadInput("--seed", None, "must be >= 0")

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 from . import results
 from .episode import PARTICLE_LOG_PERIOD, Episode, open_recorder, stack_label  # noqa: F401 (API)
-from .navigator import MAX_REPLANS, PLAN_RETRY_PERIOD, Navigator  # noqa: F401 (API)
+from .navigator import Navigator  # noqa: F401 (API)
 from .registry import KINDS
 from .results import OUTCOMES, RunMetrics, RunResult, default_log_path  # noqa: F401 (API)
 from .scene import Scene

@@ -19,7 +19,10 @@ reactions, and optionally an end of the run ``("stuck", reason)``. It reacts to 
     hall larger than the lidar's range). Only a beam without data (``nan``: a dropout, a blackout) is not;
     see :class:`~gridnav_bullet.interfaces.Scan`. The stop zones are judged on the returns the scan has.
 ``lost``
-    the estimate says ``lost``: stop at once, never drive on it; give up after ``lost_give_up`` s.
+    the estimate says ``lost``: stop at once, never drive on it; give up after ``lost_give_up`` s. Not a
+    hazard when the stack lists the ``lost_drive`` recovery (:mod:`gridnav_bullet.recovery`): its controller
+    drives on its odometry track while lost (the obstacle and blind checks, in base_link, do not use the
+    estimate and stay on); the navigator builds the monitor with ``stop_when_lost=False`` then.
 
 A stop is released (``safety_resume``) once no hazard has been seen for ``resume_delay`` s. Times are
 simulated seconds; lengths metres; speeds m/s.
@@ -29,9 +32,11 @@ blocks forward, the disc its corners sweep blocks a twist), and neither controll
 obstacle stop (and nothing else) has held ``backup_after`` s and the strip behind the body is clear for
 ``backup_distance`` (by the same scan), the monitor itself backs the robot up that far at ``backup_speed``
 (event ``safety_backup``), at most ``max_backups`` times per stop; it stops backing at once if the strip's
-stopping zone fills, the scans stop or the localizer is lost. With ``escape_forward`` a robot whose strip
-behind is blocked moves forward the same way when the strip ahead is clear. The runner's replans during the stop (see
-``replan_after``) then start from the new place.
+stopping zone fills, the scans stop or the localizer is lost. The directions it tries are the monitor's
+``backup_moves``, in order: -1 back (the ``backup`` recovery), +1 forward (``escape_forward``: a robot
+whose strip behind is blocked moves forward the same way when the strip ahead is clear); the navigator
+takes them from the stack's recovery list. The navigator's replans during the stop (the
+``safety_replan`` recovery) then start from the new place.
 """
 
 from __future__ import annotations
@@ -67,23 +72,16 @@ class SafetyParams:
     the robot may go on without a usable scan. resume_delay (s): how long every hazard must have been absent
     before a stop is released. blind_give_up, lost_give_up, obstacle_give_up (s): how long a stop for that
     hazard may hold before the run ends as ``stuck``. twist_speed (m/s): a command slower than this with a
-    nonzero turn rate is a twist in place (its zone is the disc the corners sweep). replan_after (s): when a
-    stop has held this long with a usable scan and a localized robot, the runner adds what the lidar sees to
-    the map and plans again (a static obstacle is gone around instead of waited for; a moving one has
-    usually passed before then). backup_after (s; 0 = never), backup_speed (m/s), backup_distance (m),
-    max_backups: backing up out of an obstacle stop (see the module docstring). escape_forward: when the
-    strip behind is blocked, move the same way forward instead if the strip ahead is clear (a robot with a
-    wall at its back corner can neither back up nor twist; the ``robust`` stack sets it). careful_backup:
+    nonzero turn rate is a twist in place (its zone is the disc the corners sweep). backup_after (s; 0 =
+    never), backup_speed (m/s), backup_distance (m), max_backups: backing up (or, with the
+    ``escape_forward`` recovery, moving forward) out of an obstacle stop (see the module docstring). careful_backup:
     the strip of a backup (or forward escape) also runs along the body's flanks, grown by side_margin, and
     a single scan point in it refuses or ends the move (a post at the body's corner shows one or two
     returns; backing past it within a centimetre touched it: the ``robust`` stack sets it). near_points
     (0 = off), near (m): fewer points make an obstacle close ahead: near_points points of the stop zone
     within near ahead of the face the body drives toward, while it drives (a table leg's corner 8 cm ahead
     of the front corner is hit by two beams; min_points = 3 let the body touch it: the ``robust`` stack
-    sets 2). stop_when_lost: a lost
-    estimate is a hazard (False: the controller decides what to do while lost, as the ``robust`` stack's
-    odometry-tracking controller does; the obstacle and blind checks, in base_link, do not use the
-    estimate and stay on).
+    sets 2).
     """
 
     enabled: bool = True
@@ -98,16 +96,13 @@ class SafetyParams:
     lost_give_up: float = 10.0
     obstacle_give_up: float = 20.0
     twist_speed: float = 0.05
-    replan_after: float = 3.0
     backup_after: float = 5.0
     backup_speed: float = 0.1
     backup_distance: float = 0.25
     max_backups: int = 3
-    escape_forward: bool = False
     careful_backup: bool = False
     near_points: int = 0
     near: float = 0.1
-    stop_when_lost: bool = True
 
     def __post_init__(self) -> None:
         require(math.isfinite(self.margin) and self.margin >= 0.0, "margin", "must be >= 0 (m)")
@@ -119,7 +114,7 @@ class SafetyParams:
         require(math.isfinite(self.near) and self.near >= 0.0, "near", "must be >= 0 (m)")
         require(math.isfinite(self.latency) and self.latency >= 0.0, "latency", "must be >= 0 (s)")
         require(0.0 <= self.min_valid_share <= 1.0, "min_valid_share", "must be within [0, 1]")
-        for name in ("blind_timeout", "resume_delay", "twist_speed", "replan_after", "backup_after"):
+        for name in ("blind_timeout", "resume_delay", "twist_speed", "backup_after"):
             value = getattr(self, name)
             require(math.isfinite(value) and value >= 0.0, name, "must be >= 0")
         for name in ("blind_give_up", "lost_give_up", "obstacle_give_up"):
@@ -258,12 +253,16 @@ def _toward(current: float, target: float, max_change: float) -> float:
 @dataclass
 class SafetyMonitor:
     """Watches every control step (see the module docstring). geometry: the robot's body. decel (m/s^2):
-    the braking the base is capable of (the drive's max_accel). control_period (s): time between checks."""
+    the braking the base is capable of (the drive's max_accel). control_period (s): time between checks.
+    backup_moves: the directions a move out of a held obstacle stop tries, in order (-1 back, +1 forward;
+    empty: none). stop_when_lost: a lost estimate is a hazard (False with the ``lost_drive`` recovery)."""
 
     params: SafetyParams
     geometry: RobotGeometry
     decel: float
     control_period: float
+    backup_moves: tuple[float, ...] = (-1.0,)
+    stop_when_lost: bool = True
     _speed: float = field(default=0.0, init=False)  # the ramp the base follows (m/s), as sim.robot ramps
     _last_usable: float | None = field(default=None, init=False)  # s: stamp of the last usable scan
     _points: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), init=False)
@@ -279,6 +278,7 @@ class SafetyMonitor:
     def __post_init__(self) -> None:
         require(self.decel > 0.0, "decel", "must be positive (m/s^2)")
         require(self.control_period > 0.0, "control_period", "must be positive (s)")
+        require(all(m in (-1.0, 1.0) for m in self.backup_moves), "backup_moves", "each is -1 or +1")
 
     @property
     def stopped(self) -> bool:
@@ -341,7 +341,7 @@ class SafetyMonitor:
         blind_for = t - self._last_usable
         if blind_for > p.blind_timeout:
             found["blind"] = {"blind_for": blind_for, "valid_share": self._valid_share}
-        if estimate.lost and p.stop_when_lost:
+        if estimate.lost and self.stop_when_lost:
             found["lost"] = {}
         zone = self._zone(command)
         n = zone.count(self._points) if "blind" not in found else 0
@@ -438,15 +438,20 @@ class SafetyMonitor:
     def _may_back_up(self, t: float, found: Mapping[str, Any]) -> float:
         """The direction to move out of the stop (-1 back, +1 forward, 0 none): an obstacle stop (nothing
         else) has held backup_after s since it began or since the last backup, backups are left, and the
-        strip behind (else, with escape_forward, ahead) is clear for the whole move and its braking."""
+        strip of the first of backup_moves that is clear for the whole move and its braking."""
         p = self.params
-        if p.backup_after <= 0.0 or self._backups >= p.max_backups or set(found) != {"obstacle"}:
+        if (
+            p.backup_after <= 0.0
+            or not self.backup_moves
+            or self._backups >= p.max_backups
+            or set(found) != {"obstacle"}
+        ):
             return 0.0
         assert self._held_since is not None
         if t - self._held_since < p.backup_after - 1e-9:
             return 0.0
         reach = stopping_distance(p.backup_speed, p.latency, self.decel)
-        for sign in (-1.0, 1.0) if p.escape_forward else (-1.0,):
+        for sign in self.backup_moves:
             if not self._strip_blocked(sign, p.backup_distance + reach):
                 return sign
         return 0.0
@@ -538,11 +543,20 @@ def parse_safety(section: Mapping[str, Any] | None) -> SafetyParams:
 
 
 def monitor_for(
-    section: Mapping[str, Any] | None, geometry: RobotGeometry, *, decel: float, control_period: float
+    section: Mapping[str, Any] | None,
+    geometry: RobotGeometry,
+    *,
+    decel: float,
+    control_period: float,
+    backup_moves: tuple[float, ...] = (-1.0,),
+    stop_when_lost: bool = True,
 ) -> SafetyMonitor:
     """The monitor of a run: params from the scene's ``safety:`` section, the body, the drive's braking
-    (m/s^2, DriveParams.max_accel) and the control period (s)."""
-    return SafetyMonitor(parse_safety(section), geometry, decel, control_period)
+    (m/s^2, DriveParams.max_accel), the control period (s), and what the stack's recoveries ask of it
+    (see :class:`SafetyMonitor`)."""
+    return SafetyMonitor(
+        parse_safety(section), geometry, decel, control_period, tuple(backup_moves), stop_when_lost
+    )
 
 
 def apply_verdict(out: ControlOutput, verdict: Verdict, last: Command | None) -> ControlOutput:

@@ -3,7 +3,9 @@ components drive it.
 
 Resolution order (later wins): package defaults < the named ``stack`` preset < the scene file < ``--set``
 overrides. A component entry whose ``type`` differs from the layer below replaces it whole (the parameters of
-one planner mean nothing to another); with the same type the parameters merge.
+one planner mean nothing to another); with the same type the parameters merge. The ``recovery`` key is the
+stack's recovery list (:mod:`gridnav_bullet.recovery`): a list replaces the layer below's, a mapping edits
+it (:mod:`gridnav_bullet.recovery_list`).
 
 Every mistake is a :class:`~gridnav_bullet.errors.BadInput` naming the file and the dotted field. YAML is
 always loaded with ``yaml.safe_load``.
@@ -15,7 +17,7 @@ import copy
 import difflib
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +32,7 @@ from .grid import OccupancyGrid, load_ros_map, rasterize_rects, resample
 from .interfaces import GOAL_TOLERANCE, ComponentContext, RobotGeometry
 from .params import parse_params, require
 from .prior import PriorNoise, add_noise
+from .recovery_list import RecoveryEntry, check_requirements, refuse_legacy, resolve, settings
 from .registry import KINDS, create
 
 Rect = tuple[float, float, float, float]
@@ -37,6 +40,11 @@ Rect = tuple[float, float, float, float]
 # ----------------------------------------------------------------------------------------------------------
 # Stack presets and defaults (each default written once, here)
 # ----------------------------------------------------------------------------------------------------------
+
+#: the recoveries of the paper's method and the baseline, in order (recovery.py): a blocked start is waited
+#: on for 5 s; an obstacle on the path stops the robot, is mapped and planned around, and so is one that
+#: holds a safety stop for 3 s; an obstacle stop held 5 s is backed out of
+PAPER_RECOVERY = ["wait_for_start", "replan", "safety_replan", "backup"]
 
 #: Table 3 of the paper: R = 0.5 m, theta_m = 45 deg, K_d = 1, K_r = 0.05, K_o = 1, K_h = 0.1,
 #: S_max = 0.5 m/s, N_s = 4, N_c = 1.
@@ -46,6 +54,7 @@ STACKS: dict[str, dict[str, Any]] = {
         "refiner": {"type": "threshold"},
         "planner": {"type": "grid_astar"},
         "controller": {"type": "pure_pursuit"},
+        "recovery": PAPER_RECOVERY,
     },
     "paper": {
         "localizer": {"type": "particle_filter"},
@@ -71,6 +80,7 @@ STACKS: dict[str, dict[str, Any]] = {
             "max_tunnel_exits": 30,
             "goal_reach": 0.1,
         },
+        "recovery": PAPER_RECOVERY,
     },
 }
 #: the paper's stack with the changes the measurements support under a considerable localization error
@@ -79,28 +89,22 @@ STACKS: dict[str, dict[str, Any]] = {
 #: (control/robust_tunnel.py)
 STACKS["robust"] = {
     **STACKS["paper"],
-    # a replan that finds no path clears what the map updates added and plans once more (Nav2's recovery)
-    "clear_map_on_no_path": True,
-    # a lost or diverged localizer is reset where a wide scan match around the controller's odometry track
-    # fits (docs/control.md, "Re-localization")
-    "relocalize": True,
-    # a start inside a margin is moved out of it, within 2 position std (the robot cannot be there)
-    "planner": {**STACKS["paper"]["planner"], "start_snap": 2.0},
-    "controller": {
-        **STACKS["paper"]["controller"],
-        "type": "robust_tunnel",
-        "lost_drive": 3.0,
-        "pass_nodes": True,
-    },
-    # while the localizer says lost, the controller drives on its odometry track (lost_drive); a robot
-    # that can neither back up nor twist out of a stop moves forward out of it, keeping its flanks clear;
-    # two points of the stop zone within 0.1 m of the body are an obstacle (a table leg's corner)
-    "safety": {
-        "stop_when_lost": False,
-        "escape_forward": True,
-        "careful_backup": True,
-        "near_points": 2,
-    },
+    "controller": {**STACKS["paper"]["controller"], "type": "robust_tunnel", "pass_nodes": True},
+    # a backup (or forward escape) keeps the flanks clear; two points of the stop zone within 0.1 m of the
+    # body are an obstacle (a table leg's corner)
+    "safety": {"careful_backup": True, "near_points": 2},
+    # the robust stack's recoveries, in order (recovery.py; docs/control.md)
+    "recovery": [
+        "start_snap",  # a blocked start: plan from the nearest start with clearance within 2 position std
+        "wait_for_start",  # still blocked: stand still and plan again every 0.25 s for up to 5 s
+        "replan",  # the controller stopped for an obstacle: map the last scan, plan again
+        "clear_map",  # a replan without path: clear what the map updates added, plan again (Nav2's)
+        "safety_replan",  # a safety stop held 3 s: map the obstacle, plan again
+        "backup",  # an obstacle stop held 5 s: back up 0.25 m
+        "escape_forward",  # the strip behind blocked: move forward instead
+        "lost_drive",  # the localizer lost: drive on the odometry track for up to 3 m, no safety stop
+        "relocalize",  # lost, or far from the odometry track: reset where a wide scan match fits
+    ],
 }
 
 #: both stacks localize with the particle filter (the error is real); scenes and sweeps override it
@@ -289,10 +293,7 @@ class SceneBody:
     goal_tolerance: float = GOAL_TOLERANCE
     time_limit: float = 120.0
     stop_on_collision: bool = True
-    planner_patience: float = 5.0
     register_map_updates: bool = True
-    clear_map_on_no_path: bool = False
-    relocalize: bool = False
     prior: PriorSpec = PriorSpec()
     robot: RobotSpec = RobotSpec()
     rates: RatesSpec = RatesSpec()
@@ -303,6 +304,7 @@ class SceneBody:
     controller: dict[str, Any] = field(default_factory=dict)
     refiner: dict[str, Any] = field(default_factory=dict)
     safety: dict[str, Any] = field(default_factory=dict)
+    recovery: tuple[RecoveryEntry, ...] = ()
 
     def __post_init__(self) -> None:
         require(bool(self.name), "name", "must not be empty")
@@ -311,11 +313,6 @@ class SceneBody:
         )
         require(self.goal_tolerance > 0, "goal_tolerance", "must be positive")
         require(self.time_limit > 0, "time_limit", "must be positive")
-        require(
-            math.isfinite(self.planner_patience) and self.planner_patience >= 0,
-            "planner_patience",
-            "must be a number of seconds >= 0 (0 = give up at the first blocked start)",
-        )
         require(len(self.goal) in (2, 3), "goal", "is [x, y] or [x, y, theta]")
         require(
             self.expect in ("reached", "no_path", "stuck", "any"), "expect", "reached, no_path, stuck or any"
@@ -352,7 +349,8 @@ class Scene:
         return Pose2(g[0], g[1], g[2] if len(g) == 3 else 0.0)
 
     def component(self, kind: str) -> dict[str, Any]:
-        return dict(getattr(self.body, kind))
+        """The component's scene entry with the parameters the recovery list sets on it (``lost_drive``)."""
+        return {**getattr(self.body, kind), **settings(self.body.recovery, kind)}
 
     def to_yaml(self) -> str:
         return yaml.safe_dump(self.data, sort_keys=False)
@@ -620,8 +618,16 @@ def build_scene(
     # a component's type first (it resets that component's parameters), then everything else in order
     items.sort(key=lambda kv: 0 if kv[0] == "stack" or kv[0].endswith(".type") else 1)
     set_keys = []
+    recovery: list[tuple[Any, str]] = []  # --set recovery...: edits over the scene's list, in order
     for key, value in items:
         kind, _, rest = key.partition(".")
+        if kind == "recovery":
+            edit: Any = _plain(value)
+            for part in reversed(rest.split(".") if rest else []):
+                edit = {part: edit}
+            recovery.append((edit, "recovery"))
+            set_keys.append(key)
+            continue
         if (
             kind in KINDS
             and rest == "type"
@@ -632,7 +638,7 @@ def build_scene(
         _apply_override(doc, key, _plain(value))
         set_keys.append(key)
     try:
-        return _validate(doc, source, base_dir)
+        return _validate(doc, source, base_dir, recovery)
     except BadInput as exc:
         field_ = exc.field or ""
         hit = next(
@@ -651,23 +657,29 @@ def build_scene(
         raise exc.located(source) from None
 
 
-def _validate(doc: dict[str, Any], source: str, base_dir: Path) -> Scene:
+def _validate(
+    doc: dict[str, Any], source: str, base_dir: Path, recovery: Sequence[tuple[Any, str]] = ()
+) -> Scene:
     stack = doc.get("stack", "baseline")
     if not isinstance(stack, str) or stack not in STACKS:
         raise BadInput(source, "stack", f"unknown stack {stack!r}; available: {', '.join(STACKS)}")
     for kind in KINDS:
         if kind in doc and not isinstance(doc[kind], dict):
             raise BadInput(source, kind, "must be a mapping like {type: NAME, ...}")
-    layered = _merge(
-        _with_localizer_preset({"localizer": DEFAULT_LOCALIZER, **STACKS[stack]}, doc, source), doc
-    )
+    refuse_legacy(doc)
+    preset = {k: v for k, v in STACKS[stack].items() if k != "recovery"}
+    own = {k: v for k, v in doc.items() if k != "recovery"}
+    layered = _merge(_with_localizer_preset({"localizer": DEFAULT_LOCALIZER, **preset}, own, source), own)
     layered["stack"] = stack
-    body = parse_params(SceneBody, layered)
+    entries = resolve([(STACKS[stack]["recovery"], "stack"), (doc.get("recovery"), "recovery"), *recovery])
+    layered["recovery"] = [e.as_yaml() for e in entries]
+    body = parse_params(SceneBody, {k: v for k, v in layered.items() if k != "recovery"})
+    body = replace(body, recovery=entries)
     scene = Scene(body=body, data=layered, source=source, base_dir=base_dir)
     _check_geometry(scene)
     # build every component once: a typo in a name or a parameter is caught before anything runs
-    for kind in KINDS:
-        scene.build(kind)
+    built = {kind: _build_checked(scene, kind) for kind in KINDS}
+    check_requirements(entries, built, {k: str(scene.component(k).get("type", "?")) for k in KINDS})
     _check_robot_sections(scene)
     from .safety import parse_safety
 
@@ -676,6 +688,22 @@ def _validate(doc: dict[str, Any], source: str, base_dir: Path) -> Scene:
     except BadInput as exc:
         raise exc.located(source) from None
     return scene
+
+
+def _build_checked(scene: Scene, kind: str) -> Any:
+    """The scene's component; a parameter a recovery sets that the component does not take is that
+    recovery's error (it needs another component)."""
+    try:
+        return scene.build(kind)
+    except BadInput as exc:
+        for e in scene.body.recovery:
+            if any(exc.field == f"{kind}.{key}" for key in settings((e,), kind)):
+                what = " or ".join(r.what for r in e.recovery.requires if r.kind == kind)
+                name = scene.component(kind).get("type")
+                raise BadInput(
+                    None, "recovery", f"recovery {e.name!r} needs {what}; {kind} {name!r} does not"
+                ) from None
+        raise
 
 
 def _with_localizer_preset(base: dict[str, Any], doc: dict[str, Any], source: str) -> dict[str, Any]:

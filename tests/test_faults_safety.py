@@ -30,8 +30,9 @@ ESTIMATE = Estimate(0.0, Pose2(0.0, 0.0, 0.0))
 LOST = Estimate(0.0, Pose2(0.0, 0.0, 0.0), lost=True)
 
 
-def monitor(**params: float) -> SafetyMonitor:
-    return monitor_for(params, GEOM, decel=1.0, control_period=DT)
+def monitor(backup_moves: tuple[float, ...] = (-1.0,), **params: float) -> SafetyMonitor:
+    """The monitor of the ``safety:`` section ``params``; backup_moves: the stack's backup recoveries."""
+    return monitor_for(params, GEOM, decel=1.0, control_period=DT, backup_moves=backup_moves)
 
 
 def ring_scan(t: float, radius: float = 3.0, n: int = 130) -> Scan:

@@ -32,7 +32,9 @@ from gridnav_bullet.interfaces import (
 )
 from gridnav_bullet.interfaces import Path as PlanPath
 from gridnav_bullet.localization.raycast import synthesize_scan
-from gridnav_bullet.navigator import PLAN_RETRY_PERIOD, Decision, Navigator, NavStep
+from gridnav_bullet.navigator import Decision, Navigator, NavigatorParams, NavStep
+from gridnav_bullet.recovery import WaitForStartParams
+from gridnav_bullet.recovery_list import parse_list, settings
 from gridnav_bullet.registry import create
 from gridnav_bullet.scene import STACKS, component_rng
 
@@ -47,15 +49,27 @@ def _grid(rects: list[tuple[float, float, float, float]] = ROOM) -> Any:
     return rasterize_rects(rects, 0.05, (0.0, 0.0, 6.0, 4.0))
 
 
+#: the recoveries of the navigators these tests build: the paper's list without the wait on a blocked start
+RECOVERY: list[Any] = ["replan", "safety_replan", "backup"]
+
+
 def _stack(stack: str, localizer: dict[str, Any]) -> dict[str, Any]:
+    """A stack preset's components as its scene builds them (with the parameters its recoveries set)."""
     section = {**STACKS[stack], "localizer": localizer}
+    entries = parse_list(STACKS[stack]["recovery"])
     return {
-        kind: create(kind, section[kind], ComponentContext(rng=component_rng(0, kind), robot=GEOMETRY))
+        kind: create(
+            kind,
+            {**section[kind], **settings(entries, kind)},
+            ComponentContext(rng=component_rng(0, kind), robot=GEOMETRY),
+        )
         for kind in ("localizer", "planner", "controller", "refiner")
     }
 
 
-def _navigator(comps: dict[str, Any], **kw: Any) -> Navigator:
+def _navigator(
+    comps: dict[str, Any], recovery: list[Any] = RECOVERY, register_map_updates: bool = False, **kw: Any
+) -> Navigator:
     args: dict[str, Any] = dict(
         geometry=GEOMETRY,
         goal=GOAL,
@@ -64,6 +78,7 @@ def _navigator(comps: dict[str, Any], **kw: Any) -> Navigator:
         braking=2.0,
         control_period=DT,
         scan_period=DT * SCAN_EVERY,
+        params=NavigatorParams(parse_list(recovery), register_map_updates),
     )
     args.update(kw)
     return Navigator(comps["localizer"], comps["planner"], comps["controller"], comps["refiner"], **args)
@@ -178,9 +193,9 @@ def _steps(nav: Navigator, n: int) -> list[NavStep]:
 
 def test_a_blocked_start_waits_and_retries_every_retry_period_within_patience() -> None:
     planner = _BlockedOnce(blocked=3)
-    steps = _steps(_toy(planner, _Still(), planner_patience=2.0), 20)
+    steps = _steps(_toy(planner, _Still(), recovery=[{"wait_for_start": {"patience": 2.0}}, *RECOVERY]), 20)
     states = [s.state for s in steps]
-    every = round(PLAN_RETRY_PERIOD / DT)
+    every = round(WaitForStartParams().period / DT)
     assert states[: 3 * every] == ["waiting_for_start"] * (3 * every)
     assert states[3 * every] == "following" and planner.calls == 4
     events = [e.kind for s in steps for e in s.events]

@@ -1,5 +1,5 @@
-"""planner_patience: a start that the estimate puts inside the planner's margin is retried, standing still,
-instead of ending the run at once (Navigator._wait_for_start)."""
+"""The wait_for_start recovery (move_base's planner_patience): a start that the estimate puts inside the
+planner's margin is retried, standing still, instead of ending the run at once (recovery.WaitForStart)."""
 
 from __future__ import annotations
 
@@ -15,7 +15,8 @@ from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.interfaces import Estimate
 from gridnav_bullet.localization.baselines import TruthLocalizer
 from gridnav_bullet.recording import read
-from gridnav_bullet.runner import PLAN_RETRY_PERIOD, run
+from gridnav_bullet.recovery import WaitForStartParams
+from gridnav_bullet.runner import run
 from gridnav_bullet.scene import load_scene
 
 #: scene1's start is (1.2, 1.2); this offset puts the estimate 0.15 m from the west wall's face
@@ -53,7 +54,8 @@ def test_a_start_blocked_by_the_estimate_is_retried_until_it_is_free(tmp_path: P
     assert event_times(log, "plan_retry") == [0.0]
     (done,) = [e for e in log.events if e.kind == "plan_retry_done"]
     assert done.stamp == pytest.approx(1.0, abs=1e-6)
-    assert done.data["attempts"] == round(1.0 / PLAN_RETRY_PERIOD)  # attempts at 0, 0.25, 0.5, 0.75 failed
+    period = WaitForStartParams().period
+    assert done.data["attempts"] == round(1.0 / period)  # attempts at 0, 0.25, 0.5, 0.75 failed
     assert event_times(log, "plan") == [pytest.approx(1.0, abs=1e-6)]
     # the robot stood still while it waited
     waiting = log.pose_true.t < 1.0 - 1e-9
@@ -64,7 +66,7 @@ def test_a_start_blocked_by_the_estimate_is_retried_until_it_is_free(tmp_path: P
 
 
 def test_a_start_that_stays_blocked_ends_no_path_after_the_patience(tmp_path: Path) -> None:
-    result, log = run_with(tmp_path, free_at=math.inf, planner_patience=2.0)
+    result, log = run_with(tmp_path, free_at=math.inf, **{"recovery.wait_for_start.patience": 2.0})
     assert result.outcome == "no_path"
     assert "StartBlocked" in result.reason
     assert "still blocked after 2.00 s" in result.reason
@@ -74,15 +76,21 @@ def test_a_start_that_stays_blocked_ends_no_path_after_the_patience(tmp_path: Pa
     assert log.outcome is not None and log.outcome["outcome"] == "no_path"
 
 
-def test_no_patience_ends_at_the_first_blocked_start(tmp_path: Path) -> None:
-    result, log = run_with(tmp_path, free_at=1.0, planner_patience=0)
+def test_without_the_wait_the_run_ends_at_the_first_blocked_start(tmp_path: Path) -> None:
+    result, log = run_with(tmp_path, free_at=1.0, **{"recovery.wait_for_start": False})
     assert result.outcome == "no_path"
     assert "waiting" not in result.reason
     assert result.metrics.sim_time < 0.06
     assert not event_times(log, "plan_retry")
 
 
-@pytest.mark.parametrize("bad", [-1.0, float("nan"), "soon"])
-def test_planner_patience_is_validated(bad: object) -> None:
-    with pytest.raises(BadInput, match="planner_patience"):
-        load_scene("scene1", {"planner_patience": bad})
+@pytest.mark.parametrize("bad", [-1.0, 0.0, float("nan"), "soon"])
+def test_the_patience_is_validated(bad: object) -> None:
+    with pytest.raises(BadInput, match="recovery.wait_for_start.patience"):
+        load_scene("scene1", {"recovery.wait_for_start.patience": bad})
+
+
+def test_the_scene_key_planner_patience_points_to_the_recovery() -> None:
+    with pytest.raises(BadInput, match="wait_for_start") as err:
+        load_scene("scene1", {"planner_patience": 2.0})
+    assert err.value.field == "planner_patience"

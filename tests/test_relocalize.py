@@ -220,7 +220,7 @@ class _ResetRecorder(_Recorder):
 
 
 def test_a_logged_reset_comes_after_the_steps_estimate_and_before_its_map_update() -> None:
-    """Navigator._reseed's order: the step's localize, then reset(pose, map in use, t) and the estimate the
+    """The relocalize recovery's order: the step's localize, then reset(pose, map in use, t) and the estimate the
     step logs; the replan's map update after it. The map in use is the one updated at an earlier step."""
     maps = [OccupancyGrid(np.full((4, 4), v, np.float32), 0.5, (0.0, 0.0)) for v in (0.0, 1.0, 0.5)]
     stamps = [0.0, 0.05, 0.1]
@@ -260,7 +260,7 @@ def relocalized_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """12 s of the kidnap fault with the robust stack and the particle filter: carried off at 10 s, the
     filter is re-localized by the stack itself (event relocalized)."""
     path = tmp_path_factory.mktemp("reloc_reseed") / "kidnap_robust.mcap"
-    overrides = ["stack=robust", "relocalize=true", "localizer.type=particle_filter", "time_limit=12"]
+    overrides = ["stack=robust", "localizer.type=particle_filter", "time_limit=12"]
     run(load_scene("faults/kidnap", overrides), seed=0, log_path=path)
     return path
 

@@ -1,7 +1,7 @@
 """The robust stack's recoveries under a considerable localization error (docs/control.md, "Arriving under a
 considerable error"): a lost localizer no longer freezes the robust controller, a start the estimate puts
 inside a wall's margin is moved out of it, and a replan that finds no path clears what the map updates
-added and plans once more. Each is off by default (the paper and baseline stacks are unchanged)."""
+added and plans once more. Only the robust stack lists them (the paper and baseline stacks are unchanged)."""
 
 from __future__ import annotations
 
@@ -22,6 +22,7 @@ from gridnav_bullet.interfaces import Command, Estimate, NoPathFound, StartBlock
 from gridnav_bullet.map_update import WorkingMap
 from gridnav_bullet.planning.fields import ClearanceLookup
 from gridnav_bullet.planning.lattice import snap_start
+from gridnav_bullet.recovery import Attempt, LostDriveParams, StartSnap, StartSnapParams
 from gridnav_bullet.safety import SafetyMonitor, SafetyParams
 from gridnav_bullet.scene import STACKS
 
@@ -70,9 +71,9 @@ def test_the_safety_monitor_stops_for_a_lost_estimate_only_when_asked() -> None:
     lost = Estimate(0.0, Pose2(1.0, 1.0, 0.0), lost=True)
     go = Command(0.3, 0.0)
     for stop_when_lost, overridden in ((True, True), (False, False)):
-        monitor = SafetyMonitor(SafetyParams(stop_when_lost=stop_when_lost), ROBOT, 1.0, DT)
+        monitor = SafetyMonitor(SafetyParams(), ROBOT, 1.0, DT, stop_when_lost=stop_when_lost)
         assert monitor.check(0.0, None, lost, go).overridden is overridden
-    assert SafetyParams().stop_when_lost  # the default keeps the paper's stop
+    assert SafetyMonitor(SafetyParams(), ROBOT, 1.0, DT).stop_when_lost  # the default keeps the paper's stop
 
 
 # --- a start inside a margin -----------------------------------------------------------------------------
@@ -88,25 +89,24 @@ def test_snap_start_finds_the_nearest_point_with_the_clearance() -> None:
 
 
 def test_a_start_the_estimate_puts_inside_a_wall_margin_is_snapped_out_of_it() -> None:
-    """A start 0.1 m from a wall (the robot cannot be there): StartBlocked without start_snap; with it
-    (2 x a 0.25 m std) the plan starts at the nearest point that is a valid start for the same planner."""
+    """A start 0.1 m from a wall (the robot cannot be there): StartBlocked; the start_snap recovery (2 x a
+    0.25 m std) plans from the nearest point that is a valid start for the same planner."""
     grid, goal = rooms_map(1.6), Pose2(8.5, 8.3)
     start = Pose2(0.2, 1.5, 0.0)  # the outer wall's face is at x = 0.1
-    plain = make_planner("lattice")
-    plain.set_uncertainty(0.25, 0.05)
-    with pytest.raises(StartBlocked):
-        plain.plan(grid, start, goal)
-    planner = make_planner("lattice", start_snap=2.0)
+    planner = make_planner("lattice")
     planner.set_uncertainty(0.25, 0.05)
-    path = planner.plan(grid, start, goal)
+    with pytest.raises(StartBlocked) as blocked:
+        planner.plan(grid, start, goal)
+    snap = StartSnap(StartSnapParams(sigmas=2.0))
+    path = snap.answer(Attempt(grid, start, goal, (0.25, 0.05), True, 0.0, planner), blocked.value, [])
     first = Pose2(path.nodes[0].x, path.nodes[0].y, 0.0)
     assert 0.0 < first.distance_to(start) <= 0.5 and "start_snapped" in path.info
-    again = plain.plan(grid, first, goal)  # not blocked for the planner without the snap either
+    again = planner.plan(grid, first, goal)  # a valid start for the planner itself
     assert again.nodes[0].x == pytest.approx(first.x) and again.nodes[0].y == pytest.approx(first.y)
     assert math.hypot(path.nodes[-1].x - goal.x, path.nodes[-1].y - goal.y) <= path.info["goal_radius"] + 1e-9
-    with pytest.raises(StartBlocked):  # a std too small for the snap radius to reach out of the margin
-        planner.set_uncertainty(0.01, 0.01)
-        planner.plan(grid, start, goal)
+    planner.set_uncertainty(0.01, 0.01)  # a std too small for the snap radius to reach out of the margin
+    small = Attempt(grid, start, goal, (0.01, 0.01), True, 0.0, planner)
+    assert snap.answer(small, blocked.value, []) is None
 
 
 # --- a replan that finds no path --------------------------------------------------------------------------
@@ -134,9 +134,8 @@ def test_clearing_the_map_frees_what_updates_added_beyond_the_kept_distance() ->
 
 def test_the_navigator_clears_the_map_and_plans_again_after_a_replan_without_path() -> None:
     """Scene 2 (a box appears: a replan that maps it), the truth as the localizer, the paper stack's
-    components (the key is the scene's, any stack may set it), a planner that fails the first replan: with
-    clear_map_on_no_path the run plans once more on the cleared map and reaches the goal; without it the
-    run ends no_path."""
+    components (any stack may list the recovery), a planner that fails the first replan: with clear_map the
+    run plans once more on the cleared map and reaches the goal; without it the run ends no_path."""
     from gridnav_bullet.runner import run
     from gridnav_bullet.scene import load_scene
 
@@ -153,7 +152,7 @@ def test_the_navigator_clears_the_map_and_plans_again_after_a_replan_without_pat
     outcomes = {}
     for clear in (False, True):
         scene = load_scene(
-            "scene2", {"stack": "paper", "localizer.type": "truth", "clear_map_on_no_path": clear}
+            "scene2", {"stack": "paper", "localizer.type": "truth", "recovery.clear_map": clear}
         )
         planner = FailsFirstReplan(scene.build("planner"))
         result = run(scene, seed=0, record=False, components={"planner": planner})
@@ -163,32 +162,27 @@ def test_the_navigator_clears_the_map_and_plans_again_after_a_replan_without_pat
 
 
 def test_only_the_robust_stack_turns_the_recoveries_on() -> None:
+    robust_only = {"start_snap", "clear_map", "escape_forward", "lost_drive", "relocalize"}
     for name in ("paper", "baseline"):
-        assert "clear_map_on_no_path" not in STACKS[name] and "safety" not in STACKS[name]
-        assert "start_snap" not in STACKS[name]["planner"]
-        assert "lost_drive" not in STACKS[name]["controller"]
+        assert not robust_only & set(STACKS[name]["recovery"]) and "safety" not in STACKS[name]
     robust = STACKS["robust"]
-    assert robust["clear_map_on_no_path"] and robust["safety"] == {
-        "stop_when_lost": False,
-        "escape_forward": True,
-        "careful_backup": True,
-        "near_points": 2,
-    }
-    assert robust["planner"]["start_snap"] > 0 and robust["controller"]["lost_drive"] > 0
-    assert math.isfinite(robust["controller"]["lost_drive"])
+    assert robust_only <= set(robust["recovery"])
+    assert robust["safety"] == {"careful_backup": True, "near_points": 2}
+    assert LostDriveParams().distance > 0 and math.isfinite(LostDriveParams().distance)
 
 
 # --- a stop the robot can neither back nor twist out of ----------------------------------------------------
 def test_a_robot_with_a_wall_at_its_back_escapes_forward_when_asked() -> None:
     """A wall 0.32 m behind the centre (inside the twist disc and the strip behind), nothing ahead, a twist
     asked for: the monitor stops; after backup_after it moves forward out of it with escape_forward, and
-    never moves without it (today's default)."""
+    never moves with the backup alone."""
     from test_faults_safety import drive, monitor, ring_scan, with_object
 
     wall_behind = lambda t: with_object(ring_scan(t), math.pi - 1e-3, 0.32)  # noqa: E731
     twist = Command(0.0, 0.5)
     for escape in (False, True):
-        verdicts = drive(monitor(escape_forward=escape), 0.0, 8.0, wall_behind, command=twist)
+        moves = (-1.0, 1.0) if escape else (-1.0,)  # the backup and escape_forward recoveries
+        verdicts = drive(monitor(moves), 0.0, 8.0, wall_behind, command=twist)
         moving = [(t, v.command.v) for t, v in verdicts if v.command.v != 0.0]
         if not escape:
             assert moving == [] and all(v.overridden for _, v in verdicts)
@@ -222,9 +216,7 @@ def test_a_careful_backup_keeps_the_flanks_clear() -> None:
     assert np.sum(corner[:, 0] < -hl) == 1  # one point in the strip behind, one beside the flank
     twist = Command(0.0, 0.5)
     for careful in (False, True):
-        verdicts = drive(
-            monitor(escape_forward=True, careful_backup=careful), 0.0, 8.0, post_beside, command=twist
-        )
+        verdicts = drive(monitor((-1.0, 1.0), careful_backup=careful), 0.0, 8.0, post_beside, command=twist)
         moving = [v.command.v for _, v in verdicts if v.command.v != 0.0]
         assert all(v.overridden for _, v in verdicts)
         if careful:

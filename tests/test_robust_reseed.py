@@ -10,13 +10,13 @@ from typing import Any
 
 import numpy as np
 import pytest
-from test_navigator import GOAL, _navigator, _stack, drive
+from test_navigator import GOAL, RECOVERY, _navigator, _stack, drive
 
 from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.grid import OccupancyGrid, rasterize_rects
 from gridnav_bullet.localization.raycast import synthesize_scan
 from gridnav_bullet.localization.scan_match import WideMatchParams, wide_match
-from gridnav_bullet.navigator import Decision
+from gridnav_bullet.navigator import Decision, NavigatorParams
 from gridnav_bullet.scene import STACKS, load_scene
 
 # a room with an L of furniture: no two places in it look alike
@@ -150,7 +150,7 @@ class Kidnapped:
 def _kidnapped_run(relocalize: bool) -> tuple[list[Any], Pose2]:
     comps = _stack("robust", {"type": "particle_filter", "particles": 300})
     comps["localizer"] = Kidnapped(comps["localizer"], 60, Pose2(3.8, 3.3, -2.0))
-    nav = _navigator(comps, relocalize=relocalize)
+    nav = _navigator(comps, [*RECOVERY, "relocalize"] if relocalize else RECOVERY)
     return drive(nav, _featured(), steps=1600)
 
 
@@ -169,18 +169,22 @@ def test_a_filter_reset_far_off_is_brought_back(relocalize: bool) -> None:
 
 
 def test_only_the_robust_stack_relocalizes() -> None:
-    """The robust preset sets it; the paper and baseline stacks do not; a scene or --set turns it off (or
-    on), and the navigator gets it."""
-    assert STACKS["robust"]["relocalize"] is True
-    assert all("relocalize" not in stack for name, stack in STACKS.items() if name != "robust")
-    assert load_scene("scene1", ["stack=robust"]).body.relocalize is True
-    assert load_scene("scene1", ["stack=robust", "relocalize=false"]).body.relocalize is False
-    assert load_scene("scene1", ["stack=paper"]).body.relocalize is False
+    """The robust preset lists it; the paper and baseline stacks do not; a scene or --set takes it out (or
+    puts it in), and the navigator gets it."""
+
+    def listed(scene: Any) -> bool:
+        return "relocalize" in [e.name for e in NavigatorParams.from_scene(scene).recovery]
+
+    assert "relocalize" in STACKS["robust"]["recovery"]
+    assert all("relocalize" not in stack["recovery"] for name, stack in STACKS.items() if name != "robust")
+    assert listed(load_scene("scene1", ["stack=robust"]))
+    assert not listed(load_scene("scene1", ["stack=robust", "recovery.relocalize=false"]))
+    assert not listed(load_scene("scene1", ["stack=paper"]))
 
 
 def test_an_undisturbed_run_does_not_relocalize() -> None:
     """A filter that keeps the robot: no wide match resets it, the run arrives as before."""
     comps = _stack("robust", {"type": "particle_filter", "particles": 300})
-    steps, truth = drive(_navigator(comps, relocalize=True), _featured(), steps=1600)
+    steps, truth = drive(_navigator(comps, [*RECOVERY, "relocalize"]), _featured(), steps=1600)
     assert "relocalized" not in [e.kind for s in steps for e in s.events]
     assert steps[-1].decision == Decision("arrived") and truth.distance_to(GOAL) <= 0.3

@@ -35,7 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_overrides(
         p,
         "override a component's entry, e.g. --set planner.precisions=[1.0] (repeatable; localizer, "
-        "planner, controller and refiner entries only)",
+        "planner, controller and refiner entries and the recovery list, e.g. recovery.clear_map=false)",
     )
     p.add_argument("--seed", type=int, default=None, help="the components' seed (default: the run's)")
     p.add_argument("--json", action="store_true", help="print the comparison as JSON")

@@ -88,10 +88,8 @@ class LatticeParams:
     each plan), margin grows by min(std_factor * s, max_std_margin) and tunnel_margin is at least that (0 = off).
     max_segment: segments longer than this (m) are split by collinear nodes after the shortcut, so P_n (and
     the speed and tunnel width) follow the clearance along the way; the controller drives through a node it
-    already faces without stopping.
-    start_snap (0 = off): a start without the clearance it needs (StartBlocked) is moved to the nearest
-    point that has it within start_snap x the localizer's position std (set_uncertainty) of it: a robot
-    cannot stand inside an obstacle's margin, the estimate is off (:func:`snap_start`)."""
+    already faces without stopping. A blocked start is moved out of the margin by the navigator's
+    ``start_snap`` recovery (:meth:`LatticePlanner.snapped_start`, :mod:`gridnav_bullet.recovery`)."""
 
     robot_size: float | None = None
     theta_m: float = 45.0
@@ -125,7 +123,6 @@ class LatticeParams:
     tunnel_margin: float = 0.0
     std_factor: float = 2.0
     max_std_margin: float = 0.25
-    start_snap: float = 0.0
 
     def __post_init__(self) -> None:
         require(self.robot_size is None or self.robot_size > 0.0, "robot_size", "must be positive")
@@ -143,7 +140,6 @@ class LatticeParams:
             "start_tolerance",
             "tunnel_margin",
             "std_factor",
-            "start_snap",
         ):
             require(getattr(self, name) >= 0.0, name, "must be >= 0")
         require(0.0 < self.radii[0] < self.radii[1], "radii", "needs 0 < inner < outer")
@@ -326,14 +322,12 @@ class LatticePlanner:
         self.params = params
         self.robot = robot
         self.s_max = robot.max_speed if params.s_max is None else params.s_max
-        self.position_std = 0.0  # m, the localizer's (set_uncertainty): start_snap's radius
 
     def set_uncertainty(self, position_std: float, heading_std: float) -> None:
         """interfaces.UncertaintyAware: the localizer's current position std (m) adds the rule's uncertainty
         term min(std_factor std, max_std_margin) to the margin and raises tunnel_margin to at least that. The
         paper: the set of valid nodes depends on the localization precision and variance."""
         p = self.base_params
-        self.position_std = position_std
         rule = ClearanceRule.of(
             self.robot, p.margin, std_factor=p.std_factor, max_std_margin=p.max_std_margin
         )
@@ -346,22 +340,12 @@ class LatticePlanner:
         narrower than the body plus twice a large std, a start or goal squeezed by them), the path at the
         configured margins, with ``info["fallback"]`` saying why. The tunnel controller and the safety layer
         still guard the robot; refusing to move would strand it wherever the filter has not yet converged."""
-        try:
-            return self.plan_with_fallback(grid, start, goal)
-        except StartBlocked:
-            snapped = self.snapped_start(grid, start)
-            if snapped is None:
-                raise
-        path = self.plan_with_fallback(grid, snapped, goal)
-        note = (
-            f"start ({start.x:.2f}, {start.y:.2f}) moved {snapped.distance_to(start):.2f} m out of the margin"
-        )
-        return replace(path, info={**path.info, "start_snapped": note})
+        return self.plan_with_fallback(grid, start, goal)
 
-    def snapped_start(self, grid: OccupancyGrid, start: Pose2) -> Pose2 | None:
-        """start_snap: the nearest start within start_snap x position_std that has the clearance the
-        uncertainty's margins ask for, else the configured margins'; None when off or there is none."""
-        radius = self.base_params.start_snap * self.position_std
+    def snapped_start(self, grid: OccupancyGrid, start: Pose2, radius: float) -> Pose2 | None:
+        """interfaces.StartSnapper: the nearest start within ``radius`` (m) of ``start`` that has the
+        clearance the uncertainty's margins ask for, else the configured margins'; None when there is none
+        (or radius <= 0). A robot cannot stand inside an obstacle's margin: the estimate is off."""
         if radius <= 0.0:
             return None
         lookup = ClearanceLookup.of(grid)
