@@ -142,7 +142,9 @@ def check_requirements(
         rec = e.make()
         for need in rec.needs:
             if need not in listed:
-                raise BadInput(None, "recovery", f"recovery {e.name!r} needs the recovery {need!r} in the list")
+                raise BadInput(
+                    None, "recovery", f"recovery {e.name!r} needs the recovery {need!r} in the list"
+                )
         for req in rec.requires:
             comp = components[req.kind]
             if not isinstance(comp, req.protocol):
@@ -236,3 +238,13 @@ def count_runs(events: Iterable[Event], names: Iterable[str]) -> dict[str, int |
             if c.events and c.marks(ev):
                 counts[c.name] = (counts[c.name] or 0) + 1
     return counts
+
+
+def listed(scene: Any) -> list[str]:
+    """The recovery names of a resolved scene's ``recovery`` list (a log's scene attachment, parsed); every
+    known recovery when it has none (a log written before the list)."""
+    items = scene.get("recovery") if isinstance(scene, Mapping) else None
+    if not isinstance(items, list):
+        return list(RECOVERIES)
+    names = [next(iter(i), None) if isinstance(i, Mapping) else i for i in items]
+    return [n for n in names if isinstance(n, str) and n in RECOVERIES]

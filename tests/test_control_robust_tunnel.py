@@ -210,7 +210,7 @@ def test_the_runner_feeds_the_odometry_to_an_odometry_aware_controller() -> None
             return super().step(estimate, scan, t)
 
     scene = load_scene("scene1", {"stack": "robust", "localizer.type": "truth"})
-    params = scene.body.controller
+    params = scene.component("controller")  # with the parameters the recovery list sets (lost_drive)
     spy = Spy(make_robust_tunnel({k: v for k, v in params.items() if k != "type"}, _ctx()).params, _ctx())
     result = run(scene, seed=0, record=False, components={"controller": spy})
     assert result.outcome == "reached", result.reason
@@ -315,7 +315,7 @@ def test_the_runner_replans_from_a_plan_start_source() -> None:
             return pose
 
     scene = load_scene("scene2", {"stack": "robust", "localizer.type": "truth"})
-    params = {k: v for k, v in scene.body.controller.items() if k != "type"}
+    params = {k: v for k, v in scene.component("controller").items() if k != "type"}
     spy = Spy(make_robust_tunnel(params, _ctx()).params, _ctx())
     assert isinstance(spy, PlanStartSource)
     result = run(scene, seed=0, record=False, components={"controller": spy})

@@ -178,7 +178,8 @@ def test_run_json_and_play_json_are_the_same_record(
     assert ran["log"] == str(log.resolve()) or Path(ran["log"]).resolve() == log.resolve()
     assert main(["play", str(ran["log"]), "--json"]) == 0
     (played,) = json.loads(capsys.readouterr().out)
-    assert played == ran
+    runs = played.pop("recoveries")  # play also counts the runs of the stack's recoveries
+    assert played == ran and list(runs) == ["wait_for_start", "replan", "safety_replan", "backup"]
     assert ran["seed"] == 2 and ran["stack"] == "paper" and isinstance(ran["sim_time"], float)
     assert ran["sim_time"] == 1.0 and ran["components"]["planner"] == "lattice"
 

@@ -127,7 +127,10 @@ def test_play_several_logs_one_row_each_and_json(
     assert main(["play", str(synthetic.path), str(other.path), "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
     assert [r["seed"] for r in rows] == [3, 9] and rows[1]["outcome"] == "unfinished"
-    assert rows[0] == report_dict(report_from_log(read(synthetic.path)))
+    assert {k: v for k, v in rows[0].items() if k != "recoveries"} == report_dict(
+        report_from_log(read(synthetic.path))
+    )
+    assert all(isinstance(r["recoveries"], dict) for r in rows)
 
 
 @pytest.mark.parametrize("content", [b"", b"not an mcap at all", b"\x89MCAP0\r\n" + b"\x00" * 3])

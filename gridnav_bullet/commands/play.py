@@ -1,5 +1,6 @@
-"""``gridnav play LOG [LOG ...] [--json]``: the figures of one or more run logs; ``gridnav play LOG --live
-[HOST:]PORT [--rate R]``: also stream the log to Foxglove."""
+"""``gridnav play LOG [LOG ...] [--json]``: the figures of one or more run logs, with how many times each
+recovery of the run's list ran (by the events that mark its runs, gridnav_bullet/recovery.py); ``gridnav
+play LOG --live [HOST:]PORT [--rate R]``: also stream the log to Foxglove."""
 
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ import math
 import sys
 from pathlib import Path
 from typing import Any
+
+import yaml
 
 from .. import live
 
@@ -27,6 +30,7 @@ _COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("position_error_rms", "err rms m", "{:.3f}"),
     ("position_error_max", "err max m", "{:.3f}"),
     ("commands_issued", "cmds", "{}"),
+    ("recoveries", "recoveries", "{}"),
 )
 
 #: (field, label, format, unit) of the one-run table
@@ -54,6 +58,7 @@ _ROWS: tuple[tuple[str, str, str, str], ...] = (
     ("heading_error_max", "heading error max", "{:.4f}", "rad"),
     ("commands_issued", "commands issued", "{}", ""),
     ("control_steps", "control steps", "{}", ""),
+    ("recoveries", "recovery runs", "{}", ""),
 )
 
 
@@ -63,7 +68,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="summarize run logs: outcome, path length, replans, clearance, localization error",
         description=(
             "Read one or more MCAP run logs and print their figures, computed from the logged topics: one "
-            "log gives a table of every figure, several give one row per run. A truncated log (the run was "
+            "log gives a table of every figure, several give one row per run. 'recovery runs' counts the "
+            "runs of each recovery of the run's list by the events that mark them ('-': it runs without an "
+            "event; a row of the table names only those that ran). A truncated log (the run was "
             "killed) is read up to its last complete chunk, with a warning on stderr. Exit 2 when a file is "
             "not a gridnav log."
         ),
@@ -76,7 +83,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--json",
         action="store_true",
-        help="print a JSON list of per-run records instead (the same record as gridnav run --json)",
+        help="print a JSON list of per-run records instead (the record of gridnav run --json, and "
+        "'recoveries': {name: runs, null when it runs without an event})",
     )
     live.add_arguments(p, "stream the log to Foxglove, paced by its log times,", rate_without_live=False)
     p.set_defaults(func=run_live)
@@ -106,12 +114,30 @@ def _cell(fmt: str, value: Any) -> str:
     return fmt.format(value)
 
 
+def recovery_runs(log: Any) -> dict[str, int | None]:
+    """How many times each recovery of the run's list ran (every known one for a log without a list)."""
+    from ..recovery_list import count_runs, listed
+
+    try:
+        scene = yaml.safe_load(log.scene_text) if log.scene_text.strip() else None
+    except yaml.YAMLError:
+        scene = None
+    return count_runs(log.events, listed(scene))
+
+
+def _runs_text(runs: dict[str, int | None], every: bool) -> str:
+    """ "replan 2, backup 0, start_snap -": each recovery's runs (every: also those that did not run)."""
+    shown = [(n, c) for n, c in runs.items() if every or c]
+    return ", ".join(f"{n} {'-' if c is None else c}" for n, c in shown) or "-"
+
+
 def single_table(summary: dict[str, Any]) -> str:
     """Every figure of one run, one per line."""
     width = max(len(label) for _, label, _, _ in _ROWS)
     lines = []
     for key, label, fmt, unit in _ROWS:
-        text = _cell(fmt, summary[key])
+        value = summary[key]
+        text = _runs_text(value, True) if key == "recoveries" else _cell(fmt, value)
         lines.append(f"{label:<{width}}  {text}{' ' + unit if unit and text != '-' else ''}")
     return "\n".join(lines)
 
@@ -119,7 +145,13 @@ def single_table(summary: dict[str, Any]) -> str:
 def runs_table(summaries: list[dict[str, Any]]) -> str:
     """One row per run, columns aligned."""
     header = ["log", *(h for _, h, _ in _COLUMNS)]
-    rows = [[Path(s["file"]).name, *(_cell(fmt, s[k]) for k, _, fmt in _COLUMNS)] for s in summaries]
+    rows = [
+        [
+            Path(s["file"]).name,
+            *(_runs_text(s[k], False) if k == "recoveries" else _cell(fmt, s[k]) for k, _, fmt in _COLUMNS),
+        ]
+        for s in summaries
+    ]
     widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
     return "\n".join(
         "  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in [header, *rows]
@@ -136,8 +168,9 @@ def run(args: argparse.Namespace) -> int:
         log = read(path)
         for warning in log.warnings:
             sys.stderr.write(f"gridnav: warning: {warning}\n")
-        summaries.append(summarize(log).as_dict())
-        records.append(report_dict(report_from_log(log)))
+        runs = recovery_runs(log)
+        summaries.append({**summarize(log).as_dict(), "recoveries": runs})
+        records.append({**report_dict(report_from_log(log)), "recoveries": runs})
     if args.json:
         print(json.dumps(records, indent=2, allow_nan=False))
     elif len(summaries) == 1:
