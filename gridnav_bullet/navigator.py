@@ -80,11 +80,10 @@ DECISIONS = ("arrived", "stuck", "no_path")
 
 @dataclass(frozen=True)
 class NavigatorParams:
-    """The navigator's part of a scene (:meth:`from_scene`), the one place of its defaults.
-
-    recovery: the stack's recovery list, in order (:mod:`gridnav_bullet.recovery`; no default: a stack
-    preset declares its list in :data:`gridnav_bullet.scene.STACKS`, ``recovery_list.parse_list`` reads one;
-    empty: none). register_map_updates: map a scan from the pose where it fits the prior map, not the
+    """The navigator's part of a scene (:meth:`from_scene`), the one place of its defaults. recovery (list):
+    the stack's recovery list, in order (:mod:`gridnav_bullet.recovery`; no default: each stack preset
+    declares its list in :data:`gridnav_bullet.scene.STACKS`, ``recovery_list.parse_list`` reads one; empty:
+    none). register_map_updates (bool): map a scan from the pose where it fits the prior map, not the
     estimate (:meth:`Navigator.registered`)."""
 
     recovery: tuple[RecoveryEntry, ...]

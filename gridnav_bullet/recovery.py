@@ -245,6 +245,9 @@ class Recovery:
 
 
 class StartSnap(Recovery):
+    """A robot cannot stand inside an obstacle's margin: a blocked start is the estimate's error, so plan
+    from the nearest start with the clearance within ``sigmas`` position std (the planner finds it)."""
+
     name, condition, Params = "start_snap", "start blocked", StartSnapParams
     requires = (
         Requirement("planner", StartSnapper, "a planner that can move a blocked start (StartSnapper)"),
@@ -334,6 +337,9 @@ class WaitForStart(Recovery):
 
 
 class Replan(Recovery):
+    """The paper's answer to an obstacle on the path: stop, map the last scan, plan again (the navigator's
+    :meth:`~gridnav_bullet.navigator.Navigator.replan`; without it a controller's replan ends the run)."""
+
     name, condition, Params, events = "replan", "a stop for a replan", ReplanParams, ("map_updated",)
 
 
@@ -367,6 +373,8 @@ class ClearMap(Recovery):
 
 
 class SafetyReplan(Recovery):
+    """A safety stop that holds is an obstacle to go around: the held stop becomes a stop for a replan."""
+
     name, condition, Params = "safety_replan", "a safety stop held", SafetyReplanParams
     events, needs = ("safety_replan",), ("replan",)
 
@@ -381,6 +389,8 @@ class SafetyReplan(Recovery):
 
 
 class Backup(Recovery):
+    """Back straight out of a held obstacle stop (the safety monitor's move, :mod:`gridnav_bullet.safety`)."""
+
     name, condition, events = "backup", "an obstacle stop held", ("safety_backup",)
     #: the safety monitor's move: -1 back, +1 forward (SafetyMonitor.backup_moves)
     direction: ClassVar[float] = -1.0
@@ -392,10 +402,16 @@ class Backup(Recovery):
 
 
 class EscapeForward(Backup):
+    """A robot with a wall at its back can neither back up nor twist: move forward out of the stop."""
+
     name, condition, direction = "escape_forward", "an obstacle stop held, the strip behind blocked", 1.0
 
 
 class LostDrive(Recovery):
+    """A lost localizer does not freeze the robot: the controller drives on its odometry track (the robust
+    controller's ``lost_drive``, which :meth:`settings` sets) and the safety monitor does not stop for the
+    lost estimate (its obstacle and blind checks stay on)."""
+
     name, condition, Params = "lost_drive", "the localizer lost", LostDriveParams
     requires = (Requirement("controller", PoseTracker, "a controller that tracks odometry (PoseTracker)"),)
 

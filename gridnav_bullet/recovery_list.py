@@ -5,6 +5,7 @@ what each recovery needs, the scene keys the list replaces, and the count of rec
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -63,6 +64,8 @@ def entry(name: Any, params: Any, where: str) -> RecoveryEntry:
         raise _unknown(name, where)
     if params is not None and not isinstance(params, Mapping):
         raise BadInput(None, where, f"the parameters of {name!r} are a mapping, got {params!r}")
+    if params and not dataclasses.fields(RECOVERIES[name].Params):
+        raise BadInput(None, where, f"{name!r} has no parameters of its own, got {dict(params)!r}")
     return RecoveryEntry(name, parse_params(RECOVERIES[name].Params, params or {}, prefix=where))
 
 
@@ -102,7 +105,7 @@ def edit(base: Sequence[RecoveryEntry], edits: Any, where: str = "recovery") -> 
         if not isinstance(name, str) or name not in RECOVERIES:
             raise _unknown(name, at)
         old = next((i for i, e in enumerate(out) if e.name == name), None)
-        if value is False or value is None:
+        if value is False:
             if old is not None:
                 del out[old]
             continue
@@ -211,7 +214,8 @@ def refuse_legacy(doc: Mapping[str, Any]) -> None:
 
 
 def migrate_legacy(doc: dict[str, Any]) -> dict[str, Any]:
-    """A resolved scene written before the recovery list (a log's scene attachment) in today's form: each of
+    """A resolved scene written before the recovery list (a log's scene attachment) in the list's form, in
+    place: each of
     :data:`LEGACY_KEYS` becomes an edit of the stack's list (true or a positive value: listed, with it as
     the parameter; false or 0: left out; ``safety.stop_when_lost`` follows from ``lost_drive``)."""
     edits: dict[str, Any] = {}

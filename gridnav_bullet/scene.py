@@ -652,6 +652,8 @@ def build_scene(
             ),
             None,
         )
+        if hit is None and field_ == "recovery":  # a rule across the list and the components
+            hit = next((k for k in set_keys if k in ("stack", "recovery") or k.endswith(".type")), None)
         if hit is not None:
             raise BadInput("--set", exc.field, exc.message) from None
         raise exc.located(source) from None
