@@ -64,8 +64,8 @@ from .interfaces import (
 from .interfaces import Path as PlanPath
 from .localizer_health import LocalizerHealth
 from .map_update import WorkingMap
-from .recovery import WAITING, Attempt, ClearMap, Relocalize, Replan, SafetyReplan, WaitForStart
-from .recovery_list import RecoveryEntry, backup_moves, check_requirements
+from .recovery import WAITING, Attempt, ClearMap, LostDrive, Relocalize, Replan, SafetyReplan, WaitForStart
+from .recovery_list import RecoveryEntry, backup_moves, check_requirements, first_of
 from .registry import KINDS
 from .safety import SafetyMonitor, Verdict, apply_verdict, monitor_for
 
@@ -255,19 +255,20 @@ class Navigator:
         entries = self.params.recovery
         recs = [e.make(t) for e in entries]
         self._blocked = [r for r in recs if r.condition == WaitForStart.condition]  # in list order
-        self._wait: WaitForStart | None = _first(recs, WaitForStart)
+        self._wait: WaitForStart | None = first_of(recs, WaitForStart)
         self._clear = [r for r in recs if isinstance(r, ClearMap)]
-        self._replan_rec: Replan | None = _first(recs, Replan)
-        self._safety_replan: SafetyReplan | None = _first(recs, SafetyReplan)
+        self._replan_rec: Replan | None = first_of(recs, Replan)
+        self._safety_replan: SafetyReplan | None = first_of(recs, SafetyReplan)
         # a TruthAware error model draws its error around the truth whatever it is reset to
-        self._relocalize: Relocalize | None = None if self.truth_aware else _first(recs, Relocalize)
+        self._relocalize: Relocalize | None = None if self.truth_aware else first_of(recs, Relocalize)
+        self._lost_drive: LostDrive | None = first_of(recs, LostDrive)
         self.safety: SafetyMonitor = monitor_for(
             self.safety_section,
             self.geometry,
             decel=self.braking,
             control_period=self.control_period,
             backup_moves=backup_moves(entries),
-            stop_when_lost=all(e.name != "lost_drive" for e in entries),
+            stop_when_lost=self._lost_drive is None,
         )
         self.state = "planning"
         self.last_scan: Scan | None = None
@@ -378,7 +379,10 @@ class Navigator:
             self.last_scan = scan
             if self._relocalize is not None and self.state in ("following", "waiting_for_start"):
                 est = self._est = self._relocalize.answer(self, scan, est, t, acc.events)
-        acc.events.extend(self._health.events(self.localizer, t, scan, est))
+        health = self._health.events(self.localizer, t, scan, est)
+        acc.events.extend(health)
+        if self._lost_drive is not None and any(e.kind == "localizer_lost" for e in health):
+            acc.events.append(self._lost_drive.lost(t))
         return est
 
     def _follow(self, est: Estimate, scan: Scan | None, t: float, acc: _Pending) -> NavStep:
@@ -563,11 +567,6 @@ class Navigator:
         if event is not None:
             events.append(event)
         return pose
-
-
-def _first(recs: list[Any], cls: type) -> Any:
-    """The first of ``recs`` that is a ``cls``, or None."""
-    return next((r for r in recs if isinstance(r, cls)), None)
 
 
 def _plan_events(t: float, path: PlanPath, first: bool) -> list[Event]:

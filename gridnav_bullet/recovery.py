@@ -16,7 +16,7 @@ in :data:`RECOVERIES`' order when the list lacks it); ``--set recovery.clear_map
 recovery (event)          condition                                      action (who runs it)
 ========================  =============================================  =======================================
 start_snap                the planner finds the start blocked            plan from the nearest start within
-                                                                         ``sigmas`` position std that has the
+(start_snapped)                                                          ``sigmas`` position std that has the
                                                                          clearance (navigator; planner:
                                                                          StartSnapper)
 wait_for_start            the start is (still) blocked                   hold still, plan again every
@@ -32,7 +32,7 @@ backup (safety_backup,    an obstacle stop held ``safety.backup_after``  back up
 speed > 0)                s, the strip behind clear                      (the safety monitor)
 escape_forward            ... the strip ahead clear                      move forward the same way (the
 (safety_backup, < 0)                                                     safety monitor)
-lost_drive                the localizer reports itself lost              drive on the odometry track for up to
+lost_drive (lost_drive)   the localizer reports itself lost              drive on the odometry track for up to
                                                                          ``distance`` m; the safety monitor does
                                                                          not stop for the lost estimate
                                                                          (controller: PoseTracker)
@@ -46,7 +46,8 @@ Order: recoveries answering the same condition are tried in list order (``start_
 behind first); the others are independent guards. A recovery whose capability is missing is a load-time
 BadInput naming both (:func:`check_requirements`). ``relocalize`` is not run for a TruthAware localizer (the
 ``noisy`` error models draw their error around the truth: a reset cannot move it). ``start_snap`` and
-``lost_drive`` emit no event.
+``lost_drive`` emit ``start_snapped`` (a snapped start found) and ``lost_drive`` (the localizer just
+reported itself lost).
 
 Not recoveries, and so component parameters: ``safety.near_points`` (a stop-zone rule: two points close
 ahead are an obstacle), ``controller.pass_nodes`` (a rule of the robust controller for reaching a node),
@@ -248,24 +249,34 @@ class StartSnap(Recovery):
     """A robot cannot stand inside an obstacle's margin: a blocked start is the estimate's error, so plan
     from the nearest start with the clearance within ``sigmas`` position std (the planner finds it)."""
 
-    name, condition, Params = "start_snap", "start blocked", StartSnapParams
+    name, condition, Params, events = "start_snap", "start blocked", StartSnapParams, ("start_snapped",)
     requires = (
         Requirement("planner", StartSnapper, "a planner that can move a blocked start (StartSnapper)"),
     )
 
     def answer(self, at: Attempt, exc: PlanningError, events: list[Event]) -> Any:
-        """A path from the snapped start, a newer PlanningError, or None (no start within reach)."""
+        """A path from the snapped start (event ``start_snapped`` when one is found), a newer
+        PlanningError, or None (no start within reach)."""
         if not isinstance(exc, StartBlocked):
             return None
         snapped = at.planner.snapped_start(at.grid, at.start, self.params.sigmas * at.std[0])
         if snapped is None:
             return None
+        moved = snapped.distance_to(at.start)
+        note = f"start ({at.start.x:.2f}, {at.start.y:.2f}) moved {moved:.2f} m out of the margin"
+        events.append(
+            Event(
+                at.t,
+                "start_snapped",
+                f"the start is blocked: planning from ({snapped.x:.2f}, {snapped.y:.2f}), {moved:.2f} m away",
+                "warning",
+                {"start": [at.start.x, at.start.y], "snapped": [snapped.x, snapped.y], "moved": moved},
+            )
+        )
         try:
             path: PlanPath = at.planner.plan(at.grid, snapped, at.goal)
         except PlanningError as again:
             return again
-        moved = snapped.distance_to(at.start)
-        note = f"start ({at.start.x:.2f}, {at.start.y:.2f}) moved {moved:.2f} m out of the margin"
         return replace(path, info={**path.info, "start_snapped": note})
 
 
@@ -412,11 +423,23 @@ class LostDrive(Recovery):
     controller's ``lost_drive``, which :meth:`settings` sets) and the safety monitor does not stop for the
     lost estimate (its obstacle and blind checks stay on)."""
 
-    name, condition, Params = "lost_drive", "the localizer lost", LostDriveParams
+    name, condition, Params, events = "lost_drive", "the localizer lost", LostDriveParams, ("lost_drive",)
     requires = (Requirement("controller", PoseTracker, "a controller that tracks odometry (PoseTracker)"),)
 
     def settings(self) -> dict[str, dict[str, Any]]:
         return {"controller": {"lost_drive": self.params.distance}}
+
+    def lost(self, t: float) -> Event:
+        """The event of a run: the localizer has just reported itself lost (at ``t``, s)."""
+        d = self.params.distance
+        return Event(
+            t,
+            "lost_drive",
+            f"the localizer is lost: no safety stop for it; the controller drives on its odometry track for up "
+            f"to {d:g} m",
+            "warning",
+            {"distance": d},
+        )
 
 
 class Relocalize(Recovery):

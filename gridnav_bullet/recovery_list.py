@@ -169,6 +169,11 @@ def check_requirements(
                     )
 
 
+def first_of(recs: Iterable[Recovery], cls: type) -> Any:
+    """The first of a run's recoveries ``recs`` that is a ``cls``, or None."""
+    return next((r for r in recs if isinstance(r, cls)), None)
+
+
 def settings(entries: Sequence[RecoveryEntry], kind: str) -> dict[str, Any]:
     """The parameters the listed recoveries set on the component ``kind``."""
     out: dict[str, Any] = {}

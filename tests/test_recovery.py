@@ -278,6 +278,43 @@ def test_a_navigator_built_in_code_checks_its_components() -> None:
     assert not nav.safety.stop_when_lost and made.params.lost_drive == 3.0
 
 
+class _LostFrom(_Fixed):
+    """_Fixed, reporting itself lost from ``since`` (s) on."""
+
+    def __init__(self, since: float) -> None:
+        self.since = since
+
+    def estimate(self) -> Estimate:
+        est = super().estimate()
+        return Estimate(est.stamp, est.pose, est.covariance, lost=est.stamp >= self.since - 1e-9)
+
+
+def test_lost_drive_runs_when_the_localizer_reports_itself_lost() -> None:
+    """Lost from 0.5 s: with lost_drive listed the step emits its event after localizer_lost and the safety
+    monitor does not stop for the lost estimate; without it the monitor stops (hazard lost)."""
+
+    class Tracking(_Controller):  # a PoseTracker built with the distance lost_drive sets
+        params = SimpleNamespace(lost_drive=3.0)
+
+        def tracked_pose(self) -> Pose2 | None:
+            return None
+
+        def reanchor(self, pose: Pose2) -> None:
+            pass
+
+    go = Command(0.2, 0.0)
+    steps = _stand(
+        _navigator(["replan", "lost_drive"], controller=Tracking(go), localizer=_LostFrom(0.5)), 20
+    )
+    assert [(e.kind, e.stamp) for s in steps for e in s.events if "lost" in e.kind] == [
+        ("localizer_lost", 0.5),
+        ("lost_drive", 0.5),
+    ]
+    assert all(s.command == go for s in steps)
+    stopped = _stand(_navigator(["replan"], controller=Tracking(go), localizer=_LostFrom(0.5)), 20)
+    assert "lost_drive" not in _kinds(stopped) and stopped[-1].command == Command.stop()
+
+
 # --- the scene's forms -----------------------------------------------------------------------------------------
 def test_a_mapping_edits_the_stacks_list_and_the_resolved_list_rebuilds_it() -> None:
     paper = load_scene("scene1", ["stack=paper", "recovery.start_snap.sigmas=1.5", "recovery.backup=false"])
@@ -355,11 +392,12 @@ def test_runs_are_counted_by_the_events_that_mark_them() -> None:
         ev("safety_backup", speed=-0.1),
         ev("map_cleared"),
         ev("replan"),
+        ev("start_snapped"),
     ]
     names = ["start_snap", "replan", "clear_map", "backup", "escape_forward", "relocalize"]
     runs = count_runs(events, names)
     assert runs == {
-        "start_snap": None,
+        "start_snap": 1,
         "replan": 0,
         "clear_map": 1,
         "backup": 1,
@@ -373,6 +411,9 @@ def test_start_snap_plans_from_the_snapped_start_within_its_sigmas() -> None:
     planner = _Snapper()
     steps = _stand(_navigator(["start_snap", "replan"], planner), 3)
     assert steps[0].plan is not None and "start_snapped" in steps[0].plan.info
+    (snapped,) = [e for e in steps[0].events if e.kind == "start_snapped"]
+    assert snapped.data["snapped"] == [_Snapper.SNAPPED.x, _Snapper.SNAPPED.y]
+    assert _kinds(steps)[:2] == ["start_snapped", "plan"]
     assert (steps[0].plan.nodes[0].x, planner.radii) == (
         _Snapper.SNAPPED.x,
         [pytest.approx(0.4)],
@@ -394,7 +435,7 @@ def test_start_blocked_recoveries_answer_in_list_order() -> None:
     steps = _stand(_navigator([{"wait_for_start": {"patience": 0.5}}, "start_snap"], wait_first), 20)
     states = [s.state for s in steps]
     assert states[:10] == ["waiting_for_start"] * 10 and states[10] == "following"
-    assert _kinds(steps)[:2] == ["plan_retry", "plan"] and len(wait_first.radii) == 1
+    assert _kinds(steps)[:3] == ["plan_retry", "start_snapped", "plan"] and len(wait_first.radii) == 1
     assert wait_first.blocked == 3  # attempts at 0, 0.25 and the deadline 0.5 s found the start blocked
 
 

@@ -69,8 +69,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         description=(
             "Read one or more MCAP run logs and print their figures, computed from the logged topics: one "
             "log gives a table of every figure, several give one row per run. 'recovery runs' counts the "
-            "runs of each recovery of the run's list by the events that mark them ('-': it runs without an "
-            "event; a row of the table names only those that ran). A truncated log (the run was "
+            "runs of each recovery of the run's list by the events that mark them (a row of the table "
+            "names only those that ran). A truncated log (the run was "
             "killed) is read up to its last complete chunk, with a warning on stderr. Exit 2 when a file is "
             "not a gridnav log."
         ),
@@ -84,7 +84,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--json",
         action="store_true",
         help="print a JSON list of per-run records instead (the record of gridnav run --json, and "
-        "'recoveries': {name: runs, null when it runs without an event})",
+        "'recoveries': {name: runs})",
     )
     live.add_arguments(p, "stream the log to Foxglove, paced by its log times,", rate_without_live=False)
     p.set_defaults(func=run_live)
