@@ -44,7 +44,8 @@ relocalize (relocalized)  the localizer is lost, or its estimate is far  reset i
 Order: recoveries answering the same condition are tried in list order (``start_snap`` before
 ``wait_for_start`` plans from the snapped start first; ``backup`` before ``escape_forward`` tries the strip
 behind first); the others are independent guards. A recovery whose capability is missing is a load-time
-BadInput naming both (:func:`check_requirements`). ``relocalize`` is not run for a TruthAware localizer (the
+BadInput naming both (:func:`~gridnav_bullet.recovery_list.check_requirements`; the list's entries and the
+scene's forms are in :mod:`gridnav_bullet.recovery_list`). ``relocalize`` is not run for a TruthAware localizer (the
 ``noisy`` error models draw their error around the truth: a reset cannot move it). ``start_snap`` and
 ``lost_drive`` emit ``start_snapped`` (a snapped start found) and ``lost_drive`` (the localizer just
 reported itself lost).

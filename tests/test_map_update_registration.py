@@ -1,4 +1,4 @@
-"""Map updates register the scan on the prior map before adding it (Navigator._registered): known walls seen
+"""Map updates register the scan on the prior map before adding it (Navigator.registered): known walls seen
 through a poor estimate do not come back as phantom walls, the new obstacle does get mapped."""
 
 from __future__ import annotations
