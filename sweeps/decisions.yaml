@@ -17,10 +17,10 @@ variants:
   - {label: paper-no-goal-reach, set: {stack: paper, controller.goal_reach: 0.0}}
   - {label: paper-10-exits, set: {stack: paper, controller.max_tunnel_exits: 10}}
   - {label: paper-unregistered-updates, set: {stack: paper, register_map_updates: false}}
-  - {label: paper-no-patience, set: {stack: paper, planner_patience: 0.0}}
+  - {label: paper-no-patience, set: {stack: paper, recovery.wait_for_start: false}}
   - {label: paper-no-backup, set: {stack: paper, safety.backup_after: 0.0}}
   - {label: baseline, set: {stack: baseline}}
-  - {label: baseline-no-patience, set: {stack: baseline, planner_patience: 0.0}}
+  - {label: baseline-no-patience, set: {stack: baseline, recovery.wait_for_start: false}}
   - {label: baseline-no-backup, set: {stack: baseline, safety.backup_after: 0.0}}
 group_by: [variant, regime]
 record: false

@@ -65,7 +65,9 @@ COMPONENTS = ("localization", "refine", "planning", "control")
 COMPONENT_EXCEPTIONS = frozenset({("control.robust_tunnel", "localization.scan_match")})
 #: the packages that import no component: they build components through the registry and use the protocols
 DRIVERS = ("stack", "run", "offline", "sim")
-DRIVER_EXCEPTIONS = frozenset({("stack.navigator", "localization.scan_match")})
+DRIVER_EXCEPTIONS = frozenset(
+    {("stack.map_update", "localization.scan_match"), ("stack.recovery", "localization.scan_match")}
+)
 #: the order of the table's sections; packages not listed follow in alphabetical order
 ORDER = (*KERNEL, *COMPONENTS, "stack", "scene", "sim", "run", "recording", "offline", "experiments")
 ORDER_LAST = ("analysis", "commands", "testing", "cli", "__main__", ROOT)

@@ -17,7 +17,7 @@ import copy
 import difflib
 import functools
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +35,7 @@ from ..params import parse_params
 from ..registry import KINDS, create
 from ..robot_params import DriveParams, LidarParams
 from ..solids import Solid, rasterize_solids, solids_bounds
+from ..stack.recovery_list import check_requirements, refuse_legacy, resolve, settings
 from ..stack.safety import parse_safety
 from .presets import DEFAULT_LOCALIZER, LOCALIZER_PRESETS, STACKS
 from .prior import add_noise
@@ -75,7 +76,8 @@ class Scene:
         return Pose2(g[0], g[1], g[2] if len(g) == 3 else 0.0)
 
     def component(self, kind: str) -> dict[str, Any]:
-        return dict(getattr(self.body, kind))
+        """The component's scene entry with the parameters the recovery list sets on it (``lost_drive``)."""
+        return {**getattr(self.body, kind), **settings(self.body.recovery, kind)}
 
     def to_yaml(self) -> str:
         return yaml.safe_dump(self.data, sort_keys=False)
@@ -379,8 +381,16 @@ def build_scene(
     # a component's type first (it resets that component's parameters), then everything else in order
     items.sort(key=lambda kv: 0 if kv[0] == "stack" or kv[0].endswith(".type") else 1)
     set_keys = []
+    recovery: list[tuple[Any, str]] = []  # --set recovery...: edits over the scene's list, in order
     for key, value in items:
         kind, _, rest = key.partition(".")
+        if kind == "recovery":
+            edit: Any = _plain(value)
+            for part in reversed(rest.split(".") if rest else []):
+                edit = {part: edit}
+            recovery.append((edit, "recovery"))
+            set_keys.append(key)
+            continue
         if (
             kind in KINDS
             and rest == "type"
@@ -391,7 +401,7 @@ def build_scene(
         _apply_override(doc, key, _plain(value))
         set_keys.append(key)
     try:
-        return _validate(doc, source, base_dir)
+        return _validate(doc, source, base_dir, recovery)
     except BadInput as exc:
         field_ = exc.field or ""
         hit = next(
@@ -405,27 +415,36 @@ def build_scene(
             ),
             None,
         )
+        if hit is None and field_ == "recovery":  # a rule across the list and the components
+            hit = next((k for k in set_keys if k in ("stack", "recovery") or k.endswith(".type")), None)
         if hit is not None:
             raise BadInput("--set", exc.field, exc.message) from None
         raise exc.located(source) from None
 
 
-def _validate(doc: dict[str, Any], source: str, base_dir: Path) -> Scene:
+def _validate(
+    doc: dict[str, Any], source: str, base_dir: Path, recovery: Sequence[tuple[Any, str]] = ()
+) -> Scene:
     stack = doc.get("stack", "baseline")
     if not isinstance(stack, str) or stack not in STACKS:
         raise BadInput(source, "stack", f"unknown stack {stack!r}; available: {', '.join(STACKS)}")
     for kind in KINDS:
         if kind in doc and not isinstance(doc[kind], dict):
             raise BadInput(source, kind, "must be a mapping like {type: NAME, ...}")
-    layered = _merge(
-        _with_localizer_preset({"localizer": DEFAULT_LOCALIZER, **STACKS[stack]}, doc, source), doc
-    )
+    refuse_legacy(doc)
+    preset = {k: v for k, v in STACKS[stack].items() if k != "recovery"}
+    own = {k: v for k, v in doc.items() if k != "recovery"}
+    layered = _merge(_with_localizer_preset({"localizer": DEFAULT_LOCALIZER, **preset}, own, source), own)
     layered["stack"] = stack
-    body = parse_params(SceneBody, layered)
+    entries = resolve([(STACKS[stack]["recovery"], "stack"), (doc.get("recovery"), "recovery"), *recovery])
+    layered["recovery"] = [e.as_yaml() for e in entries]
+    body = parse_params(SceneBody, {k: v for k, v in layered.items() if k != "recovery"})
+    body = replace(body, recovery=entries)
     scene = Scene(body=body, data=layered, source=source, base_dir=base_dir)
     _check_geometry(scene)
     # build every component once: a typo in a name or a parameter is caught before anything runs
-    built = {kind: scene.build(kind) for kind in KINDS}
+    built = {kind: _build_checked(scene, kind) for kind in KINDS}
+    check_requirements(entries, built, {k: str(scene.component(k).get("type", "?")) for k in KINDS})
     _check_robot_sections(scene)
     _check_load(scene, built["localizer"])
 
@@ -434,6 +453,22 @@ def _validate(doc: dict[str, Any], source: str, base_dir: Path) -> Scene:
     except BadInput as exc:
         raise exc.located(source) from None
     return scene
+
+
+def _build_checked(scene: Scene, kind: str) -> Any:
+    """The scene's component; a parameter a recovery sets that the component does not take is that
+    recovery's error (it needs another component)."""
+    try:
+        return scene.build(kind)
+    except BadInput as exc:
+        for e in scene.body.recovery:
+            if any(exc.field == f"{kind}.{key}" for key in settings((e,), kind)):
+                what = " or ".join(r.what for r in e.recovery.requires if r.kind == kind)
+                name = scene.component(kind).get("type")
+                raise BadInput(
+                    None, "recovery", f"recovery {e.name!r} needs {what}; {kind} {name!r} does not"
+                ) from None
+        raise
 
 
 def _with_localizer_preset(base: dict[str, Any], doc: dict[str, Any], source: str) -> dict[str, Any]:

@@ -10,6 +10,11 @@ from __future__ import annotations
 
 from typing import Any
 
+#: the recoveries of the paper's method and the baseline, in order (stack/recovery.py): a blocked start is
+#: waited on for 5 s; an obstacle on the path stops the robot, is mapped and planned around, and so is one that
+#: holds a safety stop for 3 s; an obstacle stop held 5 s is backed out of
+PAPER_RECOVERY = ["wait_for_start", "replan", "safety_replan", "backup"]
+
 #: Table 3 of the paper: R = 0.5 m, theta_m = 45 deg, K_d = 1, K_r = 0.05, K_o = 1, K_h = 0.1,
 #: S_max = 0.5 m/s, N_s = 4, N_c = 1.
 STACKS: dict[str, dict[str, Any]] = {
@@ -18,6 +23,7 @@ STACKS: dict[str, dict[str, Any]] = {
         "refiner": {"type": "threshold"},
         "planner": {"type": "grid_astar"},
         "controller": {"type": "pure_pursuit"},
+        "recovery": PAPER_RECOVERY,
     },
     "paper": {
         "localizer": {"type": "particle_filter"},
@@ -43,6 +49,7 @@ STACKS: dict[str, dict[str, Any]] = {
             "max_tunnel_exits": 30,
             "goal_reach": 0.1,
         },
+        "recovery": PAPER_RECOVERY,
     },
 }
 #: the paper's stack with the changes the measurements support under a considerable localization error
@@ -51,28 +58,22 @@ STACKS: dict[str, dict[str, Any]] = {
 #: (control/robust_tunnel.py)
 STACKS["robust"] = {
     **STACKS["paper"],
-    # a replan that finds no path clears what the map updates added and plans once more (Nav2's recovery)
-    "clear_map_on_no_path": True,
-    # a lost or diverged localizer is reset where a wide scan match around the controller's odometry track
-    # fits (docs/control.md, "Re-localization")
-    "relocalize": True,
-    # a start inside a margin is moved out of it, within 2 position std (the robot cannot be there)
-    "planner": {**STACKS["paper"]["planner"], "start_snap": 2.0},
-    "controller": {
-        **STACKS["paper"]["controller"],
-        "type": "robust_tunnel",
-        "lost_drive": 3.0,
-        "pass_nodes": True,
-    },
-    # while the localizer says lost, the controller drives on its odometry track (lost_drive); a robot
-    # that can neither back up nor twist out of a stop moves forward out of it, keeping its flanks clear;
-    # two points of the stop zone within 0.1 m of the body are an obstacle (a table leg's corner)
-    "safety": {
-        "stop_when_lost": False,
-        "escape_forward": True,
-        "careful_backup": True,
-        "near_points": 2,
-    },
+    "controller": {**STACKS["paper"]["controller"], "type": "robust_tunnel", "pass_nodes": True},
+    # a backup (or forward escape) keeps the flanks clear; two points of the stop zone within 0.1 m of the
+    # body are an obstacle (a table leg's corner)
+    "safety": {"careful_backup": True, "near_points": 2},
+    # the robust stack's recoveries, in order (stack/recovery.py; docs/control.md)
+    "recovery": [
+        "start_snap",  # a blocked start: plan from the nearest start with clearance within 2 position std
+        "wait_for_start",  # still blocked: stand still and plan again every 0.25 s for up to 5 s
+        "replan",  # the controller stopped for an obstacle: map the last scan, plan again
+        "clear_map",  # a replan without path: clear what the map updates added, plan again (Nav2's)
+        "safety_replan",  # a safety stop held 3 s: map the obstacle, plan again
+        "backup",  # an obstacle stop held 5 s: back up 0.25 m
+        "escape_forward",  # the strip behind blocked: move forward instead
+        "lost_drive",  # the localizer lost: drive on the odometry track for up to 3 m, no safety stop
+        "relocalize",  # lost, or far from the odometry track: reset where a wide scan match fits
+    ],
 }
 
 #: both stacks localize with the particle filter (the error is real); scenes and sweeps override it

@@ -17,7 +17,7 @@ Where each column comes from:
   test keeps it empty): a new field needs a piece in its class docstring.
 
 The sections are :data:`SECTIONS`, in the page's order. A new scene section is one entry there:
-``Section("recovery[]", "gridnav_bullet.recovery:RECOVERY_PARAMS", "the recoveries, in order")``, where the
+``Section("recovery[]", "gridnav_bullet.stack.recovery:RECOVERY_PARAMS", "the recoveries, in order")``, where the
 ``"module:attribute"`` names either one parameter dataclass (one table) or a mapping {type name: dataclass}
 (one table per type, chosen by the entry's ``type`` key, as for the components), imported only when the
 page is built. A field whose dotted name is a section's key (``world``, ``robot.drive``, ``events[]`` for
@@ -120,6 +120,11 @@ SECTIONS: tuple[Section, ...] = (
     Section("events[]", "gridnav_bullet.scene.schema:EventSpec", "Scheduled obstacles and faults, a list."),
     Section(
         "safety", "gridnav_bullet.stack.safety:SafetyParams", "The safety monitor, the same for every stack."
+    ),
+    Section(
+        "recovery",
+        "gridnav_bullet.stack.recovery:RECOVERY_PARAMS",
+        "The recoveries, by name: `recovery: [name, {name: {param: value}}, ...]` in order (docs/scenes.md).",
     ),
     *(
         Section(kind, partial(component_params, kind), f"`{kind}: {{type: NAME, ...}}`, by type.")

@@ -14,6 +14,7 @@ from typing import Any
 from ..interfaces import GOAL_TOLERANCE
 from ..params import require
 from ..scoring import ScoringSpec
+from ..stack.recovery_list import RecoveryEntry
 from .presets import STACKS
 from .prior import PriorNoise
 
@@ -217,13 +218,9 @@ class SceneBody:
     it. stack: the component preset (``STACKS``). goal_tolerance (m): reached = the TRUE pose within this
     distance when the controller finishes (interfaces.goal_radius). time_limit (s): simulated time before the
     outcome is ``timeout``. stop_on_collision: end the run (outcome ``collision``) at the first contact.
-    planner_patience (s): when the planner finds the start blocked, stand still and plan again (every
-    navigator.PLAN_RETRY_PERIOD) for this long before the outcome is ``no_path`` (0 = at once).
     register_map_updates: a replan adds the scan to the map from the pose near the estimate where it fits the
-    prior map (false: from the estimate, as the paper does). clear_map_on_no_path: a replan that finds no path
-    takes back what the map updates added and plans once more (event ``map_cleared``; docs/control.md).
-    relocalize: a lost or diverged localizer is reset where a wide scan match around the controller's odometry
-    track fits (event ``relocalized``; needs ``robust_tunnel``; docs/control.md). prior: the map the robot is
+    prior map (false: from the estimate, as the paper does). recovery: the stack's recovery list, in order
+    (stack/recovery.py; a list replaces the stack's, a mapping edits it; docs/scenes.md). prior: the map the robot is
     given. robot: the robot's body, drive and lidar. rates: the loop rates. events: scheduled obstacles and
     faults. expect: the outcome the scenario matrix expects. localizer, planner, controller, refiner: the
     components, ``{type: NAME, ...parameters}`` (registry.py). safety: the safety monitor
@@ -240,10 +237,7 @@ class SceneBody:
     goal_tolerance: float = GOAL_TOLERANCE
     time_limit: float = 120.0
     stop_on_collision: bool = True
-    planner_patience: float = 5.0
     register_map_updates: bool = True
-    clear_map_on_no_path: bool = False
-    relocalize: bool = False
     prior: PriorSpec = PriorSpec()
     robot: RobotSpec = RobotSpec()
     rates: RatesSpec = RatesSpec()
@@ -254,6 +248,7 @@ class SceneBody:
     controller: dict[str, Any] = field(default_factory=dict)
     refiner: dict[str, Any] = field(default_factory=dict)
     safety: dict[str, Any] = field(default_factory=dict)
+    recovery: tuple[RecoveryEntry, ...] = ()
     scoring: ScoringSpec = ScoringSpec()
 
     def __post_init__(self) -> None:
@@ -263,11 +258,6 @@ class SceneBody:
         )
         require(self.goal_tolerance > 0, "goal_tolerance", "must be positive")
         require(self.time_limit > 0, "time_limit", "must be positive")
-        require(
-            math.isfinite(self.planner_patience) and self.planner_patience >= 0,
-            "planner_patience",
-            "must be a number of seconds >= 0 (0 = give up at the first blocked start)",
-        )
         require(len(self.goal) in (2, 3), "goal", "is [x, y] or [x, y, theta]")
         require(
             self.expect in ("reached", "no_path", "stuck", "any"), "expect", "reached, no_path, stuck or any"

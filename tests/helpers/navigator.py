@@ -15,7 +15,8 @@ from gridnav_bullet.interfaces import ComponentContext, Odometry, RobotGeometry
 from gridnav_bullet.localization.raycast import synthesize_scan
 from gridnav_bullet.registry import create
 from gridnav_bullet.scene import STACKS, component_rng
-from gridnav_bullet.stack.navigator import Navigator, NavStep
+from gridnav_bullet.stack.navigator import Navigator, NavigatorParams, NavStep
+from gridnav_bullet.stack.recovery_list import parse_list, settings
 
 GEOMETRY = RobotGeometry()
 #: the room's four walls (x0, y0, x1, y1 in m)
@@ -24,6 +25,8 @@ START, GOAL = Pose2(1.0, 1.0, 0.0), Pose2(5.0, 3.0, 0.0)
 #: the control period (s) and the control steps per scan
 DT, SCAN_EVERY = 0.05, 2
 BEAMS = np.linspace(-math.pi, math.pi, 180, endpoint=False)
+#: the recoveries of the navigators these tests build: the paper's list without the wait on a blocked start
+RECOVERY: list[Any] = ["replan", "safety_replan", "backup"]
 
 
 def room_grid(rects: list[tuple[float, float, float, float]] = ROOM) -> OccupancyGrid:
@@ -35,14 +38,22 @@ def build_stack(stack: str, localizer: dict[str, Any]) -> dict[str, Any]:
     """The localizer, planner, controller and refiner of preset ``stack`` with ``localizer`` as its
     localizer section, each with the run seed 0's component stream."""
     section = {**STACKS[stack], "localizer": localizer}
+    entries = parse_list(STACKS[stack]["recovery"])  # with the parameters the stack's recoveries set
     return {
-        kind: create(kind, section[kind], ComponentContext(rng=component_rng(0, kind), robot=GEOMETRY))
+        kind: create(
+            kind,
+            {**section[kind], **settings(entries, kind)},
+            ComponentContext(rng=component_rng(0, kind), robot=GEOMETRY),
+        )
         for kind in ("localizer", "planner", "controller", "refiner")
     }
 
 
-def make_navigator(comps: dict[str, Any], **kw: Any) -> Navigator:
-    """A Navigator of ``comps`` heading for GOAL (tolerance 0.3 m, no safety monitor); ``kw`` overrides."""
+def make_navigator(
+    comps: dict[str, Any], recovery: list[Any] = RECOVERY, register_map_updates: bool = False, **kw: Any
+) -> Navigator:
+    """A Navigator of ``comps`` heading for GOAL (tolerance 0.3 m, no safety monitor) with the recovery list
+    ``recovery``; ``kw`` overrides."""
     args: dict[str, Any] = dict(
         geometry=GEOMETRY,
         goal=GOAL,
@@ -51,6 +62,7 @@ def make_navigator(comps: dict[str, Any], **kw: Any) -> Navigator:
         braking=2.0,
         control_period=DT,
         scan_period=DT * SCAN_EVERY,
+        params=NavigatorParams(parse_list(recovery), register_map_updates),
     )
     args.update(kw)
     return Navigator(comps["localizer"], comps["planner"], comps["controller"], comps["refiner"], **args)

@@ -20,9 +20,10 @@ ESTIMATE = Estimate(0.0, Pose2(0.0, 0.0, 0.0))
 LOST = Estimate(0.0, Pose2(0.0, 0.0, 0.0), lost=True)
 
 
-def monitor(**params: float) -> SafetyMonitor:
-    """A monitor of the ``safety`` section ``params`` for GEOM, braking at 1 m/s^2, every DT."""
-    return monitor_for(params, GEOM, decel=1.0, control_period=DT)
+def monitor(backup_moves: tuple[float, ...] = (-1.0,), **params: float) -> SafetyMonitor:
+    """A monitor of the ``safety`` section ``params`` for GEOM, braking at 1 m/s^2, every DT; backup_moves:
+    the directions of the stack's backup recoveries (-1 backup, +1 escape_forward)."""
+    return monitor_for(params, GEOM, decel=1.0, control_period=DT, backup_moves=backup_moves)
 
 
 def ring_scan(t: float, radius: float = 3.0, n: int = 130) -> Scan:

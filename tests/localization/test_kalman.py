@@ -17,11 +17,7 @@ from helpers.localizers import STILL, make_ekf, run_route
 from gridnav_bullet.geometry import Pose2, wrap_angle
 from gridnav_bullet.grid import rasterize_rects
 from gridnav_bullet.interfaces import Odometry, Scan
-from gridnav_bullet.localization.kalman import (
-    flat_directions,
-    motion_jacobians,
-    surface_spread,
-)
+from gridnav_bullet.localization.kalman import flat_directions, motion_jacobians, surface_spread
 from gridnav_bullet.localization.motion import OdometryNoise, motion_variances, odometry_delta
 from gridnav_bullet.localization.scan_match import SearchPass
 

@@ -25,12 +25,7 @@ from scipy import ndimage
 from gridnav_bullet.errors import BadInput
 from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.grid import OccupancyGrid, load_ros_map, rasterize_rects
-from gridnav_bullet.interfaces import (
-    GoalBlocked,
-    NoPathFound,
-    Path,
-    StartBlocked,
-)
+from gridnav_bullet.interfaces import GoalBlocked, NoPathFound, Path, StartBlocked
 from gridnav_bullet.planning.fields import sample_spacing
 
 PLANNERS = ["grid_astar", "lattice"]

@@ -151,7 +151,7 @@ def test_stack_counts_add_the_stacks_component_types():
 
 def test_the_page_lists_each_stacks_overrides():
     page = render()
-    assert "| `controller.lost_drive` |  |  | `3.0` |" in page
+    assert "| `controller.pass_nodes` |  |  | `true` |" in page
     assert '| `planner.type` | `"grid_astar"` | `"lattice"` | `"lattice"` |' in page
     assert "| `robot.drive.slip` | `0.3` |" in page
 

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from helpers.navigator import BEAMS, DT, GOAL, START, build_stack, drive, make_navigator, room_grid
+from helpers.navigator import BEAMS, DT, GOAL, RECOVERY, START, build_stack, drive, make_navigator, room_grid
 
 from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.interfaces import (
@@ -32,7 +32,8 @@ from gridnav_bullet.interfaces import Path as PlanPath
 from gridnav_bullet.localization.raycast import synthesize_scan
 from gridnav_bullet.registry import create
 from gridnav_bullet.scene import component_rng
-from gridnav_bullet.stack.navigator import PLAN_RETRY_PERIOD, Decision, Navigator, NavStep
+from gridnav_bullet.stack.navigator import Decision, Navigator, NavStep
+from gridnav_bullet.stack.recovery import WaitForStartParams
 
 
 def test_the_paper_stack_drives_a_toy_world_to_the_goal_through_the_navigator() -> None:
@@ -124,9 +125,9 @@ def _steps(nav: Navigator, n: int) -> list[NavStep]:
 
 def test_a_blocked_start_waits_and_retries_every_retry_period_within_patience() -> None:
     planner = _BlockedOnce(blocked=3)
-    steps = _steps(_toy(planner, _Still(), planner_patience=2.0), 20)
+    steps = _steps(_toy(planner, _Still(), recovery=[{"wait_for_start": {"patience": 2.0}}, *RECOVERY]), 20)
     states = [s.state for s in steps]
-    every = round(PLAN_RETRY_PERIOD / DT)
+    every = round(WaitForStartParams().period / DT)
     assert states[: 3 * every] == ["waiting_for_start"] * (3 * every)
     assert states[3 * every] == "following" and planner.calls == 4
     events = [e.kind for s in steps for e in s.events]
