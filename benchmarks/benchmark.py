@@ -330,20 +330,20 @@ def record_seconds(path: Path, seconds: float, inputs: tuple) -> float:
 
 
 def dict_builders(ns: int, inputs: tuple) -> list[Callable[[], dict]]:
-    """Builders of the messages as dicts, the plain way (the writer's dict helpers), for json.dumps."""
-    from gridnav_bullet.recording import writer as w
+    """Builders of the messages as dicts, the plain way (the dict helpers of recording.messages), for json.dumps."""
+    from gridnav_bullet.recording import messages as m
 
     pose, est, odom, cmd, scan, particles = inputs
-    ranges, intensities = w.encode_ranges(scan.ranges, scan.range_max)
+    ranges, intensities = m.encode_ranges(scan.ranges, scan.range_max)
 
     def tf() -> dict:
         frames = (("map", "base_link", pose), ("map", "base_link_true", pose), ("base_link", "laser", None))
         out = []
         for parent, child, p in frames:
-            d = w.planar_pose(p.x, p.y, p.theta) if p is not None else w.planar_pose(0.0, 0.0, 0.0)
+            d = m.planar_pose(p.x, p.y, p.theta) if p is not None else m.planar_pose(0.0, 0.0, 0.0)
             out.append(
                 {
-                    "timestamp": w.stamp(ns),
+                    "timestamp": m.stamp(ns),
                     "parent_frame_id": parent,
                     "child_frame_id": child,
                     "translation": d["position"],
@@ -354,34 +354,34 @@ def dict_builders(ns: int, inputs: tuple) -> list[Callable[[], dict]]:
 
     return [
         tf,
-        lambda: {"timestamp": w.stamp(ns), "frame_id": "map", "pose": w.planar_pose(pose.x, pose.y, pose.theta)},
-        lambda: {"timestamp": w.stamp(ns), "frame_id": "map", "covariance": est.covariance.ravel().tolist(),
+        lambda: {"timestamp": m.stamp(ns), "frame_id": "map", "pose": m.planar_pose(pose.x, pose.y, pose.theta)},
+        lambda: {"timestamp": m.stamp(ns), "frame_id": "map", "covariance": est.covariance.ravel().tolist(),
                  "lost": False, "position_std": est.position_std, "heading_std": est.heading_std},
-        lambda: {"timestamp": w.stamp(ns), "stamp": odom.stamp, "frame_id": "odom", "body_frame_id": "base_link",
+        lambda: {"timestamp": m.stamp(ns), "stamp": odom.stamp, "frame_id": "odom", "body_frame_id": "base_link",
                  "x": odom.pose.x, "y": odom.pose.y, "theta": odom.pose.theta, "v": odom.v, "omega": odom.omega},
-        lambda: {"timestamp": w.stamp(ns), "linear": {"x": cmd.v}, "angular": {"z": cmd.omega}, "issued": False},
-        lambda: {"timestamp": w.stamp(ns), "frame_id": "laser", "pose": w.planar_pose(0.0, 0.0, 0.0),
+        lambda: {"timestamp": m.stamp(ns), "linear": {"x": cmd.v}, "angular": {"z": cmd.omega}, "issued": False},
+        lambda: {"timestamp": m.stamp(ns), "frame_id": "laser", "pose": m.planar_pose(0.0, 0.0, 0.0),
                  "start_angle": -3.0, "end_angle": 3.0, "ranges": ranges.tolist(),
                  "intensities": intensities.tolist()},
-        lambda: {"timestamp": w.stamp(ns), "frame_id": "map", "poses": w.poses_array(particles[:200])},
+        lambda: {"timestamp": m.stamp(ns), "frame_id": "map", "poses": m.poses_array(particles[:200])},
     ]  # fmt: skip
 
 
 def text_builders(ns: int, inputs: tuple) -> list[Callable[[], str]]:
-    """Builders of the same messages as the writer's hand-built JSON text."""
+    """Builders of the same messages as the hand-built JSON text of recording.messages."""
     from gridnav_bullet.geometry import Pose2
-    from gridnav_bullet.recording import writer as w
+    from gridnav_bullet.recording import messages as m
 
     pose, est, odom, cmd, scan, particles = inputs
-    ranges, intensities = w.encode_ranges(scan.ranges, scan.range_max)
+    ranges, intensities = m.encode_ranges(scan.ranges, scan.range_max)
     return [
-        lambda: w.tf_text(ns, pose, pose, Pose2(0.0, 0.0, 0.0)),
-        lambda: w.pose_in_frame_text(ns, pose),
-        lambda: w.covariance_text(ns, est.covariance, False, est.position_std, est.heading_std),
-        lambda: w.odom_text(ns, odom),
-        lambda: w.cmd_vel_text(ns, cmd, False),
-        lambda: w.scan_text(ns, -3.0, 3.0, ranges, intensities),
-        lambda: w.particles_text(ns, particles[:200]),
+        lambda: m.tf_text(ns, pose, pose, Pose2(0.0, 0.0, 0.0)),
+        lambda: m.pose_in_frame_text(ns, pose),
+        lambda: m.covariance_text(ns, est.covariance, False, est.position_std, est.heading_std),
+        lambda: m.odom_text(ns, odom),
+        lambda: m.cmd_vel_text(ns, cmd, False),
+        lambda: m.scan_text(ns, -3.0, 3.0, ranges, intensities),
+        lambda: m.particles_text(ns, particles[:200]),
     ]
 
 

@@ -1,4 +1,5 @@
-"""Geometry and bookkeeping shared by the controllers: heading error, checkpoint circles, scan counts.
+"""Geometry and bookkeeping shared by the controllers: heading error, checkpoint circles, scan counts
+(the obstacle check of a scan included).
 
 Frames: positions and headings in ``map`` (m, rad, heading counter-clockwise from +x); scan points in
 ``base_link`` (x forward, y left). Every function here is pure; the controllers hold the state.
@@ -11,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..clearance import std_widened
 from ..geometry import Pose2, transform_points, wrap_angle
 from ..grid import OccupancyGrid
 from ..interfaces import Event, EventLevel
@@ -150,6 +152,38 @@ def count_points_ahead(points: np.ndarray, distance: float, half_width: float) -
         return 0
     box = (points[:, 0] > 0.0) & (points[:, 0] < distance) & (np.abs(points[:, 1]) <= half_width)
     return int(np.count_nonzero(box))
+
+
+@dataclass(frozen=True)
+class ObstacleCheck:
+    """The obstacle check of a scan: how many of its end points are obstacles the robot must stop for.
+
+    min_radius (m): the all-round check counts the points closer than max(radius, min_radius) to the base
+    centre. ignore_within (m, 0 = off), ignore_std_factor, ignore_max (m): points (placed in the map from the
+    scan's pose) closer than min(ignore_within + ignore_std_factor * position std, ignore_max) to an occupied
+    cell of the grid are known walls and not counted (:func:`unmapped_points`). ahead: (distance,
+    half_width) (m) of the box ahead also counted (:func:`count_points_ahead`), None = off.
+    """
+
+    min_radius: float = 0.0
+    ignore_within: float = 0.0
+    ignore_std_factor: float = 0.0
+    ignore_max: float = math.inf
+    ahead: tuple[float, float] | None = None
+
+    def count(
+        self, points: np.ndarray, pose: Pose2, position_std: float, grid: OccupancyGrid | None, radius: float
+    ) -> int:
+        """The obstacle count of the end points (K, 2), base_link (m), seen from ``pose`` (map) with
+        ``position_std`` (m): the larger of the all-round count within ``radius`` (m) and the box count."""
+        tol = 0.0
+        if self.ignore_within > 0:
+            tol = std_widened(self.ignore_within, self.ignore_std_factor, position_std, self.ignore_max)
+        pts = unmapped_points(points, pose, grid, tol)
+        n = count_points_within(pts, max(radius, self.min_radius))
+        if self.ahead is not None:
+            n = max(n, count_points_ahead(pts, *self.ahead))
+        return n
 
 
 # ----------------------------------------------------------------------------------------------------------

@@ -39,7 +39,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ..clearance import PASS_TURN, std_widened
+from ..clearance import PASS_TURN
 from ..geometry import Pose2
 from ..grid import OccupancyGrid
 from ..interfaces import (
@@ -56,13 +56,11 @@ from ..interfaces import (
 from ..params import parse_params, require
 from .common import (
     EventBuffer,
+    ObstacleCheck,
     RetryCounter,
-    count_points_ahead,
-    count_points_within,
     heading_error,
     inside_tunnel,
     tunnel_circles,
-    unmapped_points,
 )
 
 State = Literal["idle", "start", "twist", "forward", "lost", "halted"]
@@ -212,6 +210,17 @@ class TunnelController:
         self.max_speed = ctx.robot.max_speed
         self.max_omega = ctx.robot.max_omega
         self.half_length, self.half_width = ctx.robot.half_extent
+        ahead = (
+            self.half_length + params.forward_stop_distance,
+            self.half_width + params.forward_stop_margin,
+        )
+        self._check = ObstacleCheck(
+            params.min_stop_radius,
+            params.ignore_mapped_within,
+            params.ignore_std_factor,
+            params.ignore_max,
+            ahead if params.forward_stop_distance > 0.0 else None,
+        )
         self.goal_tolerance = ctx.goal_tolerance  # m, the scene's: the last node's reach follows it
         self.replans = RetryCounter("replans", params.max_replans)
         self.exits = RetryCounter("tunnel_exits", params.max_tunnel_exits)
@@ -511,27 +520,8 @@ class TunnelController:
         (or in the forward box), known walls of the follow() grid excepted (ignore_mapped_within)."""
         seg = self._segment
         assert seg is not None
-        p = self.params
-        best = 0
-        for pts_all, pose, std in scans:  # at most N_c scans (1 by default); each count is vectorized
-            tol = (
-                std_widened(p.ignore_mapped_within, p.ignore_std_factor, std, p.ignore_max)
-                if p.ignore_mapped_within > 0
-                else 0.0
-            )
-            pts = unmapped_points(pts_all, pose, self._grid, tol)
-            n = count_points_within(pts, max(seg.radius, p.min_stop_radius))
-            if p.forward_stop_distance > 0.0:
-                n = max(
-                    n,
-                    count_points_ahead(
-                        pts,
-                        self.half_length + p.forward_stop_distance,
-                        self.half_width + p.forward_stop_margin,
-                    ),
-                )
-            best = max(best, n)
-        return best
+        # at most N_c scans (1 by default); each count is vectorized
+        return max((self._check.count(*kept, self._grid, seg.radius) for kept in scans), default=0)
 
     def _obstacle_stop(self, count: int, ev: EventBuffer) -> ControlOutput:
         seg = self._segment

@@ -47,8 +47,8 @@ from ..geometry import Pose2, wrap_angle
 from ..grid import OccupancyGrid
 from ..interfaces import Estimate, Localizer, MapAware, Odometry, RobotGeometry, Scan, TruthAware
 from ..recording import topics as tp
+from ..recording.messages import yaw_quaternion
 from ..recording.reader import RunLog
-from ..recording.writer import yaw_quaternion
 from ..scene import Scene, build_scene
 from ..stack.navigator import localize, reseed
 

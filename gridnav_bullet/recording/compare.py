@@ -19,8 +19,8 @@ from typing import Any
 
 from ..errors import BadInput
 from . import topics as tp
+from .messages import decode_record
 from .reader import _check_format, _Raw, _scan_records
-from .writer import decode_record
 
 #: metadata entries that hold wall-clock readings, by record name
 WALL_CLOCK_METADATA: dict[str, tuple[str, ...]] = {tp.RUN_METADATA: ("started_utc",)}

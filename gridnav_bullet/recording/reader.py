@@ -31,7 +31,7 @@ from ..grid import OccupancyGrid
 from ..interfaces import Event, Odometry, PathNode, Scan
 from ..interfaces import Path as PlanPath
 from . import topics as tp
-from .writer import GRID_SCALE, NO_READING_INTENSITY, NO_RETURN_INTENSITY, decode_record
+from .messages import GRID_SCALE, NO_READING_INTENSITY, NO_RETURN_INTENSITY, decode_record
 
 try:  # the compressors raise their own errors on corrupt chunks
     from zstandard import ZstdError as _ZstdError

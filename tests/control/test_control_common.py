@@ -1,4 +1,5 @@
-"""Shared controller geometry: eqs. 6-7 against atan2, the checkpoint circles and their coverage."""
+"""Shared controller geometry: eqs. 6-7 against atan2, the checkpoint circles and their coverage, the scan
+counts and the obstacle check."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gridnav_bullet.control.common import (
+    ObstacleCheck,
     checkpoint_count,
     count_points_ahead,
     count_points_within,
@@ -21,6 +23,7 @@ from gridnav_bullet.control.common import (
     tunnel_margin,
 )
 from gridnav_bullet.geometry import Pose2, wrap_angle
+from gridnav_bullet.grid import OccupancyGrid
 
 
 def _angle_gap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -131,6 +134,33 @@ def test_point_counts() -> None:
     assert count_points_within(np.zeros((0, 2)), 0.3) == 0
     assert count_points_ahead(pts, 0.4, 0.3) == 2
     assert count_points_ahead(np.zeros((0, 2)), 0.4, 0.3) == 0
+
+
+def test_obstacle_check_ignores_known_walls_within_its_widened_tolerance() -> None:
+    prob = np.zeros((80, 80))
+    prob[:, 40] = 1.0  # a wall at 2.00 <= x < 2.05 (m)
+    grid = OccupancyGrid(prob, 0.05)
+    pose = Pose2(1.7, 2.0, 0.0)
+    # three points on the wall, two 0.125 m in front of it (base_link)
+    pts = np.array([[0.325, -0.1], [0.325, 0.0], [0.325, 0.1], [0.175, -0.05], [0.175, 0.05]])
+    assert ObstacleCheck().count(pts, pose, 0.1, grid, 0.5) == 5
+    assert ObstacleCheck(ignore_within=0.05).count(pts, pose, 0.1, grid, 0.5) == 2
+    widened = ObstacleCheck(ignore_within=0.05, ignore_std_factor=2.0)  # 0.05 + 2 * 0.1 = 0.25 m
+    assert widened.count(pts, pose, 0.1, grid, 0.5) == 0
+    assert widened.count(pts, pose, 0.0, grid, 0.5) == 2
+    capped = ObstacleCheck(ignore_within=0.05, ignore_std_factor=2.0, ignore_max=0.08)
+    assert capped.count(pts, pose, 0.1, grid, 0.5) == 2
+    assert ObstacleCheck(ignore_within=0.05).count(pts, pose, 0.1, None, 0.5) == 5  # no grid: no known wall
+
+
+def test_obstacle_check_radius_floor_and_box_ahead() -> None:
+    pts = np.array([[0.325, -0.1], [0.325, 0.0], [0.325, 0.1], [0.175, -0.05], [0.175, 0.05]])
+    pose = Pose2(0.0, 0.0, 0.0)
+    assert ObstacleCheck().count(pts, pose, 0.0, None, 0.1) == 0
+    assert ObstacleCheck(min_radius=0.2).count(pts, pose, 0.0, None, 0.1) == 2
+    assert ObstacleCheck(min_radius=0.2).count(pts, pose, 0.0, None, 0.5) == 5
+    assert ObstacleCheck(ahead=(0.2, 0.06)).count(pts, pose, 0.0, None, 0.01) == 2
+    assert ObstacleCheck(ahead=(0.4, 0.06)).count(pts, pose, 0.0, None, 0.19) == 3  # the larger count
 
 
 def test_integrate_unicycle_arc_and_line() -> None:

@@ -15,7 +15,7 @@ from gridnav_bullet.geometry import Pose2, wrap_angle
 from gridnav_bullet.grid import OccupancyGrid
 from gridnav_bullet.interfaces import Scan
 from gridnav_bullet.localization.motion import OdometryNoise, odometry_delta, sample_motion_model_odometry
-from gridnav_bullet.localization.particle_filter import (
+from gridnav_bullet.localization.particle_cloud import (
     RESAMPLERS,
     main_mode,
     residual_resample,

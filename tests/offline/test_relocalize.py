@@ -30,8 +30,8 @@ from gridnav_bullet.offline.relocalize import (
     reproduces,
 )
 from gridnav_bullet.recording import read
+from gridnav_bullet.recording.messages import yaw_quaternion
 from gridnav_bullet.recording.reader import OdomSeries
-from gridnav_bullet.recording.writer import yaw_quaternion
 from gridnav_bullet.run.runner import run
 from gridnav_bullet.scene import load_scene
 

@@ -25,8 +25,8 @@ from gridnav_bullet.errors import LogFormatError
 from gridnav_bullet.geometry import Pose2
 from gridnav_bullet.interfaces import Command, Estimate, Odometry, Scan
 from gridnav_bullet.recording import TOPICS, RecorderClosed, RunRecorder, read
+from gridnav_bullet.recording.messages import subsample_indices
 from gridnav_bullet.recording.topics import schema_bytes
-from gridnav_bullet.recording.writer import subsample_indices
 
 
 @pytest.fixture(scope="module")
@@ -383,7 +383,7 @@ def _awkward_floats(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 def test_hot_message_texts_equal_json_dumps_of_their_dicts() -> None:
-    from gridnav_bullet.recording import writer as w
+    from gridnav_bullet.recording import messages as m
 
     rng = np.random.default_rng(11)
     for _ in range(50):
@@ -400,29 +400,29 @@ def test_hot_message_texts_equal_json_dumps_of_their_dicts() -> None:
                 ("base_link", "laser", _pose_dict(*f[6:9])),
             )
         ]  # fmt: skip
-        assert w.tf_text(ns, est, truth, laser) == _dumps({"transforms": tf})
-        assert w.pose_in_frame_text(ns, est) == _dumps(
+        assert m.tf_text(ns, est, truth, laser) == _dumps({"transforms": tf})
+        assert m.pose_in_frame_text(ns, est) == _dumps(
             {"timestamp": st, "frame_id": "map", "pose": _pose_dict(*f[0:3])}
         )
         cov = _awkward_floats(rng, 9)
-        assert w.covariance_text(ns, cov.reshape(3, 3), True, f[9], f[10]) == _dumps(
+        assert m.covariance_text(ns, cov.reshape(3, 3), True, f[9], f[10]) == _dumps(
             {"timestamp": st, "frame_id": "map", "covariance": cov.tolist(), "lost": True,
              "position_std": f[9], "heading_std": f[10]}
         )  # fmt: skip
-        assert w.error_text(ns, f[0], f[1]) == _dumps({"timestamp": st, "position": f[0], "heading": f[1]})
+        assert m.error_text(ns, f[0], f[1]) == _dumps({"timestamp": st, "position": f[0], "heading": f[1]})
         odom = Odometry(f[0], Pose2(*f[1:4]), f[4], f[5])
-        assert w.odom_text(ns, odom) == _dumps(
+        assert m.odom_text(ns, odom) == _dumps(
             {"timestamp": st, "stamp": f[0], "frame_id": "odom", "body_frame_id": "base_link", "x": f[1],
              "y": f[2], "theta": f[3], "v": f[4], "omega": f[5]}
         )  # fmt: skip
-        assert w.cmd_vel_text(ns, Command(f[0], f[1]), False) == _dumps(
+        assert m.cmd_vel_text(ns, Command(f[0], f[1]), False) == _dumps(
             {"timestamp": st, "linear": {"x": f[0]}, "angular": {"z": f[1]}, "issued": False}
         )
-        assert w.metrics_text(ns, f[0], 3, f[1]) == _dumps(
+        assert m.metrics_text(ns, f[0], 3, f[1]) == _dumps(
             {"timestamp": st, "clearance": f[0], "contacts": 3, "speed": f[1]}
         )
         xyt = rng.uniform(-1e3, 1e3, (int(rng.integers(0, 30)), 3))
-        got = json.loads(w.particles_text(ns, xyt))
+        got = json.loads(m.particles_text(ns, xyt))
         assert got["timestamp"] == st and got["frame_id"] == "map" and len(got["poses"]) == len(xyt)
         for p, (x, y, th) in zip(got["poses"], xyt, strict=True):
             want = _pose_dict(x, y, th, np.sin, np.cos)
@@ -433,38 +433,38 @@ def test_hot_message_texts_equal_json_dumps_of_their_dicts() -> None:
 
 
 def test_scan_texts_equal_json_dumps_of_their_dicts() -> None:
-    from gridnav_bullet.recording import writer as w
+    from gridnav_bullet.recording import messages as m
 
     rng = np.random.default_rng(12)
     scan = synthetic_scan(rng, 1.25, jitter=True)
-    ranges, intensities = w.encode_ranges(scan.ranges, scan.range_max)
+    ranges, intensities = m.encode_ranges(scan.ranges, scan.range_max)
     ns = 1_250_000_000
     st = {"sec": 1, "nsec": 250_000_000}
     a0, a1 = float(scan.angles[0]), float(scan.angles[-1])
-    assert w.scan_text(ns, a0, a1, ranges, intensities) == _dumps(
+    assert m.scan_text(ns, a0, a1, ranges, intensities) == _dumps(
         {"timestamp": st, "frame_id": "laser", "pose": _pose_dict(0.0, 0.0, 0.0), "start_angle": a0,
          "end_angle": a1, "ranges": ranges.tolist(), "intensities": intensities.tolist()}
     )  # fmt: skip
     info = {"timestamp": st, "stamp": 1.25, "range_min": 0.1, "range_max": 8.0, "sensor_x": 0.12,
             "sensor_y": 0.0, "sensor_theta": 0.0}  # fmt: skip
-    assert w.scan_info_text(ns, scan, scan.angles) == _dumps({**info, "angles": scan.angles.tolist()})
-    assert w.scan_info_text(ns, scan, None) == _dumps({**info, "angles": []})
+    assert m.scan_info_text(ns, scan, scan.angles) == _dumps({**info, "angles": scan.angles.tolist()})
+    assert m.scan_info_text(ns, scan, None) == _dumps({**info, "angles": []})
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
 def test_hot_message_texts_refuse_what_json_cannot_carry(bad: float) -> None:
-    from gridnav_bullet.recording import writer as w
+    from gridnav_bullet.recording import messages as m
 
     with pytest.raises(ValueError):
-        w.pose_in_frame_text(0, Pose2(bad, 0.0, 0.0))
+        m.pose_in_frame_text(0, Pose2(bad, 0.0, 0.0))
     with pytest.raises(ValueError):
-        w.metrics_text(0, 0.5, 0, bad)
+        m.metrics_text(0, 0.5, 0, bad)
     with pytest.raises(ValueError):
-        w.covariance_text(0, np.full((3, 3), bad), False, 0.1, 0.1)
+        m.covariance_text(0, np.full((3, 3), bad), False, 0.1, 0.1)
     with pytest.raises(ValueError):
-        w.particles_text(0, np.array([[0.0, bad, 0.0]]))
+        m.particles_text(0, np.array([[0.0, bad, 0.0]]))
     with pytest.raises(ValueError):
-        w.odom_text(0, Odometry(0.0, Pose2(0.0, 0.0, 0.0), bad, 0.0))
+        m.odom_text(0, Odometry(0.0, Pose2(0.0, 0.0, 0.0), bad, 0.0))
 
 
 def test_state_writes_the_same_messages_as_the_single_topic_calls(tmp_path) -> None:
