@@ -194,11 +194,15 @@ class ControlOutput:
 @dataclass(frozen=True)
 class RobotGeometry:
     """What components need to know about the robot body. half_extent: (half length, half width) of the
-    base rectangle (m). circumradius: the radius swept when twisting in place (m)."""
+    base rectangle (m). circumradius: the radius swept when twisting in place (m). max_speed (m/s),
+    max_omega (rad/s): the drive's command limits; max_accel (m/s^2), max_alpha (rad/s^2): how fast it
+    follows a new command."""
 
     half_extent: tuple[float, float] = (0.25, 0.25)
     max_speed: float = 0.5
     max_omega: float = 1.5
+    max_accel: float = 1.0
+    max_alpha: float = 3.0
 
     @property
     def circumradius(self) -> float:

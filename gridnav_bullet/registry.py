@@ -39,6 +39,7 @@ _BUILTIN: dict[str, dict[str, str]] = {
         "pure_pursuit": "gridnav_bullet.control.pure_pursuit:make_pure_pursuit",
         "tunnel": "gridnav_bullet.control.tunnel:make_tunnel",
         "robust_tunnel": "gridnav_bullet.control.robust_tunnel:make_robust_tunnel",
+        "dwa": "gridnav_bullet.control.dwa:make_dwa",
     },
     "refiner": {
         "threshold": "gridnav_bullet.refine.threshold:make_threshold",

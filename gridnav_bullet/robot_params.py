@@ -55,7 +55,13 @@ class DriveParams:
 
 def robot_geometry(half_extent: tuple[float, float], drive: DriveParams) -> RobotGeometry:
     """What the components know of the body: its footprint (m, from the URDF) and the drive's limits."""
-    return RobotGeometry(half_extent=half_extent, max_speed=drive.max_speed, max_omega=drive.max_omega)
+    return RobotGeometry(
+        half_extent=half_extent,
+        max_speed=drive.max_speed,
+        max_omega=drive.max_omega,
+        max_accel=drive.max_accel,
+        max_alpha=drive.max_alpha,
+    )
 
 
 #: pybullet's largest usable rayTestBatch (a batch of 16384 returns nothing, without an error).

@@ -75,6 +75,10 @@ STACKS["robust"] = {
     },
 }
 
+#: a peer a user would pick: grid A* with move_base's dynamic window controller (control/dwa.py), on the
+#: baseline's refiner and localizer
+STACKS["dwa"] = {**STACKS["baseline"], "controller": {"type": "dwa"}}
+
 #: both stacks localize with the particle filter (the error is real); scenes and sweeps override it
 DEFAULT_LOCALIZER: dict[str, Any] = {"type": "particle_filter"}
 
