@@ -11,7 +11,7 @@ import pytest
 from gridnav_bullet import registry
 from gridnav_bullet.control.common import integrate_unicycle
 from gridnav_bullet.control.dwa import DWA, make_dwa
-from gridnav_bullet.control.dwa_field import LocalField, footprint_clearance
+from gridnav_bullet.control.dwa_field import LocalField, Poses, footprint_clearance, least_clearance
 from gridnav_bullet.control.dwa_rollout import dynamic_window
 from gridnav_bullet.errors import BadInput
 from gridnav_bullet.geometry import Pose2
@@ -195,13 +195,18 @@ def test_the_body_clearance_is_exact_to_a_cell_and_never_below_the_truth() -> No
     points = rng.uniform(-1.5, 1.5, size=(60, 2))
     field = LocalField(GRID, points, (0.0, 0.0), 2.5, 0.05)
     poses = np.column_stack([rng.uniform(-1.0, 1.0, (2000, 2)), rng.uniform(-math.pi, math.pi, 2000)])
-    est = footprint_clearance(field, poses[:, 0] + 1j * poses[:, 1], np.exp(1j * poses[:, 2]), HALF, cap=0.5)
+    est = footprint_clearance(field, Poses.of(poses), HALF, cap=0.5)
     exact = _body_distance(poses, points)
     outside = exact > 0.0
     assert np.all(est[outside] >= exact[outside] - 1e-9)
     near = outside & (exact < 0.4)
     assert near.sum() > 150 and np.max(est[near] - exact[near]) <= 0.01
     assert (~outside).sum() > 100 and np.all(est[~outside] <= 0.0)  # a point on or in the body
+    # along trajectories (rows of poses), the pruned least is the least of the poses' values below the cap
+    rows = poses.reshape(100, 20, 3)
+    least = least_clearance(field, Poses.of(rows), HALF, cap=0.5)
+    each = np.min(est.reshape(100, 20), axis=1)
+    assert np.allclose(np.minimum(least, 0.5), np.minimum(each, 0.5))
 
 
 def test_with_nothing_admissible_it_stops_and_rotates_then_asks_for_a_replan() -> None:

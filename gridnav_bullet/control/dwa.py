@@ -3,7 +3,7 @@
 Each control step: the window of velocities (v, omega) the drive reaches within one control period from the
 current one (the odometry's, else the last command) under its acceleration limits; a grid of
 ``vx_samples`` x ``vth_samples`` samples over it; each held for ``sim_time`` seconds on the exact unicycle;
-each scored, all at once (:mod:`.dwa_rollout`), by
+each scored, all at once (:mod:`.dwa_rollout`, :mod:`.dwa_field`), by
 
 - path distance: the trajectory's end point (and, away from the goal, its forward point
   ``forward_point_distance`` ahead) from the path between the robot and the lookahead point;
@@ -16,10 +16,12 @@ each scored, all at once (:mod:`.dwa_rollout`), by
 - speed: how far v is below the top speed.
 
 The cheapest admissible sample is commanded. With none admissible the robot brakes and turns toward the
-lookahead point (move_base's "stop and rotate"); when that lasts ``blocked_replan_after`` seconds, or the
-robot has moved less than ``progress_distance`` in ``patience`` seconds, the controller asks for a replan
-(the runner maps the scan and plans again; move_base's planner and controller patience), ``max_replans``
-times per run.
+lookahead point (move_base's "stop and rotate"). The controller asks for a replan (the runner maps the scan
+and plans again), ``max_replans`` times per run, when a new scan shows obstacles the map lacks on the path
+ahead (move_base replans its global path on the costmap), when nothing has been admissible for
+``blocked_replan_after`` seconds, or when the robot has moved less than ``progress_distance`` in
+``patience`` seconds (move_base's controller patience). docs/control.md has the details and the defaults'
+reasons.
 """
 
 from __future__ import annotations
@@ -46,7 +48,7 @@ from ..interfaces import (
 )
 from ..params import parse_params, require
 from .common import EventBuffer, RetryCounter, heading_error, unmapped_points
-from .dwa_field import GoalField, LocalField, footprint_clearance
+from .dwa_field import GoalField, LocalField, Poses, footprint_clearance, least_clearance
 from .dwa_rollout import (
     Trajectories,
     Window,
@@ -65,41 +67,62 @@ MAX_COST = 252.0
 FIELD_SLACK = 0.3
 #: m: the cell of the goal distance's wavefront (GoalField)
 GOAL_CELL = 0.1
+#: m, s: the wavefront is built again when its goal has moved this far along the path, or is this old
+#: (within it the robot stays well inside the window it was built on)
+GOAL_REBUILD_DISTANCE = 0.3
+GOAL_REBUILD_AGE = 1.0
 
 
 @dataclass(frozen=True)
 class DWAParams:
-    """sim_time (s): how long each sampled velocity is held in the simulation. sim_granularity (m),
-    angular_sim_granularity (rad): no sample moves farther or turns more between two simulated poses.
-    vx_samples, vth_samples: samples of v and of omega across the window (v x omega trajectories).
-    max_vel_x (m/s; null = the robot's max_speed), min_vel_x (m/s): the forward speed range (no reverse).
-    max_vel_theta (rad/s; null = the robot's max_omega): the turn rate limit. acc_lim_x (m/s^2; null = the
-    drive's max_accel), acc_lim_theta (rad/s^2; null = the drive's max_alpha): the window's half width is
-    the limit times one control period. path_distance_bias (1/m): weight of the end and forward points'
-    distance from the path (half of it per metre, as move_base scales it by half a cell per cell).
-    goal_distance_bias (1/m): the same for their distance from the lookahead point and the point beyond it.
-    occdist_scale: weight of the obstacle cost, 252 exp(-cost_scaling_factor (c - margin)) for the
-    trajectory's least body clearance c below inflation_radius, else 0 (the costmap's inflation law and
-    range). cost_scaling_factor (1/m): how fast the obstacle cost falls with the clearance.
-    inflation_radius (m): body clearance beyond which an obstacle costs nothing. speed_bias (s/m): weight
-    of (top speed - v). forward_point_distance (m): the forward point's distance ahead of the end pose
-    (0 = off). lookahead (m): distance along the path from the robot's projection to the local goal.
-    margin (m): the body rectangle grown by this must not touch an obstacle on a trajectory (a robot
-    already closer may move on trajectories that come no closer than it is). local_resolution (m): cell of
-    the local obstacle field. goal_tolerance (m): "done" when the estimate is this close to the last node
-    under the default scene tolerance; it follows the scene's (interfaces.goal_radius).
-    blocked_path_distance (m; 0 = off), blocked_points, ignore_mapped_within (m): more than blocked_points
-    points of a new scan within the body's half width + margin of the path's next blocked_path_distance
-    metres -> "replan" (the plan runs through an obstacle the map lacks; move_base replans its global path
-    on the costmap), not counting points within ignore_mapped_within of an occupied cell of the map (known
-    walls seen through the estimate's error). blocked_replan_after (s): no admissible trajectory for this
-    long -> "replan". patience (s),
-    progress_distance (m): a robot that has moved less than progress_distance in patience seconds (a turn
-    in place does not count) -> "replan". max_replans: more replans than this over the run -> "stuck"."""
+    """The ``dwa`` controller's parameters (move_base's names where it has the parameter).
+
+    sim_time (s): how long each sampled velocity is held in the simulation (move_base's 1.7).
+    sim_granularity (m): no sample moves farther than this between two simulated poses; keep it at most
+    twice ``margin``, so that an obstacle touching the body between two poses is inside the margin at one.
+    angular_sim_granularity (rad): no sample turns more than this between two simulated poses.
+    vx_samples: samples of v across the window. vth_samples: samples of omega across the window (v x
+    omega trajectories in all).
+    max_vel_x (m/s): the top forward speed; null = the robot's max_speed.
+    min_vel_x (m/s): the least forward speed (0: it may stop; no reverse).
+    max_vel_theta (rad/s): the turn rate limit; null = the robot's max_omega.
+    acc_lim_x (m/s^2): the speed's acceleration limit; null = the drive's max_accel. The window reaches
+    this times one control period from the current speed.
+    acc_lim_theta (rad/s^2): the turn rate's; null = the drive's max_alpha.
+    path_distance_bias (1/m): the cost of the trajectory's end point's (and, away from the goal, its
+    forward point's) distance from the path is half of this per metre (move_base scales its cell counts
+    by half a cell; 32).
+    goal_distance_bias (1/m): the same for the end point's distance from the local goal around the
+    obstacles and the forward point's from the point forward_point_distance beyond it (24).
+    occdist_scale: weight of the obstacle cost, 252 exp(-cost_scaling_factor (c - margin)) for a
+    trajectory whose least body clearance c is below inflation_radius, else 0 (the costmap's inflation
+    law on the clearance of the body; 252 is the costmap's highest cost short of a collision).
+    cost_scaling_factor (1/m): how fast the obstacle cost falls with the clearance (the costmap's 10).
+    inflation_radius (m): the body clearance from which an obstacle costs nothing.
+    speed_bias (s/m): weight of how far the sample's v is below the top speed.
+    forward_point_distance (m): the forward point's distance ahead of the end pose (move_base's 0.325;
+    0 = off).
+    lookahead (m): the local goal's distance along the path from the robot's projection on it.
+    margin (m): the body rectangle grown by this must not touch an obstacle anywhere on a trajectory; a
+    robot already closer (by the estimate) may move on trajectories that come no closer than it is.
+    local_resolution (m): the cell of the local obstacle field.
+    goal_tolerance (m): "done" when the estimate is this close to the last node under the default scene
+    tolerance; it follows the scene's (interfaces.goal_radius).
+    blocked_path_distance (m): how far along the path ahead a new scan's points are looked for (0 = off):
+    more than blocked_points of them within the body's half width + margin of it -> "replan" (the plan
+    runs through an obstacle the map lacks; move_base replans its global path on the costmap).
+    blocked_points: how many such points are a blocked path (more than this).
+    ignore_mapped_within (m): points this close to an occupied cell of the map are known walls seen
+    through the estimate's error, not a blocked path.
+    blocked_replan_after (s): no admissible trajectory for this long -> "replan".
+    patience (s): a robot that has moved less than progress_distance in this long -> "replan" (a turn in
+    place does not count; longer than the safety layer's own recoveries, which come first).
+    progress_distance (m): how far the robot must move within patience.
+    max_replans: more replans than this over the run -> "stuck"."""
 
     sim_time: float = 1.7
     sim_granularity: float = 0.1
-    angular_sim_granularity: float = 0.1
+    angular_sim_granularity: float = 0.2
     vx_samples: int = 20
     vth_samples: int = 40
     max_vel_x: float | None = None
@@ -122,7 +145,7 @@ class DWAParams:
     blocked_points: int = 2
     ignore_mapped_within: float = 0.15
     blocked_replan_after: float = 2.0
-    patience: float = 5.0
+    patience: float = 10.0
     progress_distance: float = 0.1
     max_replans: int = 20
 
@@ -168,7 +191,7 @@ class DWAParams:
 @dataclass(frozen=True, eq=False)
 class Evaluation:
     """One step's scoring of the window: the window, the (S,) samples v (m/s) and omega (rad/s), their
-    (S, N, 3) simulated poses, (S,) least body clearance (m), admissibility and total cost (inf when
+    simulated poses (S x N), (S,) least body clearance (m), admissibility and total cost (inf when
     refused), and the chosen sample's index (None when none is admissible)."""
 
     window: Window
@@ -207,6 +230,8 @@ class DWA:
         self._points = np.zeros((0, 2))
         self._field: LocalField | None = None
         self._goal_field: GoalField | None = None
+        self._goal_built = (0.0, 0.0)  # (arc length m of its goal, time s) of the wavefront
+        self._now = 0.0  # s: the latest step's time
         self._blocked_since: float | None = None
         self._anchor: tuple[float, float, float] | None = None  # (x m, y m, t s) of the last progress
 
@@ -271,7 +296,6 @@ class DWA:
             half = self._reach + FIELD_SLACK
             field = LocalField(self._grid, self._points, (pose.x, pose.y), half, self.params.local_resolution)
             self._field = field
-            self._goal_field = None
         return field
 
     def _free_goal(self, field: LocalField, s_goal: float) -> float:
@@ -282,7 +306,7 @@ class DWA:
         if len(s) == 0:
             return s_goal
         xy = self._points_at(s)
-        free = np.flatnonzero(field.at(xy[:, 0] + 1j * xy[:, 1]) >= min(self.half_extent))
+        free = np.flatnonzero(field.at(xy[:, 0], xy[:, 1]) >= min(self.half_extent))
         return float(s[free[0]]) if len(free) else s_goal
 
     def _points_at(self, s: np.ndarray) -> np.ndarray:
@@ -310,14 +334,26 @@ class DWA:
             return ""
         return f"the path is blocked: {on_path} scan points on its next {p.blocked_path_distance:g} m"
 
-    def _goal_distance(self, field: LocalField, target: np.ndarray) -> GoalField:
-        goal = self._goal_field
-        xy = (float(target[0]), float(target[1]))
-        if goal is None or not goal.same_cell(xy):
-            goal = self._goal_field = GoalField(
-                field, xy, min(self.half_extent) + self.params.margin, GOAL_CELL
+    def _goal_distance(self, field: LocalField, s_goal: float) -> GoalField:
+        """The wavefront to the local goal at arc length s_goal (m), built again when the goal has moved
+        GOAL_REBUILD_DISTANCE along the path or the wavefront is GOAL_REBUILD_AGE old (a goal a little
+        further along a straight path only adds a constant to every sample's distance, which changes no
+        choice)."""
+        built = self._goal_built
+        if (
+            self._goal_field is None
+            or abs(s_goal - built[0]) > GOAL_REBUILD_DISTANCE
+            or self._now - built[1] >= GOAL_REBUILD_AGE
+        ):
+            target = self._point_at(s_goal)
+            self._goal_field = GoalField(
+                field,
+                (float(target[0]), float(target[1])),
+                min(self.half_extent) + self.params.margin,
+                GOAL_CELL,
             )
-        return goal
+            self._goal_built = (s_goal, self._now)
+        return self._goal_field
 
     def evaluate(self, pose: Pose2, velocity: tuple[float, float] | None = None) -> Evaluation:
         """Score the window at ``pose`` (map frame) from ``velocity`` (v m/s, omega rad/s; default the
@@ -340,11 +376,9 @@ class DWA:
         paths = rollout(pose.x, pose.y, pose.theta, v_axis, w_axis, p.sim_time / n, n)
         v, w = np.repeat(v_axis, len(w_axis)), np.tile(w_axis, len(v_axis))
         field = self._ensure_field(pose)
-        here = np.array([complex(pose.x, pose.y)])
-        facing = np.array([complex(math.cos(pose.theta), math.sin(pose.theta))])
         body = self.half_extent, p.inflation_radius
-        now = float(footprint_clearance(field, here, facing, *body)[0])
-        clearance = np.min(footprint_clearance(field, paths.pos, paths.heading, *body), axis=1)
+        now = float(footprint_clearance(field, Poses.of(pose.as_array()[None, :]), *body)[0])
+        clearance = least_clearance(field, Poses(paths.x, paths.y, paths.cos, paths.sin), *body)
         floor = min(p.margin, now) - 1e-9  # a robot already inside the margin must not come closer
         admissible = clearance >= floor
         cost = np.where(admissible, self._scores(pose, field, v, paths, clearance), np.inf)
@@ -359,12 +393,9 @@ class DWA:
         s0 = self._progress
         s_goal = self._free_goal(field, min(s0 + p.lookahead, float(self._cum[-1])))
         local = self._local_path(s0, s_goal)
-        target = self._point_at(s_goal)
         front_target = self._point_at(s_goal + p.forward_point_distance)
-        end_z = paths.pos[:, -1]
-        tip_z = end_z + p.forward_point_distance * paths.heading[:, -1]
-        end = np.stack([end_z.real, end_z.imag], -1)
-        tip = np.stack([tip_z.real, tip_z.imag], -1)
+        end = np.stack([paths.x[:, -1], paths.y[:, -1]], -1)
+        tip = end + p.forward_point_distance * np.stack([paths.cos[:, -1], paths.sin[:, -1]], -1)
         path_d = polyline_distance(end, local)
         goal = self._xy[-1]
         if p.forward_point_distance > 0.0 and math.hypot(goal[0] - pose.x, goal[1] - pose.y) > (
@@ -372,7 +403,7 @@ class DWA:
         ):  # the nose is kept on the path (as far as it reaches) away from the goal only (move_base's
             # alignment cost)
             path_d = path_d + polyline_distance(tip, self._local_path(s0, s_goal + p.forward_point_distance))
-        goal_d = self._goal_distance(field, target).distance(end[:, 0], end[:, 1])
+        goal_d = self._goal_distance(field, s_goal).distance(end[:, 0], end[:, 1])
         if p.forward_point_distance > 0.0:
             goal_d = goal_d + np.hypot(tip[:, 0] - front_target[0], tip[:, 1] - front_target[1])
         near = clearance < p.inflation_radius
@@ -392,6 +423,7 @@ class DWA:
         if self._path is None:
             raise RuntimeError("DWA.step() called before follow()")
         ev = EventBuffer(t)
+        self._now = t
         if self._finished:
             return self._output(Command.stop(), "done", "goal reached", ev)
         pose = estimate.pose

@@ -9,6 +9,7 @@ Frames: ``map`` (m). All functions take arrays of any shape and work on them at 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
@@ -68,10 +69,10 @@ class LocalField:
         if occ.any():
             dist, (ri, ci) = ndimage.distance_transform_edt(~occ, return_indices=True)
             self._dist = (dist * res).ravel()
-            self._near = (px[ri, ci] + 1j * py[ri, ci]).ravel()
+            self._nx, self._ny = px[ri, ci].ravel(), py[ri, ci].ravel()
         else:
             self._dist = np.full(n * n, np.inf)
-            self._near = np.full(n * n, complex(np.inf, np.inf))
+            self._nx = self._ny = np.full(n * n, np.inf)
 
     @staticmethod
     def _map_obstacles(grid: OccupancyGrid, x0: float, y0: float, size: float) -> np.ndarray:
@@ -93,12 +94,12 @@ class LocalField:
             np.floor((x - self.origin[0]) * inv).astype(np.intp),
         )
 
-    def _index(self, z: np.ndarray) -> np.ndarray:
-        """Flat cell indices of world points z = x + i y, clipped into the window (a point beyond it takes
-        the edge's cell)."""
+    def _index(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Flat cell indices of world points (x, y), clipped into the window (a point beyond it takes the
+        edge's cell)."""
         inv, top = 1.0 / self.resolution, self.n - 1.0
-        u = (z.real - self.origin[0]) * inv
-        v = (z.imag - self.origin[1]) * inv
+        u = (x - self.origin[0]) * inv
+        v = (y - self.origin[1]) * inv
         np.clip(u, 0.0, top, out=u)
         np.clip(v, 0.0, top, out=v)
         k = v.astype(np.intp)
@@ -111,70 +112,139 @@ class LocalField:
         every obstacle up to ``reach`` minus their distance from (x, y)."""
         return max(abs(x - self.centre[0]), abs(y - self.centre[1])) + reach <= self.half
 
-    def nearest(self, z: np.ndarray) -> np.ndarray:
-        """(...,) the obstacle point x + i y nearest to the centre of the cell of each world point z."""
-        return self._near[self._index(z)]
+    def nearest(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(...,) x and y (m) of the obstacle point nearest to the centre of each world point's cell."""
+        k = self._index(x, y)
+        return self._nx[k], self._ny[k]
 
-    def at(self, z: np.ndarray) -> np.ndarray:
-        """(...,) the distance (m) from world points z = x + i y to the obstacle point nearest their cell's
-        centre."""
-        return np.abs(z - self.nearest(z))
+    def at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """(...,) the distance (m) from world points to the obstacle point nearest their cell's centre."""
+        nx, ny = self.nearest(x, y)
+        return np.hypot(x - nx, y - ny)
 
-    def bound(self, z: np.ndarray) -> np.ndarray:
-        """(...,) a lower bound (m) of the distance from world points z = x + i y to the nearest obstacle."""
-        return self._dist[self._index(z)] - math.sqrt(2.0) * self.resolution
+    def bound(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """(...,) a lower bound (m) of the distance from world points to the nearest obstacle."""
+        return self._dist[self._index(x, y)] - math.sqrt(2.0) * self.resolution
+
+
+@dataclass(frozen=True, eq=False)
+class Poses:
+    """Body poses, all arrays of one shape: positions x, y (m) and heading cosines and sines."""
+
+    x: np.ndarray
+    y: np.ndarray
+    cos: np.ndarray
+    sin: np.ndarray
+
+    @staticmethod
+    def of(poses: np.ndarray) -> Poses:
+        """From an (..., 3) array of [x, y, theta]."""
+        return Poses(poses[..., 0], poses[..., 1], np.cos(poses[..., 2]), np.sin(poses[..., 2]))
+
+    def take(self, index: np.ndarray) -> Poses:
+        """The poses at flat ``index`` (1-D)."""
+        return Poses(*(np.ravel(a)[index] for a in (self.x, self.y, self.cos, self.sin)))
+
+    def place(self, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World x, y (B, ...) of base_link points ``local`` (B, 2) at each pose (...): the points lead, so
+        numpy's inner loops run along the poses."""
+        extra = (slice(None),) + (None,) * np.ndim(self.x)
+        lx, ly = local[:, 0][extra], local[:, 1][extra]
+        return self.x + lx * self.cos - ly * self.sin, self.y + lx * self.sin + ly * self.cos
 
 
 def outline(half_extent: tuple[float, float], spacing: float) -> np.ndarray:
-    """(B,) points x + i y on the boundary of the body rectangle (base_link, m), corners included, no two
+    """(B, 2) points on the boundary of the body rectangle (base_link, m), corners included, no two
     neighbours farther apart than ``spacing`` (m)."""
     hl, hw = half_extent
     xs = np.linspace(-hl, hl, max(1, math.ceil(2.0 * hl / spacing - 1e-9)) + 1)
     ys = np.linspace(-hw, hw, max(1, math.ceil(2.0 * hw / spacing - 1e-9)) + 1)[1:-1]
-    return np.concatenate([xs - 1j * hw, xs + 1j * hw, -hl + 1j * ys, hl + 1j * ys])
+    return np.concatenate(
+        [
+            np.stack([xs, np.full_like(xs, -hw)], -1),
+            np.stack([xs, np.full_like(xs, hw)], -1),
+            np.stack([np.full_like(ys, -hl), ys], -1),
+            np.stack([np.full_like(ys, hl), ys], -1),
+        ]
+    )
 
 
 def spine(half_extent: tuple[float, float], spacing: float) -> tuple[np.ndarray, float]:
-    """(P,) centres x + i y (base_link, m) of discs of radius min(half_extent) along the body's long axis,
-    no two farther apart than ``spacing`` (m), and that radius: an obstacle inside one of them is inside
-    the body."""
+    """(P, 2) centres (base_link, m) of discs of radius min(half_extent) along the body's long axis, no two
+    farther apart than ``spacing`` (m), and that radius: an obstacle inside one of them is inside the body."""
     hl, hw = half_extent
     reach = abs(hl - hw)
     along = np.linspace(-reach, reach, max(1, math.ceil(2.0 * reach / spacing - 1e-9) + 1))
-    return (along + 0j if hl >= hw else 1j * along), min(hl, hw)
+    zeros = np.zeros_like(along)
+    return (np.stack([along, zeros], -1) if hl >= hw else np.stack([zeros, along], -1)), min(hl, hw)
+
+
+def _edge_clearance(field: LocalField, poses: Poses, half_extent: tuple[float, float]) -> np.ndarray:
+    """(M,) the exact distance (m) from the body rectangle at M poses (1-D) to the obstacle points the field
+    finds nearest to its outline (two cells apart); 0 for one on or in it."""
+    hl, hw = half_extent
+    nx, ny = field.nearest(*poses.place(outline(half_extent, 2.0 * field.resolution)))  # (B, M)
+    nx -= poses.x
+    ny -= poses.y
+    u = np.abs(nx * poses.cos + ny * poses.sin) - hl  # the points in base_link, beyond the body's sides
+    w = np.abs(ny * poses.cos - nx * poses.sin) - hw
+    np.maximum(u, 0.0, out=u)
+    np.maximum(w, 0.0, out=w)
+    u *= u
+    w *= w
+    u += w
+    return np.sqrt(np.min(u, axis=0))
+
+
+def _inner_clearance(field: LocalField, poses: Poses, half_extent: tuple[float, float]) -> np.ndarray:
+    """(...,) the least distance (m) from the spine discs (inside the body) to the obstacle points the field
+    finds nearest to their centres: an upper bound of the body's clearance, negative when an obstacle lies
+    in a disc."""
+    discs, radius = spine(half_extent, field.resolution)
+    return np.min(field.at(*poses.place(discs)), axis=0) - radius
 
 
 def footprint_clearance(
-    field: LocalField,
-    pos: np.ndarray,
-    heading: np.ndarray,
-    half_extent: tuple[float, float],
-    cap: float,
+    field: LocalField, poses: Poses, half_extent: tuple[float, float], cap: float
 ) -> np.ndarray:
-    """(...,) the distance (m) from the body rectangle at poses (positions ``pos`` = x + i y, heading unit
-    vectors ``heading`` = e^{i theta}, of one shape) to the nearest obstacle of ``field``; 0 when one lies
-    on or in the body, negative when one lies inside its middle (in a spine disc). Values at or above
-    ``cap`` (m) are lower bounds only: a pose whose centre is surely more than circumradius + cap from every
-    obstacle is not looked at further. Otherwise the value is the exact distance to a real obstacle point,
-    so never below the truth, and exact when the nearest obstacle is one a boundary point finds.
+    """(...,) the distance (m) from the body rectangle at ``poses`` to the nearest obstacle of ``field``; 0
+    when one lies on or in the body, negative when one lies inside its middle (in a spine disc). Values at
+    or above ``cap`` (m) are lower bounds only: a pose whose centre is surely more than circumradius + cap
+    from every obstacle is not looked at further. Otherwise the value is the exact distance to a real
+    obstacle point, so never below the truth, and exact when the nearest obstacle is one a boundary point
+    finds.
 
     The nearest obstacle of a rectangle is the nearest obstacle of some point of its boundary, so the
-    field gives the obstacle points nearest to the outline (one cell apart) of the poses that may be near,
-    and the rectangle's exact distance to those is taken."""
-    shape = np.shape(pos)
-    pos, heading = np.ravel(pos), np.ravel(heading)
-    out = field.bound(pos) - math.hypot(*half_extent)  # the body lies in its circumscribed disc
+    field gives the obstacle points nearest to the outline (two cells apart) of the poses that may be
+    near, and the rectangle's exact distance to those is taken."""
+    shape = np.shape(poses.x)
+    out = np.ravel(field.bound(poses.x, poses.y) - math.hypot(*half_extent))  # the circumscribed disc
     near = np.flatnonzero(out < cap)
     if near.size:
-        p, h = pos[near, None], heading[near, None]
-        hl, hw = half_extent
-        found = (field.nearest(p + h * outline(half_extent, field.resolution)) - p) * np.conj(h)  # base_link
-        du = np.maximum(np.abs(found.real) - hl, 0.0)
-        dv = np.maximum(np.abs(found.imag) - hw, 0.0)
-        edge = np.min(np.hypot(du, dv), axis=1)
-        discs, radius = spine(half_extent, field.resolution)
-        out[near] = np.minimum(edge, np.min(field.at(p + h * discs), axis=1) - radius)
+        some = poses.take(near)
+        out[near] = np.minimum(
+            _edge_clearance(field, some, half_extent), _inner_clearance(field, some, half_extent)
+        )
     return out.reshape(shape)
+
+
+def least_clearance(
+    field: LocalField, poses: Poses, half_extent: tuple[float, float], cap: float
+) -> np.ndarray:
+    """(S,) the least :func:`footprint_clearance` (m) along each of S trajectories of N poses ((S, N)
+    arrays), the same values, found looking at the outline only of the poses that may hold a
+    trajectory's least: those whose lower bound (the circumscribed disc) is below both ``cap`` and the
+    trajectory's least upper bound (the spine discs, inside the body)."""
+    lower = field.bound(poses.x, poses.y) - math.hypot(*half_extent)
+    inner = _inner_clearance(field, poses, half_extent)
+    upper = np.minimum(np.min(inner, axis=1), cap)
+    near = np.flatnonzero(lower <= upper[:, None])
+    least = np.minimum(np.min(inner, axis=1), np.maximum(np.min(lower, axis=1), cap))
+    if near.size:
+        edge = np.full(np.shape(poses.x), np.inf)
+        edge.flat[near] = _edge_clearance(field, poses.take(near), half_extent)
+        least = np.minimum(least, np.min(edge, axis=1))
+    return least
 
 
 class GoalField:
@@ -193,7 +263,7 @@ class GoalField:
         n = max(1, int(math.floor(field.n * field.resolution / cell)))
         centres = self.origin[0] + (np.arange(n) + 0.5) * cell, self.origin[1] + (np.arange(n) + 0.5) * cell
         gx, gy = np.meshgrid(*centres)
-        free = field.at(gx + 1j * gy) >= clearance
+        free = field.at(gx, gy) >= clearance
         self.shape = (n, n)
         self.key = self._cell_of(target)
         dist = np.full(n * n, np.inf)

@@ -78,15 +78,16 @@ def step_count(v: np.ndarray, w: np.ndarray, sim_time: float, granularity: float
 
 @dataclass(frozen=True, eq=False)
 class Trajectories:
-    """(S, N) simulated poses as complex numbers: positions ``pos`` = x + i y (m) and heading unit vectors
-    ``heading`` = cos theta + i sin theta."""
+    """(S, N) simulated poses: positions x, y (m) and heading cosines and sines."""
 
-    pos: np.ndarray
-    heading: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    cos: np.ndarray
+    sin: np.ndarray
 
     def poses(self) -> np.ndarray:
         """(S, N, 3) poses [x, y, theta] (m, rad in (-pi, pi])."""
-        return np.stack([self.pos.real, self.pos.imag, np.angle(self.heading)], axis=-1)
+        return np.stack([self.x, self.y, np.arctan2(self.sin, self.cos)], axis=-1)
 
 
 def rollout(
@@ -104,7 +105,7 @@ def rollout(
     start = complex(math.cos(theta), math.sin(theta))
     pos = (complex(x, y) + (start * v)[:, None, None] * arc[None]).reshape(-1, n)
     heading = np.broadcast_to(start * turn, (len(v), len(w), n)).reshape(-1, n)
-    return Trajectories(pos, heading)
+    return Trajectories(pos.real.copy(), pos.imag.copy(), heading.real.copy(), heading.imag.copy())
 
 
 def polyline_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
