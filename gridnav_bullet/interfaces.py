@@ -253,11 +253,15 @@ class RobotGeometry:
         half_extent [m]: (half length, half width) of the base rectangle.
         max_speed [m/s]: the fastest forward speed the drive allows.
         max_omega [rad/s]: the fastest turn rate the drive allows.
+        max_accel [m/s^2]: how fast the drive follows a new speed command.
+        max_alpha [rad/s^2]: how fast the drive follows a new turn rate command.
     """
 
     half_extent: tuple[float, float] = (0.25, 0.25)
     max_speed: float = 0.5
     max_omega: float = 1.5
+    max_accel: float = 1.0
+    max_alpha: float = 3.0
 
     @property
     def circumradius(self) -> float:
@@ -415,7 +419,9 @@ class StartSnapper(Protocol):
     ``radius`` (m) of ``start`` that has the clearance its plans need, None when there is none (the
     ``start_snap`` recovery, :mod:`gridnav_bullet.stack.recovery`)."""
 
-    def snapped_start(self, grid: OccupancyGrid, start: Pose2, radius: float) -> Pose2 | None: ...
+    def snapped_start(self, grid: OccupancyGrid, start: Pose2, radius: float) -> Pose2 | None:
+        """The nearest start within ``radius`` (m) of ``start`` (map frame) with the clearance the plans
+        need on ``grid``, keeping its heading; None when there is none or radius <= 0."""
 
 
 @runtime_checkable
@@ -501,7 +507,7 @@ KIND_PROTOCOLS: dict[str, type] = {
 #: the optional capabilities the navigator looks for (isinstance) on a component of each kind
 KIND_CAPABILITIES: dict[str, tuple[type, ...]] = {
     "localizer": (TruthAware, MapAware, ParticleSource),
-    "planner": (UncertaintyAware,),
+    "planner": (UncertaintyAware, StartSnapper),
     "controller": (OdometryAware, PlanStartSource, PoseTracker, Holdable),
     "refiner": (),
 }

@@ -62,7 +62,15 @@ KERNEL = (
 #: the component packages: each imports only the kernel, itself and the exceptions in COMPONENT_EXCEPTIONS
 COMPONENTS = ("localization", "refine", "planning", "control")
 #: the one component module others may import: the scan-to-map registration; (importer, imported)
-COMPONENT_EXCEPTIONS = frozenset({("control.robust_tunnel", "localization.scan_match")})
+COMPONENT_EXCEPTIONS = frozenset(
+    {
+        ("control.robust_tunnel", "localization.scan_match"),  # corrections registered on the map
+        (
+            "control.dwa_field",
+            "planning.fields",
+        ),  # the goal distance around obstacles, as the planners' graph
+    }
+)
 #: the packages that import no component: they build components through the registry and use the protocols
 DRIVERS = ("stack", "run", "offline", "sim")
 DRIVER_EXCEPTIONS = frozenset(
