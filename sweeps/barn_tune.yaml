@@ -59,7 +59,7 @@ scenes:
   - barn:286
   - barn:291
   - barn:296
-seeds: 0
+seeds: [0]
 grid:
   stack: [paper, robust, baseline, dwa]
 regimes:
