@@ -24,19 +24,35 @@ reactions, and optionally an end of the run ``("stuck", reason)``. It reacts to 
     drives on its odometry track while lost (the obstacle and blind checks, in base_link, do not use the
     estimate and stay on); the navigator builds the monitor with ``stop_when_lost=False`` then.
 
-A stop is released (``safety_resume``) once no hazard has been seen for ``resume_delay`` s. Times are
-simulated seconds; lengths metres; speeds m/s.
+Times are simulated seconds; lengths metres; speeds m/s.
 
 Backing up: a robot that stopped with a wall inside its zone may be unable to go on at all (the wall ahead
 blocks forward, the disc its corners sweep blocks a twist), and neither controller has a reverse. When an
 obstacle stop (and nothing else) has held ``backup_after`` s and the strip behind the body is clear for
 ``backup_distance`` (by the same scan), the monitor itself backs the robot up that far at ``backup_speed``
-(event ``safety_backup``), at most ``max_backups`` times per stop; it stops backing at once if the strip's
-stopping zone fills, the scans stop or the localizer is lost. The directions it tries are the monitor's
-``backup_moves``, in order: -1 back (the ``backup`` recovery), +1 forward (``escape_forward``: a robot
-whose strip behind is blocked moves forward the same way when the strip ahead is clear); the navigator
-takes them from the stack's recovery list. The navigator's replans during the stop (the
-``safety_replan`` recovery) then start from the new place.
+(event ``safety_backup``), at most ``max_backups`` times per stop. The directions it tries are its
+``backup_moves``, in order: -1 back (the ``backup`` recovery), +1 forward (``escape_forward``: the strip
+behind blocked, the one ahead clear); the navigator takes them from the stack's recovery list. Its replans
+during the stop (the ``safety_replan`` recovery) then start from the new place.
+
+The monitor is in one :class:`SafetyMode` at a time (``monitor.mode``); :meth:`SafetyMonitor.check` acts by it:
+
+=========  ==========================================  ======================================================
+mode       what a step does                            what leaves it, to which mode
+=========  ==========================================  ======================================================
+DRIVING    passes the controller's command             a hazard: STOPPED (the stop begins)
+STOPPED    commands a stop; notes each hazard's first  no hazard: RELEASING (clear since now); an obstacle
+           time (one event each)                       stop held ``backup_after`` s with a clear strip:
+                                                       BACKING (``safety_backup``)
+BACKING    moves straight at ``backup_speed`` (back    its time is up, its strip's braking zone fills, no
+           or forward); judges no hazard               usable scan, or lost: STOPPED, and the step is
+                                                       judged there (the hold's clock restarts)
+RELEASING  commands a stop while no hazard is seen     a hazard: STOPPED; ``resume_delay`` s clear: DRIVING
+                                                       (``safety_resume``; the step passes the command)
+=========  ==========================================  ======================================================
+
+Giving up is no mode: in STOPPED or RELEASING, a stop held longer than the ``*_give_up`` bound of its hazards
+ends the run (``safety_give_up``, :attr:`Verdict.end`); the monitor stays in its mode.
 """
 
 from __future__ import annotations
@@ -44,6 +60,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
@@ -52,6 +69,15 @@ from ..interfaces import Command, ControlOutput, Estimate, Event, RobotGeometry,
 from ..params import parse_params, require
 
 HAZARDS = ("obstacle", "blind", "lost")
+
+
+class SafetyMode(StrEnum):
+    """What the safety monitor is doing (the module docstring's table)."""
+
+    DRIVING = "driving"  # no stop: the controller's command passes
+    STOPPED = "stopped"  # a hazard holds the robot
+    BACKING = "backing"  # a move straight back (or forward) out of an obstacle stop
+    RELEASING = "releasing"  # no hazard seen since the clear time; released after resume_delay
 
 
 @dataclass(frozen=True)
@@ -268,12 +294,14 @@ class SafetyMonitor:
     _points: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), init=False)
     _valid_share: float = field(default=1.0, init=False)  # share of beams with a reading, last scan
     _since: dict[str, float] = field(default_factory=dict, init=False)  # hazard -> first seen in this stop
-    _stopped_at: float | None = field(default=None, init=False)
-    _clear_since: float | None = field(default=None, init=False)
-    _held_since: float | None = field(default=None, init=False)  # s: the stop began or the last backup ended
-    _backup_end: float | None = field(default=None, init=False)  # s: when the current backup ends
-    _backups: int = field(default=0, init=False)  # backups during the current stop
-    _backup_sign: float = field(default=-1.0, init=False)  # -1 backing up, +1 escaping forward
+    _mode: SafetyMode = field(default=SafetyMode.DRIVING, init=False)
+    # the stop's data, each read only in the modes named
+    _stopped_at: float = field(default=0.0, init=False)  # s: the stop began (all but DRIVING)
+    _held_since: float = field(default=0.0, init=False)  # s: the stop began or the last move ended (STOPPED)
+    _clear_since: float = field(default=0.0, init=False)  # s: no hazard seen since (RELEASING)
+    _backup_end: float = field(default=0.0, init=False)  # s: when the current move ends (BACKING)
+    _backups: int = field(default=0, init=False)  # moves during the current stop
+    _backup_sign: float = field(default=-1.0, init=False)  # -1 backing up, +1 escaping forward (BACKING)
 
     def __post_init__(self) -> None:
         require(self.decel > 0.0, "decel", "must be positive (m/s^2)")
@@ -281,8 +309,14 @@ class SafetyMonitor:
         require(all(m in (-1.0, 1.0) for m in self.backup_moves), "backup_moves", "each is -1 or +1")
 
     @property
+    def mode(self) -> SafetyMode:
+        """The monitor's mode now (the module docstring's table)."""
+        return self._mode
+
+    @property
     def stopped(self) -> bool:
-        return self._stopped_at is not None
+        """True from a stop's start to its release (every mode but DRIVING)."""
+        return self._mode is not SafetyMode.DRIVING
 
     def scan_usable(self, t: float) -> bool:
         """True when the latest scan at or before ``t`` (s) was usable (enough beams with a reading) and is
@@ -297,8 +331,8 @@ class SafetyMonitor:
         if not self.params.enabled:
             return Verdict(command)
         self._take_scan(t, scan)
-        if self._backup_end is not None:
-            backing = self._backing(t, estimate)
+        if self._mode is SafetyMode.BACKING:
+            backing = self._backing(t, estimate)  # None: the move ended, the step is judged in STOPPED
             if backing is not None:
                 return backing
         found = self._hazards(t, estimate, command)
@@ -309,16 +343,10 @@ class SafetyMonitor:
             events.append(Event(t, "safety_give_up", end[1], "error", {"hazards": sorted(self._since)}))
             return self._verdict(Command.stop(), True, events, end)
         if found:
-            self._clear_since = None
-            if self._stopped_at is None:
-                self._stopped_at = self._held_since = t
-            sign = self._may_back_up(t, found)
-            if sign:
-                return self._start_backup(t, events, sign)
-            return self._verdict(Command.stop(), True, events)
-        if self._stopped_at is not None and not self._release(t, events):
-            return self._verdict(Command.stop(), True, events)
-        return self._verdict(command, False, events)
+            return self._hold(t, found, events)
+        if self._mode is SafetyMode.DRIVING:
+            return self._verdict(command, False, events)
+        return self._release(t, command, events)
 
     # --- pieces of the step --------------------------------------------------------------------------------
     def _take_scan(self, t: float, scan: Scan | None) -> None:
@@ -391,7 +419,7 @@ class SafetyMonitor:
     def _give_up(self, t: float) -> tuple[str, str] | None:
         """("stuck", reason) once the stop has held longer than the largest give-up bound of the hazards
         seen during it."""
-        if self._stopped_at is None or not self._since:
+        if self._mode is SafetyMode.DRIVING or not self._since:
             return None
         p = self.params
         bounds = {"obstacle": p.obstacle_give_up, "blind": p.blind_give_up, "lost": p.lost_give_up}
@@ -407,27 +435,19 @@ class SafetyMonitor:
         return "stuck", f"safety: stopped for more than {bound:g} s ({causes})"
 
     # --- backing up out of an obstacle stop -----------------------------------------------------------------
-    def _behind(self, length: float) -> StopZone:
-        """The strip behind the body's rear face, ``length`` m long (plus the margin), as wide as the zone."""
-        hl, hw = self.geometry.half_extent
-        p = self.params
-        return StopZone(-hl - p.margin - length, -hl, hw + p.margin)
-
-    def _ahead(self, length: float) -> StopZone:
-        """The strip ahead of the body's front face, ``length`` m long (plus the margin), as wide as the zone."""
-        hl, hw = self.geometry.half_extent
-        p = self.params
-        return StopZone(hl, hl + p.margin + length, hw + p.margin)
-
     def _strip(self, sign: float, length: float) -> StopZone:
-        """The zone a straight move of ``length`` m (sign +1 ahead, -1 back) must find clear; with
-        careful_backup it also covers the body's flanks, grown by side_margin."""
-        zone = self._ahead(length) if sign > 0 else self._behind(length)
-        if not self.params.careful_backup:
-            return zone
+        """The zone a straight move of ``length`` m (sign +1 ahead, -1 back) must find clear: beyond the face
+        it moves toward, ``length`` m plus the margin long, as wide as the stop zone; with careful_backup it
+        also covers the body's flanks, grown by side_margin."""
         hl, hw = self.geometry.half_extent
-        x_min, x_max = (-hl, zone.x_max) if sign > 0 else (zone.x_min, hl)
-        return StopZone(x_min, x_max, zone.half_y, flank_x=hl, flank_y=hw + self.params.side_margin)
+        p = self.params
+        inner = hl if p.careful_backup else -hl  # the strip's end on the body's side (of a move back)
+        if sign > 0:
+            x_min, x_max = -inner, hl + p.margin + length
+        else:
+            x_min, x_max = -hl - p.margin - length, inner
+        flank_x, flank_y = (hl, hw + p.side_margin) if p.careful_backup else (0.0, 0.0)
+        return StopZone(x_min, x_max, hw + p.margin, flank_x=flank_x, flank_y=flank_y)
 
     def _strip_blocked(self, sign: float, length: float) -> bool:
         """Whether enough scan points lie in the strip (:meth:`_strip`) to refuse or end a move: min_points,
@@ -447,7 +467,6 @@ class SafetyMonitor:
             or set(found) != {"obstacle"}
         ):
             return 0.0
-        assert self._held_since is not None
         if t - self._held_since < p.backup_after - 1e-9:
             return 0.0
         reach = stopping_distance(p.backup_speed, p.latency, self.decel)
@@ -457,7 +476,9 @@ class SafetyMonitor:
         return 0.0
 
     def _start_backup(self, t: float, events: list[Event], sign: float = -1.0) -> Verdict:
+        """STOPPED -> BACKING: a move of backup_distance in the direction ``sign``."""
         p = self.params
+        self._mode = SafetyMode.BACKING
         self._backups += 1
         self._backup_sign = sign
         self._backup_end = t + p.backup_distance / p.backup_speed
@@ -475,37 +496,48 @@ class SafetyMonitor:
         return self._verdict(Command(sign * p.backup_speed, 0.0), True, events)
 
     def _backing(self, t: float, estimate: Estimate) -> Verdict | None:
-        """Go on backing up, or end the backup (None: the step is judged as usual, the stop still holds)
-        when its time is up, something is in the strip's stopping zone, the scans stopped or the robot is
-        lost."""
+        """Go on backing up, or end the backup (BACKING -> STOPPED; None: the step is judged as usual) when
+        its time is up, something is in the strip's stopping zone, the scans stopped or the robot is lost."""
         p = self.params
-        assert self._backup_end is not None and self._last_usable is not None
+        assert self._last_usable is not None
         reach = stopping_distance(p.backup_speed, p.latency, self.decel)
         blocked = self._strip_blocked(self._backup_sign, reach)
         blind = t - self._last_usable > p.blind_timeout
         if t >= self._backup_end - 1e-9 or blocked or blind or estimate.lost:
-            self._backup_end = None
+            self._mode = SafetyMode.STOPPED
             self._held_since = t
             return None
         return self._verdict(Command(self._backup_sign * p.backup_speed, 0.0), True, [])
 
-    def _release(self, t: float, events: list[Event]) -> bool:
-        """True once every hazard has been absent for resume_delay (emits safety_resume)."""
-        if self._clear_since is None:
+    def _hold(self, t: float, found: Mapping[str, Any], events: list[Event]) -> Verdict:
+        """A hazard: DRIVING or RELEASING -> STOPPED; then a held obstacle stop may start a move out of it
+        (STOPPED -> BACKING), else the stop holds."""
+        if self._mode is SafetyMode.DRIVING:
+            self._mode = SafetyMode.STOPPED
+            self._stopped_at = self._held_since = t
+            self._backups = 0
+        elif self._mode is SafetyMode.RELEASING:
+            self._mode = SafetyMode.STOPPED
+        sign = self._may_back_up(t, found)
+        if sign:
+            return self._start_backup(t, events, sign)
+        return self._verdict(Command.stop(), True, events)
+
+    def _release(self, t: float, command: Command, events: list[Event]) -> Verdict:
+        """No hazard during a stop: STOPPED -> RELEASING (clear since t); the stop holds until every hazard
+        has been absent for resume_delay, then RELEASING -> DRIVING (safety_resume) and ``command`` passes."""
+        if self._mode is SafetyMode.STOPPED:
+            self._mode = SafetyMode.RELEASING
             self._clear_since = t
         if t - self._clear_since < self.params.resume_delay - 1e-9:
-            return False
-        assert self._stopped_at is not None
+            return self._verdict(Command.stop(), True, events)
         held = t - self._stopped_at
         events.append(
             Event(t, "safety_resume", f"safety: clear, resuming after {held:.2f} s", "info", {"held": held})
         )
-        self._stopped_at = None
-        self._clear_since = None
-        self._held_since = None
-        self._backups = 0
+        self._mode = SafetyMode.DRIVING
         self._since.clear()
-        return True
+        return self._verdict(command, False, events)
 
     def _verdict(
         self, command: Command, overridden: bool, events: list[Event], end: tuple[str, str] | None = None

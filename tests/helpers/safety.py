@@ -1,6 +1,7 @@
 """The safety monitor's test bed (no simulator): the default 0.5 m square body, a monitor built from
 parameters, an empty room's ring scan with objects put into it, and the monitor stepped at 20 Hz with a
-scan every other step. Used by tests/stack/test_faults_safety.py and tests/stack/test_robust_arrive.py."""
+scan every other step. Used by tests/stack/test_faults_safety.py, tests/stack/test_safety_mode.py and
+tests/stack/test_robust_arrive.py."""
 
 from __future__ import annotations
 
