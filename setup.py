@@ -1,7 +1,9 @@
-"""Build hook: the wheel carries the repository's top-level scenes/ and urdf/ as package data.
+"""Build hook: the wheel carries the repository's top-level scenes/, urdf/, sweeps/ and foxglove/ as package
+data.
 
 They stay at the repository's top level (where the scenes and the robot are documented and edited) and are
-copied into the built package as ``gridnav_bullet/scenes`` and ``gridnav_bullet/urdf``;
+copied into the built package as ``gridnav_bullet/scenes``, ``gridnav_bullet/urdf``, ``gridnav_bullet/sweeps``
+and ``gridnav_bullet/foxglove``;
 ``gridnav_bullet.paths`` finds them there when the package is installed from a wheel. Everything else about
 the build is in pyproject.toml.
 """
@@ -13,7 +15,7 @@ from setuptools import setup
 from setuptools.command.build_py import build_py
 
 #: top-level folders shipped inside the package
-DATA_FOLDERS = ("scenes", "urdf")
+DATA_FOLDERS = ("scenes", "urdf", "sweeps", "foxglove")
 ROOT = Path(__file__).resolve().parent
 
 

@@ -16,6 +16,17 @@ SCENES_DIR = DATA_DIR / "scenes"
 FAULTS_SUBDIR = "faults"
 DEFAULT_SCENE = SCENES_DIR / "scene1.yaml"
 DEFAULT_URDF = URDF_DIR / "diffbot.urdf"
+#: the shipped sweep specs and the Foxglove layout (in the wheel too)
+SWEEPS_DIR = DATA_DIR / "sweeps"
+FOXGLOVE_LAYOUT = DATA_DIR / "foxglove" / "gridnav_layout.json"
+
+
+def shipped_sweep(path: Path) -> Path:
+    """``path``, or for a relative ``sweeps/NAME.yaml`` not found here the shipped spec of that name."""
+    if path.exists() or path.is_absolute() or path.parts[:1] != ("sweeps",):
+        return path
+    shipped = SWEEPS_DIR.joinpath(*path.parts[1:])
+    return shipped if shipped.is_file() else path
 
 
 def shared_dir() -> Path | None:

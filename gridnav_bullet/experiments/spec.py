@@ -15,6 +15,7 @@ import yaml
 
 from ..errors import BadInput
 from ..params import parse_params, require
+from ..paths import shipped_sweep
 from ..scene.refs import load_scene_ref, parse_seeds, scene_label
 
 Executor = Literal["process", "ray"]
@@ -96,8 +97,10 @@ class SweepSpec:
 
 
 def load_spec(path: str | Path) -> SweepSpec:
-    """Read and validate a sweep spec file; BadInput naming the file and the field."""
-    path = Path(path)
+    """Read and validate a sweep spec file (a relative ``sweeps/NAME.yaml`` not found in the working directory
+    is the shipped spec of that name, :func:`gridnav_bullet.paths.shipped_sweep`); BadInput naming the file and
+    the field."""
+    path = shipped_sweep(Path(path))
     src = str(path)
     try:
         raw = yaml.safe_load(path.read_text(encoding="utf-8"))

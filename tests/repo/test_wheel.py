@@ -52,6 +52,8 @@ BUILD_INPUTS = (
     "gridnav_bullet",
     "scenes",
     "urdf",
+    "sweeps",
+    "foxglove",
 )
 
 
@@ -129,6 +131,22 @@ def test_the_wheel_runs_a_shipped_scene_from_another_folder(tmp_path: Path) -> N
     for m in ("aws_small_house/map.pgm", "aws_small_warehouse/map_rotated.png", "tb4_maze/maze.pgm"):
         assert f"gridnav_bullet/scenes/maps/{m}" in names, m
         assert f"gridnav_bullet/scenes/maps/{m.split('/')[0]}/SOURCE.md" in names
+    # and the sweep specs and the Foxglove layout, found from another folder
+    assert "gridnav_bullet/foxglove/gridnav_layout.json" in names
+    assert "gridnav_bullet/sweeps/headline.yaml" in names
+    spec = subprocess.run(
+        [
+            str(python),
+            "-c",
+            "from gridnav_bullet.experiments.spec import load_spec; print(load_spec('sweeps/fields.yaml').name)",
+        ],
+        cwd=elsewhere,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert spec.stdout.strip() == "fields", spec.stderr
     empty = tmp_path / "no-shared"
     empty.mkdir()
     house = subprocess.run(
