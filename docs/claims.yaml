@@ -523,3 +523,12 @@ claims:
     needs: gridnav_examples
     quoted:
       - {doc: docs/plugins.md, anchor: "reach `scene1`, `scene2` (the box that appears in the corridor: one"}
+  - id: examples-visibility-scene2-noisy0.1
+    run: scene2
+    set: [stack=paper, planner.type=visibility, localizer.type=noisy, localizer.level=0.1]
+    outcome: stuck
+    reason: "safety: stopped for more than 20 s (an obstacle inside the stop zone)"
+    figures: {sim_time: "51.8 +- 0.01", contacts: 0}
+    needs: gridnav_examples
+    quoted:
+      - {doc: docs/plugins.md, anchor: "localizer the robot ends `stuck` in a safety stop"}

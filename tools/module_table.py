@@ -22,8 +22,9 @@ Usage, from the repository's root::
 
 The exit status is 1 when there is an import circle, a broken layer rule, an import of the package that
 names no module of it, a doc (README.md, docs/*.md) that names a module path that does not exist, or
-(``--check``) a stale table. Modules over the length limit are printed as warnings (tests/test_architecture.py
-fails on them). Standard library only, so it runs without the package's dependencies.
+(``--check``) a stale table. Modules over the length limit are printed as warnings
+(tests/suite/test_architecture.py fails on them). Standard library only, so it runs without the package's
+dependencies.
 """
 
 from __future__ import annotations
@@ -602,7 +603,8 @@ def table(modules: dict[str, Module], pkg: str = PACKAGE.name, rules: Iterable[R
         )
     lines += [
         "",
-        "The rules the imports keep (each one a check of the tool and of `tests/test_architecture.py`):",
+        "The rules the imports keep (each one a check of the tool and of "
+        "`tests/suite/test_architecture.py`):",
         "",
     ]
     lines += [f"- {r.text};" for r in rules]
@@ -709,7 +711,7 @@ def main(argv: list[str] | None = None) -> int:
         problems += [f"a doc names no module: {x}" for x in stale_doc_paths(modules, doc_files())]
     for p in problems:
         print(p)
-    # the length limit is tests/test_architecture.py's to enforce; here it is reported, so that --check
+    # the length limit is tests/suite/test_architecture.py's to enforce; here it is reported, so that --check
     # says only whether the table and the imports are right
     for f, n in long_modules(modules):
         print(f"warning: over {MAX_LINES} lines: {f} ({n} lines)")
