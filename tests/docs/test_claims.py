@@ -231,6 +231,10 @@ def test_every_row_of_the_fault_scene_table_has_its_claims() -> None:
     assert sorted(r[0].split()[0] for r in rows) == scenes, "one row per fault scene"
     for row in rows:
         scene = row[0].split()[0]
+        expect = yaml.safe_load((REPO / "scenes" / "faults" / f"{scene}.yaml").read_text(encoding="utf-8"))[
+            "expect"
+        ]
+        assert row[1] == expect, f"faults.md: {scene}: expect {row[1]!r}, the scene file says {expect!r}"
         for stack, cell in zip(stacks, row[2:], strict=True):
             row_anchor = ("docs/faults.md", f"| {row[0]} |")
             mine = [c for c in CLAIMS if row_anchor in c.quoted and f"stack={stack}" in c.set]
