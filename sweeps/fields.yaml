@@ -1,5 +1,5 @@
-# The cluttered-field result: every generated field field:0 .. field:49 (docs/scenes.md), both stacks, the
-# particle filter, one run each (run seed 0). 50 fields x 3 stacks = 150 runs, about 4 minutes on 2 workers.
+# The cluttered-field result: every generated field field:0 .. field:49 (docs/scenes.md), three stacks (paper, robust,
+# baseline), the particle filter, one run each (run seed 0). 50 fields x 3 stacks = 150 runs, about 5 minutes of CPU.
 #   gridnav sweep sweeps/fields.yaml -o out/fields --workers 2
 name: fields
 scenes: [
