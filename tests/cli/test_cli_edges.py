@@ -10,6 +10,7 @@ import shlex
 from pathlib import Path
 
 import pytest
+from helpers.cli import one_line_error
 from helpers.recording import write_synthetic_run
 
 from gridnav_bullet.cli import build_parser, main
@@ -21,14 +22,6 @@ from gridnav_bullet.scene.presets import STACKS
 
 REPO = Path(__file__).resolve().parents[2]
 SHORT = ["--set", "time_limit=0.5"]
-
-
-def one_line_error(capsys: pytest.CaptureFixture, *needles: str) -> str:
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("gridnav: error: "), err
-    for needle in needles:
-        assert needle in err[0], err[0]
-    return err[0]
 
 
 @pytest.fixture(scope="module")

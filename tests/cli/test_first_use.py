@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from helpers.child_run import assert_aborted, read_until, start_child
+from helpers.cli import one_line_error
 from helpers.recording import write_synthetic_run
 
 from gridnav_bullet import paths
@@ -30,14 +31,6 @@ from gridnav_bullet.scene.refs import load_scene_ref
 
 REPO = Path(__file__).resolve().parents[2]
 SHORT = ["--set", "time_limit=1.0"]
-
-
-def one_line_error(capsys: pytest.CaptureFixture, *needles: str) -> str:
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("gridnav: error: "), err
-    for needle in needles:
-        assert needle in err[0], err[0]
-    return err[0]
 
 
 def gridnav_process(*args: str, cwd: Path) -> subprocess.CompletedProcess:

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers.cli import one_line_error
 from helpers.recording import write_synthetic_run
 
 from gridnav_bullet.analysis import animate
@@ -19,14 +20,6 @@ pytestmark = pytest.mark.skipif(
     sys.platform != "linux" or not Path("/sys/kernel").is_dir() or not Path("/proc/self").is_dir(),
     reason="needs Linux's /sys and /proc",
 )
-
-
-def one_line_error(capsys: pytest.CaptureFixture, *needles: str) -> str:
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("gridnav: error: "), err
-    for needle in needles:
-        assert needle in err[0], err[0]
-    return err[0]
 
 
 def never(*args: object, **kwargs: object) -> None:
