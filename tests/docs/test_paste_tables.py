@@ -181,6 +181,7 @@ def test_the_repository_blocks_name_sweep_specs_and_have_the_summary_heading() -
     """Every marked table of README.md and docs/*.md names an existing spec and holds a table under the
     heading a paste of that sweep's results.md would write (the spec's grouping columns, then the summary's,
     or the marker's columns, each one the summary has)."""
+    from gridnav_bullet.analysis.sweep_stats import _SCORE_HEADS
     from gridnav_bullet.experiments.spec import load_spec
 
     fixed = paste_tables.read_results_text(markdown(spec_from_dict(SPEC), ROWS)).head[1:]  # minus "stack"
@@ -190,7 +191,9 @@ def test_the_repository_blocks_name_sweep_specs_and_have_the_summary_heading() -
         where = f"{b.doc.name}:{b.start + 1}"
         spec = load_spec(REPO / b.spec)
         assert paste_tables.spec_name(b.spec) == spec.name, where
-        head = (*(spec.grouping() or ("scene",)), *fixed)
+        # the score columns a summary has when its runs carry scores (BARN worlds: analysis/sweep_stats.py)
+        scores = tuple(_SCORE_HEADS.values()) if any(s.startswith("barn:") for s in spec.scenes) else ()
+        head = (*(spec.grouping() or ("scene",)), *fixed, *scores)
         want = list(b.columns) if b.columns else list(head)
         assert set(want) <= set(head), f"{where}: {sorted(set(want) - set(head))} not in the summary"
         table = b.doc.read_text(encoding="utf-8").splitlines()[b.start + 1 : b.end]
