@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers.box_room import box_room_scene
 
 from gridnav_bullet import registry
 from gridnav_bullet.errors import BadInput
@@ -138,21 +139,7 @@ def test_the_example_planner_and_localizer_reach_scene1(kind: str, tmp_path: Pat
     assert read(result.log_path).metadata["stack"] == f"paper+{kind}={name}"
 
 
-MATRIX_SCENE = """
-name: exampleroom
-world:
-  bounds: [0.0, 0.0, 6.0, 4.0]
-  walls:
-    - [0.0, 0.0, 6.0, 0.15]
-    - [0.0, 3.85, 6.0, 4.0]
-    - [0.0, 0.0, 0.15, 4.0]
-    - [5.85, 0.0, 6.0, 4.0]
-  obstacles:
-    - {name: box, rect: [2.6, 1.4, 3.4, 2.6]}
-start: [1.0, 2.0, 0.0]
-goal: [5.0, 2.0]
-time_limit: 60
-"""
+MATRIX_SCENE = box_room_scene("exampleroom")
 
 
 def test_the_matrix_plugin_tests_each_example(pytester: pytest.Pytester, monkeypatch) -> None:

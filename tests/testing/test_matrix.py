@@ -9,6 +9,7 @@ from importlib.metadata import entry_points
 from pathlib import Path
 
 import pytest
+from helpers.box_room import box_room_scene
 
 from gridnav_bullet.errors import BadInput
 from gridnav_bullet.testing import MIN_CLEARANCE, Case, MatrixFailure, check_run, run_case, select_cases
@@ -212,21 +213,7 @@ def test_matrix(gridnav_case, gridnav_result):
     assert userpkg.CALLS, "the user's planner was not called"
 """
 
-USER_SCENE = """
-name: userroom
-world:
-  bounds: [0.0, 0.0, 6.0, 4.0]
-  walls:
-    - [0.0, 0.0, 6.0, 0.15]
-    - [0.0, 3.85, 6.0, 4.0]
-    - [0.0, 0.0, 0.15, 4.0]
-    - [5.85, 0.0, 6.0, 4.0]
-  obstacles:
-    - {name: box, rect: [2.6, 1.4, 3.4, 2.6]}
-start: [1.0, 2.0, 0.0]
-goal: [5.0, 2.0]
-time_limit: 60
-"""
+USER_SCENE = box_room_scene("userroom")
 
 
 def test_a_users_package_runs_the_matrix_with_its_own_planner(
