@@ -15,7 +15,7 @@ import numpy as np
 from ..clearance import std_widened
 from ..geometry import Pose2, transform_points, wrap_angle
 from ..grid import OccupancyGrid
-from ..interfaces import Event, EventLevel
+from ..interfaces import Command, ControlOutput, ControlStatus, Estimate, Event, EventLevel
 
 TWO_PI = 2.0 * math.pi
 
@@ -239,3 +239,34 @@ def integrate_unicycle(pose: Pose2, v: float, omega: float, dt: float) -> Pose2:
         pose.y - r * (math.cos(th) - math.cos(pose.theta)),
         float(wrap_angle(th)),
     )
+
+
+class PathFollowerEnds:
+    """What the path followers without a tunnel (``pure_pursuit``, ``dwa``) share: a command counts as issued
+    when it differs from the last one, and a step ends early at the goal (the estimate within
+    ``goal_radius`` m of the path's last node; done from then on) or while the localizer is lost (stop).
+    The follower sets ``_xy`` ((N, 2) path nodes, m), ``goal_radius``, ``_finished`` and ``_command``."""
+
+    _xy: np.ndarray
+    goal_radius: float
+    _finished: bool
+    _command: Command
+
+    def _output(self, command: Command, status: ControlStatus, reason: str, ev: EventBuffer) -> ControlOutput:
+        issued = command != self._command
+        self._command = command
+        return ControlOutput(command, status, reason, issued, ev.as_tuple())
+
+    def _goal_or_lost(self, estimate: Estimate, ev: EventBuffer) -> ControlOutput | None:
+        """The step's output when it ends at the goal or on a lost estimate, else None (the step goes on)."""
+        if self._finished:
+            return self._output(Command.stop(), "done", "goal reached", ev)
+        pose = estimate.pose
+        goal = self._xy[-1]
+        if math.hypot(goal[0] - pose.x, goal[1] - pose.y) <= self.goal_radius:
+            self._finished = True
+            ev.add("done", "the estimate is within the goal tolerance")
+            return self._output(Command.stop(), "done", "goal reached", ev)
+        if estimate.lost:
+            return self._output(Command.stop(), "active", "localizer lost", ev)
+        return None

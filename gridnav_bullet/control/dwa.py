@@ -39,7 +39,6 @@ from ..interfaces import (
     Command,
     ComponentContext,
     ControlOutput,
-    ControlStatus,
     Estimate,
     Odometry,
     Path,
@@ -47,7 +46,7 @@ from ..interfaces import (
     goal_radius,
 )
 from ..params import parse_params, require
-from .common import EventBuffer, RetryCounter, heading_error, unmapped_points
+from .common import EventBuffer, PathFollowerEnds, RetryCounter, heading_error, unmapped_points
 from .dwa_field import GoalField, LocalField, Poses, footprint_clearance, least_clearance
 from .dwa_rollout import (
     Trajectories,
@@ -204,7 +203,7 @@ class Evaluation:
     best: int | None
 
 
-class DWA:
+class DWA(PathFollowerEnds):
     """The dynamic window :class:`~gridnav_bullet.interfaces.Controller` (also
     :class:`~gridnav_bullet.interfaces.OdometryAware`: the window starts from the measured velocity)."""
 
@@ -424,16 +423,10 @@ class DWA:
             raise RuntimeError("DWA.step() called before follow()")
         ev = EventBuffer(t)
         self._now = t
-        if self._finished:
-            return self._output(Command.stop(), "done", "goal reached", ev)
+        end = self._goal_or_lost(estimate, ev)
+        if end is not None:
+            return end
         pose = estimate.pose
-        goal = self._xy[-1]
-        if math.hypot(goal[0] - pose.x, goal[1] - pose.y) <= self.goal_radius:
-            self._finished = True
-            ev.add("done", "the estimate is within the goal tolerance")
-            return self._output(Command.stop(), "done", "goal reached", ev)
-        if estimate.lost:
-            return self._output(Command.stop(), "active", "localizer lost", ev)
         if scan is not None:
             self._points = scan.points_in_map(pose)
             self._field = None
@@ -487,11 +480,6 @@ class DWA:
         alpha = float(heading_error(pose.x, pose.y, pose.theta, float(target[0]), float(target[1])))
         omega = min(max(math.copysign(self.w_max, alpha), window.w_lo), window.w_hi)
         return self._output(Command(window.v_lo, omega), "active", "no admissible trajectory", ev)
-
-    def _output(self, command: Command, status: ControlStatus, reason: str, ev: EventBuffer) -> ControlOutput:
-        issued = command != self._command
-        self._command = command
-        return ControlOutput(command, status, reason, issued, ev.as_tuple())
 
 
 def make_dwa(params: Mapping[str, Any], ctx: ComponentContext) -> DWA:

@@ -25,14 +25,20 @@ from ..interfaces import (
     Command,
     ComponentContext,
     ControlOutput,
-    ControlStatus,
     Estimate,
     Path,
     Scan,
     goal_radius,
 )
 from ..params import parse_params, require
-from .common import EventBuffer, RetryCounter, count_points_ahead, heading_error, unmapped_points
+from .common import (
+    EventBuffer,
+    PathFollowerEnds,
+    RetryCounter,
+    count_points_ahead,
+    heading_error,
+    unmapped_points,
+)
 
 
 @dataclass(frozen=True)
@@ -76,7 +82,7 @@ class PurePursuitParams:
         require(self.max_replans >= 0, "max_replans", "must be >= 0")
 
 
-class PurePursuit:
+class PurePursuit(PathFollowerEnds):
     """The baseline :class:`~gridnav_bullet.interfaces.Controller`."""
 
     def __init__(self, params: PurePursuitParams, ctx: ComponentContext) -> None:
@@ -157,16 +163,10 @@ class PurePursuit:
         if self._path is None:
             raise RuntimeError("PurePursuit.step() called before follow()")
         ev = EventBuffer(t)
-        if self._finished:
-            return self._output(Command.stop(), "done", "goal reached", ev)
+        end = self._goal_or_lost(estimate, ev)
+        if end is not None:
+            return end
         pose = estimate.pose
-        goal = self._xy[-1]
-        if math.hypot(goal[0] - pose.x, goal[1] - pose.y) <= self.goal_radius:
-            self._finished = True
-            ev.add("done", "the estimate is within the goal tolerance")
-            return self._output(Command.stop(), "done", "goal reached", ev)
-        if estimate.lost:
-            return self._output(Command.stop(), "active", "localizer lost", ev)
         self._progress = self._project(pose.x, pose.y)
         command = self._pursue(pose, self._progress)
         if scan is not None and command.v > 0.0:
@@ -184,11 +184,6 @@ class PurePursuit:
             ev.add("stuck", reason, "error", **self.replans.data())
             return self._output(Command.stop(), "stuck", reason, ev)
         return self._output(Command.stop(), "replan", f"obstacle: {n} scan points ahead", ev)
-
-    def _output(self, command: Command, status: ControlStatus, reason: str, ev: EventBuffer) -> ControlOutput:
-        issued = command != self._command
-        self._command = command
-        return ControlOutput(command, status, reason, issued, ev.as_tuple())
 
 
 def make_pure_pursuit(params: Mapping[str, Any], ctx: ComponentContext) -> PurePursuit:
