@@ -62,6 +62,9 @@ STACKS["robust"] = {
     # a backup (or forward escape) keeps the flanks clear; two points of the stop zone within 0.1 m of the
     # body are an obstacle (a table leg's corner)
     "safety": {"careful_backup": True, "near_points": 2},
+    # a prior obstacle cell the replans' scans saw through twice, with no end point beside it, is freed (an
+    # outdated map's moved furniture; stack/map_update.py)
+    "free_prior_after": 2,
     # the robust stack's recoveries, in order (stack/recovery.py; docs/control.md)
     "recovery": [
         "start_snap",  # a blocked start: plan from the nearest start with clearance within 2 position std

@@ -219,7 +219,9 @@ class SceneBody:
     distance when the controller finishes (interfaces.goal_radius). time_limit (s): simulated time before the
     outcome is ``timeout``. stop_on_collision: end the run (outcome ``collision``) at the first contact.
     register_map_updates: a replan adds the scan to the map from the pose near the estimate where it fits the
-    prior map (false: from the estimate, as the paper does). recovery: the stack's recovery list, in order
+    prior map (false: from the estimate, as the paper does). free_prior_after: 0 = the prior map's obstacles
+    stay whatever the lidar sees; n > 0 = a prior obstacle cell that replans' scans saw through n times, with
+    no end point beside it, is freed (an outdated map's moved furniture; stack/map_update.py). recovery: the stack's recovery list, in order
     (stack/recovery.py; a list replaces the stack's, a mapping edits it; docs/scenes.md). prior: the map the robot is
     given. robot: the robot's body, drive and lidar. rates: the loop rates. events: scheduled obstacles and
     faults. expect: the outcome the scenario matrix expects. localizer, planner, controller, refiner: the
@@ -238,6 +240,7 @@ class SceneBody:
     time_limit: float = 120.0
     stop_on_collision: bool = True
     register_map_updates: bool = True
+    free_prior_after: int = 0
     prior: PriorSpec = PriorSpec()
     robot: RobotSpec = RobotSpec()
     rates: RatesSpec = RatesSpec()
@@ -258,6 +261,13 @@ class SceneBody:
         )
         require(self.goal_tolerance > 0, "goal_tolerance", "must be positive")
         require(self.time_limit > 0, "time_limit", "must be positive")
+        require(
+            isinstance(self.free_prior_after, int)
+            and not isinstance(self.free_prior_after, bool)
+            and self.free_prior_after >= 0,
+            "free_prior_after",
+            f"must be a whole number >= 0, got {self.free_prior_after!r}",
+        )
         require(len(self.goal) in (2, 3), "goal", "is [x, y] or [x, y, theta]")
         require(
             self.expect in ("reached", "no_path", "stuck", "any"), "expect", "reached, no_path, stuck or any"

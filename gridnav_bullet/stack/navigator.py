@@ -87,14 +87,17 @@ class NavigatorParams:
     the stack's recovery list, in order (:mod:`gridnav_bullet.stack.recovery`; no default: each stack preset
     declares its list in :data:`gridnav_bullet.scene.STACKS`, ``recovery_list.parse_list`` reads one; empty:
     none). register_map_updates (bool): map a scan from the pose where it fits the prior map, not the
-    estimate (:meth:`Navigator.registered`)."""
+    estimate (:meth:`Navigator.registered`). free_prior_after (int): free a prior obstacle cell the replans'
+    scans saw through this many times (0: never; :class:`~gridnav_bullet.stack.map_update.WorkingMap`)."""
 
     recovery: tuple[RecoveryEntry, ...]
     register_map_updates: bool = True
+    free_prior_after: int = 0
 
     @classmethod
     def from_scene(cls, scene: Scene) -> NavigatorParams:
-        return cls(recovery=scene.body.recovery, register_map_updates=scene.body.register_map_updates)
+        body = scene.body
+        return cls(body.recovery, body.register_map_updates, body.free_prior_after)
 
 
 @dataclass(frozen=True)
@@ -255,7 +258,9 @@ class Navigator:
         """Start a run: refine the prior map, reset the localizer at ``initial_pose`` on the refined map (a
         TruthAware localizer also observes it as the truth), make the run's recoveries and clear the counters.
         Returns the refined map (also :attr:`refined`)."""
-        self.map = WorkingMap(prior_map, self.geometry.inradius)  # prior + what replans add
+        self.map = WorkingMap(
+            prior_map, self.geometry.inradius, self.params.free_prior_after
+        )  # prior + what replans add
         self.refined = self.refiner.refine(prior_map)
         self.localizer.reset(initial_pose, self.refined, t)
         if self.truth_aware:
@@ -538,15 +543,17 @@ class Navigator:
     def _update_map(self, scan: Scan, est: Estimate, acc: _Pending) -> None:
         """Mark the scan's new points in the working map, refine it, hand it to a MapAware localizer."""
         done = self.map.update(scan, self.registered(scan, est, acc.events), est.position_std)
+        prior = f", {done.prior_freed} prior cells seen empty freed" if done.prior_freed else ""
         self.refine_map(acc)
         acc.events.append(
             Event(
                 self._t,
                 "map_updated",
                 f"{done.points} new lidar points added to the map, {done.cleared} cells seen through "
-                f"cleared ({self._replan_reason})",
+                f"cleared{prior} ({self._replan_reason})",
                 "info",
-                {"points": done.points, "cleared": done.cleared},
+                {"points": done.points, "cleared": done.cleared}
+                | ({"prior_freed": done.prior_freed} if done.prior_freed else {}),
             )
         )
 
