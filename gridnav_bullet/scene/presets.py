@@ -60,8 +60,9 @@ STACKS["robust"] = {
     **STACKS["paper"],
     "controller": {**STACKS["paper"]["controller"], "type": "robust_tunnel", "pass_nodes": True},
     # a backup (or forward escape) keeps the flanks clear; two points of the stop zone within 0.1 m of the
-    # body are an obstacle (a table leg's corner)
-    "safety": {"careful_backup": True, "near_points": 2},
+    # body are an obstacle (a table leg's corner); a replan in a held stop that refuses every first twist
+    # backs out at once
+    "safety": {"careful_backup": True, "near_points": 2, "back_out_when_refused": True},
     # a prior obstacle cell the replans' scans saw through twice, with no end point beside it, is freed (an
     # outdated map's moved furniture; stack/map_update.py)
     "free_prior_after": 2,

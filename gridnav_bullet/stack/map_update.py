@@ -99,10 +99,19 @@ class WorkingMap:
         view.flags.writeable = False
         return view
 
-    def update(self, scan: Scan, pose: Pose2, position_std: float, within: float = math.inf) -> MapUpdate:
+    def update(
+        self,
+        scan: Scan,
+        pose: Pose2,
+        position_std: float,
+        within: float = math.inf,
+        held: np.ndarray | None = None,
+    ) -> MapUpdate:
         """Free what the scan sees through, add its new end points (placed from ``pose``; only those within
         ``within`` m of it), free the body's disc; ``position_std`` (m) is the estimate's, for the
-        re-observation tolerance."""
+        re-observation tolerance. held: (K, 2) base_link points (m) of the scan that held a safety stop,
+        added wherever their cell is free, re-observation or not (they stopped the robot: a wall the map
+        holds off its place by less than the tolerance would otherwise leave the gap open)."""
         tol = reobserved_tolerance(position_std)
         cleared = self.clear_seen_through(scan, pose, short=tol)
         freed = self._free_prior(scan, pose, tol) if self.free_prior_after else 0
@@ -111,6 +120,11 @@ class WorkingMap:
             pts = pts[np.hypot(pts[:, 0] - pose.x, pts[:, 1] - pose.y) <= within]
         if len(pts):
             pts = pts[self.grid.clearance_at(pts) > tol]
+        if held is not None and len(held):
+            c, s = math.cos(pose.theta), math.sin(pose.theta)
+            h = np.asarray(held, dtype=float).reshape(-1, 2)
+            h = np.stack([pose.x + c * h[:, 0] - s * h[:, 1], pose.y + s * h[:, 0] + c * h[:, 1]], axis=-1)
+            pts = np.vstack([pts.reshape(-1, 2), h[self.grid.clearance_at(h) > 0.0]])
         self.grid = self.grid.mark_points(pts, 1.0)
         rc = self.grid.world_to_cell(pts)
         rc = rc[self.grid.in_bounds(rc)]

@@ -77,6 +77,9 @@ if TYPE_CHECKING:
 
 STATES = ("planning", "waiting_for_start", "following", "stopping", "finished")
 
+#: the reason of a replan the safety_replan recovery asked for (its held points are mapped)
+SAFETY_HELD = "safety stop held"
+
 #: decisions the stack makes by itself ("arrived": the controller finished at the goal by the estimate)
 DECISIONS = ("arrived", "stuck", "no_path")
 
@@ -446,7 +449,7 @@ class Navigator:
         if rec is not None and rec.answer(self._safety_hold, usable, est, t, acc.events):
             self._safety_hold = 0.0
             self._memory.held(self.safety.held_points, est.pose)
-            return replace(out, status="replan", reason="safety stop held")
+            return replace(out, status="replan", reason=SAFETY_HELD)
         return out
 
     def _command(self, est: Estimate, acc: _Pending, cmd: Command, issued: bool) -> NavStep:
@@ -502,6 +505,8 @@ class Navigator:
         self._planned_length += path.length if first else 0.0
         acc.events.extend(plan_events(self._t, path, first) + self._memory.planned(self._t, path, start))
         acc.plan = path
+        if path.info.get("first_twist_refused"):
+            self.safety.refused_way_out()
         self.controller.follow(path, grid)
         return None
 
@@ -542,7 +547,8 @@ class Navigator:
     # --- the map --------------------------------------------------------------------------------------------
     def _update_map(self, scan: Scan, est: Estimate, acc: _Pending) -> None:
         """Mark the scan's new points in the working map, refine it, hand it to a MapAware localizer."""
-        done = self.map.update(scan, self.registered(scan, est, acc.events), est.position_std)
+        held = self.safety.held_points if self._replan_reason == SAFETY_HELD else None
+        done = self.map.update(scan, self.registered(scan, est, acc.events), est.position_std, held=held)
         prior = f", {done.prior_freed} prior cells seen empty freed" if done.prior_freed else ""
         self.refine_map(acc)
         acc.events.append(

@@ -112,7 +112,9 @@ class SafetyParams:
     (0 = off), near (m): fewer points make an obstacle close ahead: near_points points of the stop zone
     within near ahead of the face the body drives toward, while it drives (a table leg's corner 8 cm ahead
     of the front corner is hit by two beams; min_points = 3 let the body touch it: the ``robust`` stack
-    sets 2).
+    sets 2). back_out_when_refused: a plan made during a held obstacle stop whose every first twist is refused
+    (``first_twist_refused``) starts the move out at once rather than after backup_after (the ``robust``
+    stack sets it).
     """
 
     enabled: bool = True
@@ -134,6 +136,7 @@ class SafetyParams:
     careful_backup: bool = False
     near_points: int = 0
     near: float = 0.1
+    back_out_when_refused: bool = False
 
     def __post_init__(self) -> None:
         require(math.isfinite(self.margin) and self.margin >= 0.0, "margin", "must be >= 0 (m)")
@@ -212,6 +215,7 @@ class SafetyMonitor:
     _backup_end: float = field(default=0.0, init=False)  # s: when the current move ends (BACKING)
     _backups: int = field(default=0, init=False)  # moves during the current stop
     _backup_sign: float = field(default=-1.0, init=False)  # -1 backing up, +1 escaping forward (BACKING)
+    _back_out_now: bool = field(default=False, init=False)  # the next move out starts without backup_after
     # the stop zones built so far by (speed, omega) (all else in them is fixed), and the last zone count
     _zones: dict[tuple[float, float], StopZone] = field(default_factory=dict, init=False)
     _counted: tuple[StopZone, np.ndarray, int] | None = field(default=None, init=False)
@@ -236,6 +240,13 @@ class SafetyMonitor:
     def held_points(self) -> np.ndarray:
         """(K, 2) base_link points (m) of the scan that made the latest obstacle stop hold: those in its zone."""
         return self._held_points
+
+    def refused_way_out(self) -> None:
+        """A plan made during this stop refuses every first twist: with back_out_when_refused, the next move
+        out of the stop starts without waiting for backup_after (nothing is gained by waiting on a plan whose
+        first motion the stop zone holds)."""
+        if self.params.back_out_when_refused and self._mode is not SafetyMode.DRIVING:
+            self._back_out_now = True
 
     def scan_usable(self, t: float) -> bool:
         """True when the latest scan at or before ``t`` (s) was usable (enough beams with a reading) and is
@@ -405,7 +416,7 @@ class SafetyMonitor:
             or set(found) != {"obstacle"}
         ):
             return 0.0
-        if t - self._held_since < p.backup_after - 1e-9:
+        if t - self._held_since < p.backup_after - 1e-9 and not self._back_out_now:
             return 0.0
         reach = stopping_distance(p.backup_speed, p.latency, self.decel)
         for sign in self.backup_moves:
@@ -417,6 +428,7 @@ class SafetyMonitor:
         """STOPPED -> BACKING: a move of backup_distance in the direction ``sign``."""
         p = self.params
         self._mode = SafetyMode.BACKING
+        self._back_out_now = False
         self._backups += 1
         self._backup_sign = sign
         self._backup_end = t + p.backup_distance / p.backup_speed
@@ -474,6 +486,7 @@ class SafetyMonitor:
             Event(t, "safety_resume", f"safety: clear, resuming after {held:.2f} s", "info", {"held": held})
         )
         self._mode = SafetyMode.DRIVING
+        self._back_out_now = False
         self._since.clear()
         return self._verdict(command, False, events)
 

@@ -206,6 +206,21 @@ def test_a_stop_that_holds_backs_up_once_the_strip_behind_is_clear() -> None:
     assert event.stamp == pytest.approx(5.0) and event.data["backup"] == 1
 
 
+@pytest.mark.parametrize("back_out", [True, False])
+def test_a_plan_that_refuses_every_way_out_backs_out_at_once_when_asked(back_out: bool) -> None:
+    """The robust stack's back_out_when_refused: told during the stop (at 3 s, a replan's plan refused
+    every first twist) the monitor backs up at the next step rather than at 5 s; without it, and when the
+    monitor is told while driving, nothing changes."""
+    m = monitor(back_out_when_refused=back_out)
+    m.refused_way_out()  # while driving: no effect
+    verdicts = run_monitor(m, 0.0, 3.0, wall_ahead)
+    m.refused_way_out()
+    verdicts += run_monitor(m, 3.0, 8.0, wall_ahead)
+    backing = [t for t, c in commands(verdicts) if c == BACK]
+    assert backing[0] == pytest.approx(3.0 if back_out else 5.0)
+    assert all(c == Command.stop() for t, c in commands(verdicts) if t < backing[0] - 1e-9)
+
+
 def test_no_backup_into_something_behind() -> None:
     m = monitor()
     behind = lambda t: with_object(wall_ahead(t), math.pi - 1e-3, 0.55)  # noqa: E731

@@ -96,3 +96,20 @@ def test_clearing_the_added_cells_keeps_the_freed_prior_cells_free() -> None:
 def test_a_negative_count_is_refused() -> None:
     with pytest.raises(ValueError, match="free_prior_after"):
         WorkingMap(PRIOR, INRADIUS, free_prior_after=-1)
+
+
+def test_the_points_that_held_a_stop_are_mapped_though_they_reobserve_a_known_obstacle() -> None:
+    """The box stands 0.2 m nearer than the prior map says: its face re-observes the box's cells within the
+    tolerance (0.3 m at std 0.1), so the scan alone adds nothing; the points of its face that held a safety
+    stop are added where they stand."""
+    nearer = (BOX[0] - 0.2, BOX[1], BOX[2] - 0.2, BOX[3])
+    world = rasterize_rects([*WALLS, nearer], RES, BOUNDS)
+    face_y = np.linspace(BOX[1] + 0.05, BOX[3] - 0.05, 7)
+    held = np.stack([np.full(7, nearer[0] - POSE.x + 0.01), face_y - POSE.y], axis=1)  # base_link
+    alone = WorkingMap(WITH_BOX, INRADIUS)
+    assert alone.update(scan(world), POSE, position_std=0.1).points == 0
+    wm = WorkingMap(WITH_BOX, INRADIUS)
+    done = wm.update(scan(world), POSE, position_std=0.1, held=held)
+    assert done.points == 7
+    at = held + [POSE.x, POSE.y]
+    assert (wm.grid.clearance_at(at) == 0.0).all() and wm.added.sum() == 7
