@@ -63,15 +63,16 @@ STACKS["robust"] = {
     # body are an obstacle (a table leg's corner); a replan in a held stop that refuses every first twist
     # backs out at once
     "safety": {"careful_backup": True, "near_points": 2, "back_out_when_refused": True},
-    # a prior obstacle cell the replans' scans saw through twice, with no end point beside it, is freed (an
+    # a prior obstacle cell a replan's scan sees through, with no end point beside it, is freed (an
     # outdated map's moved furniture; stack/map_update.py)
-    "free_prior_after": 2,
+    "free_prior_after": 1,
     # the robust stack's recoveries, in order (stack/recovery.py; docs/control.md)
     "recovery": [
         "start_snap",  # a blocked start: plan from the nearest start with clearance within 2 position std
         "wait_for_start",  # still blocked: stand still and plan again every 0.25 s for up to 5 s
         "replan",  # the controller stopped for an obstacle: map the last scan, plan again
         "clear_map",  # a replan without path: clear what the map updates added, plan again (Nav2's)
+        "shrink_far",  # still no path: plan with the obstacles beyond 3.5 m shrunk by a cell (the lidar checks)
         "safety_replan",  # a safety stop held 3 s: map the obstacle, plan again
         "backup",  # an obstacle stop held 5 s: back up 0.25 m
         "escape_forward",  # the strip behind blocked: move forward instead

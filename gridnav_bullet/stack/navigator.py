@@ -26,7 +26,8 @@ States (:data:`STATES`), each change one of the events the runs already log:
   ``safety_replan``'s ``after`` seconds (event ``safety_replan``) stops the base.
 - ``stopping``: the stop is applied for one control period; :meth:`Navigator.replan` then marks the last
   scan in the map (events ``scan_registered``, ``map_updated``), refines it and plans again from the
-  estimate of before that period (event ``replan``; on no path, ``clear_map`` when listed).
+  estimate of before that period (event ``replan``; on no path, ``clear_map`` and ``shrink_far`` when
+  listed; ``shrink_far`` answers the first plan too).
 - ``finished``: a decision was made (``arrived`` at the goal by the estimate, ``stuck``, ``no_path``);
   whether the run reached the goal is the caller's to judge against the truth.
 """
@@ -68,7 +69,7 @@ from ..robot_params import DriveParams
 from .localizer_health import LocalizerHealth
 from .map_update import WorkingMap
 from .plans import StopMemory, plan_events
-from .recovery import WAITING, Attempt, ClearMap, LostDrive, Relocalize, Replan, SafetyReplan, WaitForStart
+from .recovery import NO_PATH, WAITING, Attempt, LostDrive, Relocalize, Replan, SafetyReplan, WaitForStart
 from .recovery_list import RecoveryEntry, backup_moves, check_requirements, first_of
 from .safety import SafetyMonitor, Verdict, apply_verdict, monitor_for
 
@@ -76,9 +77,6 @@ if TYPE_CHECKING:
     from ..scene import Scene
 
 STATES = ("planning", "waiting_for_start", "following", "stopping", "finished")
-
-#: the reason of a replan the safety_replan recovery asked for (its held points are mapped)
-SAFETY_HELD = "safety stop held"
 
 #: decisions the stack makes by itself ("arrived": the controller finished at the goal by the estimate)
 DECISIONS = ("arrived", "stuck", "no_path")
@@ -261,9 +259,7 @@ class Navigator:
         """Start a run: refine the prior map, reset the localizer at ``initial_pose`` on the refined map (a
         TruthAware localizer also observes it as the truth), make the run's recoveries and clear the counters.
         Returns the refined map (also :attr:`refined`)."""
-        self.map = WorkingMap(
-            prior_map, self.geometry.inradius, self.params.free_prior_after
-        )  # prior + what replans add
+        self.map = WorkingMap(prior_map, self.geometry.inradius, self.params.free_prior_after)
         self.refined = self.refiner.refine(prior_map)
         self.localizer.reset(initial_pose, self.refined, t)
         if self.truth_aware:
@@ -272,7 +268,8 @@ class Navigator:
         recs = [e.make(t) for e in entries]
         self._blocked = [r for r in recs if r.condition == WaitForStart.condition]  # in list order
         self._wait: WaitForStart | None = first_of(recs, WaitForStart)
-        self._clear = [r for r in recs if isinstance(r, ClearMap)]
+        self._on_no_path = [r for r in recs if isinstance(r, NO_PATH)]  # in list order
+        self.last_error: PlanningError | None = None
         self._replan_rec: Replan | None = first_of(recs, Replan)
         self._safety_replan: SafetyReplan | None = first_of(recs, SafetyReplan)
         # a TruthAware error model draws its error around the truth whatever it is reset to
@@ -312,13 +309,12 @@ class Navigator:
         if self.state == "planning" or (retry is not None and t >= retry.next_try - 1e-9):
             # the first plan starts from the estimate after the first scan's correction; a retry from the
             # estimate of now
-            status = self._plan(
-                self.refined,
-                est.pose if self.state == "planning" else self._plan_start(est),
-                first=retry.first if retry is not None else True,
-                std=(est.position_std, est.heading_std),
-                acc=acc,
-            )
+            start = est.pose if self.state == "planning" else self._plan_start(est)
+            first = retry.first if retry is not None else True
+            std = (est.position_std, est.heading_std)
+            status = self._plan(self.refined, start, first=first, std=std, acc=acc)
+            for rec in self._on_no_path:
+                status = rec.answer(self, status, est, acc, start)
             if status is not None and status is not _WAITING:
                 return self._finish(est, acc, status, None, False)
         if self._retry is not None:  # the start is blocked: stand still and keep localizing
@@ -342,8 +338,8 @@ class Navigator:
         if self.last_scan is not None:
             self._update_map(self.last_scan, est, acc)
         status = self.plan_again(est, acc)
-        for rec in self._clear:
-            status = rec.answer(self, status, est, acc)
+        for rec in self._on_no_path:
+            status = rec.answer(self, status, est, acc, self._plan_start(est))
         if self.failed(status):
             return self._finish(est, acc, status, None, False)
         self.state = "waiting_for_start" if self._retry is not None else "following"
@@ -449,7 +445,7 @@ class Navigator:
         if rec is not None and rec.answer(self._safety_hold, usable, est, t, acc.events):
             self._safety_hold = 0.0
             self._memory.held(self.safety.held_points, est.pose)
-            return replace(out, status="replan", reason=SAFETY_HELD)
+            return replace(out, status="replan", reason=SafetyReplan.reason)
         return out
 
     def _command(self, est: Estimate, acc: _Pending, cmd: Command, issued: bool) -> NavStep:
@@ -511,6 +507,7 @@ class Navigator:
         return None
 
     def _no_path(self, exc: PlanningError, events: list[Event]) -> Decision:
+        self.last_error = exc
         what = (
             "start" if isinstance(exc, StartBlocked) else "goal" if isinstance(exc, GoalBlocked) else "search"
         )
@@ -547,7 +544,7 @@ class Navigator:
     # --- the map --------------------------------------------------------------------------------------------
     def _update_map(self, scan: Scan, est: Estimate, acc: _Pending) -> None:
         """Mark the scan's new points in the working map, refine it, hand it to a MapAware localizer."""
-        held = self.safety.held_points if self._replan_reason == SAFETY_HELD else None
+        held = self.safety.held_points if self._replan_reason == SafetyReplan.reason else None
         done = self.map.update(scan, self.registered(scan, est, acc.events), est.position_std, held=held)
         prior = f", {done.prior_freed} prior cells seen empty freed" if done.prior_freed else ""
         self.refine_map(acc)
@@ -582,8 +579,13 @@ class Navigator:
 
     def plan_again(self, est: Estimate, acc: _Pending) -> Decision | None:
         """A replan on the refined map from where a replan starts (:meth:`_plan_start`)."""
-        std = (est.position_std, est.heading_std)
-        return self._plan(self.refined, self._plan_start(est), first=False, std=std, acc=acc)
+        return self.plan_on(self.refined, self._plan_start(est), est, acc)
+
+    def plan_on(self, grid: OccupancyGrid, start: Pose2, est: Estimate, acc: _Pending) -> Decision | None:
+        """A plan on ``grid`` (a recovery's variant of the refined map) from ``start``: the first plan while
+        no plan was made yet."""
+        std, first = (est.position_std, est.heading_std), self.state == "planning"
+        return self._plan(grid, start, first=first, std=std, acc=acc)
 
     def registered(self, scan: Scan, est: Estimate, events: list[Event]) -> Pose2:
         """The pose a map update adds the scan from: the estimate, or with ``register_map_updates`` the pose

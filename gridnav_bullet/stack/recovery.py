@@ -26,6 +26,9 @@ replan (map_updated)      a stop for a replan (the controller's path     map the
 clear_map (map_cleared)   a replan found no path                         the map back to the prior plus the
                                                                          newest scan within each of
                                                                          ``keep_within``, plan again
+shrink_far (far_shrunk)   a plan's search found no path (the first      plan once more with the map's obstacles
+                          plan or a replan, after clear_map)             beyond ``reach`` of the start shrunk by
+                                                                         a cell (navigator)
 safety_replan             a safety stop held ``after`` s with a usable   stop for a replan (needs ``replan``)
 (safety_replan)           scan and a localized robot
 backup (safety_backup,    an obstacle stop held ``safety.backup_after``  back up ``safety.backup_distance``
@@ -64,111 +67,36 @@ import math
 from dataclasses import dataclass, replace
 from typing import Any, ClassVar, Protocol
 
+import numpy as np
+
 from ..geometry import Pose2, wrap_angle
 from ..grid import OccupancyGrid
-from ..interfaces import Estimate, Event, PlanningError, PoseTracker, Scan, StartBlocked, StartSnapper
+from ..interfaces import (
+    Estimate,
+    Event,
+    NoPathFound,
+    PlanningError,
+    PoseTracker,
+    Scan,
+    StartBlocked,
+    StartSnapper,
+)
 from ..interfaces import Path as PlanPath
 from ..localization.scan_match import WideMatch, wide_match
-from ..params import require
+from .recovery_params import (
+    ClearMapParams,
+    LostDriveParams,
+    NoParams,
+    RelocalizeParams,
+    ReplanParams,
+    SafetyReplanParams,
+    ShrinkFarParams,
+    StartSnapParams,
+    WaitForStartParams,
+)
 
 #: what a start-blocked recovery returns while the stack holds still to plan again later
 WAITING = "waiting"
-
-
-# ----------------------------------------------------------------------------------------------------------
-# Parameters
-# ----------------------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class NoParams:
-    """A recovery without parameters of its own."""
-
-
-@dataclass(frozen=True)
-class StartSnapParams:
-    """sigmas (1): the snapped start lies within this many of the estimate's position std of the blocked one."""
-
-    sigmas: float = 2.0
-
-    def __post_init__(self) -> None:
-        require(self.sigmas > 0.0, "sigmas", "must be positive")
-
-
-@dataclass(frozen=True)
-class WaitForStartParams:
-    """patience (s): how long a blocked start is waited on (move_base's planner_patience, for the start
-    only). period (s): one plan attempt every this long while waiting."""
-
-    patience: float = 5.0
-    period: float = 0.25
-
-    def __post_init__(self) -> None:
-        require(self.patience > 0.0, "patience", "must be positive (s; to not wait, leave the recovery out)")
-        require(self.period > 0.0, "period", "must be positive (s)")
-
-
-@dataclass(frozen=True)
-class ReplanParams:
-    """max_replans (1): more replans than this over a run end it as stuck, whatever the controller's bounds."""
-
-    max_replans: int = 60
-
-    def __post_init__(self) -> None:
-        require(self.max_replans >= 1, "max_replans", "must be >= 1")
-
-
-@dataclass(frozen=True)
-class ClearMapParams:
-    """keep_within (m): one clearing per value, in order, each keeping the newest scan's end points within
-    that distance of the robot (0: the prior map alone), until a plan is found."""
-
-    keep_within: tuple[float, ...] = (1.0, 0.0)
-
-    def __post_init__(self) -> None:
-        require(len(self.keep_within) >= 1, "keep_within", "needs at least one distance")
-        require(all(d >= 0.0 for d in self.keep_within), "keep_within", "each must be >= 0 (m)")
-
-
-@dataclass(frozen=True)
-class SafetyReplanParams:
-    """after (s): a safety stop held this long (with a usable recent scan, the robot localized) becomes a stop
-    for a replan: a static obstacle is gone around instead of waited for (a moving one has usually passed)."""
-
-    after: float = 3.0
-
-    def __post_init__(self) -> None:
-        require(self.after >= 0.0, "after", "must be >= 0 (s)")
-
-
-@dataclass(frozen=True)
-class LostDriveParams:
-    """distance (m): how far (odometry, straight line from where it was lost) the controller drives on its
-    odometry track while the localizer is lost; beyond it, the controller's own stop and wait."""
-
-    distance: float = 3.0
-
-    def __post_init__(self) -> None:
-        require(self.distance > 0.0, "distance", "must be positive (m)")
-
-
-@dataclass(frozen=True)
-class RelocalizeParams:
-    """disagree (m): the estimate and the odometry track disagree when they are farther apart than this and
-    than sigmas position std of the estimate. sigmas (1): see disagree. jump (m): farther apart than this (the
-    wide match's reach) is a divergence, acted on at once; without a good match the localizer is reset on the
-    track itself. min_shift (m): a good match resets the localizer only this far or farther from its estimate
-    (nearer, the estimate is kept). period (s): at most one wide match this often (a jump: at once)."""
-
-    disagree: float = 0.5
-    sigmas: float = 3.0
-    jump: float = 1.5
-    min_shift: float = 0.25
-    period: float = 1.0
-
-    def __post_init__(self) -> None:
-        for name in ("disagree", "sigmas", "jump", "min_shift", "period"):
-            require(getattr(self, name) >= 0.0, name, "must be >= 0")
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -208,6 +136,7 @@ class Stack(Protocol):
     map: Any  # map_update.WorkingMap
     refined: OccupancyGrid
     last_scan: Scan | None
+    last_error: PlanningError | None  # the failure of the latest plan that failed
 
     def now(self) -> float: ...
 
@@ -218,6 +147,8 @@ class Stack(Protocol):
     def refine_map(self, acc: Any) -> None: ...
 
     def plan_again(self, est: Estimate, acc: Any) -> Any: ...
+
+    def plan_on(self, grid: OccupancyGrid, start: Pose2, est: Estimate, acc: Any) -> Any: ...
 
 
 class Recovery:
@@ -361,9 +292,10 @@ class ClearMap(Recovery):
     name, condition, Params, events = "clear_map", "no path on a replan", ClearMapParams, ("map_cleared",)
     needs = ("replan",)
 
-    def answer(self, nav: Stack, status: Any, est: Estimate, acc: Any) -> Any:
-        """Clear and plan again for each keep_within distance while the replan's status is a failure, the
-        map updates added something and there is a scan; the status after."""
+    def answer(self, nav: Stack, status: Any, est: Estimate, acc: Any, start: Pose2) -> Any:
+        """Clear and plan again (from where a replan starts; ``start`` is the failed plan's) for each
+        keep_within distance while the status is a failure, the map updates added something and there is
+        a scan; the status after."""
         for within in self.params.keep_within:
             if not nav.failed(status) or nav.last_scan is None or not nav.map.added.any():
                 break
@@ -384,10 +316,66 @@ class ClearMap(Recovery):
         return status
 
 
+class ShrinkFar(Recovery):
+    """A search that found no path where the map's obstacles far from the robot close every way (an outdated
+    map's furniture 0.4 m off its place, a far gap a cell too narrow): plan once more on the map with the
+    obstacles beyond ``reach`` of the start shrunk by a cell (:func:`shrunk_beyond`). The lidar checks them on the way: the
+    controller's obstacle stop and the safety layer stop the robot where the map was right, and the replan
+    there plans on the whole map again (freeing what the scans see through, with ``free_prior_after``)."""
+
+    name, condition, Params, events = "shrink_far", "no path", ShrinkFarParams, ("far_shrunk",)
+
+    def answer(self, nav: Stack, status: Any, est: Estimate, acc: Any, start: Pose2) -> Any:
+        """The status after planning on the shrunk map, when the plan from ``start`` failed its search."""
+        if not nav.failed(status) or not isinstance(nav.last_error, NoPathFound):
+            return status
+        grid = shrunk_beyond(nav.refined, start, self.params.reach)
+        if grid is None:
+            return status
+        acc.events.append(
+            Event(
+                nav.now(),
+                "far_shrunk",
+                f"no path on the map: planning again with the obstacles farther than {self.params.reach:g} m "
+                f"shrunk by a cell (the lidar checks them on the way)",
+                "warning",
+                {"reach": self.params.reach},
+            )
+        )
+        return nav.plan_on(grid, start, est, acc)
+
+
+def shrunk_beyond(grid: OccupancyGrid, centre: Pose2, reach: float) -> OccupancyGrid | None:
+    """``grid`` with its obstacles farther than ``reach`` (m) from ``centre`` shrunk by one cell where they
+    are at least three cells thick: an occupied cell with a free 4-neighbour is freed when the two cells
+    beyond it, away from that neighbour, are occupied (so a thin wall keeps every cell and a post keeps its
+    core); freed cells at probability 0. None when nothing changes."""
+    occ = np.pad(grid.occupied(), 2, constant_values=True)
+    h, w = grid.shape
+    inner = occ[2 : 2 + h, 2 : 2 + w]
+
+    def at(dr: int, dc: int) -> np.ndarray:
+        return occ[2 + dr : 2 + dr + h, 2 + dc : 2 + dc + w]
+
+    freed = np.zeros_like(inner)
+    for dr, dc in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+        freed |= inner & ~at(-dr, -dc) & at(dr, dc) & at(2 * dr, 2 * dc)
+    rows, cols = np.indices(grid.shape)
+    xy = grid.cell_to_world(np.stack([rows, cols], axis=-1))
+    freed &= np.hypot(xy[..., 0] - centre.x, xy[..., 1] - centre.y) > reach
+    if not freed.any():
+        return None
+    prob = grid.prob.copy()
+    prob[freed] = 0.0
+    return grid.with_prob(prob)
+
+
 class SafetyReplan(Recovery):
     """A safety stop that holds is an obstacle to go around: the held stop becomes a stop for a replan."""
 
     name, condition, Params = "safety_replan", "a safety stop held", SafetyReplanParams
+    #: the reason of the replan it asks for (the replan maps the stop's held points)
+    reason: ClassVar[str] = "safety stop held"
     events, needs = ("safety_replan",), ("replan",)
 
     def answer(self, held: float, usable: bool, est: Estimate, t: float, events: list[Event]) -> bool:
@@ -509,6 +497,9 @@ def _relocalized_event(t: float, est: Estimate, pose: Pose2, match: WideMatch, a
 
 
 #: every recovery by name, in the order a full list takes them (the ``robust`` stack's)
+#: the recoveries that answer a plan without path, run in list order after it (navigator)
+NO_PATH = (ClearMap, ShrinkFar)
+
 RECOVERIES: dict[str, type[Recovery]] = {
     cls.name: cls
     for cls in (
@@ -516,6 +507,7 @@ RECOVERIES: dict[str, type[Recovery]] = {
         WaitForStart,
         Replan,
         ClearMap,
+        ShrinkFar,
         SafetyReplan,
         Backup,
         EscapeForward,

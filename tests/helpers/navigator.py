@@ -68,11 +68,14 @@ def make_navigator(
     return Navigator(comps["localizer"], comps["planner"], comps["controller"], comps["refiner"], **args)
 
 
-def drive(nav: Navigator, world: Any, steps: int = 1200) -> tuple[list[NavStep], Pose2]:
+def drive(
+    nav: Navigator, world: Any, steps: int = 1200, prior: OccupancyGrid | None = None
+) -> tuple[list[NavStep], Pose2]:
     """The caller's loop of the module docstring, with a unicycle for the robot and a ray-cast lidar:
-    from START until a decision or ``steps`` control steps. Returns the steps and the true final pose."""
+    from START until a decision or ``steps`` control steps, the robot given ``prior`` (default: the world
+    itself). Returns the steps and the true final pose."""
     truth = START
-    nav.reset(truth, world)
+    nav.reset(truth, world if prior is None else prior)
     odom_pose = Pose2(0.0, 0.0, 0.0)
     out: list[NavStep] = []
     v = w = 0.0
@@ -89,4 +92,6 @@ def drive(nav: Navigator, world: Any, steps: int = 1200) -> tuple[list[NavStep],
         truth, odom_pose = truth.compose(move), odom_pose.compose(move)
         if step.state == "stopping":
             out.append(nav.replan())
+            if out[-1].decision is not None:
+                break
     return out, truth

@@ -167,7 +167,7 @@ def test_only_the_robust_stack_turns_the_recoveries_on() -> None:
         assert not robust_only & set(STACKS[name]["recovery"]) and "safety" not in STACKS[name]
     robust = STACKS["robust"]
     assert robust_only <= set(robust["recovery"])
-    assert robust["safety"] == {"careful_backup": True, "near_points": 2}
+    assert robust["safety"] == {"careful_backup": True, "near_points": 2, "back_out_when_refused": True}
     assert LostDriveParams().distance > 0 and math.isfinite(LostDriveParams().distance)
 
 
