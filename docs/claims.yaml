@@ -127,7 +127,7 @@ claims:
     set: ["stack=baseline"]
     seed: 0
     outcome: reached
-    figures: {sim_time: "42.2 +- 0.01", contacts: 0}
+    figures: {sim_time: "42.5 +- 0.01", contacts: 0}
     quoted:
       - {doc: docs/faults.md, anchor: "| kidnap (to (3.0, 2.4, 1.0) at 10 s) |"}
   - id: faults-push-paper
@@ -470,9 +470,9 @@ claims:
     run: moving_obstacle
     set: [stack=robust, localizer.type=particle_filter, recovery.relocalize=false]
     outcome: no_path
-    figures: {sim_time: "29.9 +- 0.01", loc_error_max: "3.90 +- 0.01", contacts: 0}
+    figures: {sim_time: "39.9 +- 0.01", loc_error_max: "3.90 +- 0.01", contacts: 0}
     quoted:
-      - {doc: docs/control.md, anchor: "without re-localization it ends `no_path` at 29.9 s"}
+      - {doc: docs/control.md, anchor: "without re-localization it ends `no_path` at 39.9 s"}
 
   # docs/planning.md, time to goal on the offices (each office, both stacks, the particle filter)
   - id: planning-office0-paper

@@ -46,6 +46,8 @@ REOBSERVED_MAX = 0.3
 #: a prior obstacle cell counts as seen through only within this distance (m) of the sensor, and only when no
 #: end point of the scan lies within PRIOR_PROTECT (m, at least the re-observation tolerance) of its centre
 PRIOR_FREE_RANGE = 3.5
+#: a held stop's point is mapped only where the update's scan has an end point within this distance (m)
+HELD_CONFIRM = 0.1
 PRIOR_PROTECT = 0.15
 
 
@@ -110,12 +112,13 @@ class WorkingMap:
         """Free what the scan sees through, add its new end points (placed from ``pose``; only those within
         ``within`` m of it), free the body's disc; ``position_std`` (m) is the estimate's, for the
         re-observation tolerance. held: (K, 2) base_link points (m) of the scan that held a safety stop,
-        added wherever their cell is free, re-observation or not (they stopped the robot: a wall the map
-        holds off its place by less than the tolerance would otherwise leave the gap open)."""
+        added where they lie farther than REOBSERVED_DISTANCE from the map's obstacles, whatever the
+        estimate's std widens the tolerance to, and this scan has an end point within HELD_CONFIRM of them (they stopped the robot: a post the map holds 0.2-0.3 m off
+        its place would otherwise leave its gap open; nearer, they are the wall the map has)."""
         tol = reobserved_tolerance(position_std)
         cleared = self.clear_seen_through(scan, pose, short=tol)
         freed = self._free_prior(scan, pose, tol) if self.free_prior_after else 0
-        pts = scan.points_in_map(pose)
+        pts = ends = scan.points_in_map(pose)
         if math.isfinite(within):
             pts = pts[np.hypot(pts[:, 0] - pose.x, pts[:, 1] - pose.y) <= within]
         if len(pts):
@@ -124,7 +127,10 @@ class WorkingMap:
             c, s = math.cos(pose.theta), math.sin(pose.theta)
             h = np.asarray(held, dtype=float).reshape(-1, 2)
             h = np.stack([pose.x + c * h[:, 0] - s * h[:, 1], pose.y + s * h[:, 0] + c * h[:, 1]], axis=-1)
-            pts = np.vstack([pts.reshape(-1, 2), h[self.grid.clearance_at(h) > 0.0]])
+            h = h[self.grid.clearance_at(h) > REOBSERVED_DISTANCE]
+            if len(h) and len(ends):  # only where this scan sees them too (not a spurious return)
+                h = h[cKDTree(ends).query(h, k=1)[0] <= HELD_CONFIRM]
+            pts = np.vstack([pts.reshape(-1, 2), h])
         self.grid = self.grid.mark_points(pts, 1.0)
         rc = self.grid.world_to_cell(pts)
         rc = rc[self.grid.in_bounds(rc)]
