@@ -15,6 +15,7 @@ On every replan the runner hands :meth:`WorkingMap.update` the newest scan and t
    little;
 2. scan end points farther than the re-observation tolerance from every obstacle already in the map are
    marked occupied (a point nearer than that re-observes a known obstacle through the estimate's error);
+   the points of a held safety stop are added from 0.1 m on, where this scan sees them too;
 3. added cells under the robot's own body are freed: the robot cannot stand inside an obstacle, so those
    are points the estimate's error put there (without it a robot stopped beside a new box found its own
    start blocked).
@@ -46,9 +47,9 @@ REOBSERVED_MAX = 0.3
 #: a prior obstacle cell counts as seen through only within this distance (m) of the sensor, and only when no
 #: end point of the scan lies within PRIOR_PROTECT (m, at least the re-observation tolerance) of its centre
 PRIOR_FREE_RANGE = 3.5
+PRIOR_PROTECT = 0.15
 #: a held stop's point is mapped only where the update's scan has an end point within this distance (m)
 HELD_CONFIRM = 0.1
-PRIOR_PROTECT = 0.15
 
 
 def reobserved_tolerance(position_std: float) -> float:
@@ -112,9 +113,10 @@ class WorkingMap:
         """Free what the scan sees through, add its new end points (placed from ``pose``; only those within
         ``within`` m of it), free the body's disc; ``position_std`` (m) is the estimate's, for the
         re-observation tolerance. held: (K, 2) base_link points (m) of the scan that held a safety stop,
-        added where they lie farther than REOBSERVED_DISTANCE from the map's obstacles, whatever the
-        estimate's std widens the tolerance to, and this scan has an end point within HELD_CONFIRM of them (they stopped the robot: a post the map holds 0.2-0.3 m off
-        its place would otherwise leave its gap open; nearer, they are the wall the map has)."""
+        added where they lie farther than REOBSERVED_DISTANCE from the map's obstacles (whatever the
+        estimate's std widens the tolerance to) and this scan has an end point within HELD_CONFIRM of them
+        (not a spurious return): they stopped the robot, and a post the map holds 0.2-0.3 m off its place
+        would otherwise leave its gap open; nearer, they are the wall the map has."""
         tol = reobserved_tolerance(position_std)
         cleared = self.clear_seen_through(scan, pose, short=tol)
         freed = self._free_prior(scan, pose, tol) if self.free_prior_after else 0
