@@ -175,7 +175,9 @@ class RobustTunnelController(TunnelController):
         self._map_estimate = estimate
         if scan is not None and self._odom is not None:
             self._last_scan = (scan.points_in_base(), self._odom.pose)
-        if self._odom is not None and not estimate.lost:
+        if self._good is None:  # the first estimate is the pose the localizer was reset to, lost or not
+            self._good = replace(estimate, lost=False)
+        if self._odom is not None and (not estimate.lost or not self._recent):
             c = map_from_odom(estimate.pose, self._odom.pose)
             self._recent.append((c.x, c.y, c.theta))
         if self._drives_lost(estimate):
@@ -188,14 +190,20 @@ class RobustTunnelController(TunnelController):
         return super().step(estimate, scan, t)
 
     def _drives_lost(self, estimate: Estimate) -> bool:
-        """Whether this step goes on despite a lost localizer (lost_drive): lost, with a held correction
-        and a localized estimate before, and the odometry within lost_drive of where it was lost."""
+        """Whether this step goes on despite a lost localizer (lost_drive): lost, with a localized estimate
+        before (or the first one: a filter that calls itself lost at its first scan, on a map whose
+        furniture moved, was reset where the robot stands) and the odometry within lost_drive of where it
+        was lost. Lost before the first segment, the correction is taken from that estimate."""
         if not estimate.lost:
             self._good, self._lost_at = estimate, None
             return False
         p = self.params
-        if p.lost_drive <= 0.0 or self._odom is None or self._correction is None or self._good is None:
+        if p.lost_drive <= 0.0 or self._odom is None or self._good is None:
             return False
+        if self._correction is None:
+            self._take_correction()
+            if self._correction is None:
+                return False
         if self._lost_at is None:
             self._lost_at = self._odom.pose
         return self._odom.pose.distance_to(self._lost_at) <= p.lost_drive

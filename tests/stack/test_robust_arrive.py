@@ -57,6 +57,25 @@ def test_a_lost_localizer_no_longer_freezes_the_robust_controller() -> None:
     assert poses0[-1].x < 1.0
 
 
+def test_a_filter_lost_from_its_first_scan_drives_on_from_the_pose_it_was_reset_to() -> None:
+    """A filter on an outdated map may call itself lost from its first scan on while its pose is right
+    (it was reset where the robot stands): with lost_drive the controller takes its correction from that
+    first estimate and drives on; without lost_drive it stops and gives up after max_lost_time."""
+
+    def lost_at_truth(t: float, pose: Pose2) -> Estimate:
+        return Estimate(t, pose, COV, True)
+
+    for lost_drive, status in ((5.0, "done"), (0.0, "stuck")):
+        ctrl = make_robust_tunnel({"lost_drive": lost_drive}, context())
+        ctrl.follow(node_path([(0.0, 0.0), (4.0, 0.0)]), SMALL_GRID)
+        poses, outs = drive(ctrl, 400, estimate_at=lost_at_truth, odometry=True)
+        assert outs[-1].status == status
+        if status == "done":
+            assert abs(poses[-1].x - 4.0) <= 0.25 and max(abs(p.y) for p in poses) < 1e-9
+        else:
+            assert "localizer lost" in outs[-1].reason and max(p.x for p in poses) < 1e-9
+
+
 def test_lost_drive_is_bounded_by_the_odometry_distance() -> None:
     """lost_drive 1 m: lost at x = 0.5 m, the robot stops about 1 m farther on and waits, as the paper's."""
     poses, outs = _drive_lost(1.0, 1.0)
