@@ -1,7 +1,7 @@
 # The held-out places of sweeps/real_maps.yaml (pairs 2 and 3 of the five maps, declared held out before any
 # tuning) with run seed 2 (also held out): the part of real_maps.yaml one sitting affords. The paper and
 # robust stacks with the particle filter, the robust stack under the degraded filter and noisy 0.3 m:
-# 10 scenes x 4 = 40 runs, about 15 minutes on 2 workers. Nothing here is tuned on.
+# 10 scenes x 4 = 40 runs, about 2 minutes on 2 workers. Nothing here is tuned on.
 #   nice -n 10 gridnav sweep sweeps/real_maps_heldout_seed2.yaml -o out/real_maps_heldout_seed2 --workers 2
 name: real_maps_heldout_seed2
 scenes:
