@@ -44,6 +44,13 @@ class Pose2:
             wrap_angle(self.theta + other.theta),
         )
 
+    def apply(self, points: np.ndarray) -> np.ndarray:
+        """(K, 2) points given in this pose's frame (m), in the parent frame: the position part of
+        :meth:`compose` for many points at once."""
+        c, s = math.cos(self.theta), math.sin(self.theta)
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        return np.stack([self.x + c * p[:, 0] - s * p[:, 1], self.y + s * p[:, 0] + c * p[:, 1]], axis=-1)
+
     def inverse(self) -> Pose2:
         """The pose that composed with this one gives the identity."""
         c, s = math.cos(self.theta), math.sin(self.theta)

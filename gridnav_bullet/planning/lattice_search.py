@@ -37,6 +37,7 @@ from .fields import (
     GoalDistance,
     farthest_clear,
     prune_line_of_sight,
+    relaxed_requirement,
     segment_fractions,
     segments_clear,
 )
@@ -557,10 +558,11 @@ class LatticeSearch:
 
     def ends_ok(self, b: np.ndarray) -> np.ndarray:
         """(K,) bool: the points b (K, 2) are valid nodes (the relaxed node clearance near start and goal)."""
-        end = self.lookup(np.atleast_2d(b))
-        d2 = np.min(np.sum((np.atleast_2d(b)[:, None, :] - self.anchors) ** 2, axis=-1), axis=-1)
-        need = np.where(d2 <= self.relax_radius**2, self.relaxed_node, self.spec.node_clearance)
-        return end >= need
+        pts = np.atleast_2d(b)
+        need = relaxed_requirement(
+            pts, self.spec.node_clearance, self.relaxed_node, self.anchors, self.relax_radius
+        )
+        return self.lookup(pts) >= need
 
     def segments_ok(self, a: np.ndarray, b: np.ndarray, required: float | None = None) -> np.ndarray:
         """(K,) bool: segments a -> b[k] keep the segment clearance (or ``required``, m) and end at a valid

@@ -118,17 +118,15 @@ class WorkingMap:
         (not a spurious return): they stopped the robot, and a post the map holds 0.2-0.3 m off its place
         would otherwise leave its gap open; nearer, they are the wall the map has."""
         tol = reobserved_tolerance(position_std)
-        cleared = self.clear_seen_through(scan, pose, short=tol)
-        freed = self._free_prior(scan, pose, tol) if self.free_prior_after else 0
         pts = ends = scan.points_in_map(pose)
+        cleared = self.clear_seen_through(scan, pose, short=tol)
+        freed = self._free_prior(scan, pose, ends, tol) if self.free_prior_after else 0
         if math.isfinite(within):
             pts = pts[np.hypot(pts[:, 0] - pose.x, pts[:, 1] - pose.y) <= within]
         if len(pts):
             pts = pts[self.grid.clearance_at(pts) > tol]
         if held is not None and len(held):
-            c, s = math.cos(pose.theta), math.sin(pose.theta)
-            h = np.asarray(held, dtype=float).reshape(-1, 2)
-            h = np.stack([pose.x + c * h[:, 0] - s * h[:, 1], pose.y + s * h[:, 0] + c * h[:, 1]], axis=-1)
+            h = pose.apply(held)
             h = h[self.grid.clearance_at(h) > REOBSERVED_DISTANCE]
             if len(h) and len(ends):  # only where this scan sees them too (not a spurious return)
                 h = h[cKDTree(ends).query(h, k=1)[0] <= HELD_CONFIRM]
@@ -224,16 +222,16 @@ class WorkingMap:
         hit[rc[:, 0], rc[:, 1]] = True
         return hit
 
-    def _free_prior(self, scan: Scan, pose: Pose2, tol: float) -> int:
+    def _free_prior(self, scan: Scan, pose: Pose2, ends: np.ndarray, tol: float) -> int:
         """Count this update against the prior obstacle cells its beams passed within PRIOR_FREE_RANGE of
-        the sensor and no end point lies near, and free those counted ``free_prior_after`` times; a cell
-        an end point lies near starts its count again. Returns the cells freed."""
+        the sensor and none of its end points ``ends`` ((K, 2), map frame) lies near, and free those
+        counted ``free_prior_after`` times; a cell an end point lies near starts its count again. Returns
+        the cells freed."""
         base_occ = self.base.occupied()
         if not base_occ.any():
             return 0
         near = self.seen_through(scan, pose, short=tol, reach=PRIOR_FREE_RANGE)
         candidates = np.argwhere(near & base_occ & ~self._added)
-        ends = scan.points_in_map(pose)
         protect = max(tol, PRIOR_PROTECT)
         occ_rc = np.argwhere(base_occ & (self._through > 0))
         if len(ends):

@@ -40,10 +40,7 @@ class StopMemory:
 
     def held(self, base_points: np.ndarray, pose: Pose2) -> None:
         """A held stop at the estimate ``pose``: its (K, 2) base_link points (m) are learnt."""
-        c, s = math.cos(pose.theta), math.sin(pose.theta)
-        p = np.asarray(base_points, dtype=float).reshape(-1, 2)
-        world = np.stack([pose.x + c * p[:, 0] - s * p[:, 1], pose.y + s * p[:, 0] + c * p[:, 1]], axis=-1)
-        self.points = np.vstack([self.points, world])[-MAX_POINTS:]
+        self.points = np.vstack([self.points, pose.apply(base_points)])[-MAX_POINTS:]
         self._stop = None if self._plan is None else (pose, self._plan)
 
     def why_stuck(self) -> str:
